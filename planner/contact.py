@@ -1,0 +1,76 @@
+"""Contact surfaces: rectangular soles in contact with flat ground.
+
+A :class:`ContactSurface` names a pinocchio frame whose origin is the centre of
+the sole rectangle and whose z axis is the sole normal (pointing out of the
+ground, into the foot). The rectangle spans ``[-X, X] x [-Y, Y]`` in that frame,
+where ``X = half_length`` (along the frame's x axis) and ``Y = half_width``
+(along its y axis) are **half** sizes in metres. The contact wrench
+``w = (fx, fy, fz, tx, ty, tz)`` (N, N m) is the wrench the ground exerts on the
+foot, expressed in this frame and taken at its origin.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from planner.cwc import ContactWrenchCone
+
+
+def _check_positive(name: str, value: float) -> float:
+    value = float(value)
+    if not math.isfinite(value) or value <= 0.0:
+        raise ValueError(f"{name} must be a positive finite number, got {value!r}")
+    return value
+
+
+@dataclass(frozen=True)
+class ContactSurface:
+    """A rectangular sole.
+
+    Parameters
+    ----------
+    frame:
+        Name of the pinocchio frame at the centre of the rectangle (z = sole normal).
+    half_length:
+        Half-length ``X`` of the rectangle along the frame's x axis, in m.
+    half_width:
+        Half-width ``Y`` of the rectangle along the frame's y axis, in m.
+    mu:
+        Friction coefficient of the sole on the ground (the *true* one).
+    """
+
+    frame: str
+    half_length: float
+    half_width: float
+    mu: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "half_length", _check_positive("half_length", self.half_length))
+        object.__setattr__(self, "half_width", _check_positive("half_width", self.half_width))
+        object.__setattr__(self, "mu", _check_positive("mu", self.mu))
+
+    def cone(
+        self, scale: float = 1.0, mu: float | None = None, friction: str = "pyramid"
+    ) -> ContactWrenchCone:
+        """Contact wrench cone of this sole, optionally with safety margins.
+
+        Parameters
+        ----------
+        scale:
+            Factor on both half sizes (the paper planned with 0.7).
+        mu:
+            Planning friction coefficient; defaults to the surface's own ``mu``.
+        friction:
+            ``"pyramid"`` or ``"inscribed"``, see :class:`ContactWrenchCone`.
+        """
+        scale = _check_positive("cwc_scale", scale)
+        mu = self.mu if mu is None else _check_positive("mu", mu)
+        return ContactWrenchCone(
+            scale * self.half_length, scale * self.half_width, mu, friction=friction
+        )
+
+    def corners(self, scale: float = 1.0) -> list[tuple[float, float]]:
+        """Corners C1..C4 = (X, Y), (X, -Y), (-X, -Y), (-X, Y) in the sole frame, in m."""
+        x, y = scale * self.half_length, scale * self.half_width
+        return [(x, y), (x, -y), (-x, -y), (-x, y)]

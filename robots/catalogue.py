@@ -1,0 +1,307 @@
+"""Humanoids of example-robot-data, loaded into pinocchio with contact surfaces.
+
+example-robot-data 6.0.0 on PyPI ships the URDF/SRDF files and meshes under
+``cmeel.prefix/share/example-robot-data/robots`` but no Python loader, so this
+module finds them itself. Each robot gets:
+
+* a free-flyer root joint (``q = [x y z qx qy qz qw, joints]``);
+* one contact frame per foot, ``left_foot`` and ``right_foot``, added to the model
+  at the centre of the sole rectangle measured from the URDF's collision geometry
+  (the lowest face of the foot), oriented like the foot's sole frame;
+* a reference posture ``q0`` (the SRDF's ``half_sitting`` when there is one),
+  corrected by a small inverse kinematics so that both soles lie flat on the
+  ground plane z = 0.
+"""
+
+from __future__ import annotations
+
+import functools
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from planner.contact import ContactSurface
+
+FOOT_NAMES = ("left_foot", "right_foot")
+
+
+@dataclass(frozen=True)
+class RobotSpec:
+    """Where a robot's files are and how its feet are named.
+
+    ``sole_frames`` are existing frames of the URDF (or links) whose orientation
+    is the sole's; the contact frames are placed below them on the sole face.
+    """
+
+    name: str
+    description: str
+    urdf: str
+    srdf: str | None
+    sole_frames: tuple[str, str]
+    mu: float = 0.8
+    posture: dict[str, float] = field(default_factory=dict)
+
+
+SPECS: dict[str, RobotSpec] = {
+    spec.name: spec
+    for spec in (
+        RobotSpec(
+            "talos",
+            "PAL Robotics TALOS (reduced: no grippers), 1.75 m",
+            "talos_data/robots/talos_reduced.urdf",
+            "talos_data/srdf/talos.srdf",
+            ("left_sole_link", "right_sole_link"),
+        ),
+        RobotSpec(
+            "romeo",
+            "SoftBank Romeo (small), 1.4 m",
+            "romeo_description/urdf/romeo_small.urdf",
+            "romeo_description/srdf/romeo_small.srdf",
+            ("l_sole", "r_sole"),
+        ),
+        RobotSpec(
+            "alexander",
+            "Boardwalk Robotics Alexander (lower body), 1.1 m",
+            "alexander_description/urdf/alexander_v1.lowerBodyOnly.urdf",
+            "alexander_description/srdf/alexander.srdf",
+            ("LEFT_FOOT", "RIGHT_FOOT"),
+        ),
+        RobotSpec(
+            "g1",
+            "Unitree G1 (29 DoF), 1.3 m",
+            "g1_description/urdf/g1_29dof_rev_1_0.urdf",
+            None,
+            ("left_ankle_roll_link", "right_ankle_roll_link"),
+            posture={
+                f"{side}_{joint}": angle
+                for side in ("left", "right")
+                for joint, angle in (
+                    ("hip_pitch_joint", -0.3),
+                    ("knee_joint", 0.6),
+                    ("ankle_pitch_joint", -0.3),
+                )
+            },
+        ),
+    )
+}
+
+DEFAULT = "talos"
+
+
+def share_dir() -> Path:
+    """The ``share`` directory holding ``example-robot-data/robots``."""
+    for prefix in (Path(p) for p in sys.path if p):
+        candidate = prefix / "cmeel.prefix" / "share"
+        if (candidate / "example-robot-data" / "robots").is_dir():
+            return candidate
+    raise FileNotFoundError(
+        "example-robot-data is not installed: no cmeel.prefix/share/example-robot-data/robots "
+        "on sys.path (pip install example-robot-data==6.0.0)"
+    )
+
+
+@dataclass(frozen=True)
+class Robot:
+    """A humanoid: pinocchio models, contact surfaces, reference posture and limits.
+
+    Attributes
+    ----------
+    model, visual_model, collision_model:
+        pinocchio models (free-flyer root; contact frames ``left_foot``/``right_foot`` added).
+    contacts:
+        ``{"left_foot": ContactSurface, "right_foot": ContactSurface}``.
+    q0:
+        Reference configuration (nq,), both soles flat at z = 0.
+    """
+
+    name: str
+    model: pin.Model
+    visual_model: pin.GeometryModel
+    collision_model: pin.GeometryModel
+    contacts: dict[str, ContactSurface]
+    q0: np.ndarray
+    urdf_path: Path
+    package_dirs: tuple[Path, ...]
+
+    @property
+    def nq(self) -> int:
+        return self.model.nq
+
+    @property
+    def nv(self) -> int:
+        return self.model.nv
+
+    @property
+    def mass(self) -> float:
+        """Total mass in kg."""
+        return float(pin.computeTotalMass(self.model))
+
+    @property
+    def joint_names(self) -> list[str]:
+        """Names of the actuated joints, in the order of ``v[6:]``."""
+        return list(self.model.names[2:])
+
+    @property
+    def q_min(self) -> np.ndarray:
+        """Lower joint position limits (nq - 7,), in rad or m."""
+        return np.array(self.model.lowerPositionLimit[7:])
+
+    @property
+    def q_max(self) -> np.ndarray:
+        """Upper joint position limits (nq - 7,), in rad or m."""
+        return np.array(self.model.upperPositionLimit[7:])
+
+    @property
+    def v_max(self) -> np.ndarray:
+        """Joint velocity limits (nv - 6,), in rad/s or m/s."""
+        return np.array(self.model.velocityLimit[6:])
+
+    @property
+    def tau_max(self) -> np.ndarray:
+        """Joint torque limits (nv - 6,), in N m or N."""
+        return np.array(self.model.effortLimit[6:])
+
+    def frame_id(self, frame: str) -> int:
+        """Index of a frame, with an error that names it when it does not exist."""
+        if not self.model.existFrame(frame):
+            raise ValueError(f"robot {self.name!r} has no frame {frame!r}")
+        return self.model.getFrameId(frame)
+
+    def joint_index(self, joint: str) -> int:
+        """Index of an actuated joint in ``q`` (its first coordinate)."""
+        if not self.model.existJointName(joint) or joint == "root_joint":
+            raise ValueError(
+                f"robot {self.name!r} has no joint {joint!r}; joints: {', '.join(self.joint_names)}"
+            )
+        return self.model.idx_qs[self.model.getJointId(joint)]
+
+
+def available() -> list[str]:
+    """Names of the catalogued robots."""
+    return list(SPECS)
+
+
+@functools.lru_cache(maxsize=None)
+def load(name: str = DEFAULT) -> Robot:
+    """Load a catalogued robot (cached: treat the returned object as read-only).
+
+    Raises
+    ------
+    ValueError
+        If ``name`` is not in the catalogue; the message lists the available robots.
+    """
+    if name not in SPECS:
+        raise ValueError(f"unknown robot {name!r}; available: {', '.join(available())}")
+    spec = SPECS[name]
+    share = share_dir()
+    robots_dir = share / "example-robot-data" / "robots"
+    urdf = robots_dir / spec.urdf
+    model, collision_model, visual_model = pin.buildModelsFromUrdf(
+        str(urdf), package_dirs=[str(share)], root_joint=pin.JointModelFreeFlyer()
+    )
+    q = pin.neutral(model)
+    if spec.srdf is not None:
+        pin.loadReferenceConfigurations(model, str(robots_dir / spec.srdf), False)
+        references = {item.key(): np.array(item.data()) for item in model.referenceConfigurations}
+        q = references.get("half_sitting", q)
+    for joint, angle in spec.posture.items():
+        q[model.idx_qs[model.getJointId(joint)]] = angle
+    contacts = {}
+    for foot, sole_frame in zip(FOOT_NAMES, spec.sole_frames, strict=True):
+        placement, half_length, half_width = _measure_sole(
+            model, (collision_model, visual_model), sole_frame
+        )
+        sole = model.frames[model.getFrameId(sole_frame)]
+        model.addFrame(
+            pin.Frame(foot, sole.parentJoint, sole.placement * placement, pin.FrameType.OP_FRAME)
+        )
+        contacts[foot] = ContactSurface(foot, half_length, half_width, spec.mu)
+    q0 = _flatten_soles(model, q, FOOT_NAMES)
+    # Geometry objects keep their parent frame index; adding frames at the end keeps them valid.
+    return Robot(name, model, visual_model, collision_model, contacts, q0, urdf, (share,))
+
+
+def _measure_sole(
+    model: pin.Model, geometry_models: tuple[pin.GeometryModel, ...], sole_frame: str
+) -> tuple[pin.SE3, float, float]:
+    """Sole rectangle under ``sole_frame``, from the foot's geometry.
+
+    Uses the first of ``geometry_models`` (collision, then visual) that has
+    geometry attached to the sole frame's joint. Expresses
+    its points in the sole frame, keeps those within 3 mm of the lowest one (the
+    sole face; for spheres, their lowest points) and returns their bounding box:
+    the placement of its centre (translation only) in the sole frame, and its half
+    sizes (m).
+    """
+    sole = model.frames[model.getFrameId(sole_frame)]
+    points: list[np.ndarray] = []
+    for geometry_model in geometry_models:
+        points = [
+            _lowest_points(geom, sole.placement)
+            for geom in geometry_model.geometryObjects
+            if geom.parentJoint == sole.parentJoint
+        ]
+        points = [p for p in points if p is not None]
+        if points:
+            break
+    if not points:
+        raise ValueError(f"no geometry under sole frame {sole_frame!r}")
+    pts = np.vstack(points)
+    bottom = pts[pts[:, 2] < pts[:, 2].min() + 3e-3]
+    lo, hi = bottom.min(axis=0), bottom.max(axis=0)
+    centre = np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, pts[:, 2].min()])
+    half_length, half_width = (hi[0] - lo[0]) / 2, (hi[1] - lo[1]) / 2
+    return pin.SE3(np.eye(3), centre), float(half_length), float(half_width)
+
+
+def _flatten_soles(model: pin.Model, q: np.ndarray, feet: tuple[str, ...]) -> np.ndarray:
+    """Smallest correction of ``q`` that puts every sole flat at z = 0.
+
+    Each sole keeps its x, y and yaw; its height, roll and pitch are driven to
+    zero by damped Gauss-Newton steps on pinocchio's frame Jacobians.
+    """
+    data = model.createData()
+    ids = [model.getFrameId(f) for f in feet]
+    pin.framesForwardKinematics(model, data, q)
+    targets = []
+    for fid in ids:
+        oMf = data.oMf[fid]
+        yaw = np.arctan2(oMf.rotation[1, 0], oMf.rotation[0, 0])
+        p = oMf.translation.copy()
+        p[2] = 0.0
+        targets.append(pin.SE3(pin.rpy.rpyToMatrix(0.0, 0.0, yaw), p))
+    for _ in range(50):
+        pin.framesForwardKinematics(model, data, q)
+        errors, jacobians = [], []
+        for fid, target in zip(ids, targets, strict=True):
+            err = pin.log6(target.actInv(data.oMf[fid])).vector
+            jac = pin.Jlog6(target.actInv(data.oMf[fid])) @ pin.computeFrameJacobian(
+                model, data, q, fid, pin.LOCAL
+            )
+            errors.append(err)
+            jacobians.append(jac)
+        e, J = np.concatenate(errors), np.vstack(jacobians)
+        if np.linalg.norm(e) < 1e-12:
+            break
+        dq = -J.T @ np.linalg.solve(J @ J.T + 1e-12 * np.eye(len(e)), e)
+        q = pin.integrate(model, q, dq)
+    else:
+        raise RuntimeError(f"could not put the soles of {model.name} flat on the ground")
+    return q
+
+
+def _lowest_points(geom: pin.GeometryObject, joint_to_sole: pin.SE3) -> np.ndarray | None:
+    """Points of a mesh (its vertices) or sphere (its lowest point) in the sole frame."""
+    shape = geom.geometry
+    to_sole = joint_to_sole.actInv(geom.placement)
+    if hasattr(shape, "vertices"):
+        local = np.asarray(shape.vertices())
+    elif type(shape).__name__ == "Sphere":
+        normal_in_geom = to_sole.rotation.T @ np.array([0.0, 0.0, 1.0])
+        local = np.array([-shape.radius * normal_in_geom])
+    else:
+        return None
+    return local @ to_sole.rotation.T + to_sole.translation
