@@ -1,4 +1,4 @@
-"""Command line: ``planner robots | problems | solve | preview | view | plot | verify | sweep | simulate``.
+"""Command line: ``planner robots | problems | solve | view | plot | ...``.
 
 Each subcommand is registered by a ``_add_<name>`` function that declares its
 arguments and points ``func`` at the code that runs it; heavy imports happen
@@ -19,7 +19,10 @@ class UserError(Exception):
 def _cmd_robots(args: argparse.Namespace) -> int:
     import robots
 
-    header = f"{'name':<12} {'nq':>3} {'nv':>3} {'mass kg':>8} {'foot X m':>9} {'foot Y m':>9} {'mu':>5}  description"
+    header = (
+        f"{'name':<12} {'nq':>3} {'nv':>3} {'mass kg':>8} {'foot X m':>9} {'foot Y m':>9}"
+        f" {'mu':>5}  description"
+    )
     print(header)
     print("-" * len(header))
     for name in robots.available():
@@ -38,7 +41,193 @@ def _add_robots(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_cmd_robots)
 
 
-COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [_add_robots]
+def _cmd_view(args: argparse.Namespace) -> int:
+    import signal
+    import time
+
+    from planner import viz
+    from planner.trajectory import Solution
+
+    solution = Solution.load(args.result)
+    if args.html:
+        path = viz.write_html(solution, args.html)
+        print(f"wrote {path}: open it in any browser (self-contained, no server needed)")
+        return 0
+    try:
+        url = viz.show(solution, open_browser=not args.no_browser)
+    except RuntimeError as exc:
+        raise UserError(str(exc)) from exc
+    print(f"meshcat viewer: {url}", flush=True)
+    print("the motion plays under Animations > default (play, pause, time); Ctrl-C to stop")
+    # SIGTERM stops like Ctrl-C, so that the exit handlers stop the meshcat server.
+    signal.signal(signal.SIGTERM, signal.default_int_handler)
+    try:
+        while True:
+            time.sleep(3600)
+    except KeyboardInterrupt:
+        return 0
+
+
+def _add_view(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("view", help="play a result in meshcat (or write it as one HTML file)")
+    p.add_argument("result", help="solution file (.npz) written by `planner solve`")
+    p.add_argument("--html", metavar="OUT", help="write a self-contained HTML file and exit")
+    p.add_argument("--no-browser", action="store_true", help="only print the viewer's URL")
+    p.set_defaults(func=_cmd_view)
+
+
+def _cmd_plot(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from planner.trajectory import Solution
+    from planner.viz import save_plots
+
+    solution = Solution.load(args.result)
+    result = Path(args.result)
+    out = Path(args.out) if args.out else result.with_name(f"{result.stem}_plots")
+    for path in save_plots(solution, out):
+        print(path)
+    return 0
+
+
+def _add_plot(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("plot", help="plot a result's CWC use, torques and momentum (PNG, PDF)")
+    p.add_argument("result", help="solution file (.npz) written by `planner solve`")
+    p.add_argument("--out", metavar="DIR", help="output directory (default: RESULT_plots/)")
+    p.set_defaults(func=_cmd_plot)
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    from planner.sim.report import report_table
+    from planner.simulate import save_results, simulate
+    from planner.trajectory import Solution
+
+    try:
+        speeds = [float(s) for s in args.speed.split(",") if s.strip()]
+    except ValueError as exc:
+        raise UserError(f"--speed takes comma-separated numbers, got {args.speed!r}") from exc
+    if not speeds or min(speeds) <= 0:
+        raise UserError(f"--speed needs positive factors, got {args.speed!r}")
+    solution = Solution.load(args.result)
+    results = simulate(solution, speeds)
+    print(report_table([result.report for result in results]))
+    if args.out:
+        for path in save_results(results, solution, args.out):
+            print(path)
+    return 0
+
+
+def _add_simulate(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "simulate", help="replay a result in MuJoCo at speed factors: do the soles stay flat?"
+    )
+    p.add_argument("result", help="solution file (.npz) written by `planner solve`")
+    p.add_argument("--speed", default="1.0", help="comma-separated factors, e.g. 1,1.1,1.15")
+    p.add_argument("--out", metavar="DIR", help="also write report.txt/.json, cop.png, tilt.png")
+    p.set_defaults(func=_cmd_simulate)
+
+
+def _parse_params(pairs: list[str]) -> dict[str, object]:
+    """``key=value`` pairs; values parsed as Python literals when they are, else strings."""
+    import ast
+
+    params: dict[str, object] = {}
+    for pair in pairs:
+        if "=" not in pair:
+            raise UserError(f"parameter {pair!r} is not key=value")
+        key, text = pair.split("=", 1)
+        try:
+            params[key] = ast.literal_eval(text)
+        except (ValueError, SyntaxError):
+            params[key] = text
+    return params
+
+
+def _cmd_problems(args: argparse.Namespace) -> int:
+    import problems
+
+    for name in problems.available():
+        doc = (problems.get(name).__doc__ or "").strip().splitlines()[0]
+        marker = " (default)" if name == problems.DEFAULT else ""
+        print(f"{name}{marker}: {doc}")
+        for key, value in problems.parameters(name).items():
+            print(f"    {key} = {value!r}")
+    return 0
+
+
+def _add_problems(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("problems", help="list the problem catalogue and parameters")
+    p.set_defaults(func=_cmd_problems)
+
+
+def _cmd_solve(args: argparse.Namespace) -> int:
+    import problems
+
+    params = _parse_params(args.param)
+    if args.scheme:
+        params["scheme"] = args.scheme
+    if args.dynamics:
+        params["dynamics"] = args.dynamics
+    problem = problems.build(args.problem, **params)
+    solution = problem.solve(verbose=not args.quiet)
+    stats = solution.stats
+    print(f"status: {stats['status']} ({'success' if solution.success else 'FAILED'})")
+    print(f"iterations: {stats['iterations']}  solve time: {stats['solve_time']:.2f} s  "
+          f"build time: {stats['build_time']:.2f} s  objective: {stats['objective']:.6g}")
+    print(f"duration: {solution.duration:.3f} s  phases: "
+          + ", ".join(f"{d:.3f}" for d in solution.phase_durations))
+    if not solution.success:
+        print(f"worst violated constraint: {stats['worst_violation']} ({stats['max_violation']:.2e})")
+    from planner.verify import cone_of
+
+    for contact, spec in solution.cones.items():
+        active = solution.active[contact]
+        margins = cone_of(spec).margins(solution.wrenches[contact][active])
+        print(f"smallest CWC margin of {contact}: {margins.min():.4g} (N or N m)")
+    report = solution.verify()
+    print(report)
+    path = solution.save(args.out)
+    print(f"saved {path}")
+    if args.view:
+        from planner.viz.meshcat_viewer import show
+
+        print(f"meshcat: {show(solution)}")
+        _wait_for_interrupt()
+    return 0 if solution.success and report.ok else 1
+
+
+def _wait_for_interrupt() -> None:
+    import time
+
+    print("serving the meshcat viewer; Ctrl-C to quit")
+    try:
+        while True:
+            time.sleep(1)
+    except KeyboardInterrupt:
+        pass
+
+
+def _add_solve(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("solve", help="solve a catalogued problem and save the result")
+    p.add_argument("problem", nargs="?", default="talos_step")
+    p.add_argument("-p", "--param", action="append", default=[], metavar="KEY=VALUE",
+                   help="a build() parameter (repeatable)")
+    p.add_argument("--scheme", choices=["trapezoidal", "hermite-simpson"])
+    p.add_argument("--dynamics", choices=["centroidal", "full"])
+    p.add_argument("--out", default="results/solution.npz", help="result file (.npz)")
+    p.add_argument("--view", action="store_true", help="play the result in meshcat")
+    p.add_argument("-q", "--quiet", action="store_true", help="no Ipopt iteration table")
+    p.set_defaults(func=_cmd_solve)
+
+
+COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [
+    _add_robots,
+    _add_problems,
+    _add_solve,
+    _add_view,
+    _add_plot,
+    _add_simulate,
+]
 
 
 def build_parser() -> argparse.ArgumentParser:

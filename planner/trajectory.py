@@ -60,7 +60,9 @@ class Solution:
     problem, parameters, versions:
         Provenance: problem name, its ``build()`` parameters, package versions.
     keyframes:
-        List of keyframe descriptions (time and targets) for displays.
+        Keyframe postures for displays: ``{"t", "point", "q"}`` each.
+    footholds:
+        ``{"<contact>@<first point>": [x, y, yaw]}`` of every stance (m, rad).
     """
 
     robot: str
@@ -82,6 +84,7 @@ class Solution:
     parameters: dict[str, Any] = field(default_factory=dict)
     versions: dict[str, str] = field(default_factory=dict)
     keyframes: list[dict[str, Any]] = field(default_factory=list)
+    footholds: dict[str, list[float]] = field(default_factory=dict)
 
     @property
     def success(self) -> bool:
@@ -96,12 +99,81 @@ class Solution:
     def contacts(self) -> list[str]:
         return list(self.wrenches)
 
+    # ------------------------------------------------------------------ interpolation
+    def sample(self, times: np.ndarray) -> dict[str, np.ndarray]:
+        """Interpolate ``q, v, a`` and the wrenches at ``times`` (s), consistently with the scheme.
+
+        Trapezoidal: ``a`` and the wrenches are linear, ``v`` quadratic (integral of the
+        linear ``a``), ``q = q_k (+) (tau v_k + tau^2/(2h) (v_k+1 - v_k))`` on the Lie group.
+        Hermite–Simpson: ``q`` and ``v`` are cubic Hermite interpolants of the interval
+        ends (in the tangent space at ``q_k``), ``a`` and the wrenches quadratic through
+        the ends and the midpoint.
+        """
+        import pinocchio as pin
+
+        import robots
+
+        model = robots.load(self.robot).model
+        times = np.atleast_1d(np.asarray(times, float))
+        stride = 2 if self.scheme == "hermite-simpson" else 1
+        starts = np.arange(0, len(self.t) - 1, stride)
+        out = {"q": [], "v": [], "a": []}
+        wrenches: dict[str, list] = {c: [] for c in self.contacts}
+        for time in times:
+            i = int(
+                np.clip(np.searchsorted(self.t[starts], time, side="right") - 1, 0, len(starts) - 1)
+            )
+            k = starts[i]
+            h = self.t[k + stride] - self.t[k]
+            s = 0.0 if h <= 0 else float(np.clip((time - self.t[k]) / h, 0.0, 1.0))
+            if stride == 1:
+                v0, v1, a0, a1 = self.v[k], self.v[k + 1], self.a[k], self.a[k + 1]
+                dq = h * (s * v0 + s * s / 2 * (v1 - v0))
+                v = v0 + h * (s * a0 + s * s / 2 * (a1 - a0))
+                a = (1 - s) * a0 + s * a1
+                weights = [(k, 1 - s), (k + 1, s)]
+            else:
+                delta = pin.difference(model, self.q[k], self.q[k + 2])
+                h00, h10, h01, h11 = (
+                    2 * s**3 - 3 * s**2 + 1,
+                    s**3 - 2 * s**2 + s,
+                    -2 * s**3 + 3 * s**2,
+                    s**3 - s**2,
+                )
+                dq = h10 * h * self.v[k] + h01 * delta + h11 * h * self.v[k + 2]
+                v = (
+                    h00 * self.v[k]
+                    + h10 * h * self.a[k]
+                    + h01 * self.v[k + 2]
+                    + h11 * h * self.a[k + 2]
+                )
+                l0, lm, l1 = 2 * (s - 0.5) * (s - 1), -4 * s * (s - 1), 2 * s * (s - 0.5)
+                weights = [(k, l0), (k + 1, lm), (k + 2, l1)]
+                a = _combine(self.a, weights)
+            out["q"].append(pin.integrate(model, self.q[k], dq))
+            out["v"].append(v)
+            out["a"].append(a)
+            for c in self.contacts:
+                wrenches[c].append(_combine(self.wrenches[c], weights))
+        result = {key: np.array(value) for key, value in out.items()}
+        result["t"] = times
+        result["wrenches"] = {c: np.array(w) for c, w in wrenches.items()}
+        return result
+
+    def verify(self, tolerance: float = 1e-6):
+        """Check the solution with pinocchio numerics; see :func:`planner.verify.verify`."""
+        from planner.verify import verify
+
+        return verify(self, tolerance)
+
     # ------------------------------------------------------------------ files
     def save(self, path: str | os.PathLike) -> Path:
         """Write the solution to ``path`` (``.npz``) atomically; returns the path."""
         path = Path(path)
         if path.suffix != ".npz":
-            path = path.with_suffix(path.suffix + ".npz") if path.suffix else path.with_suffix(".npz")
+            path = (
+                path.with_suffix(path.suffix + ".npz") if path.suffix else path.with_suffix(".npz")
+            )
         arrays = {"t": self.t, "q": self.q, "v": self.v, "a": self.a}
         if self.tau is not None:
             arrays["tau"] = self.tau
@@ -124,6 +196,7 @@ class Solution:
             "parameters": self.parameters,
             "versions": self.versions,
             "keyframes": self.keyframes,
+            "footholds": self.footholds,
         }
         arrays["meta"] = np.frombuffer(json.dumps(meta, default=_json_default).encode(), np.uint8)
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -158,9 +231,13 @@ class Solution:
         except (zipfile.BadZipFile, OSError, KeyError, ValueError, EOFError) as exc:
             raise ValueError(f"{path} is not a readable cwc-planner solution file: {exc}") from exc
         if meta.get("format") != FORMAT:
-            raise ValueError(f"{path} is not a cwc-planner solution file (format {meta.get('format')!r})")
+            raise ValueError(
+                f"{path} is not a cwc-planner solution file (format {meta.get('format')!r})"
+            )
         if meta.get("format_version", 0) > FORMAT_VERSION:
-            raise ValueError(f"{path} was written by a newer cwc-planner (format {meta['format_version']})")
+            raise ValueError(
+                f"{path} was written by a newer cwc-planner (format {meta['format_version']})"
+            )
         contacts = meta.pop("contacts")
         meta.pop("format"), meta.pop("format_version")
         return cls(
@@ -173,6 +250,11 @@ class Solution:
             active={c: arrays[f"active/{c}"].astype(bool) for c in contacts},
             **meta,
         )
+
+
+def _combine(values: np.ndarray, weights: list[tuple[int, float]]) -> np.ndarray:
+    """Weighted sum of rows of ``values``."""
+    return sum(weight * values[i] for i, weight in weights)
 
 
 def _json_default(obj: Any) -> Any:

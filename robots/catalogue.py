@@ -184,7 +184,7 @@ def available() -> list[str]:
     return list(SPECS)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def load(name: str = DEFAULT) -> Robot:
     """Load a catalogued robot (cached: treat the returned object as read-only).
 

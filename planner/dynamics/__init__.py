@@ -1,0 +1,24 @@
+"""Constraint blocks each dynamics model adds at every point of the grid."""
+
+from planner.dynamics.centroidal import centroidal_residual
+from planner.dynamics.contacts import CONTACT_MODELS, ContactVariables, check_contact_model
+from planner.dynamics.whole_body import whole_body_residual
+
+DYNAMICS = ("centroidal", "full")
+
+
+def check_dynamics(name: str) -> str:
+    if name not in DYNAMICS:
+        raise ValueError(f"unknown dynamics {name!r}; choose one of {', '.join(DYNAMICS)}")
+    return name
+
+
+__all__ = [
+    "CONTACT_MODELS",
+    "DYNAMICS",
+    "ContactVariables",
+    "centroidal_residual",
+    "check_contact_model",
+    "check_dynamics",
+    "whole_body_residual",
+]

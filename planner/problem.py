@@ -1,0 +1,411 @@
+"""What a user writes: a robot, contact phases, keyframes and costs.
+
+>>> import robots
+>>> from planner import Problem
+>>> p = Problem(robots.load("talos"), dynamics="centroidal", scheme="trapezoidal")
+>>> double = p.phase(contacts=["left_foot", "right_foot"], duration=1.0)
+>>> p.keyframe(at=double.end, com=[0.0, 0.05, None], tolerance=0.01)  # doctest: +SKIP
+>>> solution = p.solve()  # doctest: +SKIP
+
+Contacts and footholds: an active contact keeps its sole fixed in the world,
+flat on the ground plane z = 0, at the placement (x, y, yaw) it has
+
+1. from a keyframe ``frames={contact: target}`` at the stance's first point, or
+2. in the initial posture ``q0`` (``robot.q0`` by default) for stances active at t = 0, or
+3. free on the ground plane: the optimizer chooses x, y and yaw.
+
+Everything here only records and validates the problem; :meth:`Problem.transcribe`
+builds the NLP (:mod:`planner.nlp`) and :meth:`Problem.solve` solves it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import pinocchio as pin
+
+from planner.dynamics import check_contact_model, check_dynamics
+from planner.transcription import check_scheme
+
+if TYPE_CHECKING:
+    from planner.nlp import NLP
+    from planner.trajectory import Solution
+    from robots import Robot
+
+DEFAULT_WEIGHTS: dict[str, float] = {
+    "posture": 1e-1,  # (rad)^2 s: joints toward the reference posture
+    "velocity": 1e-2,  # (rad/s)^2 s
+    "acceleration": 1e-3,  # (rad/s^2)^2 s
+    "wrench": 1e-2,  # (w / m g)^2 s
+    "wrench_rate": 1e-4,  # (dw/dt / m g)^2 s
+    "torque": 1e-2,  # (tau / tau_max)^2 s, full dynamics only
+    "time": 0.0,  # s: total duration (set by minimize_time)
+}
+
+
+@dataclass(frozen=True)
+class Boundary:
+    """The start or the end of a phase, usable as a keyframe time."""
+
+    phase: int
+    side: str
+
+    def __str__(self) -> str:
+        return f"{self.side} of phase {self.phase}"
+
+
+@dataclass(frozen=True)
+class Phase:
+    """A contact phase.
+
+    Attributes
+    ----------
+    contacts:
+        Names of the supporting contacts (keys of ``robot.contacts``).
+    duration:
+        Fixed duration (s), or ``(T_min, T_max)`` bounds of a free duration.
+    intervals:
+        Number of collocation intervals.
+    duration_guess:
+        Duration used for the initial guess (the midpoint of free bounds by default).
+    """
+
+    index: int
+    contacts: tuple[str, ...]
+    duration: float | tuple[float, float]
+    intervals: int
+    duration_guess: float
+
+    @property
+    def free(self) -> bool:
+        return isinstance(self.duration, tuple)
+
+    @property
+    def start(self) -> Boundary:
+        return Boundary(self.index, "start")
+
+    @property
+    def end(self) -> Boundary:
+        return Boundary(self.index, "end")
+
+
+@dataclass(frozen=True)
+class FrameTarget:
+    """Target placement of a frame: position (3,) with NaN for free axes, optional rotation."""
+
+    position: np.ndarray
+    rotation: np.ndarray | None = None
+
+
+@dataclass(frozen=True)
+class Keyframe:
+    """Targets at one point of the grid.
+
+    ``posture`` maps joint names to positions (rad or m); ``com`` is the CoM
+    position (m, world) with NaN for free axes; ``frames`` maps frame names to
+    :class:`FrameTarget`; ``tolerance`` is the allowed error on every target
+    (m or rad; 0 means equality).
+    """
+
+    at: float | str | Boundary
+    posture: dict[str, float] = field(default_factory=dict)
+    com: np.ndarray | None = None
+    frames: dict[str, FrameTarget] = field(default_factory=dict)
+    tolerance: float = 0.0
+
+
+@dataclass(frozen=True)
+class UserCost:
+    """A running cost ``weight * integral of fn(knot) dt`` (see :class:`planner.nlp.Knot`)."""
+
+    fn: Callable[[Any], Any]
+    weight: float
+    name: str
+
+
+@dataclass(frozen=True)
+class ContactOptions:
+    """Planning margins of one contact: half sizes scaled by ``cwc_scale``, friction ``mu``."""
+
+    cwc_scale: float
+    mu: float
+
+
+def _finite(name: str, value: Any) -> np.ndarray:
+    array = np.asarray(value, dtype=float)
+    if not np.all(np.isfinite(array)):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    return array
+
+
+def _positive(name: str, value: Any) -> float:
+    value = float(value)
+    if not math.isfinite(value) or value <= 0:
+        raise ValueError(f"{name} must be a positive number, got {value!r}")
+    return value
+
+
+class Problem:
+    """A multi-phase optimal-control problem for a humanoid.
+
+    Parameters
+    ----------
+    robot:
+        A :class:`robots.Robot` or its catalogue name.
+    dynamics:
+        ``"centroidal"`` (centroidal dynamics with full kinematics) or ``"full"``.
+    scheme:
+        ``"trapezoidal"`` or ``"hermite-simpson"``.
+    knots_per_phase:
+        Default number of collocation intervals of a phase.
+    contact_model:
+        ``"wrench"`` (the closed-form CWC), ``"corner_forces"`` or ``"corner_forces_naive"``.
+    cwc_scale, mu:
+        Default planning margins of every contact: half sizes scaled by
+        ``cwc_scale``; friction ``mu`` (``None``: the surface's own mu).
+    friction:
+        ``"pyramid"`` or ``"inscribed"`` linearization of friction.
+    q0:
+        Initial posture (nq,); ``robot.q0`` by default.
+    weights:
+        Overrides of :data:`DEFAULT_WEIGHTS`.
+    start_posture:
+        Hold the joints at ``q0`` at t = 0 (unless a keyframe at the start sets a posture).
+    start_at_rest, end_at_rest:
+        Zero velocity at the first / last point.
+    name:
+        Problem name recorded in the solution.
+    """
+
+    def __init__(
+        self,
+        robot: Robot | str,
+        dynamics: str = "centroidal",
+        scheme: str = "trapezoidal",
+        knots_per_phase: int = 20,
+        contact_model: str = "wrench",
+        cwc_scale: float = 1.0,
+        mu: float | None = None,
+        friction: str = "pyramid",
+        q0: Sequence[float] | None = None,
+        weights: Mapping[str, float] | None = None,
+        start_posture: bool = True,
+        start_at_rest: bool = True,
+        end_at_rest: bool = True,
+        name: str = "",
+    ) -> None:
+        if isinstance(robot, str):
+            import robots
+
+            robot = robots.load(robot)
+        self.robot = robot
+        self.dynamics = check_dynamics(dynamics)
+        self.scheme = check_scheme(scheme)
+        self.knots_per_phase = self._intervals("knots_per_phase", knots_per_phase)
+        self.contact_model = check_contact_model(contact_model)
+        if friction not in ("pyramid", "inscribed"):
+            raise ValueError(f"friction must be 'pyramid' or 'inscribed', got {friction!r}")
+        self.friction = friction
+        self._default_contact = (
+            _positive("cwc_scale", cwc_scale),
+            None if mu is None else _positive("mu", mu),
+        )
+        self._contact_overrides: dict[str, ContactOptions] = {}
+        self.q0 = self._configuration("q0", robot.q0 if q0 is None else q0)
+        self.weights = dict(DEFAULT_WEIGHTS)
+        for key, value in (weights or {}).items():
+            self.set_weight(key, value)
+        self.start_posture = start_posture
+        self.start_at_rest = start_at_rest
+        self.end_at_rest = end_at_rest
+        self.name = name
+        self.parameters: dict[str, Any] = {}
+        self.phases: list[Phase] = []
+        self.keyframes: list[Keyframe] = []
+        self.costs: list[UserCost] = []
+
+    # ------------------------------------------------------------ building
+    def contact(self, name: str, cwc_scale: float | None = None, mu: float | None = None) -> None:
+        """Set the planning margins of one contact (defaults: the problem's)."""
+        surface = self._surface(name)
+        scale, default_mu = self._default_contact
+        self._contact_overrides[name] = ContactOptions(
+            _positive("cwc_scale", scale if cwc_scale is None else cwc_scale),
+            _positive("mu", (default_mu or surface.mu) if mu is None else mu),
+        )
+
+    def contact_options(self, name: str) -> ContactOptions:
+        """Planning margins of a contact."""
+        if name in self._contact_overrides:
+            return self._contact_overrides[name]
+        scale, mu = self._default_contact
+        return ContactOptions(scale, mu if mu is not None else self._surface(name).mu)
+
+    def phase(
+        self,
+        contacts: Sequence[str],
+        duration: float | tuple[float, float],
+        knots: int | None = None,
+        duration_guess: float | None = None,
+    ) -> Phase:
+        """Append a contact phase.
+
+        ``duration`` is a fixed duration (s) or ``(T_min, T_max)`` for a free one;
+        ``knots`` is the number of collocation intervals (``knots_per_phase`` by default).
+        """
+        if isinstance(contacts, str):
+            contacts = [contacts]
+        for contact in contacts:
+            self._surface(contact)
+        if len(set(contacts)) != len(contacts):
+            raise ValueError(f"phase {len(self.phases)} lists a contact twice: {list(contacts)}")
+        if isinstance(duration, (tuple, list)):
+            if len(duration) != 2:
+                raise ValueError(f"a free duration is (T_min, T_max), got {duration!r}")
+            lo, hi = (_positive("duration bound", d) for d in duration)
+            if lo > hi:
+                raise ValueError(f"duration bounds must satisfy T_min <= T_max, got {duration!r}")
+            duration = (lo, hi)
+            guess = (lo + hi) / 2 if duration_guess is None else duration_guess
+            guess = _positive("duration_guess", guess)
+            if not lo <= guess <= hi:
+                raise ValueError(f"duration_guess {guess} outside the bounds {duration}")
+        else:
+            duration = guess = _positive("duration", duration)
+        intervals = self._intervals("knots", self.knots_per_phase if knots is None else knots)
+        phase = Phase(len(self.phases), tuple(contacts), duration, intervals, guess)
+        self.phases.append(phase)
+        return phase
+
+    def keyframe(
+        self,
+        at: float | str | Boundary,
+        posture: Sequence[float] | Mapping[str, float] | None = None,
+        com: Sequence[float | None] | None = None,
+        frames: Mapping[str, Any] | None = None,
+        tolerance: float = 0.0,
+    ) -> Keyframe:
+        """Add targets at a time (s), ``"start"``, ``"end"`` or a phase boundary.
+
+        ``posture`` is a configuration (nq,) or ``{joint: position}``; it fixes the
+        joints only (the support feet already fix the base). ``com`` is a CoM
+        position in the world (m), ``None`` entries free. ``frames`` maps frame
+        names to a position (3,) (``None`` entries free) or a ``pin.SE3``.
+        """
+        if not isinstance(at, (str, Boundary)):
+            at = float(_finite("keyframe time", at))
+            if at < 0:
+                raise ValueError(f"keyframe time must be >= 0, got {at}")
+        elif isinstance(at, str) and at not in ("start", "end"):
+            raise ValueError(
+                f"keyframe 'at' must be a time, 'start', 'end' or a phase boundary, got {at!r}"
+            )
+        tolerance = float(_finite("tolerance", tolerance))
+        if tolerance < 0:
+            raise ValueError(f"tolerance must be >= 0, got {tolerance}")
+        keyframe = Keyframe(
+            at,
+            self._posture(posture),
+            None if com is None else self._vector("com", com),
+            {name: self._frame_target(name, target) for name, target in (frames or {}).items()},
+            tolerance,
+        )
+        self.keyframes.append(keyframe)
+        return keyframe
+
+    def cost(self, fn: Callable[[Any], Any], weight: float = 1.0, name: str = "user") -> None:
+        """Add ``weight * integral of fn(knot) dt``; ``fn`` gets a :class:`planner.nlp.Knot`."""
+        if not callable(fn):
+            raise ValueError("cost fn must be callable (knot -> CasADi scalar)")
+        self.costs.append(UserCost(fn, float(_finite("weight", weight)), name))
+
+    def minimize_time(self, weight: float = 1.0) -> None:
+        """Add ``weight * total duration`` to the objective (give phases free durations)."""
+        self.set_weight("time", weight)
+
+    def set_weight(self, key: str, value: float) -> None:
+        if key not in DEFAULT_WEIGHTS:
+            raise ValueError(f"unknown cost weight {key!r}; known: {', '.join(DEFAULT_WEIGHTS)}")
+        value = float(_finite(f"weight {key}", value))
+        if value < 0:
+            raise ValueError(f"weight {key} must be >= 0, got {value}")
+        self.weights[key] = value
+
+    # ------------------------------------------------------------ stages
+    def transcribe(self) -> NLP:
+        """Build the CasADi NLP (raises ``ValueError`` on an ill-posed problem)."""
+        from planner.nlp import NLP
+
+        return NLP(self)
+
+    def solve(self, verbose: bool = True, **options: Any) -> Solution:
+        """Transcribe and solve with Ipopt; see :func:`planner.solver.solve` for options."""
+        from planner.solver import solve
+
+        return solve(self.transcribe(), verbose=verbose, **options)
+
+    # ------------------------------------------------------------ helpers
+    @property
+    def contacts(self) -> list[str]:
+        """Contacts used by any phase, in the robot's order."""
+        used = {c for phase in self.phases for c in phase.contacts}
+        return [c for c in self.robot.contacts if c in used]
+
+    def _surface(self, name: str):
+        if name not in self.robot.contacts:
+            raise ValueError(
+                f"unknown contact {name!r} for robot {self.robot.name!r}; "
+                f"contacts: {', '.join(self.robot.contacts)}"
+            )
+        return self.robot.contacts[name]
+
+    @staticmethod
+    def _intervals(name: str, value: int) -> int:
+        if int(value) != value or value < 1:
+            raise ValueError(f"{name} must be a positive integer, got {value!r}")
+        return int(value)
+
+    def _configuration(self, name: str, q: Sequence[float]) -> np.ndarray:
+        q = _finite(name, q).ravel()
+        if q.shape != (self.robot.nq,):
+            raise ValueError(f"{name} must have nq = {self.robot.nq} entries, got {q.shape[0]}")
+        return pin.normalize(self.robot.model, q)
+
+    def _vector(self, name: str, value: Sequence[float | None]) -> np.ndarray:
+        array = np.array([np.nan if x is None else x for x in value], dtype=float)
+        if array.shape != (3,):
+            raise ValueError(f"{name} must have 3 entries (None for free), got {list(value)!r}")
+        if np.any(np.isinf(array)):
+            raise ValueError(f"{name} must be finite, got {list(value)!r}")
+        return array
+
+    def _posture(self, posture: Sequence[float] | Mapping[str, float] | None) -> dict[str, float]:
+        if posture is None:
+            return {}
+        model = self.robot.model
+        if isinstance(posture, Mapping):
+            out = {}
+            for joint, value in posture.items():
+                self.robot.joint_index(joint)  # raises with the list of joints
+                if model.nqs[model.getJointId(joint)] != 1:
+                    raise ValueError(f"posture keyframes need 1-DoF joints; {joint!r} is not")
+                out[joint] = float(_finite(f"posture[{joint}]", value))
+            return out
+        q = self._configuration("posture", posture)
+        return {
+            name: float(q[model.idx_qs[j]])
+            for j, name in enumerate(model.names)
+            if j > 1 and model.nqs[j] == 1
+        }
+
+    def _frame_target(self, name: str, target: Any) -> FrameTarget:
+        self.robot.frame_id(name)
+        if isinstance(target, pin.SE3):
+            return FrameTarget(
+                _finite(f"frames[{name}]", target.translation), target.rotation.copy()
+            )
+        return FrameTarget(self._vector(f"frames[{name}]", target))

@@ -1,0 +1,241 @@
+"""Check a :class:`~planner.trajectory.Solution` with pinocchio numerics only.
+
+Nothing here reuses the NLP's CasADi functions: dynamics are checked with
+``pin.rnea`` and frame Jacobians, contacts with ``pin.framesForwardKinematics``,
+cones with :class:`planner.cwc.ContactWrenchCone`. Checks at the knots decide
+``ok``; checks between knots (on :meth:`Solution.sample`) are reported to show
+the discretization error.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from planner.cwc import ContactWrenchCone
+from planner.trajectory import Solution
+
+GRAVITY = 9.81
+
+
+@dataclass(frozen=True)
+class Check:
+    """One verification: the worst value found, where, and the tolerance."""
+
+    name: str
+    worst: float
+    t: float
+    tolerance: float
+    decides: bool = True
+
+    @property
+    def ok(self) -> bool:
+        return (not self.decides) or self.worst <= self.tolerance
+
+
+@dataclass(frozen=True)
+class Report:
+    checks: list[Check]
+
+    @property
+    def ok(self) -> bool:
+        return all(c.ok for c in self.checks)
+
+    def __getitem__(self, name: str) -> Check:
+        return next(c for c in self.checks if c.name == name)
+
+    def __str__(self) -> str:
+        lines = [f"{'check':<44} {'worst':>11} {'at t (s)':>9} {'tolerance':>10}  result"]
+        for c in self.checks:
+            verdict = ("ok" if c.ok else "FAIL") if c.decides else "info"
+            lines.append(
+                f"{c.name:<44} {c.worst:>11.3e} {c.t:>9.3f} {c.tolerance:>10.1e}  {verdict}"
+            )
+        return "\n".join(lines)
+
+
+def cone_of(spec: dict) -> ContactWrenchCone:
+    return ContactWrenchCone(spec["half_length"], spec["half_width"], spec["mu"], spec["friction"])
+
+
+def dynamics_residual(
+    model: pin.Model,
+    frames: dict[str, str],
+    q: np.ndarray,
+    v: np.ndarray,
+    a: np.ndarray,
+    wrenches: dict[str, np.ndarray],
+    tau: np.ndarray | None,
+) -> np.ndarray:
+    """``rnea(q, v, a) - S^T tau - sum_i J_i^T w_i`` (nv,), N and N m.
+
+    With ``tau=None`` (centroidal dynamics) only the six base rows are returned.
+    """
+    data = model.createData()
+    residual = pin.rnea(model, data, q, v, a).copy()
+    pin.computeJointJacobians(model, data, q)
+    pin.framesForwardKinematics(model, data, q)
+    for contact, w in wrenches.items():
+        jac = pin.getFrameJacobian(model, data, model.getFrameId(frames[contact]), pin.LOCAL)
+        residual -= jac.T @ w
+    if tau is None:
+        return residual[:6]
+    residual[6:] -= tau
+    return residual
+
+
+def verify(solution: Solution, tolerance: float = 1e-6) -> Report:
+    """Dynamics, contacts, cones, limits and keyframes of a solution."""
+    import robots
+
+    robot = robots.load(solution.robot)
+    model = robot.model
+    weight = robot.mass * GRAVITY
+    frames = {c: robot.contacts[c].frame for c in solution.contacts}
+    footholds = _footholds(solution)
+    t = solution.t
+    checks = []
+
+    residuals = np.array(
+        [
+            dynamics_residual(
+                model,
+                frames,
+                solution.q[k],
+                solution.v[k],
+                solution.a[k],
+                {c: solution.wrenches[c][k] for c in solution.contacts},
+                None if solution.tau is None else solution.tau[k],
+            )
+            for k in range(len(t))
+        ]
+    )
+    base = np.abs(residuals[:, :6]).max(axis=1) / weight
+    checks.append(Check("dynamics: base rows / m g", base.max(), t[base.argmax()], tolerance))
+    if solution.tau is not None:
+        joints = np.abs(residuals[:, 6:]).max(axis=1)
+        checks.append(
+            Check("dynamics: joint rows (N m)", joints.max(), t[joints.argmax()], 1e3 * tolerance)
+        )
+
+    drift_p, drift_r = _drift(model, frames, footholds, solution.q, solution.active, range(len(t)))
+    checks.append(
+        Check("contact drift at knots: position (m)", drift_p.max(), t[drift_p.argmax()], tolerance)
+    )
+    checks.append(
+        Check(
+            "contact drift at knots: rotation (rad)", drift_r.max(), t[drift_r.argmax()], tolerance
+        )
+    )
+
+    for name, specs in (("planning", solution.cones), ("true", solution.true_cones)):
+        worst, when = -np.inf, 0.0
+        for c, spec in specs.items():
+            rows = cone_of(spec).rows(solution.wrenches[c]) / weight
+            rows[~solution.active[c]] = -np.inf
+            if rows.max() > worst:
+                worst, when = rows.max(), t[np.unravel_index(rows.argmax(), rows.shape)[0]]
+        checks.append(
+            Check(f"{name} CWC: max U w / m g", worst, when, tolerance, decides=name == "planning")
+        )
+
+    lo, hi = robot.q_min, robot.q_max
+    excess = np.maximum(solution.q[:, 7:] - hi, lo - solution.q[:, 7:]).max(axis=1)
+    checks.append(Check("joint position limits (rad)", excess.max(), t[excess.argmax()], tolerance))
+    vmax = np.where(robot.v_max > 1e10, np.inf, robot.v_max)
+    excess = (np.abs(solution.v[:, 6:]) - vmax).max(axis=1)
+    checks.append(
+        Check("joint velocity limits (rad/s)", excess.max(), t[excess.argmax()], tolerance)
+    )
+    if solution.tau is not None:
+        excess = (np.abs(solution.tau) - robot.tau_max).max(axis=1)
+        checks.append(
+            Check("joint torque limits (N m)", excess.max(), t[excess.argmax()], 1e3 * tolerance)
+        )
+
+    checks += _keyframe_checks(model, solution, tolerance)
+
+    dense = np.linspace(t[0], t[-1], 4 * len(t))
+    sampled = solution.sample(dense)
+    active = {
+        c: np.interp(dense, t, solution.active[c].astype(float)) > 0.999 for c in solution.contacts
+    }
+    drift_p, drift_r = _drift(
+        model, frames, footholds, sampled["q"], active, range(len(dense)), dense, t
+    )
+    checks.append(
+        Check(
+            "contact drift between knots: position (m)",
+            drift_p.max(),
+            dense[drift_p.argmax()],
+            0,
+            False,
+        )
+    )
+    checks.append(
+        Check(
+            "contact drift between knots: rotation (rad)",
+            drift_r.max(),
+            dense[drift_r.argmax()],
+            0,
+            False,
+        )
+    )
+    return Report(checks)
+
+
+def _footholds(solution: Solution) -> dict[str, list[tuple[int, np.ndarray]]]:
+    out: dict[str, list[tuple[int, np.ndarray]]] = {c: [] for c in solution.contacts}
+    for key, value in solution.footholds.items():
+        contact, first = key.rsplit("@", 1)
+        out[contact].append((int(first), np.asarray(value)))
+    for c in out:
+        out[c].sort(key=lambda item: item[0])
+    return out
+
+
+def _drift(model, frames, footholds, qs, active, indices, times=None, knot_times=None):
+    """Distance (m) and rotation (rad) of active soles from their footholds."""
+    data = model.createData()
+    dp, dr = np.zeros(len(qs)), np.zeros(len(qs))
+    for k in indices:
+        pin.framesForwardKinematics(model, data, qs[k])
+        for c, stances in footholds.items():
+            if not active[c][k] or not stances:
+                continue
+            point = (
+                k if times is None else int(np.searchsorted(knot_times, times[k], side="right") - 1)
+            )
+            foothold = [f for first, f in stances if first <= point][-1]
+            target = pin.SE3(
+                pin.rpy.rpyToMatrix(0, 0, foothold[2]), np.array([foothold[0], foothold[1], 0.0])
+            )
+            error = target.actInv(data.oMf[model.getFrameId(frames[c])])
+            dp[k] = max(dp[k], np.linalg.norm(error.translation))
+            dr[k] = max(dr[k], np.linalg.norm(pin.log3(error.rotation)))
+    return dp, dr
+
+
+def _keyframe_checks(model: pin.Model, solution: Solution, tolerance: float) -> list[Check]:
+    data = model.createData()
+    worst, when = 0.0, 0.0
+    for kf in solution.keyframes:
+        k = kf["point"]
+        q = solution.q[k]
+        pin.framesForwardKinematics(model, data, q)
+        errors = []
+        if kf.get("com") is not None:
+            target = np.array(kf["com"], float)
+            com = pin.centerOfMass(model, data, q)
+            errors.append(np.nanmax(np.abs(com - target)) - kf["tolerance"])
+        for frame, target in kf.get("frames", {}).items():
+            target = np.array(target, float)
+            position = data.oMf[model.getFrameId(frame)].translation
+            errors.append(np.nanmax(np.abs(position - target)) - kf["tolerance"])
+        for joint, value in kf.get("posture", {}).items():
+            errors.append(abs(q[model.idx_qs[model.getJointId(joint)]] - value) - kf["tolerance"])
+        if errors and max(errors) > worst:
+            worst, when = max(errors), solution.t[k]
+    return [Check("keyframes: error beyond tolerance", worst, when, tolerance)]

@@ -1,0 +1,50 @@
+"""Talos in double support sways its CoM over the left foot, then over the right foot.
+
+Parameters
+----------
+sway:
+    Lateral CoM excursion from the middle (m).
+duration:
+    Duration of each of the three phases (s): to the left, to the right, back.
+knots:
+    Collocation intervals per phase.
+scheme, dynamics, contact_model:
+    See :class:`planner.Problem`.
+mu, cwc_scale:
+    Planning friction coefficient and safety scale on the sole half sizes.
+"""
+
+from __future__ import annotations
+
+import robots
+from planner.problem import Problem
+
+FEET = ["left_foot", "right_foot"]
+
+
+def build(
+    sway: float = 0.06,
+    duration: float = 0.8,
+    knots: int = 10,
+    scheme: str = "trapezoidal",
+    dynamics: str = "centroidal",
+    contact_model: str = "wrench",
+    mu: float = 0.8,
+    cwc_scale: float = 0.9,
+) -> Problem:
+    robot = robots.load("talos")
+    p = Problem(
+        robot,
+        dynamics=dynamics,
+        scheme=scheme,
+        knots_per_phase=knots,
+        contact_model=contact_model,
+        mu=mu,
+        cwc_scale=cwc_scale,
+    )
+    left = p.phase(FEET, duration)
+    right = p.phase(FEET, duration)
+    p.phase(FEET, duration)
+    p.keyframe(at=left.end, com=[None, sway, None], tolerance=1e-3)
+    p.keyframe(at=right.end, com=[None, -sway, None], tolerance=1e-3)
+    return p
