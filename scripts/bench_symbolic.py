@@ -220,7 +220,8 @@ def bench(name: str, args: argparse.Namespace, rng: np.random.Generator) -> None
     print(header)
     print("|---" * (header.count("|") - 1) + "|")
     for row in table:
-        inputs = [np.tile(np.reshape(x, (-1, 1)), args.knots) for x in row.inputs]
+        # DM inputs: converting numpy arrays would cost about 2 us per column
+        inputs = [ca.DM(np.tile(np.reshape(x, (-1, 1)), args.knots)) for x in row.inputs]
         mapped = row.function.map(args.knots)
         t_interp = median_time(lambda m=mapped, i=inputs: m.call(i), budget, repeat) / args.knots
         library, compile_status = compiled(row.function, build=not args.quick)
@@ -240,9 +241,7 @@ def bench(name: str, args: argparse.Namespace, rng: np.random.Generator) -> None
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument(
-        "--robots", nargs="+", default=robots.available(), choices=robots.available()
-    )
+    parser.add_argument("--robots", nargs="+", default=robots.available(), choices=robots.available())
     parser.add_argument(
         "--quick",
         action="store_true",

@@ -167,8 +167,13 @@ def _fext(model: pin.Model, frames: tuple[str, ...], wrenches: np.ndarray) -> li
 
 def test_integrate_difference(case: Case) -> None:
     sm, model = case.sm, case.model
+    free_flyer = model.joints[1].shortname() == "JointModelFreeFlyer"
     for s in case.states:
         check("integrate", sm.integrate(s["q"], s["dq"]), pin.integrate(model, s["q"], s["dq"]))
+        if free_flyer:  # a base rotation beyond pi: the quaternion keeps the input's hemisphere
+            dq = s["dq"].copy()
+            dq[3:6] *= 4.0 / np.linalg.norm(dq[3:6])
+            check("integrate", sm.integrate(s["q"], dq), pin.integrate(model, s["q"], dq))
         check("integrate", sm.integrate(s["q"], 0 * s["dq"]), s["q"])
         dq = sm.difference(s["q"], s["q1"])
         check("difference", dq, pin.difference(model, s["q"], s["q1"]))
@@ -229,9 +234,7 @@ def test_dynamics(case: Case) -> None:
             pin.rnea(model, data, q, v, a, fext),
         )
         check("mass_matrix", sm.mass_matrix(q), pin.crba(model, data, q))
-        check(
-            "nonlinear_effects", sm.nonlinear_effects(q, v), pin.nonLinearEffects(model, data, q, v)
-        )
+        check("nonlinear_effects", sm.nonlinear_effects(q, v), pin.nonLinearEffects(model, data, q, v))
 
 
 # -- derivatives -----------------------------------------------------------------------
@@ -270,9 +273,7 @@ def test_rnea_derivatives(case: Case) -> None:
     jac = ca.Function("J", [q, dq, v, a, *ws], [ca.jacobian(tau, x) for x in (dq, v, a)])
     for s in case.states[:5]:
         w = s["w"][: len(frames)]
-        expected = pin.computeRNEADerivatives(
-            model, data, s["q"], s["v"], s["a"], _fext(model, frames, w)
-        )
+        expected = pin.computeRNEADerivatives(model, data, s["q"], s["v"], s["a"], _fext(model, frames, w))
         for name, actual, exp in zip(
             ("dq", "dv", "da"), jac(s["q"], 0 * s["dq"], s["v"], s["a"], *w), expected, strict=True
         ):
@@ -422,9 +423,7 @@ def test_series_bounds_are_seamless() -> None:
     below, above = (
         g(
             v,
-            np.append(
-                np.sqrt(_LOG_SIN2_MAX * (1 + e)) * axis, np.sqrt(1 - _LOG_SIN2_MAX * (1 + e))
-            ),
+            np.append(np.sqrt(_LOG_SIN2_MAX * (1 + e)) * axis, np.sqrt(1 - _LOG_SIN2_MAX * (1 + e))),
         )
         for e in (-1e-12, 1e-12)
     )

@@ -164,9 +164,7 @@ class SymbolicModel:
         the frame: ``LOCAL`` (frame axes, at its origin) or ``LOCAL_WORLD_ALIGNED``
         (world axes, at the frame origin) -- pinocchio's getFrameVelocity/Acceleration."""
         if reference not in _REFERENCES:
-            raise ValueError(
-                f"reference must be pin.LOCAL or pin.LOCAL_WORLD_ALIGNED, not {reference}"
-            )
+            raise ValueError(f"reference must be pin.LOCAL or pin.LOCAL_WORLD_ALIGNED, not {reference}")
         fr = self._frame(frame)
         placement = SE3.from_pin(fr.placement)
         local = placement.act_inv_motion(motions[fr.parentJoint])
@@ -201,9 +199,7 @@ class SymbolicModel:
         for i in range(1, self.model.njoints):
             sq, sv = self._joint_slices(i)
             parts.append(self._joints[i].integrate(q[sq], dq[sv]))
-        return ca.Function(
-            "integrate", [q, dq], [ca.vertcat(*parts)], ["q", "dq"], ["q_next"], _OPTIONS
-        )
+        return ca.Function("integrate", [q, dq], [ca.vertcat(*parts)], ["q", "dq"], ["q_next"], _OPTIONS)
 
     @functools.cached_property
     def difference(self) -> ca.Function:
@@ -216,9 +212,7 @@ class SymbolicModel:
         for i in range(1, self.model.njoints):
             sq, _ = self._joint_slices(i)
             parts.append(self._joints[i].difference(q0[sq], q1[sq]))
-        return ca.Function(
-            "difference", [q0, q1], [ca.vertcat(*parts)], ["q0", "q1"], ["dq"], _OPTIONS
-        )
+        return ca.Function("difference", [q0, q1], [ca.vertcat(*parts)], ["q0", "q1"], ["dq"], _OPTIONS)
 
     # -- frames ----------------------------------------------------------------------
 
@@ -240,9 +234,7 @@ class SymbolicModel:
         return self._function(f"frame_velocity_{frame}_{reference}", "qv", {"velocity": motion})
 
     @_cached
-    def frame_acceleration(
-        self, frame: str, reference: pin.ReferenceFrame = pin.LOCAL
-    ) -> ca.Function:
+    def frame_acceleration(self, frame: str, reference: pin.ReferenceFrame = pin.LOCAL) -> ca.Function:
         """``(q, v, a) -> 6``: ``pin.getFrameAcceleration`` of ``frame``.
 
         This is the *spatial* acceleration (the derivative of the body's spatial velocity in
@@ -251,17 +243,13 @@ class SymbolicModel:
         quantities), pinocchio's ``getFrameClassicalAcceleration``.
         """
         motion = self._frame_motion(frame, reference, self._kinematics.accelerations)
-        return self._function(
-            f"frame_acceleration_{frame}_{reference}", "qva", {"acceleration": motion}
-        )
+        return self._function(f"frame_acceleration_{frame}_{reference}", "qva", {"acceleration": motion})
 
     @_cached
     def frame_jacobian(self, frame: str, reference: pin.ReferenceFrame = pin.LOCAL) -> ca.Function:
         """``q -> J (6 x nv)`` with ``J v`` the frame velocity: ``pin.computeFrameJacobian``."""
         motion = self._frame_motion(frame, reference, self._kinematics.velocities)
-        return self._function(
-            f"frame_jacobian_{frame}_{reference}", "q", {"J": ca.jacobian(motion, self._v)}
-        )
+        return self._function(f"frame_jacobian_{frame}_{reference}", "q", {"J": ca.jacobian(motion, self._v)})
 
     # -- centre of mass and centroidal momentum --------------------------------------
 
@@ -271,10 +259,7 @@ class SymbolicModel:
         kin, bodies = self._kinematics, range(1, self.model.njoints)
         mass = sum(self._inertias[i].mass for i in bodies)
         com = (
-            sum(
-                self._inertias[i].mass * kin.placements[i].act_point(self._inertias[i].lever)
-                for i in bodies
-            )
+            sum(self._inertias[i].mass * kin.placements[i].act_point(self._inertias[i].lever) for i in bodies)
             / mass
         )
         momenta = {i: self._inertias[i].momentum(kin.velocities[i]) for i in bodies}
@@ -306,9 +291,7 @@ class SymbolicModel:
     @functools.cached_property
     def centroidal_map(self) -> ca.Function:
         """``q -> Ag (6 x nv)`` with ``hg = Ag v``: ``pin.computeCentroidalMap``."""
-        return self._function(
-            "centroidal_map", "q", {"Ag": ca.jacobian(self._centroidal[1], self._v)}
-        )
+        return self._function("centroidal_map", "q", {"Ag": ca.jacobian(self._centroidal[1], self._v)})
 
     @functools.cached_property
     def centroidal_momentum_rate(self) -> ca.Function:

@@ -109,9 +109,7 @@ class Inertia:
 
     @staticmethod
     def from_pin(inertia: pin.Inertia) -> Inertia:
-        return Inertia(
-            float(inertia.mass), ca.SX(snap(inertia.lever)), ca.SX(snap(inertia.inertia))
-        )
+        return Inertia(float(inertia.mass), ca.SX(snap(inertia.lever)), ca.SX(snap(inertia.inertia)))
 
     def momentum(self, v: ca.SX) -> ca.SX:
         """The momentum ``Y v`` (a force) of the body moving at ``v``, both in the body frame."""
