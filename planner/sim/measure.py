@@ -1,0 +1,160 @@
+"""What the simulator says about the soles, from MuJoCo's own contact data.
+
+Per time step and per sole (frames are the planner's: the sole frame is the pinocchio
+contact frame, origin at the sole centre, z out of the ground):
+
+* ``wrench``: the ground's wrench on the foot ``(fx, fy, fz, tx, ty, tz)`` (N, N m) in the
+  sole frame at the sole centre, summed over the sole box's contact points. MuJoCo's
+  ``mj_contactForce`` gives each point's force in the contact frame (rows of
+  ``contact.frame``: normal first, the normal pointing from ``geom[0]`` to ``geom[1]``;
+  the force acts on ``geom[1]`` and its opposite on ``geom[0]``); it is rotated to the
+  world, moved from ``contact.pos`` to the sole centre and rotated into the sole frame;
+* ``position`` (m, world) and ``rotation`` of the sole frame (from its MuJoCo site);
+* ``points``: how many contact points carry a normal force (above 0.1% of the robot's
+  weight), and ``line``: whether they are fewer than three or lie on one line (RMS
+  distance to their best line < 1 mm), i.e. the contact degenerated to an edge or a
+  corner;
+
+and for the robot: base height (m), centre of mass (m, world), net contact wrench in the
+world frame about the world origin.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from planner.sim.mjcf import SimModel
+
+LINE_TOLERANCE = 1e-3  # m, RMS distance of contact points from a line that counts as "on it"
+
+_LEVI_CIVITA = np.zeros((3, 3, 3))
+_LEVI_CIVITA[0, 1, 2] = _LEVI_CIVITA[1, 2, 0] = _LEVI_CIVITA[2, 0, 1] = 1.0
+_LEVI_CIVITA[0, 2, 1] = _LEVI_CIVITA[2, 1, 0] = _LEVI_CIVITA[1, 0, 2] = -1.0
+
+
+@dataclass
+class Recording:
+    """Time series of one simulation (one row per step).
+
+    Attributes
+    ----------
+    t:
+        (n,) time, s (negative during the settling period before the motion).
+    wrench, position, rotation, points, line:
+        ``{contact: (n, 6) | (n, 3) | (n, 3, 3) | (n,) int | (n,) bool}``, see module docstring.
+    base_height, com, net_wrench:
+        (n,) m, (n, 3) m, (n, 6) N and N m (world frame, about the world origin).
+    joint_error:
+        (n,) largest ``|q_ref - q|`` over the joints, rad or m.
+    torque_ratio:
+        (n,) largest ``|requested torque| / limit`` (above 1: saturated).
+    expected, active:
+        ``{contact: (n, 6) | (n,) bool}`` the reference's wrench and contact activity at
+        the same times (filled in by the tracking run).
+    duration:
+        Length of the tracked motion, s (the samples after it hold its last knot).
+    """
+
+    t: np.ndarray
+    wrench: dict[str, np.ndarray]
+    position: dict[str, np.ndarray]
+    rotation: dict[str, np.ndarray]
+    points: dict[str, np.ndarray]
+    line: dict[str, np.ndarray]
+    base_height: np.ndarray
+    com: np.ndarray
+    net_wrench: np.ndarray
+    joint_error: np.ndarray
+    torque_ratio: np.ndarray
+    expected: dict[str, np.ndarray] = field(default_factory=dict)
+    active: dict[str, np.ndarray] = field(default_factory=dict)
+    duration: float = 0.0
+
+
+class Recorder:
+    """Collects one row of a :class:`Recording` per call to :meth:`record`."""
+
+    def __init__(self, sim: SimModel) -> None:
+        self.sim = sim
+        self._force = np.zeros(6)
+        self._rows: list[tuple] = []
+        self._geom_sole = {geom: name for name, geom in sim.sole_geoms.items()}
+
+    def record(self, time: float, data: mujoco.MjData, joint_error: float, torque_ratio: float) -> None:
+        """Measure the current state of ``data`` (after ``mj_step``/``mj_forward``)."""
+        sim, n = self.sim, data.ncon
+        forces = np.zeros((n, 6))
+        for i in range(n):
+            mujoco.mj_contactForce(sim.model, data, i, forces[i])
+        frames = data.contact.frame[:n].reshape(n, 3, 3)
+        world_force = np.einsum("nji,nj->ni", frames, forces[:, :3])
+        world_torque = np.einsum("nji,nj->ni", frames, forces[:, 3:])
+        geoms = data.contact.geom[:n]
+        threshold = 1e-3 * sim.robot.mass * 9.81
+        poses, wrench, points, line = {}, {}, {}, {}
+        net = np.zeros(6)
+        for name, site in sim.sole_sites.items():
+            centre = data.site_xpos[site].copy()
+            rotation = data.site_xmat[site].reshape(3, 3).copy()
+            geom = sim.sole_geoms[name]
+            sign = (geoms[:, 1] == geom).astype(float) - (geoms[:, 0] == geom)
+            force = sign[:, None] * world_force
+            arm = data.contact.pos[:n] - centre
+            total_force = force.sum(axis=0)
+            total_torque = np.einsum("ijk,nj,nk->i", _LEVI_CIVITA, arm, force) + sign @ world_torque
+            wrench[name] = np.concatenate([rotation.T @ total_force, rotation.T @ total_torque])
+            loaded = arm[(sign != 0) & (forces[:, 0] > threshold)] @ rotation
+            points[name], line[name] = len(loaded), _on_a_line(loaded[:, :2])
+            poses[name] = (centre, rotation)
+            moment = np.einsum("ijk,j,k->i", _LEVI_CIVITA, centre, total_force)
+            net += np.concatenate([total_force, total_torque + moment])
+        self._rows.append(
+            (
+                time,
+                wrench,
+                poses,
+                points,
+                line,
+                float(data.xpos[sim.root_body][2]),
+                data.subtree_com[sim.root_body].copy(),
+                net,
+                joint_error,
+                torque_ratio,
+            )
+        )
+
+    def recording(self) -> Recording:
+        """The rows recorded so far as arrays."""
+        names = list(self.sim.sole_sites)
+        rows = self._rows
+
+        def per_sole(column: int, pick=lambda x: x) -> dict[str, np.ndarray]:
+            return {n: np.array([pick(row[column][n]) for row in rows]) for n in names}
+
+        return Recording(
+            t=np.array([row[0] for row in rows]),
+            wrench=per_sole(1),
+            position=per_sole(2, lambda pose: pose[0]),
+            rotation=per_sole(2, lambda pose: pose[1]),
+            points=per_sole(3),
+            line=per_sole(4),
+            base_height=np.array([row[5] for row in rows]),
+            com=np.array([row[6] for row in rows]),
+            net_wrench=np.array([row[7] for row in rows]),
+            joint_error=np.array([row[8] for row in rows]),
+            torque_ratio=np.array([row[9] for row in rows]),
+        )
+
+
+def _on_a_line(points: np.ndarray) -> bool:
+    """Whether loaded contact points ((k, 2), sole frame) are fewer than 3 or collinear:
+    the smaller principal spread (RMS distance to the best line) is below the tolerance."""
+    if len(points) < 3:
+        return True
+    x, y = (points - points.mean(axis=0)).T
+    a, b, c = x @ x / len(x), x @ y / len(x), y @ y / len(x)
+    smallest = (a + c) / 2 - np.hypot((a - c) / 2, b)
+    return bool(smallest < LINE_TOLERANCE**2)

@@ -1,0 +1,189 @@
+"""Reference motions for the tracking controller: knots, time scaling, inverse dynamics.
+
+A :class:`Reference` holds, at knot times ``t`` (s), the planned pinocchio state
+``(q, v, a)``, the feedforward joint torques ``tau`` (N m or N, pinocchio's ``v[6:]``
+order) and the contact wrenches ``wrenches`` the motion is expected to produce (ground on
+foot, in the sole frame at the sole centre: ``(fx, fy, fz, tx, ty, tz)``, N and N m).
+Between knots everything is interpolated linearly (joint coordinates are linear on their
+own; the base is not used by the controller).
+
+Feedforward torques come either from the plan (full dynamics) or from pinocchio's inverse
+dynamics with the contact wrenches as external forces,
+``tau = rnea(q, v, a, fext = wrenches)[6:]``, once the wrenches satisfy the six unactuated
+(base) rows ``rnea(q, v, a)[:6] = sum_i J_i[:, :6]^T w_i``, with ``J_i`` the sole frame
+Jacobian in the LOCAL frame.
+
+Time scaling (speed factor ``k``): ``q_k(t) = q(k t)``, ``v_k = k v``, ``a_k = k^2 a``.
+The plan's torques no longer apply (``rnea(q, k v, k^2 a) = g(q) + k^2 (M a + C v)``),
+so they are recomputed by inverse dynamics. The wrenches are **the ones closest to the
+planned wrenches that satisfy the base rows of the scaled motion** (least squares, forces
+in units of ``m g`` and torques in units of ``m g X``, ``X`` the sole half-length):
+in single support this is the unique wrench the six base rows determine; in double
+support the split between the feet is not determined by the motion, and keeping the
+plan's split (corrected by the smallest change the scaled motion requires) is the choice
+that changes the plan least. At ``k = 1`` on a consistent plan the correction vanishes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from planner.trajectory import Solution
+from robots.catalogue import Robot
+
+
+@dataclass(frozen=True)
+class Reference:
+    """A motion to track, at knots.
+
+    Attributes
+    ----------
+    t:
+        (K,) knot times, s, non-decreasing.
+    q, v, a:
+        (K, nq), (K, nv), (K, nv) pinocchio configuration, velocity, acceleration.
+    tau:
+        (K, nv - 6) feedforward joint torques.
+    wrenches:
+        ``{contact: (K, 6)}`` expected contact wrenches (sole frame, at the sole centre).
+    active:
+        ``{contact: (K,) bool}`` whether each contact supports the robot.
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+    tau: np.ndarray
+    wrenches: dict[str, np.ndarray]
+    active: dict[str, np.ndarray]
+
+    @property
+    def duration(self) -> float:
+        """Length of the motion, s."""
+        return float(self.t[-1] - self.t[0])
+
+    def sample(self, time: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Joint positions, joint velocities and feedforward torques at ``time`` (s).
+
+        Before the first knot and after the last one the reference holds that knot's
+        joint positions and torques with zero velocity.
+        """
+        if time <= self.t[0] or time >= self.t[-1]:
+            k = 0 if time <= self.t[0] else len(self.t) - 1
+            return self.q[k, 7:], np.zeros(self.v.shape[1] - 6), self.tau[k]
+        k = int(np.searchsorted(self.t, time, side="right")) - 1
+        s = (time - self.t[k]) / (self.t[k + 1] - self.t[k])
+
+        def lerp(x: np.ndarray) -> np.ndarray:
+            return (1 - s) * x[k] + s * x[k + 1]
+
+        return lerp(self.q[:, 7:]), lerp(self.v[:, 6:]), lerp(self.tau)
+
+    def is_active(self, contact: str, times: np.ndarray) -> np.ndarray:
+        """(n,) whether ``contact`` is active at ``times``: between two knots only when it
+        is active at both (phase transitions count as inactive); held beyond the ends.
+        A contact the reference does not have is never active."""
+        if contact not in self.active:
+            return np.zeros(len(times), dtype=bool)
+        return np.interp(times, self.t, self.active[contact].astype(float)) == 1.0
+
+    def wrench(self, contact: str, times: np.ndarray) -> np.ndarray:
+        """(n, 6) expected wrench of ``contact`` at ``times``, zero where it is inactive."""
+        if contact not in self.active:
+            return np.zeros((len(times), 6))
+        expected = np.where(self.active[contact][:, None], self.wrenches[contact], 0.0)
+        return np.stack([np.interp(times, self.t, w, left=w[0], right=w[-1]) for w in expected.T], 1)
+
+
+def from_solution(solution: Solution, robot: Robot, speed: float = 1.0) -> Reference:
+    """Reference for replaying ``solution`` ``speed`` times faster.
+
+    At ``speed == 1`` a full-dynamics solution keeps its planned torques and wrenches;
+    otherwise (and for centroidal solutions, which have no torques) the torques come from
+    inverse dynamics, see the module docstring.
+    """
+    if speed <= 0:
+        raise ValueError(f"speed factor must be positive, got {speed}")
+    t = solution.t[0] + (solution.t - solution.t[0]) / speed
+    q, v, a = solution.q, speed * solution.v, speed**2 * solution.a
+    if speed == 1.0 and solution.tau is not None:
+        return Reference(t, q, v, a, solution.tau, dict(solution.wrenches), dict(solution.active))
+    tau, wrenches = inverse_dynamics(robot, q, v, a, solution.active, solution.wrenches)
+    return Reference(t, q, v, a, tau, wrenches, dict(solution.active))
+
+
+def static_reference(robot: Robot, q: np.ndarray, contacts: list[str], duration: float) -> Reference:
+    """Holding configuration ``q`` for ``duration`` s on ``contacts``, weight split evenly
+    between them (then corrected so that the wrenches balance gravity exactly)."""
+    knots = 2
+    active = {c: np.full(knots, c in contacts) for c in robot.contacts}
+    even = np.array([0.0, 0.0, robot.mass * 9.81 / len(contacts), 0.0, 0.0, 0.0])
+    prior = {c: np.tile(even, (knots, 1)) for c in robot.contacts}
+    qs, zeros = np.tile(q, (knots, 1)), np.zeros((knots, robot.nv))
+    tau, wrenches = inverse_dynamics(robot, qs, zeros, zeros, active, prior)
+    return Reference(np.array([0.0, duration]), qs, zeros, zeros, tau, wrenches, active)
+
+
+def inverse_dynamics(
+    robot: Robot,
+    q: np.ndarray,
+    v: np.ndarray,
+    a: np.ndarray,
+    active: dict[str, np.ndarray],
+    prior: dict[str, np.ndarray],
+) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """Joint torques and contact wrenches that realise a motion, knot by knot.
+
+    Parameters
+    ----------
+    q, v, a:
+        (K, nq), (K, nv), (K, nv) pinocchio state and acceleration.
+    active:
+        ``{contact: (K,) bool}``; inactive contacts get a zero wrench.
+    prior:
+        ``{contact: (K, 6)}`` wrenches to stay closest to (sole frame, sole centre).
+
+    Returns
+    -------
+    tau:
+        (K, nv - 6) joint torques, ``rnea(q, v, a, fext)[6:]``.
+    wrenches:
+        ``{contact: (K, 6)}`` wrenches satisfying the base rows exactly (to machine
+        precision); where no contact is active they are zero and the base rows are not met.
+    """
+    model, data = robot.model, robot.model.createData()
+    weight = robot.mass * 9.81
+    tau = np.zeros((len(q), robot.nv - 6))
+    wrenches = {c: np.zeros((len(q), 6)) for c in active}
+    for k in range(len(q)):
+        base = pin.rnea(model, data, q[k], v[k], a[k])[:6].copy()
+        on = [c for c in active if active[c][k]]
+        if on:
+            pin.computeJointJacobians(model, data, q[k])
+            columns, scales = [], []
+            for c in on:
+                surface = robot.contacts[c]
+                jacobian = pin.getFrameJacobian(model, data, robot.frame_id(surface.frame), pin.LOCAL)
+                columns.append(jacobian[:, :6].T)
+                scales.append(np.repeat([weight, weight * surface.half_length], 3))
+            A, scale2 = np.hstack(columns), np.concatenate(scales) ** 2
+            w0 = np.concatenate([prior[c][k] for c in on])
+            w = w0 + scale2 * (A.T @ np.linalg.solve((A * scale2) @ A.T, base - A @ w0))
+            for i, c in enumerate(on):
+                wrenches[c][k] = w[6 * i : 6 * i + 6]
+        tau[k] = pin.rnea(model, data, q[k], v[k], a[k], _external_forces(robot, wrenches, k))[6:]
+    return tau, wrenches
+
+
+def _external_forces(robot: Robot, wrenches: dict[str, np.ndarray], k: int) -> list[pin.Force]:
+    """Contact wrenches at knot ``k`` as pinocchio external forces (joint frames)."""
+    model = robot.model
+    fext = [pin.Force.Zero() for _ in range(model.njoints)]
+    for c in wrenches:
+        frame = model.frames[robot.frame_id(robot.contacts[c].frame)]
+        fext[frame.parentJoint] += frame.placement.act(pin.Force(wrenches[c][k]))
+    return fext

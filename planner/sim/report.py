@@ -1,0 +1,256 @@
+"""Events, per-speed reports and plots from a simulation :class:`~planner.sim.measure.Recording`.
+
+Events are looked for from the start of the motion (``t >= 0``), for each sole only while
+the reference has it active (between two active knots):
+
+* **tilt**: the angle between the sole's z axis and the world's z axis exceeds
+  ``tilt_deg``;
+* **edge**: for at least ``edge_duration`` s, fewer than three of the sole's contact
+  points carry a normal force or they lie on one line: the foot rotates about an edge
+  or a corner, or lifts off;
+* **slip**: the sole centre moves horizontally by more than ``slip`` m, or the sole turns
+  about the vertical by more than ``yaw_deg``, from where it was when the contact became
+  active (its position at ``t = 0`` for a contact active from the start);
+* **fall**: the base height drops below ``fall_fraction`` of its initial value
+  (the simulation stops there).
+
+Wrench tracking errors compare the measured sole wrench with the reference's expected one
+(``Recording.expected``) over the motion, as RMS of the force
+and torque error norms (N, N m).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from matplotlib.figure import Figure
+from matplotlib.patches import Rectangle
+
+from planner.contact import ContactSurface
+from planner.sim.measure import Recording
+
+
+@dataclass(frozen=True)
+class Thresholds:
+    """Event thresholds (see module docstring); angles in degrees, lengths in m, time in s."""
+
+    tilt_deg: float = 2.0
+    slip: float = 5e-3
+    yaw_deg: float = 2.0
+    edge_duration: float = 0.02
+    fall_fraction: float = 0.6
+
+
+@dataclass(frozen=True)
+class ContactReport:
+    """What happened to one sole during the motion.
+
+    Times are s from the start of the motion, ``None`` when the event did not happen.
+    ``cop_margin`` (m) is the smallest distance of the measured CoP from the edge of the
+    true sole rectangle while the sole carries more than 1% of the weight.
+    """
+
+    contact: str
+    max_tilt_deg: float
+    max_slip: float
+    max_yaw_deg: float
+    cop_margin: float
+    tilt_time: float | None
+    edge_time: float | None
+    slip_time: float | None
+    force_error: float
+    torque_error: float
+
+
+@dataclass(frozen=True)
+class SimReport:
+    """One replay of a motion at one speed factor.
+
+    ``duration`` is the replayed motion's length (s); ``simulated`` how long the simulation
+    ran after its start (s; shorter than ``duration + hold`` when the robot fell);
+    ``max_joint_error_deg`` the largest joint tracking error; ``max_torque_ratio`` the
+    largest requested torque over its limit (above 1: saturated).
+    """
+
+    speed: float
+    duration: float
+    simulated: float
+    fall_time: float | None
+    contacts: dict[str, ContactReport]
+    max_joint_error_deg: float
+    max_torque_ratio: float
+
+    @property
+    def flat(self) -> bool:
+        """Whether every active sole stayed flat and in place and the robot did not fall."""
+        return self.fall_time is None and all(
+            c.tilt_time is None and c.edge_time is None and c.slip_time is None
+            for c in self.contacts.values()
+        )
+
+    def summary(self) -> str:
+        """One sentence: what broke first, and when."""
+        events = [
+            (time, f"{c.contact} {what} at {time:.3f} s")
+            for c in self.contacts.values()
+            for time, what in (
+                (c.edge_time, "tilts onto an edge"),
+                (c.tilt_time, f"tilts by more than the threshold (max {c.max_tilt_deg:.1f} deg)"),
+                (c.slip_time, "slips"),
+            )
+            if time is not None
+        ]
+        if self.fall_time is not None:
+            events.append((self.fall_time, f"the robot falls at {self.fall_time:.3f} s"))
+        if not events:
+            return f"x{self.speed:g}: soles stay flat and in place"
+        return f"x{self.speed:g}: " + "; ".join(text for _, text in sorted(events))
+
+
+def summarize(
+    recording: Recording,
+    soles: dict[str, ContactSurface],
+    speed: float,
+    mass: float,
+    thresholds: Thresholds | None = None,
+) -> SimReport:
+    """Report of one simulation (a motion replayed at ``speed``; robot mass in kg)."""
+    thresholds = thresholds or Thresholds()
+    t = recording.t
+    motion = t >= 0
+    dt = float(np.median(np.diff(t))) if len(t) > 1 else 1.0
+    edge_steps = max(1, int(round(thresholds.edge_duration / dt)))
+    in_motion = motion & (t <= recording.duration)
+    contacts = {}
+    for name, sole in soles.items():
+        active = motion & recording.active[name]
+        if not active.any():
+            continue
+        rotation = recording.rotation[name]
+        tilt = np.degrees(np.arccos(np.clip(rotation[:, 2, 2], -1.0, 1.0)))
+        heading = np.arctan2(rotation[:, 1, 0], rotation[:, 0, 0])
+        start = _run_starts(active)
+        position = recording.position[name]
+        slip = np.linalg.norm(position[:, :2] - position[start, :2], axis=1)
+        yaw = np.degrees(np.angle(np.exp(1j * (heading - heading[start]))))
+        wrench = recording.wrench[name]
+        loaded = active & (wrench[:, 2] > 0.01 * mass * 9.81)
+        cop = np.stack([-wrench[loaded, 4], wrench[loaded, 3]], 1) / wrench[loaded, 2:3]
+        margin = np.minimum(sole.half_length - np.abs(cop[:, 0]), sole.half_width - np.abs(cop[:, 1]))
+        error = (wrench - recording.expected[name])[in_motion & active]
+        slipped = (slip > thresholds.slip) | (np.abs(yaw) > thresholds.yaw_deg)
+        contacts[name] = ContactReport(
+            contact=name,
+            max_tilt_deg=float(tilt[active].max()),
+            max_slip=float(slip[active].max()),
+            max_yaw_deg=float(np.abs(yaw[active]).max()),
+            cop_margin=float(margin.min()) if len(margin) else float("nan"),
+            tilt_time=_first(t, active & (tilt > thresholds.tilt_deg)),
+            edge_time=_first(t, _persistent(active & recording.line[name], edge_steps)),
+            slip_time=_first(t, active & slipped),
+            force_error=_rms(error[:, :3]),
+            torque_error=_rms(error[:, 3:]),
+        )
+    fell = recording.base_height[-1] < thresholds.fall_fraction * recording.base_height[0]
+    return SimReport(
+        speed=speed,
+        duration=recording.duration,
+        simulated=float(t[-1]),
+        fall_time=float(t[-1]) if fell else None,
+        contacts=contacts,
+        max_joint_error_deg=float(np.degrees(recording.joint_error[motion].max())),
+        max_torque_ratio=float(recording.torque_ratio[motion].max()),
+    )
+
+
+def report_table(reports: list[SimReport]) -> str:
+    """Text table, one row per speed factor and active sole, then one summary line each."""
+    header = (
+        f"{'speed':>5} {'flat':>4} {'contact':<11} {'tilt deg':>8} {'edge at':>8} {'slip mm':>7}"
+        f" {'yaw deg':>7} {'CoP margin mm':>13} {'|df| N':>7} {'|dtau| Nm':>9}"
+        f" {'joint err deg':>13} {'torque use':>10} {'fall at':>7}"
+    )
+    lines = [header, "-" * len(header)]
+    for report in reports:
+        for c in report.contacts.values():
+            lines.append(
+                f"{report.speed:>5.2f} {'yes' if report.flat else 'NO':>4} {c.contact:<11}"
+                f" {c.max_tilt_deg:>8.2f} {_time(c.edge_time):>8} {1e3 * c.max_slip:>7.2f}"
+                f" {c.max_yaw_deg:>7.2f} {1e3 * c.cop_margin:>13.1f} {c.force_error:>7.1f}"
+                f" {c.torque_error:>9.2f} {report.max_joint_error_deg:>13.2f}"
+                f" {report.max_torque_ratio:>10.2f} {_time(report.fall_time):>7}"
+            )
+    lines.append("")
+    lines.extend(report.summary() for report in reports)
+    return "\n".join(lines)
+
+
+def plot_cop(
+    recordings: dict[float, Recording],
+    soles: dict[str, ContactSurface],
+    planning: dict[str, tuple[float, float]] | None = None,
+) -> Figure:
+    """CoP path of each sole that supports the robot (sole frame, mm; x forward drawn up,
+    y left drawn left) inside its true rectangle (solid) and, when given, the planning
+    rectangle ``{contact: (half_length, half_width)}`` (dashed); one line per speed
+    factor, over the motion while the sole is active and loaded."""
+    used = [n for n in soles if any(r.active[n][r.t >= 0].any() for r in recordings.values())]
+    fig = Figure(figsize=(4.5 * len(used), 5), layout="constrained")
+    for ax, name in zip(fig.subplots(1, len(used), squeeze=False)[0], used, strict=True):
+        X, Y = 1e3 * soles[name].half_length, 1e3 * soles[name].half_width
+        ax.add_patch(Rectangle((-Y, -X), 2 * Y, 2 * X, fill=False, lw=2, label="true sole"))
+        if planning and name in planning:
+            px, py = (1e3 * s for s in planning[name])
+            ax.add_patch(Rectangle((-py, -px), 2 * py, 2 * px, fill=False, ls="--", label="planning"))
+        for speed, recording in recordings.items():
+            w = recording.wrench[name]
+            use = (recording.t >= 0) & recording.active[name] & (w[:, 2] > 1.0)
+            ax.plot(-1e3 * w[use, 3] / w[use, 2], -1e3 * w[use, 4] / w[use, 2], label=f"x{speed:g}")
+        ax.set(title=f"CoP, {name}", xlabel="-y (mm)", ylabel="x (mm, forward)", aspect="equal")
+        ax.set_xlim(-1.3 * Y, 1.3 * Y)
+        ax.set_ylim(-1.2 * X, 1.2 * X)
+        ax.legend(fontsize="small")
+    return fig
+
+
+def plot_tilt(recordings: dict[float, Recording], threshold_deg: float = 2.0) -> Figure:
+    """Tilt of each sole (deg) over time while it is active, one line per speed and sole."""
+    fig = Figure(figsize=(8, 4), layout="constrained")
+    ax = fig.subplots()
+    for speed, recording in recordings.items():
+        for name, rotation in recording.rotation.items():
+            if not recording.active[name].any():
+                continue
+            tilt = np.degrees(np.arccos(np.clip(rotation[:, 2, 2], -1.0, 1.0)))
+            ax.plot(recording.t, np.where(recording.active[name], tilt, np.nan), label=f"x{speed:g} {name}")
+    ax.axhline(threshold_deg, color="k", ls=":", label="threshold")
+    ax.set(xlabel="time from motion start (s)", ylabel="sole tilt (deg)", ylim=(0, None))
+    ax.legend(fontsize="small")
+    return fig
+
+
+def _run_starts(active: np.ndarray) -> np.ndarray:
+    """For each sample, the index where the current run of ``active`` began (0 before any)."""
+    begins = active & ~np.concatenate([[False], active[:-1]])
+    return np.maximum.accumulate(np.where(begins, np.arange(len(active)), 0))
+
+
+def _persistent(mask: np.ndarray, steps: int) -> np.ndarray:
+    """True at the first sample of every run of at least ``steps`` consecutive Trues."""
+    if len(mask) < steps:
+        return np.zeros_like(mask)
+    full = np.convolve(mask.astype(int), np.ones(steps, dtype=int), "valid") == steps
+    return np.concatenate([full, np.zeros(steps - 1, dtype=bool)])
+
+
+def _first(t: np.ndarray, mask: np.ndarray) -> float | None:
+    return float(t[np.argmax(mask)]) if mask.any() else None
+
+
+def _rms(error: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(np.sum(error**2, axis=1)))) if len(error) else float("nan")
+
+
+def _time(value: float | None) -> str:
+    return "-" if value is None else f"{value:.3f}"
