@@ -1,0 +1,305 @@
+"""MuJoCo check of planned motions: model, state mapping, standing, contact measurements,
+tracking of a synthetic single-support motion, time scaling, report and CLI."""
+
+from __future__ import annotations
+
+import json
+import warnings
+
+import mujoco
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import robots
+from planner.cli import main
+from planner.sim.mjcf import build_model, inertia_errors, urdf_for_mujoco
+from planner.sim.reference import from_solution, inverse_dynamics, static_reference
+from planner.sim.report import plot_cop, plot_tilt, report_table, summarize
+from planner.sim.tracking import track
+from planner.simulate import simulate
+from planner.trajectory import Solution
+
+G = 9.81
+
+
+def _build(name: str):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # romeo's repaired inertias, tested below
+        return build_model(robots.load(name))
+
+
+@pytest.fixture(scope="module")
+def talos_sim():
+    return _build("talos")
+
+
+@pytest.fixture(scope="module")
+def standing(talos_sim):
+    robot = talos_sim.robot
+    reference = static_reference(robot, robot.q0, ["left_foot", "right_foot"], 2.0)
+    return track(talos_sim, reference, settle=0.0, hold=0.0)
+
+
+def _random_configuration(robot, rng):
+    q = robot.q0.copy()
+    q[:3] = rng.normal(size=3)
+    quat = rng.normal(size=4)
+    q[3:7] = quat / np.linalg.norm(quat)
+    q[7:] = rng.uniform(robot.q_min, robot.q_max)
+    return q
+
+
+# ------------------------------------------------------------------------------ model
+@pytest.mark.parametrize("name", robots.available())
+def test_model_matches_pinocchio(name):
+    sim = _build(name)
+    robot, model = sim.robot, sim.model
+    assert abs(model.body_mass.sum() - robot.mass) < 1e-6
+    errors = inertia_errors(sim)
+    repaired = {"romeo": {"RShoulderYaw", "RElbowYaw"}}.get(name, set())
+    assert {joint for joint, e in errors.items() if e > 1e-6} == repaired
+    colliding = [
+        model.geom(i).name for i in range(model.ngeom) if model.geom_contype[i] or model.geom_conaffinity[i]
+    ]
+    assert sorted(colliding) == ["floor", "left_foot_sole", "right_foot_sole"]
+    for contact, sole in robot.contacts.items():
+        size = model.geom_size[sim.sole_geoms[contact]]
+        np.testing.assert_allclose(size[:2], [sole.half_length, sole.half_width])
+        assert model.geom_friction[sim.sole_geoms[contact]][0] == sole.mu
+    np.testing.assert_allclose(model.actuator_forcerange[:, 1], robot.tau_max)
+    assert [model.actuator(i).name for i in range(model.nu)] == robot.joint_names
+    assert model.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC
+
+
+def test_unreadable_meshes_become_boxes():
+    robot = robots.load("romeo")
+    text = urdf_for_mujoco(robot)
+    assert ".dae" not in text and "<box" in text and "package://" not in text
+    with pytest.warns(UserWarning, match="RShoulderYaw"):
+        build_model(robot)
+
+
+# ------------------------------------------------------------------------------ mapping
+@pytest.mark.parametrize("name", robots.available())
+def test_state_mapping_reproduces_pinocchio(name):
+    sim = _build(name)
+    robot, model = sim.robot, sim.model
+    data = robot.model.createData()
+    rng = np.random.default_rng(1)
+    velocity = np.zeros(6)
+    for _ in range(3):
+        q, v = _random_configuration(robot, rng), rng.normal(size=robot.nv)
+        mj_data = sim.make_data(q, v)
+        pin.forwardKinematics(robot.model, data, q, v)
+        pin.updateFramePlacements(robot.model, data)
+        bodies = [f for f in robot.model.frames if f.type == pin.FrameType.BODY]
+        assert len(bodies) == model.nbody - 1  # every link but the world
+        for frame in bodies:
+            body = model.body(frame.name).id
+            fid = robot.model.getFrameId(frame.name)
+            np.testing.assert_allclose(mj_data.xpos[body], data.oMf[fid].translation, atol=1e-6)
+            np.testing.assert_allclose(mj_data.xmat[body].reshape(3, 3), data.oMf[fid].rotation, atol=1e-6)
+            mujoco.mj_objectVelocity(model, mj_data, mujoco.mjtObj.mjOBJ_XBODY, body, velocity, 1)
+            expected = pin.getFrameVelocity(robot.model, data, fid, pin.LOCAL)
+            np.testing.assert_allclose(velocity[3:], expected.linear, atol=1e-6)
+            np.testing.assert_allclose(velocity[:3], expected.angular, atol=1e-6)
+        q_back, v_back = sim.state_map.from_mujoco(mj_data.qpos, mj_data.qvel)
+        np.testing.assert_allclose(q_back, q, atol=1e-12)
+        np.testing.assert_allclose(v_back, v, atol=1e-12)
+
+
+# ------------------------------------------------------------------------------ standing
+def _standing_checks(recording, robot):
+    weight = robot.mass * G
+    last = recording.t > recording.t[-1] - 0.5
+    normal = sum(w[last, 2] for w in recording.wrench.values()).mean()
+    assert abs(normal / weight - 1) < 0.01, normal / weight - 1
+    for contact in robot.contacts:
+        drift = np.linalg.norm(recording.position[contact] - recording.position[contact][0], axis=1)
+        assert drift.max() < 1e-3
+        tilt = np.degrees(np.arccos(np.clip(recording.rotation[contact][:, 2, 2], -1, 1)))
+        assert tilt.max() < 0.5
+    return normal / weight - 1
+
+
+def test_talos_stands_still(standing, talos_sim):
+    robot = talos_sim.robot
+    error = _standing_checks(standing, robot)
+    print(f"talos standing: normal force / mg - 1 = {error:.1e}")
+    report = summarize(standing, talos_sim.soles, 1.0, robot.mass)
+    assert report.flat, report.summary()
+
+
+@pytest.mark.parametrize("name", [n for n in robots.available() if n != "talos"])
+def test_other_robots_stand_still(name):
+    sim = _build(name)
+    robot = sim.robot
+    reference = static_reference(robot, robot.q0, ["left_foot", "right_foot"], 1.5)
+    _standing_checks(track(sim, reference, settle=0.0, hold=0.0), robot)
+
+
+def test_rest_wrench_is_weight_through_com(standing, talos_sim):
+    """Sum of the measured sole wrenches in the world = m g up, CoP = CoM ground projection."""
+    robot = talos_sim.robot
+    last = standing.t > standing.t[-1] - 0.5
+    net = standing.net_wrench[last].mean(axis=0)  # world frame, about the world origin
+    np.testing.assert_allclose(net[:3], [0, 0, robot.mass * G], atol=1e-3 * robot.mass * G)
+    # Same sum from the per-sole wrenches (sole frame, sole centre) moved to the world.
+    total = np.zeros(3)
+    for contact, wrench in standing.wrench.items():
+        total += (standing.rotation[contact][last] @ wrench[last, :3, None])[..., 0].mean(axis=0)
+    np.testing.assert_allclose(total, net[:3], atol=1e-6 * robot.mass * G)
+    cop = np.array([-net[4], net[3]]) / net[2]
+    com = standing.com[last].mean(axis=0)
+    assert np.linalg.norm(cop - com[:2]) < 3e-3
+    for contact, wrench in standing.wrench.items():
+        assert np.all(standing.points[contact][last] == 4)  # four corners carry the foot
+        assert not standing.line[contact][last].any()
+        np.testing.assert_allclose(wrench[last, 2].mean(), robot.mass * G / 2, rtol=0.02)
+
+
+# ------------------------------------------------------------------------------ motion
+def _single_support_posture(robot, lift=0.03):
+    """q0 moved so that the CoM is above the left sole centre and the right sole is lifted."""
+    model, data = robot.model, robot.model.createData()
+    q = robot.q0.copy()
+    left, right = robot.frame_id("left_foot"), robot.frame_id("right_foot")
+    pin.framesForwardKinematics(model, data, q)
+    left_target, right_target = data.oMf[left].copy(), data.oMf[right].copy()
+    right_target.translation[2] += lift
+    for _ in range(50):
+        pin.framesForwardKinematics(model, data, q)
+        com = pin.centerOfMass(model, data, q)
+        error = np.concatenate(
+            [
+                pin.log6(left_target.actInv(data.oMf[left])).vector,
+                pin.log6(right_target.actInv(data.oMf[right])).vector,
+                com[:2] - left_target.translation[:2],
+            ]
+        )
+        if np.linalg.norm(error) < 1e-10:
+            return q
+        jacobian = np.vstack(
+            [
+                pin.computeFrameJacobian(model, data, q, left, pin.LOCAL),
+                pin.computeFrameJacobian(model, data, q, right, pin.LOCAL),
+                pin.jacobianCenterOfMass(model, data, q)[:2],
+            ]
+        )
+        q = pin.integrate(model, q, -np.linalg.lstsq(jacobian, error, rcond=None)[0])
+    raise AssertionError("single-support posture did not converge")
+
+
+@pytest.fixture(scope="module")
+def sway():
+    """A 2 s upper-body motion on the left foot (torso yaw and pitch, arms), sin^4 profile
+    (zero velocity and acceleration at both ends), wrenches from inverse dynamics."""
+    robot = robots.load("talos")
+    q_start = _single_support_posture(robot)
+    duration, knots = 2.0, 101
+    t = np.linspace(0.0, duration, knots)
+    u, du = np.pi * t / duration, np.pi / duration
+    s = np.sin(u) ** 4
+    ds = 4 * np.sin(u) ** 3 * np.cos(u) * du
+    dds = du**2 * (12 * np.sin(u) ** 2 * np.cos(u) ** 2 - 4 * np.sin(u) ** 4)
+    q = np.tile(q_start, (knots, 1))
+    v, a = np.zeros((knots, robot.nv)), np.zeros((knots, robot.nv))
+    amplitudes = {"torso_1_joint": 0.4, "torso_2_joint": 0.2, "arm_left_1_joint": -0.6}
+    for joint, amplitude in amplitudes.items():
+        iv = robot.model.idx_vs[robot.model.getJointId(joint)]
+        q[:, robot.joint_index(joint)] += amplitude * s
+        v[:, iv], a[:, iv] = amplitude * ds, amplitude * dds
+    active = {"left_foot": np.ones(knots, bool), "right_foot": np.zeros(knots, bool)}
+    zero = {c: np.zeros((knots, 6)) for c in active}
+    _, wrenches = inverse_dynamics(robot, q, v, a, active, zero)
+    sole = robot.contacts["left_foot"]
+    cone = {"half_length": sole.half_length, "half_width": sole.half_width, "mu": sole.mu}
+    planning = {**cone, "half_length": 0.7 * sole.half_length, "half_width": 0.7 * sole.half_width}
+    return Solution(
+        robot="talos",
+        t=t,
+        q=q,
+        v=v,
+        a=a,
+        wrenches=wrenches,
+        active=active,
+        cones={"left_foot": planning},
+        true_cones={"left_foot": cone},
+    )
+
+
+@pytest.fixture(scope="module")
+def sway_results(sway, talos_sim):
+    return simulate(sway, [1.0, 2.0], sim=talos_sim, hold=0.5)
+
+
+def test_reference_time_scaling(sway):
+    robot = robots.load("talos")
+    k = 1.5
+    reference = from_solution(sway, robot, k)
+    np.testing.assert_allclose(reference.t, sway.t / k)
+    np.testing.assert_allclose(reference.v, k * sway.v)
+    np.testing.assert_allclose(reference.a, k**2 * sway.a)
+    data = robot.model.createData()
+    for i in (0, 30, 77):
+        # M a + b = S^T tau + J^T w at the scaled motion: base rows vanish with the wrench.
+        jacobian = pin.computeFrameJacobian(
+            robot.model, data, reference.q[i], robot.frame_id("left_foot"), pin.LOCAL
+        )
+        generalized = pin.rnea(robot.model, data, reference.q[i], reference.v[i], reference.a[i])
+        residual = generalized - jacobian.T @ reference.wrenches["left_foot"][i]
+        np.testing.assert_allclose(residual[:6], 0, atol=1e-8)
+        np.testing.assert_allclose(residual[6:], reference.tau[i], atol=1e-8)
+    planned = Solution(**{**sway.__dict__, "tau": np.ones((len(sway.t), robot.nv - 6))})
+    assert from_solution(planned, robot, 1.0).tau is planned.tau  # plan's torques at k = 1
+
+
+def test_sway_tracked_with_flat_foot(sway_results, talos_sim):
+    result = sway_results[0]
+    report, recording = result.report, result.recording
+    weight = talos_sim.robot.mass * G
+    contact = report.contacts["left_foot"]
+    print(
+        f"sway x1: wrench error RMS {contact.force_error:.2f} N ({contact.force_error / weight:.2%}"
+        f" of mg), {contact.torque_error:.2f} N m; max tilt {contact.max_tilt_deg:.3f} deg,"
+        f" slip {1e3 * contact.max_slip:.3f} mm, joint error {report.max_joint_error_deg:.3f} deg"
+    )
+    assert report.flat, report.summary()
+    assert set(report.contacts) == {"left_foot"}  # the right foot swings
+    assert contact.max_tilt_deg < 0.2 and contact.max_slip < 1e-3
+    assert contact.force_error < 0.01 * weight
+    assert contact.torque_error < 2e-3 * weight  # as a CoP error: below 2 mm
+    assert contact.cop_margin > 0.02
+    moving = (recording.t > 0) & (recording.t < recording.duration)
+    assert np.ptp(recording.expected["left_foot"][moving, 5]) > 5  # the motion loads yaw
+
+
+def test_sway_twice_as_fast_tips_onto_an_edge(sway_results):
+    report = sway_results[1].report
+    contact = report.contacts["left_foot"]
+    assert not report.flat
+    assert contact.edge_time is not None and 0 < contact.edge_time < report.duration
+    assert contact.cop_margin < 2e-3
+    assert "left_foot tilts onto an edge" in report.summary()
+    table = report_table([r.report for r in sway_results])
+    assert " 1.00  yes left_foot" in table and " 2.00   NO left_foot" in table
+
+
+def test_plots(sway_results, talos_sim):
+    recordings = {r.speed: r.recording for r in sway_results}
+    fig = plot_cop(recordings, talos_sim.soles, {"left_foot": (0.07, 0.04)})
+    assert len(fig.axes) == 1 and len(fig.axes[0].lines) == 2  # the swing foot has no CoP
+    assert len(plot_tilt(recordings).axes[0].lines) == 2 + 1
+
+
+# ------------------------------------------------------------------------------ CLI
+def test_cli_simulate(sway, tmp_path, capsys):
+    path = sway.save(tmp_path / "sway.npz")
+    assert main(["simulate", str(path), "--speed", "2", "--out", str(tmp_path / "sim")]) == 0
+    out = capsys.readouterr().out
+    assert "x2: left_foot tilts onto an edge" in out
+    records = json.loads((tmp_path / "sim" / "report.json").read_text())
+    assert records[0]["speed"] == 2.0 and not records[0]["flat"]
+    assert (tmp_path / "sim" / "cop.png").stat().st_size > 0
+    assert main(["simulate", str(path), "--speed", "fast"]) == 2
