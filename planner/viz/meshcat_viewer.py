@@ -1,0 +1,369 @@
+"""Meshcat views of planned motions: the robot, its contact wrenches, keyframe ghosts.
+
+The robot is drawn by pinocchio's ``MeshcatVisualizer`` and played as a meshcat
+``Animation`` in real time (the browser's "Animations" panel plays, pauses and
+scrubs it); every visual geometry of a moving link gets one clip of position and
+quaternion tracks. Scene nodes, under meshcat's root ``/meshcat``:
+
+``robot``
+    the robot's visual meshes.
+``keyframes/<i>``
+    keyframe postures as translucent ghosts (drawn with the collision meshes,
+    which are a fraction of the size of the visual ones).
+``overlays/<contact>/sole``
+    the sole rectangle (white) and the planning rectangle (the planning cone's half
+    sizes, cyan), placed at the sole frame and shown while the contact is active.
+``overlays/<contact>/cop``
+    the CoP (black dot) and the planning cone's friction pyramid on it.
+``overlays/<contact>/force``
+    the contact force as an arrow from the CoP, ``ARROW_LENGTH_PER_WEIGHT`` m long for
+    the robot's weight, coloured by the smallest normalized CWC margin of the planning
+    cone (:func:`planner.viz.wrench_metrics.smallest_margin`): see :data:`MARGIN_COLOURS`.
+``overlays/com``, ``overlays/com_ground``
+    the centre of mass (red ball) and its projection on the ground (red disk).
+
+World frame z up, metres, seconds. A live view runs meshcat's server on 127.0.0.1
+(it takes the first free ports from 7000 for HTTP and 6000 for ZeroMQ); a static
+view is one HTML file with the viewer bundled (see :mod:`planner.viz.static_html`).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import os
+import webbrowser
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import meshcat
+import meshcat.geometry as mg
+import numpy as np
+import pinocchio as pin
+from meshcat.animation import Animation
+from numpy.typing import ArrayLike, NDArray
+from pinocchio.visualize import MeshcatVisualizer
+
+from planner.viz import geometry
+from planner.viz.files import atomic_open
+from planner.viz.static_html import recording_visualizer
+from planner.viz.wrench_metrics import smallest_margin, solution_cone
+
+ROBOT_NODE = "robot"
+GHOSTS_NODE = "keyframes"
+OVERLAYS_NODE = "overlays"
+
+FPS = 30
+"""Rate (Hz) at which the robot's motion is sampled between knots for the animation."""
+
+GHOST_RGBA = (0.35, 0.55, 0.95, 0.25)
+
+MARGIN_COLOURS: tuple[tuple[float, int], ...] = (
+    (0.0, 0xD62728),  # outside the planning cone: red
+    (0.1, 0xFF7F0E),  # within 10% of a face: orange
+    (0.3, 0xF2C80F),  # within 30%: yellow
+    (np.inf, 0x2CA02C),  # comfortably inside: green
+)
+"""``(upper bound of the smallest normalized margin, colour)`` of the force arrow, in order."""
+
+_ROT_Y_TO_Z = np.array([[1.0, 0, 0, 0], [0, 0, -1.0, 0], [0, 1.0, 0, 0], [0, 0, 0, 1.0]])
+"""Rotation about x by +90 degrees: takes three.js's cylinder axis (y) onto z."""
+
+
+def margin_level(margin: ArrayLike) -> NDArray[np.int_]:
+    """Index in :data:`MARGIN_COLOURS` of each smallest normalized margin (NaN: 0, red)."""
+    m = np.nan_to_num(np.asarray(margin, dtype=float), nan=-np.inf)
+    bounds = [bound for bound, _ in MARGIN_COLOURS]
+    return np.searchsorted(bounds, m, side="right").clip(0, len(bounds) - 1)
+
+
+class _Tracks:
+    """Keyframe tracks of one meshcat Animation; times in seconds from the start."""
+
+    def __init__(self, vis: meshcat.Visualizer) -> None:
+        self.vis = vis
+        self.animation = Animation(default_framerate=FPS)
+
+    def add(self, node: str, times: ArrayLike, prop: str, jstype: str, values: Sequence) -> None:
+        for s, value in zip(np.asarray(times, dtype=float), values, strict=True):
+            value = bool(value) if jstype == "boolean" else [float(x) for x in value]
+            self.animation.at_frame(self.vis, s * FPS)[node].set_property(prop, jstype, value)
+
+    def pose(self, node: str, times: ArrayLike, positions: ArrayLike, quaternions: ArrayLike) -> None:
+        """Position (m) and quaternion ``(x, y, z, w)`` tracks of a node."""
+        self.add(node, times, "position", "vector3", positions)
+        self.add(node, times, "quaternion", "quaternion", quaternions)
+
+    def visible(self, node: str, times: ArrayLike, shown: ArrayLike) -> None:
+        self.add(node, times, "visible", "boolean", shown)
+
+
+# --------------------------------------------------------------------- scene parts
+def _pose_arrays(placements: NDArray[np.float64]) -> tuple[NDArray, NDArray]:
+    """Positions (K, 3) and quaternions (K, 4) ``(x, y, z, w)`` of placements (K, 4, 4)."""
+    quats = [pin.Quaternion(M[:3, :3]).coeffs() for M in placements]
+    return placements[:, :3, 3], np.array(quats)
+
+
+def _add_robot(vis: meshcat.Visualizer, robot: Any, t: ArrayLike, q: ArrayLike, tracks: _Tracks) -> None:
+    """The robot's visual meshes, animated along (t, q) sampled at :data:`FPS`."""
+    viz = MeshcatVisualizer(robot.model, None, robot.visual_model)
+    viz.initViewer(viewer=vis)
+    viz.loadViewerModel(rootNodeName=ROBOT_NODE)
+    t = np.asarray(t, dtype=float)
+    q = np.atleast_2d(q)
+    viz.display(q[0])
+    if len(t) < 2:
+        return
+    times = np.union1d(t, np.arange(t[0], t[-1], 1.0 / FPS))
+    samples = geometry.sample_configurations(robot.model, t, q, times)
+    placements = {g.name: [] for g in robot.visual_model.geometryObjects}
+    for qk in samples:
+        pin.forwardKinematics(viz.model, viz.data, qk)
+        pin.updateGeometryPlacements(viz.model, viz.data, viz.visual_model, viz.visual_data)
+        for g, oMg in zip(robot.visual_model.geometryObjects, viz.visual_data.oMg, strict=True):
+            placements[g.name].append(oMg.homogeneous)
+    for g in robot.visual_model.geometryObjects:
+        M = np.array(placements[g.name])
+        if np.ptp(M, axis=0).max() > 1e-9:
+            positions, quats = _pose_arrays(M)
+            node = viz.getViewerNodeName(g, pin.GeometryType.VISUAL)
+            tracks.pose(node, times - t[0], positions, quats)
+
+
+def _add_ghosts(vis: meshcat.Visualizer, robot: Any, postures: Sequence[ArrayLike]) -> None:
+    """Translucent copies of the robot at each posture (collision meshes)."""
+    for i, q in enumerate(postures):
+        ghost = MeshcatVisualizer(robot.model, None, robot.collision_model)
+        ghost.initViewer(viewer=vis)
+        ghost.loadViewerModel(rootNodeName=f"{GHOSTS_NODE}/{i}", visual_color=list(GHOST_RGBA))
+        ghost.display(np.asarray(q, dtype=float))
+
+
+def _xray(material: type[mg.GenericMaterial], colour: int) -> mg.GenericMaterial:
+    """A material drawn over the robot (no depth test, in the transparent pass), so that
+    overlays inside the body (CoM) or under a foot (sole, CoP) stay visible."""
+    return material(color=colour, transparent=True, opacity=0.95, depthTest=False)
+
+
+def _unit_arrow(vis: meshcat.Visualizer, colour: int) -> None:
+    """An arrow from the node's origin to (0, 0, 1): shaft 0.8, head 0.2 long."""
+    material = _xray(mg.MeshLambertMaterial, colour)
+    vis["shaft"].set_object(mg.Cylinder(0.8, 0.012), material)
+    vis["shaft"].set_transform(_translation(0.0, 0.0, 0.4) @ _ROT_Y_TO_Z)
+    vis["head"].set_object(mg.Cylinder(0.2, radiusTop=0.0, radiusBottom=0.035), material)
+    vis["head"].set_transform(_translation(0.0, 0.0, 0.9) @ _ROT_Y_TO_Z)
+
+
+def _translation(x: float, y: float, z: float) -> NDArray[np.float64]:
+    T = np.eye(4)
+    T[:3, 3] = x, y, z
+    return T
+
+
+def _line_loop(points: NDArray[np.float64], colour: int) -> mg.LineLoop:
+    return mg.LineLoop(mg.PointsGeometry(points.T), _xray(mg.LineBasicMaterial, colour))
+
+
+def _add_contact(
+    vis: meshcat.Visualizer, tracks: _Tracks, robot: Any, solution: Any, contact: str, scale: float
+) -> None:
+    """Sole and planning rectangles, CoP, friction pyramid and force arrow of one contact."""
+    base = f"{OVERLAYS_NODE}/{contact}"
+    surface = robot.contacts[contact]
+    cone = solution_cone(solution, contact)
+    times = solution.t - solution.t[0]
+    wrenches = np.asarray(solution.wrenches[contact], dtype=float)
+    active = np.asarray(solution.active[contact], dtype=bool)
+    M = geometry.frame_placements(robot.model, solution.q, surface.frame)
+    positions, quats = _pose_arrays(M)
+    lift = np.array([0.0, 0.0, 1e-3])  # above the ground grid
+
+    sole = vis[f"{base}/sole"]
+    sole["outline"].set_object(
+        _line_loop(geometry.rectangle(surface.half_length, surface.half_width) + lift, 0xFFFFFF)
+    )
+    sole["planning"].set_object(
+        _line_loop(geometry.rectangle(cone.half_length, cone.half_width) + lift, 0x17BECF)
+    )
+    tracks.pose(f"{base}/sole", times, positions, quats)
+    tracks.visible(f"{base}/sole", times, active)
+
+    has_force = active & (wrenches[:, 2] > 0.0)
+    cops = geometry.cops_world(M, wrenches)
+    cops = np.where(has_force[:, None], cops, positions)  # an undefined CoP hides at the centre
+    cop = vis[f"{base}/cop"]
+    cop["point"].set_object(mg.Sphere(0.012), _xray(mg.MeshLambertMaterial, 0x111111))
+    cop["pyramid"].set_object(
+        mg.LineSegments(
+            mg.PointsGeometry(geometry.friction_pyramid(cone.friction_slope, 0.2).T),
+            _xray(mg.LineBasicMaterial, 0xFF00FF),
+        )
+    )
+    tracks.pose(f"{base}/cop", times, cops, quats)
+    tracks.visible(f"{base}/cop", times, has_force)
+
+    forces = geometry.forces_world(M, wrenches)
+    arrows = [geometry.arrow_pose(c, scale * f) for c, f in zip(cops, forces, strict=True)]
+    tracks.pose(f"{base}/force", times, [a[0] for a in arrows], [a[1] for a in arrows])
+    tracks.add(f"{base}/force", times, "scale", "vector3", [(1, 1, max(a[2], 1e-4)) for a in arrows])
+    tracks.visible(f"{base}/force", times, has_force)
+    levels = margin_level(smallest_margin(cone, wrenches))
+    for i, (_, colour) in enumerate(MARGIN_COLOURS):
+        _unit_arrow(vis[f"{base}/force/level{i}"], colour)
+        tracks.visible(f"{base}/force/level{i}", times, levels == i)
+
+
+def _add_com(vis: meshcat.Visualizer, tracks: _Tracks, robot: Any, t: ArrayLike, q: ArrayLike) -> None:
+    """The CoM and its ground projection, animated at the knots."""
+    t = np.asarray(t, dtype=float)
+    com = geometry.com_positions(robot.model, q)
+    ground = com * [1.0, 1.0, 0.0] + [0.0, 0.0, 2e-3]
+    red = _xray(mg.MeshLambertMaterial, 0xE41A1C)
+    vis[f"{OVERLAYS_NODE}/com"].set_object(mg.Sphere(0.025), red)
+    vis[f"{OVERLAYS_NODE}/com_ground/disk"].set_object(mg.Cylinder(0.002, 0.03), red)
+    vis[f"{OVERLAYS_NODE}/com_ground/disk"].set_transform(_ROT_Y_TO_Z)
+    identity = np.tile([0.0, 0.0, 0.0, 1.0], (len(t), 1))
+    tracks.pose(f"{OVERLAYS_NODE}/com", t - t[0], com, identity)
+    tracks.pose(f"{OVERLAYS_NODE}/com_ground", t - t[0], ground, identity)
+
+
+def _set_camera(vis: meshcat.Visualizer, target: ArrayLike) -> None:
+    """Look at ``target`` (world, m) from the robot's front left, slightly above.
+
+    meshcat 0.3's orbit camera always looks at the scene origin, so the scene (the
+    ``/meshcat`` tree, the ground grid and the axes) is shifted by ``-target`` instead.
+    Call this first: a live viewer receives the nodes in the order they were created.
+    """
+    x, y, z = 1.6, 1.2, 0.4  # camera offset from the target, world frame
+    # The camera node is rotated +90 deg about x (three.js is y up): world (x, y, z) = (x, -z', y').
+    vis["/Cameras/default/rotated/<object>"].set_property("position", [x, z, -y])
+    shift = _translation(*-np.asarray(target, dtype=float))
+    for node in ("/Grid", "/Axes", "/meshcat"):
+        vis[node].set_transform(shift)
+
+
+def _keyframe_postures(solution: Any) -> list[NDArray[np.float64]]:
+    return [np.asarray(k["q"], dtype=float) for k in solution.keyframes if "q" in k]
+
+
+def _robot_of(solution: Any) -> Any:
+    import robots
+
+    return robots.load(solution.robot)
+
+
+# ------------------------------------------------------------------------- public
+def draw_solution(
+    vis: meshcat.Visualizer, solution: Any, robot: Any = None, force_scale: float | None = None
+) -> meshcat.Visualizer:
+    """Draw a :class:`~planner.trajectory.Solution` into ``vis`` and start its animation.
+
+    ``robot`` defaults to ``robots.load(solution.robot)``; ``force_scale`` (m/N) to
+    :func:`planner.viz.geometry.force_scale` of its mass. Returns ``vis``.
+    """
+    robot = _robot_of(solution) if robot is None else robot
+    scale = geometry.force_scale(robot.mass) if force_scale is None else force_scale
+    _set_camera(vis, geometry.com_positions(robot.model, solution.q).mean(axis=0))
+    tracks = _Tracks(vis)
+    _add_robot(vis, robot, solution.t, solution.q, tracks)
+    _add_ghosts(vis, robot, _keyframe_postures(solution))
+    for contact in solution.contacts:
+        _add_contact(vis, tracks, robot, solution, contact, scale)
+    _add_com(vis, tracks, robot, solution.t, solution.q)
+    vis.set_animation(tracks.animation, play=True)
+    return vis
+
+
+def draw_preview(
+    vis: meshcat.Visualizer,
+    robot: Any,
+    keyframes: Sequence[tuple[float, ArrayLike]],
+    t: ArrayLike,
+    q: ArrayLike,
+) -> meshcat.Visualizer:
+    """Draw a problem before solving: keyframe postures as ghosts, the initial guess played.
+
+    ``keyframes`` is a list of ``(time s, q (nq,))``; ``t`` (K,) and ``q`` (K, nq) the
+    initial-guess trajectory. Returns ``vis``.
+    """
+    t = np.atleast_1d(np.asarray(t, dtype=float))
+    q = np.atleast_2d(np.asarray(q, dtype=float))
+    _set_camera(vis, geometry.com_positions(robot.model, q).mean(axis=0))
+    tracks = _Tracks(vis)
+    _add_robot(vis, robot, t, q, tracks)
+    _add_ghosts(vis, robot, [posture for _, posture in keyframes])
+    _add_com(vis, tracks, robot, t, q)
+    vis.set_animation(tracks.animation, play=True)
+    return vis
+
+
+def start_server() -> meshcat.Visualizer:
+    """Start a meshcat server on 127.0.0.1 and connect to it.
+
+    meshcat's server takes the first free ports from 7000 (HTTP) and 6000 (ZeroMQ), so a
+    busy port moves it to the next one; the URL is ``vis.url()``. The server process
+    ends with this Python process.
+
+    Raises
+    ------
+    RuntimeError
+        If the server cannot start; the message says why.
+    """
+    quiet = io.StringIO()
+    try:
+        with contextlib.redirect_stdout(quiet):  # meshcat prints its URL itself
+            return meshcat.Visualizer()
+    except Exception as exc:
+        raise RuntimeError(
+            f"could not start a meshcat server on 127.0.0.1 (ports 7000+ and 6000+): {exc}\n"
+            f"{quiet.getvalue()}"
+        ) from exc
+
+
+def show(solution: Any, open_browser: bool = False, robot: Any = None) -> str:
+    """Play a solution in a new local meshcat server; returns the viewer's URL.
+
+    The server lives as long as this Python process.
+    """
+    vis = draw_solution(start_server(), solution, robot)
+    if open_browser:
+        webbrowser.open(vis.url(), new=2)
+    return vis.url()
+
+
+def preview(
+    robot: Any,
+    keyframes: Sequence[tuple[float, ArrayLike]],
+    t: ArrayLike,
+    q: ArrayLike,
+    open_browser: bool = False,
+) -> str:
+    """Show keyframes and an initial guess (see :func:`draw_preview`) in a new local
+    meshcat server; returns the viewer's URL."""
+    vis = draw_preview(start_server(), robot, keyframes, t, q)
+    if open_browser:
+        webbrowser.open(vis.url(), new=2)
+    return vis.url()
+
+
+def static_html(solution: Any, robot: Any = None) -> str:
+    """A solution's view as one self-contained HTML page (no server; works offline)."""
+    return draw_solution(
+        recording_visualizer(f"cwc-planner: {solution.problem}"), solution, robot
+    ).static_html()
+
+
+def save_html(vis: meshcat.Visualizer, path: str | os.PathLike) -> Path:
+    """Write ``vis.static_html()`` to ``path`` atomically; returns the path."""
+    with atomic_open(path, "w") as f:
+        f.write(vis.static_html())
+    return Path(path)
+
+
+def write_html(solution: Any, path: str | os.PathLike, robot: Any = None) -> Path:
+    """Write :func:`static_html` of a solution to ``path`` atomically; returns the path."""
+    with atomic_open(path, "w") as f:
+        f.write(static_html(solution, robot))
+    return Path(path)

@@ -1,0 +1,106 @@
+"""Record a meshcat scene in-process and write it as one self-contained HTML file.
+
+:class:`SceneRecorder` stands in for meshcat's ``ViewerWindow``: a
+``meshcat.Visualizer(window=SceneRecorder())`` accepts the usual commands but, instead
+of sending them to a meshcat server, keeps the scene tree the server would keep
+(same rules as ``meshcat.servers.zmqserver``: a new object clears the node's
+properties, the latest transform wins). ``Visualizer.static_html()`` then returns a page
+with meshcat's viewer JavaScript (bundled in the meshcat package, so it works offline)
+and every command, decoded synchronously in scene-tree order with the animation last
+(meshcat's own ``static_html`` needs a running server and emits the animation first).
+"""
+
+from __future__ import annotations
+
+import base64
+from pathlib import Path
+from typing import Any
+
+import meshcat
+import umsgpack
+from meshcat.servers.tree import SceneTree, find_node, walk
+
+VIEWER_JS = Path(meshcat.__file__).parent / "viewer" / "dist" / "main.min.js"
+
+_PAGE = """<!DOCTYPE html>
+<html>
+<head><meta charset="utf-8"><title>{title}</title>
+<style>
+body {{ margin: 0; }}
+#meshcat-pane {{ width: 100vw; height: 100vh; overflow: hidden; }}
+</style>
+</head>
+<body>
+<div id="meshcat-pane"></div>
+<script>{viewer_js}</script>
+<script>
+var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
+(function () {{
+  var commands = [{commands}];
+  for (var c = 0; c < commands.length; c++) {{
+    var text = atob(commands[c]);
+    var bytes = new Uint8Array(text.length);
+    for (var i = 0; i < text.length; i++) bytes[i] = text.charCodeAt(i);
+    viewer.handle_command_bytearray(bytes);
+  }}
+}})();
+</script>
+</body>
+</html>
+"""
+
+
+class SceneRecorder:
+    """A meshcat window that records the scene instead of talking to a server."""
+
+    def __init__(self, title: str = "cwc-planner") -> None:
+        self.title = title
+        self.tree = SceneTree()
+        self.animation: bytes | None = None
+
+    def send(self, command: Any) -> None:
+        """Apply one meshcat command (``SetObject``, ``SetTransform``, ...) to the scene."""
+        data = command.lower()
+        kind = data["type"]
+        path = [part for part in data["path"].split("/") if part]
+        packed = umsgpack.packb(data)
+        if kind == "set_animation":
+            self.animation = packed
+        elif kind == "delete":
+            if path:
+                find_node(self.tree, path[:-1]).pop(path[-1], None)
+            else:
+                self.tree, self.animation = SceneTree(), None
+        else:
+            node = find_node(self.tree, path)
+            if kind == "set_object":
+                node.object, node.properties = packed, []
+            elif kind == "set_transform":
+                node.transform = packed
+            elif kind == "set_property":
+                node.properties.append(packed)
+            else:
+                raise ValueError(f"meshcat command {kind!r} cannot be recorded")
+
+    def commands(self) -> list[bytes]:
+        """The msgpack-encoded commands that rebuild the scene, in replay order."""
+        out: list[bytes] = []
+        for node in walk(self.tree):
+            if node.object is not None:
+                out.append(node.object)
+            out.extend(node.properties)
+            if node.transform is not None:
+                out.append(node.transform)
+        if self.animation is not None:
+            out.append(self.animation)
+        return out
+
+    def get_scene(self) -> str:
+        """The scene as a self-contained HTML page (what ``Visualizer.static_html()`` returns)."""
+        encoded = ",\n".join(f'"{base64.b64encode(c).decode()}"' for c in self.commands())
+        return _PAGE.format(title=self.title, viewer_js=VIEWER_JS.read_text(), commands=encoded)
+
+
+def recording_visualizer(title: str = "cwc-planner") -> meshcat.Visualizer:
+    """A ``meshcat.Visualizer`` backed by a :class:`SceneRecorder` (no server, no network)."""
+    return meshcat.Visualizer(window=SceneRecorder(title))
