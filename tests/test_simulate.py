@@ -251,6 +251,13 @@ def test_reference_time_scaling(sway):
         residual = generalized - jacobian.T @ reference.wrenches["left_foot"][i]
         np.testing.assert_allclose(residual[:6], 0, atol=1e-8)
         np.testing.assert_allclose(residual[6:], reference.tau[i], atol=1e-8)
+    # Before and after the motion: the first and last knots held at rest.
+    _, v_rest, tau_rest = reference.sample(-1.0)
+    assert not v_rest.any()
+    np.testing.assert_array_equal(tau_rest, reference.rest_tau[0])
+    rest = reference.rest_wrenches["left_foot"]
+    np.testing.assert_allclose(rest[:, 2], robot.mass * G, rtol=1e-9)  # single support
+    np.testing.assert_allclose(reference.wrench("left_foot", np.array([-1.0, 9.0])), rest)
     planned = Solution(**{**sway.__dict__, "tau": np.ones((len(sway.t), robot.nv - 6))})
     assert from_solution(planned, robot, 1.0).tau is planned.tau  # plan's torques at k = 1
 

@@ -5,7 +5,10 @@ A :class:`Reference` holds, at knot times ``t`` (s), the planned pinocchio state
 order) and the contact wrenches ``wrenches`` the motion is expected to produce (ground on
 foot, in the sole frame at the sole centre: ``(fx, fy, fz, tx, ty, tz)``, N and N m).
 Between knots everything is interpolated linearly (joint coordinates are linear on their
-own; the base is not used by the controller).
+own; the base is not used by the controller). Before the first knot and after the last
+one the reference holds that knot **at rest**: zero velocity, and the torques and wrenches
+of inverse dynamics at ``(q, 0, 0)`` (a plan may start or end with a nonzero
+acceleration, whose torques would not hold the robot still).
 
 Feedforward torques come either from the plan (full dynamics) or from pinocchio's inverse
 dynamics with the contact wrenches as external forces,
@@ -51,6 +54,9 @@ class Reference:
         ``{contact: (K, 6)}`` expected contact wrenches (sole frame, at the sole centre).
     active:
         ``{contact: (K,) bool}`` whether each contact supports the robot.
+    rest_tau, rest_wrenches:
+        (2, nv - 6) and ``{contact: (2, 6)}``: torques and wrenches holding the first and
+        the last knot's configuration at rest.
     """
 
     t: np.ndarray
@@ -60,6 +66,8 @@ class Reference:
     tau: np.ndarray
     wrenches: dict[str, np.ndarray]
     active: dict[str, np.ndarray]
+    rest_tau: np.ndarray
+    rest_wrenches: dict[str, np.ndarray]
 
     @property
     def duration(self) -> float:
@@ -67,15 +75,11 @@ class Reference:
         return float(self.t[-1] - self.t[0])
 
     def sample(self, time: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Joint positions, joint velocities and feedforward torques at ``time`` (s).
-
-        Before the first knot and after the last one the reference holds that knot's
-        joint positions and torques with zero velocity.
-        """
-        if time <= self.t[0] or time >= self.t[-1]:
-            k = 0 if time <= self.t[0] else len(self.t) - 1
-            return self.q[k, 7:], np.zeros(self.v.shape[1] - 6), self.tau[k]
-        k = int(np.searchsorted(self.t, time, side="right")) - 1
+        """Joint positions, joint velocities and feedforward torques at ``time`` (s)."""
+        if time < self.t[0] or time > self.t[-1]:
+            end = int(time > self.t[-1])
+            return self.q[-end, 7:], np.zeros(self.v.shape[1] - 6), self.rest_tau[end]
+        k = min(int(np.searchsorted(self.t, time, side="right")) - 1, len(self.t) - 2)
         s = (time - self.t[k]) / (self.t[k + 1] - self.t[k])
 
         def lerp(x: np.ndarray) -> np.ndarray:
@@ -96,7 +100,10 @@ class Reference:
         if contact not in self.active:
             return np.zeros((len(times), 6))
         expected = np.where(self.active[contact][:, None], self.wrenches[contact], 0.0)
-        return np.stack([np.interp(times, self.t, w, left=w[0], right=w[-1]) for w in expected.T], 1)
+        first, last = self.rest_wrenches[contact]
+        return np.stack(
+            [np.interp(times, self.t, expected[:, i], left=first[i], right=last[i]) for i in range(6)], 1
+        )
 
 
 def from_solution(solution: Solution, robot: Robot, speed: float = 1.0) -> Reference:
@@ -110,10 +117,15 @@ def from_solution(solution: Solution, robot: Robot, speed: float = 1.0) -> Refer
         raise ValueError(f"speed factor must be positive, got {speed}")
     t = solution.t[0] + (solution.t - solution.t[0]) / speed
     q, v, a = solution.q, speed * solution.v, speed**2 * solution.a
+    ends, rest = [0, -1], np.zeros((2, robot.nv))
+    rest_active = {c: on[ends] for c, on in solution.active.items()}
+    rest_prior = {c: w[ends] for c, w in solution.wrenches.items()}
+    rest_tau, rest_wrenches = inverse_dynamics(robot, q[ends], rest, rest, rest_active, rest_prior)
     if speed == 1.0 and solution.tau is not None:
-        return Reference(t, q, v, a, solution.tau, dict(solution.wrenches), dict(solution.active))
-    tau, wrenches = inverse_dynamics(robot, q, v, a, solution.active, solution.wrenches)
-    return Reference(t, q, v, a, tau, wrenches, dict(solution.active))
+        tau, wrenches = solution.tau, dict(solution.wrenches)
+    else:
+        tau, wrenches = inverse_dynamics(robot, q, v, a, solution.active, solution.wrenches)
+    return Reference(t, q, v, a, tau, wrenches, dict(solution.active), rest_tau, rest_wrenches)
 
 
 def static_reference(robot: Robot, q: np.ndarray, contacts: list[str], duration: float) -> Reference:
@@ -125,7 +137,8 @@ def static_reference(robot: Robot, q: np.ndarray, contacts: list[str], duration:
     prior = {c: np.tile(even, (knots, 1)) for c in robot.contacts}
     qs, zeros = np.tile(q, (knots, 1)), np.zeros((knots, robot.nv))
     tau, wrenches = inverse_dynamics(robot, qs, zeros, zeros, active, prior)
-    return Reference(np.array([0.0, duration]), qs, zeros, zeros, tau, wrenches, active)
+    t = np.array([0.0, duration])
+    return Reference(t, qs, zeros, zeros, tau, wrenches, active, tau, wrenches)
 
 
 def inverse_dynamics(
