@@ -11,7 +11,7 @@ limit and its ``implicitfast`` integrator treats the velocity term implicitly, s
 stiff gains below stay stable at a 1 ms step even on a light swinging foot.
 
 Default gains (:func:`default_gains`): ``kp = effort limit / 0.05 rad`` (a 3 degree error
-asks for the full torque; Talos: 880 to 6000 N m/rad on legs, 20 to 1600 elsewhere) and
+asks for the full torque; Talos: 2000 to 6000 N m/rad on legs, 20 to 1560 elsewhere) and
 ``kd = 2 sqrt(kp M_jj)`` with ``M_jj`` the joint's diagonal of the joint-space inertia
 at the reference posture: critical damping of the joint's own subtree.
 """
