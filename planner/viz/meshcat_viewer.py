@@ -60,12 +60,14 @@ FPS = 30
 GHOST_RGBA = (0.35, 0.55, 0.95, 0.25)
 
 MARGIN_COLOURS: tuple[tuple[float, int], ...] = (
-    (0.0, 0xD62728),  # outside the planning cone: red
-    (0.1, 0xFF7F0E),  # within 10% of a face: orange
+    (-1e-3, 0xD62728),  # outside the planning cone by more than 0.1%: red
+    (0.1, 0xFF7F0E),  # on a face (saturated) or within 10% of one: orange
     (0.3, 0xF2C80F),  # within 30%: yellow
     (np.inf, 0x2CA02C),  # comfortably inside: green
 )
-"""``(upper bound of the smallest normalized margin, colour)`` of the force arrow, in order."""
+"""``(upper bound of the smallest normalized margin, colour)`` of the force arrow, in order.
+
+The red bound leaves room for the solver's tolerance: a saturated row is orange."""
 
 _ROT_Y_TO_Z = np.array([[1.0, 0, 0, 0], [0, 0, -1.0, 0], [0, 1.0, 0, 0], [0, 0, 0, 1.0]])
 """Rotation about x by +90 degrees: takes three.js's cylinder axis (y) onto z."""
