@@ -1,0 +1,113 @@
+"""Render a static viewer page in headless chromium (Playwright), for tests and images.
+
+Playwright cannot download its own browser here, so it drives Debian's chromium at
+:data:`CHROMIUM` with software GL (SwiftShader) and a fresh profile. Only file:// URLs
+are opened. Playwright is a test dependency (``cwc-planner[test]``), imported on use.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import tempfile
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from planner.viz.meshcat_viewer import ROBOT_NODE
+
+CHROMIUM = Path("/usr/bin/chromium")
+CHROMIUM_ARGS = (
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--disable-quic",
+    "--use-gl=swiftshader",
+    "--enable-unsafe-swiftshader",
+)
+
+_COUNT_MESHES = """([node, atLeast]) => {
+  let n = 0;
+  viewer.scene_tree.find(["meshcat", node]).object.traverse((o) => { if (o.isMesh) n++; });
+  return n >= atLeast ? n : 0;
+}"""
+
+_SEEK = """([t, node, visible]) => {
+  viewer.animator.pause();
+  viewer.animator.seek(t);
+  viewer.scene_tree.find(["meshcat", node]).object.visible = visible;
+  viewer.set_dirty();
+}"""
+
+_TWO_FRAMES = "() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r)))"
+
+
+@dataclass
+class StaticPage:
+    """An open viewer page whose robot meshes have all arrived.
+
+    ``render_seconds`` is the time from opening the file to the last robot mesh in the
+    scene; ``errors`` collects uncaught JavaScript errors.
+    """
+
+    page: Any
+    render_seconds: float
+    errors: list[str] = field(default_factory=list)
+
+    def robot_meshes(self) -> int:
+        """Number of meshes under the robot's node in the three.js scene."""
+        return int(self.page.evaluate(_COUNT_MESHES, [ROBOT_NODE, 0]))
+
+    def frame(self, time_s: float, robot_visible: bool = True) -> np.ndarray:
+        """RGB screenshot (H, W, 3) of the animation paused at ``time_s`` (s from the start),
+        optionally with the robot hidden, taken after two rendered frames."""
+        from PIL import Image
+
+        self.page.evaluate(_SEEK, [time_s, ROBOT_NODE, robot_visible])
+        self.page.evaluate(_TWO_FRAMES)
+        return np.asarray(Image.open(io.BytesIO(self.page.screenshot())).convert("RGB"))
+
+
+@contextlib.contextmanager
+def open_static_page(
+    html: str | Path, robot_meshes: int, size: tuple[int, int] = (800, 600), timeout_s: float = 60.0
+) -> Iterator[StaticPage]:
+    """Open a static viewer page (see :func:`planner.viz.write_html`) in headless chromium
+    and wait until its robot holds ``robot_meshes`` meshes (not a fixed sleep).
+
+    Raises
+    ------
+    FileNotFoundError
+        If chromium is not at :data:`CHROMIUM`.
+    """
+    from playwright.sync_api import sync_playwright
+
+    if not CHROMIUM.is_file():
+        raise FileNotFoundError(f"no chromium at {CHROMIUM} (Debian package `chromium`)")
+    url = Path(html).resolve().as_uri()
+    with sync_playwright() as p, tempfile.TemporaryDirectory(prefix="chromium-") as profile:
+        context = p.chromium.launch_persistent_context(
+            profile,
+            executable_path=str(CHROMIUM),
+            headless=True,
+            args=list(CHROMIUM_ARGS),
+            viewport={"width": size[0], "height": size[1]},
+        )
+        try:
+            page = context.new_page()
+            errors: list[str] = []
+            page.on("pageerror", lambda exc: errors.append(str(exc)))
+            start = time.perf_counter()
+            page.goto(url)
+            page.wait_for_function(_COUNT_MESHES, arg=[ROBOT_NODE, robot_meshes], timeout=timeout_s * 1e3)
+            yield StaticPage(page, time.perf_counter() - start, errors)
+        finally:
+            context.close()
