@@ -1,0 +1,69 @@
+"""A real browser renders the static viewer page and plays its animation.
+
+Debian's chromium, driven headless by Playwright (which cannot download its own
+browser here), with software GL; see :mod:`planner.viz.browser`. Fails when chromium
+or Playwright is missing in CI (``CI=true``), skips otherwise. The browser only ever
+opens a file:// URL.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import os
+
+import numpy as np
+import pytest
+from test_viz import DURATION, synthetic_solution
+
+import robots
+from planner import viz
+from planner.viz import browser
+
+SIZE = (800, 600)
+
+
+def _require(what: str, present: bool) -> None:
+    if present:
+        return
+    if os.environ.get("CI") == "true":
+        pytest.fail(f"{what} is required in CI")
+    pytest.skip(f"{what} is not installed")
+
+
+@pytest.fixture(scope="module")
+def robot() -> robots.Robot:
+    return robots.load("talos")
+
+
+@pytest.fixture(scope="module")
+def page(robot, tmp_path_factory):
+    _require(str(browser.CHROMIUM), browser.CHROMIUM.is_file())
+    _require("playwright (Python)", importlib.util.find_spec("playwright") is not None)
+    html = viz.write_html(synthetic_solution(robot), tmp_path_factory.mktemp("html") / "view.html")
+    with browser.open_static_page(html, len(robot.visual_model.geometryObjects), SIZE) as page:
+        yield page
+
+
+def _differs(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.abs(a.astype(int) - b.astype(int)).max(axis=-1) > 24
+
+
+def test_robot_meshes_load_and_render(page, robot):
+    assert page.robot_meshes() == len(robot.visual_model.geometryObjects)
+    assert page.page.evaluate("() => viewer.animator.actions.length") > page.robot_meshes() / 2
+    assert page.errors == []
+    print(f"static page showed all robot meshes in {page.render_seconds:.1f} s")
+
+
+def test_seeking_the_animation_moves_the_robot(page):
+    times = (0.25 * DURATION, 0.75 * DURATION)  # opposite extremes of the sway
+    shots = [page.frame(t) for t in times]
+    empty = [page.frame(t, robot_visible=False) for t in times]
+    robot = [_differs(shot, bare) for shot, bare in zip(shots, empty, strict=True)]
+    pixels = SIZE[0] * SIZE[1]
+    for mask in robot:
+        assert mask.sum() > 0.02 * pixels, "the robot is not on the screenshot"
+    moved = robot[0] ^ robot[1]  # pixels covered by the robot at one time only
+    changed = _differs(shots[0], shots[1])
+    assert moved.sum() > 0.002 * pixels, "the robot did not move between the two times"
+    assert (changed & moved).sum() > 0.8 * moved.sum(), "the frames do not differ where it moved"

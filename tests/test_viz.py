@@ -1,0 +1,512 @@
+"""Viewer scenes, overlay geometry, plots and the `view`/`plot` commands.
+
+Everything runs on a synthetic Talos motion (no solver needed): the base and legs
+stay in the reference posture while the torso, head and arms swing, so that some
+links move and others do not; both feet carry the weight with a moving CoP, and the
+right foot is off the ground in the middle phase. Expected values are computed here
+independently (pinocchio numerics, the CWC formulas written out) and compared with
+what the figures and the HTML scene hold.
+"""
+
+from __future__ import annotations
+
+import base64
+import re
+import urllib.request
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+import umsgpack
+
+import robots
+from planner import viz
+from planner.cli import main
+from planner.trajectory import Solution
+from planner.viz import geometry, meshcat_viewer, plots, wrench_metrics
+
+DURATION = 2.0
+KNOTS = 41
+PHASE_KNOTS = [0, 14, 26]
+SWING = slice(PHASE_KNOTS[1] + 1, PHASE_KNOTS[2])  # right foot inactive strictly inside phase 2
+SWAYING_JOINTS = {
+    "torso_1_joint": 0.5,
+    "torso_2_joint": 0.2,
+    "arm_left_1_joint": 0.6,
+    "arm_right_1_joint": -0.6,
+    "arm_left_4_joint": -0.5,
+    "head_1_joint": 0.4,
+}
+PLANNING = {"scale": 0.7, "mu": 0.4}
+
+
+def synthetic_solution(robot: robots.Robot) -> Solution:
+    """Upper-body sway on Talos with plausible double-support wrenches (m g split)."""
+    t = np.linspace(0.0, DURATION, KNOTS)
+    omega = 2 * np.pi / DURATION
+    q = np.tile(robot.q0, (KNOTS, 1))
+    v = np.zeros((KNOTS, robot.nv))
+    a = np.zeros((KNOTS, robot.nv))
+    for name, amplitude in SWAYING_JOINTS.items():
+        iq = robot.joint_index(name)
+        iv = robot.model.idx_vs[robot.model.getJointId(name)]
+        q[:, iq] += amplitude * np.sin(omega * t)
+        v[:, iv] = amplitude * omega * np.cos(omega * t)
+        a[:, iv] = -amplitude * omega**2 * np.sin(omega * t)
+    active = {"left_foot": np.ones(KNOTS, bool), "right_foot": np.ones(KNOTS, bool)}
+    active["right_foot"][SWING] = False
+    weight = robot.mass * 9.81
+    wrenches, cones, true_cones = {}, {}, {}
+    for i, contact in enumerate(active):
+        sole = robot.contacts[contact]
+        X, Y = PLANNING["scale"] * sole.half_length, PLANNING["scale"] * sole.half_width
+        share = np.where(active["right_foot"], 0.5, 1.0 if contact == "left_foot" else 0.0)
+        fz = share * weight
+        cop_x = 0.8 * X * np.sin(omega * t + i)
+        cop_y = 0.5 * Y * np.cos(omega * t)
+        w = np.zeros((KNOTS, 6))
+        w[:, 0] = 0.2 * fz * np.sin(2 * omega * t)
+        w[:, 1] = -0.1 * fz
+        w[:, 2] = fz
+        w[:, 3] = cop_y * fz
+        w[:, 4] = -cop_x * fz
+        w[:, 5] = 0.002 * fz * np.sin(omega * t)
+        wrenches[contact] = w
+        cones[contact] = {"half_length": X, "half_width": Y, "mu": PLANNING["mu"], "friction": "pyramid"}
+        true_cones[contact] = {
+            "half_length": sole.half_length,
+            "half_width": sole.half_width,
+            "mu": sole.mu,
+            "friction": "pyramid",
+        }
+    tau = 0.8 * robot.tau_max * np.sin(omega * t[:, None] + np.arange(robot.nv - 6))
+    return Solution(
+        robot=robot.name,
+        t=t,
+        q=q,
+        v=v,
+        a=a,
+        wrenches=wrenches,
+        active=active,
+        tau=tau,
+        phase_durations=list(np.diff(t[PHASE_KNOTS + [KNOTS - 1]])),
+        phase_knots=PHASE_KNOTS,
+        cones=cones,
+        true_cones=true_cones,
+        dynamics="full",
+        problem="synthetic_sway",
+        keyframes=[{"t": float(t[k]), "point": f"k{k}", "q": q[k].tolist()} for k in (10, 30)],
+    )
+
+
+def scene_commands(html: str) -> list[dict]:
+    """The meshcat commands embedded in a static page, decoded."""
+    block = html.split("var commands = [", 1)[1].split("];", 1)[0]
+    return [umsgpack.unpackb(base64.b64decode(b)) for b in re.findall(r'"([A-Za-z0-9+/=]+)"', block)]
+
+
+@pytest.fixture(scope="module")
+def robot() -> robots.Robot:
+    return robots.load("talos")
+
+
+@pytest.fixture(scope="module")
+def solution(robot: robots.Robot) -> Solution:
+    return synthetic_solution(robot)
+
+
+@pytest.fixture(scope="module")
+def html(solution: Solution, robot: robots.Robot) -> str:
+    return viz.static_html(solution, robot)
+
+
+@pytest.fixture(scope="module")
+def commands(html: str) -> list[dict]:
+    return scene_commands(html)
+
+
+@pytest.fixture(scope="module")
+def clips(commands: list[dict]) -> dict[str, dict[str, dict]]:
+    """``{node path: {track name: track}}`` of the scene's animation."""
+    (animation,) = [c for c in commands if c["type"] == "set_animation"]
+    return {
+        a["path"]: {track["name"]: track for track in a["clip"]["tracks"]} for a in animation["animations"]
+    }
+
+
+def track_value(track: dict, time: float) -> list:
+    (key,) = [k for k in track["keys"] if abs(k["time"] / meshcat_viewer.FPS - time) < 1e-9]
+    return key["value"]
+
+
+def geometry_placements(robot: robots.Robot, q: np.ndarray) -> list[list[pin.SE3]]:
+    """World placements of every visual geometry at each configuration, [knot][geometry]."""
+    data, gdata = robot.model.createData(), robot.visual_model.createData()
+    out = []
+    for qk in q:
+        pin.forwardKinematics(robot.model, data, qk)
+        pin.updateGeometryPlacements(robot.model, data, robot.visual_model, gdata)
+        out.append([M.copy() for M in gdata.oMg])
+    return out
+
+
+# ------------------------------------------------------------------- static HTML
+def test_static_html_holds_every_visual_mesh_and_is_self_contained(robot, html, commands):
+    objects = {c["path"]: c["object"] for c in commands if c["type"] == "set_object"}
+    for g in robot.visual_model.geometryObjects:
+        path = f"/meshcat/{meshcat_viewer.ROBOT_NODE}/visuals/{g.name}"
+        assert path in objects, f"no mesh for {g.name}"
+        if Path(g.meshPath).is_file():
+            (mesh,) = objects[path]["geometries"]
+            assert mesh["format"] == "stl"
+            assert mesh["data"].data == Path(g.meshPath).read_bytes()
+    assert "new MeshCat.Viewer" in html
+    assert re.search(r"<(script|link|img)\b[^>]*\b(src|href)=", html) is None, "external resource"
+
+
+def test_animation_has_one_clip_per_moving_link(robot, solution, clips):
+    placements = geometry_placements(robot, solution.q)
+    moving, still = set(), set()
+    for i, g in enumerate(robot.visual_model.geometryObjects):
+        path = f"/meshcat/{meshcat_viewer.ROBOT_NODE}/visuals/{g.name}"
+        poses = np.array([p[i].homogeneous for p in placements])
+        (moving if np.ptp(poses, axis=0).max() > 1e-9 else still).add(path)
+    assert moving and still, "the synthetic motion must move some links and not others"
+    robot_clips = {p for p in clips if p.startswith(f"/meshcat/{meshcat_viewer.ROBOT_NODE}/")}
+    assert robot_clips == moving
+    k = 20
+    for i, g in enumerate(robot.visual_model.geometryObjects):
+        path = f"/meshcat/{meshcat_viewer.ROBOT_NODE}/visuals/{g.name}"
+        if path not in moving:
+            continue
+        tracks = clips[path]
+        assert set(tracks) == {".position", ".quaternion"}
+        assert tracks[".position"]["keys"][-1]["time"] / meshcat_viewer.FPS == pytest.approx(DURATION)
+        M = placements[k][i]
+        np.testing.assert_allclose(track_value(tracks[".position"], solution.t[k]), M.translation, atol=1e-9)
+        quat = np.array(track_value(tracks[".quaternion"], solution.t[k]))
+        expected = pin.Quaternion(M.rotation).coeffs()  # (x, y, z, w), as three.js
+        assert abs(quat @ expected) == pytest.approx(1.0, abs=1e-9)
+
+
+def test_keyframe_ghosts_are_translucent_copies(robot, solution, commands):
+    ghosts = [c for c in commands if c["type"] == "set_object" and "/keyframes/" in c["path"]]
+    assert len(ghosts) == len(solution.keyframes) * len(robot.collision_model.geometryObjects)
+    for ghost in ghosts:
+        (material,) = ghost["object"]["materials"]
+        assert material["transparent"] and material["opacity"] < 0.5
+
+
+# ----------------------------------------------------------------- overlay geometry
+@pytest.mark.parametrize("contact", ["left_foot", "right_foot"])
+@pytest.mark.parametrize("k", [0, 10, 33])
+def test_force_arrow_starts_at_the_cop_in_world(robot, solution, contact, k):
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, solution.q[k])
+    oMf = data.oMf[robot.model.getFrameId(robot.contacts[contact].frame)]
+    w = solution.wrenches[contact][k]
+    f, tau = w[:3], w[3:]
+    cop = oMf.act(np.array([-tau[1] / f[2], tau[0] / f[2], 0.0]))
+    # The CoP is where the wrench has no moment about horizontal axes (sole flat on z = 0).
+    world = oMf.act(pin.Force(f, tau))
+    moment_at_cop = world.angular - np.cross(cop, world.linear)
+    np.testing.assert_allclose(moment_at_cop[:2], 0.0, atol=1e-9)
+    assert cop[2] == pytest.approx(0.0, abs=1e-9)
+
+    scale = 1e-3
+    start, end = geometry.force_arrow(solution, robot, k, contact, scale=scale)
+    np.testing.assert_allclose(start, cop, atol=1e-12)
+    np.testing.assert_allclose(end - start, scale * world.linear, atol=1e-12)
+
+
+def test_viewer_arrows_follow_the_overlay_geometry(robot, solution, clips):
+    scale = geometry.force_scale(robot.mass)
+    for contact in solution.contacts:
+        force = clips[f"/meshcat/overlays/{contact}/force"]
+        cop = clips[f"/meshcat/overlays/{contact}/cop"]
+        for k in (0, 10, 30):  # knots with both feet on the ground
+            start, end = geometry.force_arrow(solution, robot, k, contact)
+            t = solution.t[k]
+            np.testing.assert_allclose(track_value(force[".position"], t), start, atol=1e-12)
+            np.testing.assert_allclose(track_value(cop[".position"], t), start, atol=1e-12)
+            length = track_value(force[".scale"], t)[2]
+            assert length == pytest.approx(np.linalg.norm(end - start))
+            assert length == pytest.approx(scale * np.linalg.norm(solution.wrenches[contact][k, :3]))
+        shown = [track_value(force[".visible"], t) for t in solution.t]
+        assert shown == list(solution.active[contact])
+
+
+def test_arrow_colour_tracks_the_smallest_margin(solution, clips):
+    assert list(meshcat_viewer.margin_level([-0.5, -1e-4, 0.0, 0.05, 0.2, 0.9, np.nan])) == [
+        0,
+        1,
+        1,
+        1,
+        2,
+        3,
+        0,
+    ]
+    for contact in solution.contacts:
+        cone = wrench_metrics.solution_cone(solution, contact)
+        levels = meshcat_viewer.margin_level(wrench_metrics.smallest_margin(cone, solution.wrenches[contact]))
+        for i in range(len(meshcat_viewer.MARGIN_COLOURS)):
+            track = clips[f"/meshcat/overlays/{contact}/force/level{i}"][".visible"]
+            assert [track_value(track, t) for t in solution.t] == list(levels == i)
+    assert len(set(levels)) > 1, "the synthetic wrenches should use several colours"
+
+
+def test_friction_pyramid_and_rectangle():
+    np.testing.assert_allclose(
+        geometry.rectangle(0.1, 0.05)[:, :2], [[0.1, 0.05], [0.1, -0.05], [-0.1, -0.05], [-0.1, 0.05]]
+    )
+    segments = geometry.friction_pyramid(0.5, 0.2).reshape(-1, 2, 3)
+    assert len(segments) == 8
+    for a, b in segments[:4]:  # edges from the apex: |fx| = |fy| = mu fz
+        np.testing.assert_allclose(a, 0.0)
+        np.testing.assert_allclose(np.abs(b[:2]) / b[2], 0.5)
+
+
+def test_sampled_configurations_stay_on_the_lie_group(robot, solution):
+    times = np.linspace(0.0, DURATION, 97)
+    q = geometry.sample_configurations(robot.model, solution.t, solution.q, times)
+    np.testing.assert_allclose(np.linalg.norm(q[:, 3:7], axis=1), 1.0, atol=1e-12)
+    np.testing.assert_allclose(q[0], solution.q[0])
+    np.testing.assert_allclose(q[-1], solution.q[-1], atol=1e-12)
+    mid = 0.5 * (solution.t[3] + solution.t[4])
+    (q_mid,) = geometry.sample_configurations(robot.model, solution.t, solution.q, [mid])
+    np.testing.assert_allclose(q_mid, pin.interpolate(robot.model, solution.q[3], solution.q[4], 0.5))
+
+
+# -------------------------------------------------------------------- CWC metrics
+def test_normalized_margins_are_one_at_the_centre_and_zero_on_the_faces():
+    cone = wrench_metrics.cone_from_spec({"half_length": 0.1, "half_width": 0.05, "mu": 0.5})
+    np.testing.assert_allclose(wrench_metrics.normalized_margins(cone, [[0, 0, 100.0, 0, 0, 0]]), 1.0)
+    on_faces = np.array([[50.0, 0, 100, 0, 0, 0], [0, 0, 100, 0, -10.0, 0], [0, 0, 100, 5.0, 0, 0]])
+    np.testing.assert_allclose(wrench_metrics.smallest_margin(cone, on_faces), 0.0, atol=1e-12)
+    rng = np.random.default_rng(0)
+    w = rng.normal(size=(200, 6)) * [30, 30, 10, 5, 5, 3] + [0, 0, 100, 0, 0, 0]
+    m = wrench_metrics.smallest_margin(cone, w)
+    assert np.array_equal(m >= 0, cone.contains(w))
+    assert np.isnan(wrench_metrics.smallest_margin(cone, [[0, 0, 0.0, 0, 0, 0]])).all()
+
+
+# -------------------------------------------------------------------------- plots
+def expected_cwc_lines(solution: Solution, contact: str) -> dict[str, np.ndarray]:
+    """The plotted quantities, from the CWC formulas written out (DESIGN.md)."""
+    spec = solution.cones[contact]
+    X, Y, mu = spec["half_length"], spec["half_width"], spec["mu"]
+    w = np.where(solution.active[contact][:, None], solution.wrenches[contact], np.nan)
+    fx, fy, fz, tx, ty, tz = w.T
+    tz_min = -mu * (X + Y) * fz + np.abs(Y * fx - mu * tx) + np.abs(X * fy - mu * ty)
+    tz_max = mu * (X + Y) * fz - np.abs(Y * fx + mu * tx) - np.abs(X * fy + mu * ty)
+    safe = np.sign(-fx * tx) * np.minimum(Y * np.abs(fx), mu * np.abs(tx)) + np.sign(-fy * ty) * np.minimum(
+        X * np.abs(fy), mu * np.abs(ty)
+    )
+    cop_x, cop_y = -ty / fz / X, tx / fz / Y
+    yaw = mu * (X + Y) * fz
+    margins = [1 - np.abs(fx) / (mu * fz), 1 - np.abs(fy) / (mu * fz), 1 - np.abs(cop_x)]
+    margins += [1 - np.abs(cop_y), (tz - tz_min) / yaw, (tz_max - tz) / yaw]
+    return {
+        "fx/(mu fz)": fx / (mu * fz),
+        "fy/(mu fz)": fy / (mu * fz),
+        "cop_x/X": cop_x,
+        "cop_y/Y": cop_y,
+        "tz": tz,
+        "tz_safe": safe,
+        "margin": np.min(margins, axis=0),
+    }
+
+
+def lines_by_gid(fig) -> dict[str, np.ndarray]:
+    return {
+        line.get_gid(): np.asarray(line.get_ydata(), dtype=float)
+        for ax in fig.axes
+        for line in ax.get_lines()
+        if line.get_gid()
+    }
+
+
+def test_cwc_plot_shows_the_normalized_components(solution):
+    fig = plots.plot_cwc(solution)
+    assert len(fig.axes) == 4 * len(solution.contacts)
+    labels = [ax.get_ylabel() for ax in fig.axes]
+    assert labels.count("friction use") == labels.count("CoP / half size") == 2
+    assert labels.count("smallest margin") == 2 and labels.count(r"$\tau_z$ (N m)") == 2
+    assert [ax.get_title() for ax in fig.axes if ax.get_title()] == solution.contacts
+    lines = lines_by_gid(fig)
+    for contact in solution.contacts:
+        for key, expected in expected_cwc_lines(solution, contact).items():
+            np.testing.assert_allclose(lines[f"{contact}:{key}"], expected, rtol=1e-9, atol=1e-12)
+        assert f"{contact}:true_margin" in lines
+    assert np.isnan(lines["right_foot:fx/(mu fz)"][SWING]).all()
+    assert not np.isnan(lines["left_foot:fx/(mu fz)"]).any()
+    right_margin_axes = fig.axes[7]
+    spans = [(p.get_x(), p.get_x() + p.get_width()) for p in right_margin_axes.patches]
+    t = solution.t
+    assert spans == [pytest.approx((t[PHASE_KNOTS[1]], t[PHASE_KNOTS[2]]))]
+
+
+def test_torque_plot_against_limits(solution, robot):
+    fig = plots.plot_torques(solution, robot)
+    lines = lines_by_gid(fig)
+    ratio = solution.tau / robot.tau_max
+    for j, name in enumerate(robot.joint_names):
+        np.testing.assert_allclose(lines[f"tau:{name}"], ratio[:, j])
+    bars = fig.axes[1].patches
+    np.testing.assert_allclose([b.get_height() for b in bars], np.abs(ratio).max(axis=0))
+    assert fig.axes[0].get_ylabel() == r"$\tau / \tau_{max}$"
+    centroidal = Solution(**{**solution.__dict__, "tau": None})
+    with pytest.raises(ValueError, match="no joint torques"):
+        plots.plot_torques(centroidal, robot)
+
+
+def test_centroidal_plot_matches_pinocchio(solution, robot):
+    lines = lines_by_gid(plots.plot_centroidal(solution, robot))
+    model, data = robot.model, robot.model.createData()
+    for k in (0, 7, 20):
+        q, v = solution.q[k], solution.v[k]
+        com = pin.centerOfMass(model, data, q)
+        linear = robot.mass * pin.jacobianCenterOfMass(model, data, q) @ v
+        angular = (pin.ccrba(model, data, q, v) @ v)[3:]
+        for i, axis in enumerate("xyz"):
+            assert lines[f"com:{axis}"][k] == pytest.approx(com[i], abs=1e-12)
+            assert lines[f"linear:{axis}"][k] == pytest.approx(linear[i], abs=1e-9)
+            assert lines[f"angular:{axis}"][k] == pytest.approx(angular[i], abs=1e-9)
+    assert np.ptp(lines["angular:z"]) > 0.1, "the torso yaw should show in the angular momentum"
+
+
+def test_time_scaling_plot():
+    table = [
+        {"factor": 1.0, "planning_violation": 0.0, "true_violation": -0.3},
+        {"factor": 1.1, "planning_violation": 0.2, "true_violation": -0.1},
+        {"factor": 1.2, "planning_violation": 0.5, "true_violation": 0.1},
+    ]
+    fig = plots.plot_time_scaling(table)
+    (ax,) = fig.axes
+    lines = {line.get_gid(): line for line in ax.get_lines() if line.get_gid()}
+    np.testing.assert_allclose(lines["planning_violation"].get_xdata(), [1.0, 1.1, 1.2])
+    np.testing.assert_allclose(lines["true_violation"].get_ydata(), [-0.3, -0.1, 0.1])
+    assert ax.get_ylabel() == "worst violation"
+
+
+def test_save_plots_writes_png_and_pdf(solution, robot, tmp_path):
+    table = [{"factor": 1.0, "planning_violation": 0.0, "true_violation": 0.0}]
+    files = plots.save_plots(solution, tmp_path / "plots", robot, time_scaling=table)
+    names = sorted(p.name for p in files)
+    assert names == sorted(
+        f"{n}.{e}" for n in ("cwc", "centroidal", "torques", "time_scaling") for e in ("png", "pdf")
+    )
+    for path in files:
+        head = path.read_bytes()[:8]
+        assert head.startswith(b"\x89PNG" if path.suffix == ".png" else b"%PDF")
+        assert path.stat().st_mode & 0o044, "plots should be readable like any new file"
+    assert sorted(p.name for p in (tmp_path / "plots").iterdir()) == names, "temporary files left"
+
+
+# ------------------------------------------------------------------ preview, server
+def test_preview_shows_keyframes_and_plays_the_guess(robot, solution):
+    postures = [(0.0, robot.q0), (1.0, solution.q[10]), (2.0, solution.q[20])]
+    vis = viz.draw_preview(viz.recording_visualizer(), robot, postures, solution.t, solution.q)
+    commands = scene_commands(vis.static_html())
+    ghosts = {c["path"].split("/")[3] for c in commands if c["path"].startswith("/meshcat/keyframes/")}
+    assert ghosts == {"0", "1", "2"}
+    (animation,) = [c for c in commands if c["type"] == "set_animation"]
+    paths = {a["path"] for a in animation["animations"]}
+    assert any(p.startswith("/meshcat/robot/visuals/") for p in paths)
+    assert "/meshcat/overlays/com" in paths
+    assert not any("foot" in p for p in paths), "a preview has no contact wrenches"
+
+
+def test_live_server_listens_on_loopback_and_avoids_busy_ports(robot, solution):
+    first = viz.start_server()
+    try:
+        second = viz.draw_solution(viz.start_server(), solution, robot)
+        try:
+            urls = first.url(), second.url()
+            assert all(u.startswith("http://127.0.0.1:") for u in urls)
+            assert urls[0] != urls[1], "the second server must take another port"
+            with urllib.request.urlopen(urls[1], timeout=10) as page:
+                assert b"meshcat" in page.read().lower()
+            html = second.static_html()  # the server's own copy of the scene
+            assert f"/meshcat/{meshcat_viewer.ROBOT_NODE}/visuals/" in str(scene_paths(html))
+        finally:
+            second.window.server_proc.kill()
+    finally:
+        first.window.server_proc.kill()
+
+
+def scene_paths(server_html: str) -> list[str]:
+    """Node paths in meshcat's own static page (base64 data URLs)."""
+    blobs = re.findall(r"octet-binary;base64,([A-Za-z0-9+/=]+)", server_html)
+    return [umsgpack.unpackb(base64.b64decode(b))["path"] for b in blobs]
+
+
+def test_a_server_that_cannot_start_is_reported_clearly(monkeypatch):
+    def refuse(*args, **kwargs):
+        raise RuntimeError("the meshcat server process exited prematurely with exit code 1")
+
+    monkeypatch.setattr(meshcat_viewer.meshcat, "Visualizer", refuse)
+    with pytest.raises(RuntimeError, match="could not start a meshcat server on 127.0.0.1"):
+        viz.start_server()
+
+
+# --------------------------------------------------------------------------- CLI
+@pytest.fixture(scope="module")
+def result_file(solution, tmp_path_factory) -> Path:
+    return solution.save(tmp_path_factory.mktemp("result") / "sway.npz")
+
+
+def test_cli_plot_and_html(result_file, tmp_path, capsys):
+    assert main(["plot", str(result_file)]) == 0  # default: next to the result
+    assert (result_file.parent / "sway_plots" / "cwc.pdf").is_file()
+    assert main(["view", str(result_file), "--html", str(tmp_path / "view.html")]) == 0
+    assert "new MeshCat.Viewer" in (tmp_path / "view.html").read_text()
+    out = capsys.readouterr().out
+    assert "sway_plots/cwc.png" in out and "view.html" in out
+
+
+@pytest.mark.parametrize("command", ["view", "plot"])
+def test_cli_rejects_bad_result_files(command, result_file, tmp_path, capsys):
+    truncated = tmp_path / "truncated.npz"
+    truncated.write_bytes(result_file.read_bytes()[:500])
+    other = tmp_path / "other.npz"
+    np.savez(other, x=np.zeros(3))
+    cases = {
+        tmp_path / "missing.npz": "no solution file",
+        truncated: "not a readable cwc-planner solution file",
+        other: "not a readable cwc-planner solution file",
+    }
+    for path, message in cases.items():
+        assert (
+            main([command, str(path), "--html" if command == "view" else "--out", str(tmp_path / "x")]) == 2
+        )
+        err = capsys.readouterr().err
+        assert message in err and "Traceback" not in err
+
+
+# ----------------------------------------------------------------- with the solver
+@pytest.mark.slow
+def test_a_solved_step_is_shown_and_plotted(robot):
+    """End to end on the real optimizer, when it is there (talos_step, coarse grid)."""
+    talos_step = pytest.importorskip("problems.talos_step")
+    solution = talos_step.build(knots=4).solve(verbose=False)
+    assert solution.success
+    commands = scene_commands(viz.static_html(solution, robot))
+    (animation,) = [c for c in commands if c["type"] == "set_animation"]
+    clips = {a["path"]: a["clip"] for a in animation["animations"]}
+    assert len([p for p in clips if p.startswith("/meshcat/robot/")]) == len(
+        robot.visual_model.geometryObjects
+    ), "a stepping robot moves every link"
+    for contact in solution.contacts:
+        (visible,) = [
+            tr for tr in clips[f"/meshcat/overlays/{contact}/force"]["tracks"] if tr["name"] == ".visible"
+        ]
+        assert [k["value"] for k in visible["keys"]] == list(solution.active[contact])
+        cone = wrench_metrics.solution_cone(solution, contact)
+        active = solution.active[contact]
+        margins = wrench_metrics.smallest_margin(cone, solution.wrenches[contact][active])
+        assert (meshcat_viewer.margin_level(margins) > 0).all(), "a feasible wrench shown as violating"
+    lines = lines_by_gid(plots.plot_cwc(solution))
+    for key, expected in expected_cwc_lines(solution, "right_foot").items():
+        np.testing.assert_allclose(lines[f"right_foot:{key}"], expected, rtol=1e-9, atol=1e-9)
