@@ -28,6 +28,7 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 
+from planner.assembly import Block, BlockNLP
 from planner.dynamics import ContactVariables, centroidal_residual, whole_body_residual
 from planner.keyframes import InitialGuess, initial_guess, resolve_point
 from planner.problem import Boundary, Keyframe, Problem
@@ -71,16 +72,6 @@ class Knot:
     tau: ca.SX | None
     wrenches: dict[str, ca.SX]
     model: SymbolicModel
-
-
-@dataclass
-class Block:
-    """Constraint rows ``lb <= g <= ub`` with a name per row."""
-
-    g: ca.MX
-    lb: np.ndarray
-    ub: np.ndarray
-    names: list[tuple[str, int]]  # (description, point index)
 
 
 def _yaw_rotation(yaw: ca.SX) -> ca.SX:
@@ -152,10 +143,7 @@ class NLP:
         phases = self.grid.point_phases()
         return np.array(
             [
-                [
-                    any(c in self.problem.phases[p].contacts for p in phases[k])
-                    for k in range(self.n_points)
-                ]
+                [any(c in self.problem.phases[p].contacts for p in phases[k]) for k in range(self.n_points)]
                 for c in self.contacts
             ],
             dtype=bool,
@@ -207,7 +195,7 @@ class NLP:
 
     # ------------------------------------------------------------ blocks
     def _point_function(self) -> ca.Function:
-        sym, nv = self.sym, self.nv
+        sym = self.sym
         x = ca.SX.sym("x", self.n_x)
         qref = ca.SX.sym("qref", self.nq)
         target = ca.SX.sym("target", 3 * len(self.contacts))
@@ -230,9 +218,7 @@ class NLP:
                 self.tau_scale,
             )
         else:
-            dynamics = centroidal_residual(
-                sym, frames, q, v, a, [w[c] for c in self.contacts], self.weight
-            )
+            dynamics = centroidal_residual(sym, frames, q, v, a, [w[c] for c in self.contacts], self.weight)
         equalities, inequalities, swing = [], [], []
         for i, (c, frame) in enumerate(zip(self.contacts, frames, strict=True)):
             position, rotation = sym.frame_placement(frame)(q)
@@ -248,10 +234,7 @@ class NLP:
             surface = self.problem.robot.contacts[c]
             swing.append(
                 ca.vertcat(
-                    *[
-                        position[2] + ca.mtimes(rotation[2, :2], ca.DM(corner))
-                        for corner in surface.corners()
-                    ]
+                    *[position[2] + ca.mtimes(rotation[2, :2], ca.DM(corner)) for corner in surface.corners()]
                 )
             )
         weights = self.problem.weights
@@ -277,7 +260,6 @@ class NLP:
             if not isinstance(term, (ca.SX, float, int)) or ca.SX(term).numel() != 1:
                 raise ValueError(f"cost {cost.name!r} must return a CasADi scalar")
             running += cost.weight * term
-        del nv
         return ca.Function(
             "point",
             [x, qref, target],
@@ -321,56 +303,109 @@ class NLP:
     # ------------------------------------------------------------ assembly
     def _build(self) -> None:
         K, grid = self.n_points, self.grid
-        X = ca.MX.sym("X", self.n_x, K)
-        T = ca.MX.sym("T", grid.n_phases)
-        S = ca.MX.sym("S", 3, max(len(self.stances), 1))
-        self.X, self.T, self.S = X, T, S
-        qref = ca.DM(self.guess.q.T)
-
-        targets = []
-        for c in self.contacts:
-            select = np.zeros((S.shape[1], K))
-            for j, stance in enumerate(self.stances):
-                if stance.contact == c:
-                    select[j, stance.first : stance.last + 1] = 1.0
-            targets.append(ca.mtimes(S, ca.DM(select)))
-        target = ca.vertcat(*targets) if targets else ca.MX(0, K)
-
-        point = self._point_function()
-        self.point_function = point
-        dyn, ceq, cineq, swing, running = point.map(K)(X, qref, target)
-        blocks: list[Block] = []
-        blocks.append(self._all_rows(dyn, "dynamics", self._dynamics_names(), 0.0, 0.0))
-        blocks += self._contact_rows(ceq, cineq, swing)
-
-        interval = self._interval_function()
-        points = grid.interval_points()
-        h_matrix = np.zeros((grid.n_phases, grid.n_intervals))
-        for i, p in enumerate(grid.interval_phase()):
-            h_matrix[p, i] = 1.0 / grid.intervals_per_phase[p]
-        h = ca.mtimes(T.T, ca.DM(h_matrix))
-        columns = [X[:, points[:, j].tolist()] for j in range(points.shape[1])]
-        refs = [qref[:, points[:, j].tolist()] for j in range(points.shape[1])]
-        defects, rate = interval.map(grid.n_intervals)(*columns, *refs, h)
-        defect_names = [
-            f"collocation {part} row {r}" for part in self._defect_parts() for r in range(self.nv)
-        ]
-        blocks.append(self._interval_rows(defects, defect_names))
-        blocks += self._keyframe_rows()
-
-        quadrature = ca.mtimes(T.T, ca.DM(grid.quadrature_matrix()))
-        objective = (
-            ca.dot(quadrature, running) + ca.sum2(rate) + self.problem.weights["time"] * ca.sum1(T)
-        )
-
-        self.blocks = blocks
-        self.x = ca.vertcat(ca.vec(X), T, ca.vec(S))
-        self.g = ca.vertcat(*[b.g for b in blocks])
-        self.lbg = np.concatenate([b.lb for b in blocks])
-        self.ubg = np.concatenate([b.ub for b in blocks])
-        self.row_names = [name for b in blocks for name in b.names]
-        self.f = objective
+        self.n_stance_columns = max(len(self.stances), 1)
+        self.n_variables = self.n_x * K + grid.n_phases + 3 * self.n_stance_columns
+        self.point_function = self._point_function()
+        blocks = [self._point_block(), self._interval_block()]
+        blocks += [blk for blk in (self._keyframe_block(i) for i in range(len(self.keyframes))) if blk]
+        if self.problem.weights["time"] > 0:
+            blocks.append(self._time_block())
+        self.block_nlp = BlockNLP(self.n_variables, blocks)
+        self.x, self.f, self.g = self.block_nlp.x, self.block_nlp.f, self.block_nlp.g
+        self.lbg, self.ubg = self.block_nlp.lbg, self.block_nlp.ubg
+        self.row_names = self.block_nlp.names
         self._bounds()
+
+    def _x_index(self, k: int) -> np.ndarray:
+        return k * self.n_x + np.arange(self.n_x)
+
+    def _t_index(self, phase: int) -> int:
+        return self.n_x * self.n_points + phase
+
+    def _s_index(self, stance: int) -> np.ndarray:
+        return self.n_x * self.n_points + self.grid.n_phases + 3 * stance + np.arange(3)
+
+    def _point_block(self) -> Block:
+        """Dynamics, contacts and running cost at every point: z = (x_k, footholds, T_a, T_b)."""
+        nc = len(self.contacts)
+        x = ca.SX.sym("x", self.n_x)
+        footholds = ca.SX.sym("footholds", 3 * nc)
+        durations = ca.SX.sym("durations", 2)
+        qref = ca.SX.sym("qref", self.nq)
+        weights = ca.SX.sym("quadrature", 2)
+        dyn, ceq, cineq, swing, running = self.point_function(x, qref, footholds)
+        function = ca.Function(
+            "point_block",
+            [ca.vertcat(x, footholds, durations), ca.vertcat(qref, weights)],
+            [ca.vertcat(dyn, ceq, cineq, swing), ca.dot(weights, durations) * running],
+        )
+        quadrature = self.grid.quadrature_matrix()
+        index, params = [], []
+        for k, phases in enumerate(self.grid.point_phases()):
+            pa, pb = phases[0], phases[-1]
+            stance_columns = [self._s_index(self._stance_at(c, k)) for c in self.contacts]
+            index.append(
+                np.concatenate([self._x_index(k), *stance_columns, [self._t_index(pa), self._t_index(pb)]])
+            )
+            wb = quadrature[pb, k] if pb != pa else 0.0
+            params.append(np.concatenate([self.guess.q[k], [quadrature[pa, k], wb]]))
+        block = Block(function, np.array(index, int), np.array(params))
+        sizes = [dyn.shape[0], ceq.shape[0], cineq.shape[0], swing.shape[0]]
+        offsets = np.cumsum([0, *sizes])
+        dynamics_names = self._dynamics_names()
+        for k in range(self.n_points):
+            self._select(block, k, offsets[0], dynamics_names, 0.0, 0.0)
+            for i, c in enumerate(self.contacts):
+                for part, (lb, ub, on_ground) in enumerate(
+                    ((0.0, 0.0, True), (-np.inf, 0.0, True), (0.0, np.inf, False)), start=1
+                ):
+                    if self.active[i, k] != on_ground:
+                        continue
+                    per_contact = sizes[part] // nc
+                    names = [
+                        f"{n} of {c}" for n in self._contact_row_names(c, ("eq", "ineq", "swing")[part - 1])
+                    ]
+                    self._select(block, k, offsets[part] + i * per_contact, names, lb, ub)
+        return block
+
+    def _stance_at(self, contact: str, k: int) -> int:
+        """Stance of a contact at point k (its first stance where it is off the ground)."""
+        own = [j for j, s in enumerate(self.stances) if s.contact == contact]
+        for j in own:
+            if self.stances[j].first <= k <= self.stances[j].last:
+                return j
+        return own[0] if own else 0
+
+    @staticmethod
+    def _select(block: Block, instance: int, offset: int, names: list[str], lb: float, ub: float) -> None:
+        block.rows += [(instance, offset + r) for r in range(len(names))]
+        block.lb = np.concatenate([block.lb, np.full(len(names), lb)])
+        block.ub = np.concatenate([block.ub, np.full(len(names), ub)])
+        block.names += [(name, instance) for name in names]
+
+    def _interval_block(self) -> Block:
+        """Collocation defects and wrench rate of every interval: z = (x_l, [x_m,] x_r, T_p)."""
+        interval = self._interval_function()
+        s = self.grid.points_per_interval
+        xs = [ca.SX.sym(f"x{j}", self.n_x) for j in range(s + 1)]
+        qrefs = [ca.SX.sym(f"qref{j}", self.nq) for j in range(s + 1)]
+        duration, inv_n = ca.SX.sym("T"), ca.SX.sym("inv_n")
+        defects, rate = interval(*xs, *qrefs, duration * inv_n)
+        function = ca.Function(
+            "interval_block", [ca.vertcat(*xs, duration), ca.vertcat(*qrefs, inv_n)], [defects, rate]
+        )
+        index, params = [], []
+        for p, points in zip(self.grid.interval_phase(), self.grid.interval_points(), strict=True):
+            index.append(np.concatenate([*(self._x_index(k) for k in points), [self._t_index(p)]]))
+            params.append(
+                np.concatenate([*(self.guess.q[k] for k in points), [1.0 / self.grid.intervals_per_phase[p]]])
+            )
+        block = Block(function, np.array(index, int), np.array(params))
+        names = [f"collocation {part} row {r}" for part in self._defect_parts() for r in range(self.nv)]
+        for i, points in enumerate(self.grid.interval_points()):
+            self._select(block, i, 0, names, 0.0, 0.0)
+            block.names[-len(names) :] = [(name, int(points[0])) for name in names]
+        return block
 
     def _dynamics_names(self) -> list[str]:
         base = ["Newton-Euler force x", "force y", "force z", "torque x", "torque y", "torque z"]
@@ -384,49 +419,6 @@ class NLP:
             return ["q", "v"]
         return ["q midpoint", "q", "v midpoint", "v"]
 
-    def _all_rows(self, out: ca.MX, kind: str, names: list[str], lb: float, ub: float) -> Block:
-        rows, K = out.shape
-        return Block(
-            ca.vec(out),
-            np.full(rows * K, lb),
-            np.full(rows * K, ub),
-            [(names[r], k) for k in range(K) for r in range(rows)],
-        )
-
-    def _interval_rows(self, out: ca.MX, names: list[str]) -> Block:
-        rows, n = out.shape
-        left = self.grid.interval_points()[:, 0]
-        return Block(
-            ca.vec(out),
-            np.zeros(rows * n),
-            np.zeros(rows * n),
-            [(names[r], int(left[i])) for i in range(n) for r in range(rows)],
-        )
-
-    def _contact_rows(self, ceq: ca.MX, cineq: ca.MX, swing: ca.MX) -> list[Block]:
-        blocks = []
-        for out, kind, lb, ub, on_ground in (
-            (ceq, "eq", 0.0, 0.0, True),
-            (cineq, "ineq", -np.inf, 0.0, True),
-            (swing, "swing", 0.0, np.inf, False),
-        ):
-            rows = out.shape[0]
-            per_contact = rows // max(len(self.contacts), 1)
-            index, names = [], []
-            for i, c in enumerate(self.contacts):
-                row_names = self._contact_row_names(c, kind)
-                for k in np.flatnonzero(self.active[i] == on_ground):
-                    for r in range(per_contact):
-                        index.append(int(k) * rows + i * per_contact + r)
-                        names.append((f"{row_names[r]} of {c}", int(k)))
-            if index:
-                blocks.append(
-                    Block(
-                        ca.vec(out)[index], np.full(len(index), lb), np.full(len(index), ub), names
-                    )
-                )
-        return blocks
-
     def _contact_row_names(self, contact: str, kind: str) -> list[str]:
         if kind == "eq":
             names = [f"sole position {a}" for a in "xyz"] + [f"sole orientation {a}" for a in "xyz"]
@@ -437,44 +429,48 @@ class NLP:
             return self.contact_vars[contact].inequality_names()
         return [f"swing clearance corner C{i}" for i in range(1, 5)]
 
-    def _keyframe_rows(self) -> list[Block]:
-        blocks = []
-        for kf, k in zip(self.keyframes, self.keyframe_points, strict=True):
-            x = self.X[:, k]
-            q = self.sym.integrate(ca.DM(self.guess.q[k]), x[self.slices["dq"]])
-            rows, names = [], []
-            if kf.com is not None:
-                free = np.isfinite(kf.com)
-                com = self.sym.com(q)
-                rows += [com[i] - kf.com[i] for i in np.flatnonzero(free)]
-                names += [f"keyframe CoM {'xyz'[i]}" for i in np.flatnonzero(free)]
-            for frame, target in kf.frames.items():
-                if frame in self.contacts and self.active[self.contacts.index(frame), k]:
-                    if any(s.contact == frame and s.first == k for s in self.stances):
-                        continue  # this keyframe sets the foothold itself
-                    raise ValueError(
-                        f"keyframe on {frame} at point {k}: the contact is on the ground there and "
-                        "its placement is set by its stance; target it where the stance begins"
-                    )
-                position, rotation = self.sym.frame_placement(frame)(q)
-                axes = np.flatnonzero(np.isfinite(target.position))
-                rows += [position[i] - target.position[i] for i in axes]
-                names += [f"keyframe {frame} position {'xyz'[i]}" for i in axes]
-                if target.rotation is not None:
-                    rows.append(orientation_error(ca.DM(target.rotation), rotation))
-                    names += [f"keyframe {frame} orientation {a}" for a in "xyz"]
-            if rows:
-                g = ca.vertcat(*rows)
-                tol = kf.tolerance
-                blocks.append(
-                    Block(
-                        g,
-                        np.full(g.shape[0], -tol),
-                        np.full(g.shape[0], tol),
-                        [(n, k) for n in names],
-                    )
+    def _keyframe_block(self, i: int) -> Block | None:
+        """CoM and frame targets of keyframe i (postures are bounds): z = x_k."""
+        kf, k = self.keyframes[i], self.keyframe_points[i]
+        x, qref = ca.SX.sym("x", self.n_x), ca.SX.sym("qref", self.nq)
+        q = self.sym.integrate(qref, x[self.slices["dq"]])
+        rows, names = [], []
+        if kf.com is not None:
+            com = self.sym.com(q)
+            for a in np.flatnonzero(np.isfinite(kf.com)):
+                rows.append(com[a] - kf.com[a])
+                names.append(f"keyframe CoM {'xyz'[a]}")
+        for frame, target in kf.frames.items():
+            if frame in self.contacts and self.active[self.contacts.index(frame), k]:
+                if any(s.contact == frame and s.first == k for s in self.stances):
+                    continue  # this keyframe sets the foothold itself
+                raise ValueError(
+                    f"keyframe on {frame} at point {k}: the contact is on the ground there and "
+                    "its placement is set by its stance; target it where the stance begins"
                 )
-        return blocks
+            position, rotation = self.sym.frame_placement(frame)(q)
+            for a in np.flatnonzero(np.isfinite(target.position)):
+                rows.append(position[a] - target.position[a])
+                names.append(f"keyframe {frame} position {'xyz'[a]}")
+            if target.rotation is not None:
+                rows.append(orientation_error(ca.DM(target.rotation), rotation))
+                names += [f"keyframe {frame} orientation {a}" for a in "xyz"]
+        if not rows:
+            return None
+        function = ca.Function(f"keyframe_{i}", [x, qref], [ca.vertcat(*rows), ca.SX(0)])
+        block = Block(function, self._x_index(k)[None, :], self.guess.q[k][None, :])
+        self._select(block, 0, 0, names, -kf.tolerance, kf.tolerance)
+        return block
+
+    def _time_block(self) -> Block:
+        durations = ca.SX.sym("T", self.grid.n_phases)
+        function = ca.Function(
+            "time",
+            [durations, ca.SX.sym("p", 0)],
+            [ca.SX(0, 1), self.problem.weights["time"] * ca.sum1(durations)],
+        )
+        index = np.array([[self._t_index(p) for p in range(self.grid.n_phases)]])
+        return Block(function, index, np.zeros((1, 0)))
 
     # ------------------------------------------------------------ bounds and guess
     def _bounds(self) -> None:
@@ -485,7 +481,6 @@ class NLP:
         guess = self.guess
         x0[:, self.slices["v"]] = guess.v
         x0[:, self.slices["a"]] = guess.a
-        robot = self.problem.robot
         one_dof = [j for j in range(2, model.njoints) if model.nqs[j] == 1 and model.nvs[j] == 1]
         iq = np.array([model.idx_qs[j] for j in one_dof], int)
         iv = np.array([model.idx_vs[j] for j in one_dof], int)
@@ -521,11 +516,10 @@ class NLP:
         if self.full:
             lbx[:, self.slices["tau"]], ubx[:, self.slices["tau"]] = -1.0, 1.0
             x0[:, self.slices["tau"]] = np.clip(guess.tau / self.tau_scale, -1, 1)
-        del robot
         x0 = np.clip(x0, lbx, ubx)
         t_lo = np.array([ph.duration[0] if ph.free else ph.duration for ph in self.problem.phases])
         t_hi = np.array([ph.duration[1] if ph.free else ph.duration for ph in self.problem.phases])
-        n_st = self.S.shape[1]
+        n_st = self.n_stance_columns
         s_lo, s_hi = np.full((n_st, 3), -np.inf), np.full((n_st, 3), np.inf)
         s0 = np.zeros((n_st, 3))
         for j, stance in enumerate(self.stances):
@@ -546,9 +540,7 @@ class NLP:
         X = np.asarray(x[:n]).reshape(K, self.n_x)
         T = np.asarray(x[n : n + self.grid.n_phases])
         S = np.asarray(x[n + self.grid.n_phases :]).reshape(-1, 3)
-        q = np.array(
-            [pin.integrate(self.model, self.guess.q[k], X[k, self.slices["dq"]]) for k in range(K)]
-        )
+        q = np.array([pin.integrate(self.model, self.guess.q[k], X[k, self.slices["dq"]]) for k in range(K)])
         wrenches = {}
         for c in self.contacts:
             f = ca.Function(

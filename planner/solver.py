@@ -98,7 +98,12 @@ def solve(
         "planner",
         "ipopt",
         {"x": nlp.x, "f": nlp.f, "g": nlp.g},
-        {"ipopt": ipopt_options(verbose, options), "print_time": False, "error_on_fail": False},
+        {
+            **nlp.block_nlp.functions(),
+            "ipopt": ipopt_options(verbose, options),
+            "print_time": False,
+            "error_on_fail": False,
+        },
     )
     build_time = time.perf_counter() - build_start
     start = nlp.x0 if x0 is None else np.asarray(x0, float)

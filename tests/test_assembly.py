@@ -1,0 +1,49 @@
+"""Block-assembled derivatives against CasADi's own AD of the assembled expressions."""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from planner.assembly import Block, BlockNLP
+
+
+def _block(rng: np.random.Generator, n: int) -> Block:
+    z, p = ca.SX.sym("z", 4), ca.SX.sym("p", 2)
+    g = ca.vertcat(ca.sin(z[0] * z[1]) + p[0], z[2] ** 3 - z[3] * p[1], z[0] * z[3])
+    l_ = (z[0] - p[0]) ** 2 * z[2] + ca.exp(0.1 * z[1] * z[3])
+    fn = ca.Function("b", [z, p], [g, l_])
+    index = rng.integers(0, n, size=(5, 4))
+    index[0, 1] = index[0, 0]  # a variable used twice by one instance
+    rows = [(i, r) for i in range(5) for r in range(3) if (i + r) % 2 == 0]
+    return Block(
+        fn,
+        index,
+        rng.normal(size=(5, 2)),
+        rows,
+        -np.ones(len(rows)),
+        np.ones(len(rows)),
+        [("row", i) for i, _ in rows],
+    )
+
+
+def test_assembled_derivatives_match_casadi_ad() -> None:
+    rng = np.random.default_rng(0)
+    n = 7
+    nlp = BlockNLP(n, [_block(rng, n), _block(rng, n)])
+    x, lam_f, lam_g = nlp.x, nlp.lam_f, nlp.lam_g
+    reference = ca.Function(
+        "ref",
+        [x, lam_f, lam_g],
+        [
+            ca.gradient(nlp.f, x),
+            ca.jacobian(nlp.g, x),
+            ca.triu(ca.hessian(lam_f * nlp.f + ca.dot(lam_g, nlp.g), x)[0]),
+        ],
+    )
+    mine = ca.Function("mine", [x, lam_f, lam_g], [nlp.grad_f, nlp.jac_g, nlp.hess_lag])
+    for _ in range(5):
+        args = (rng.normal(size=n), rng.normal(), rng.normal(size=nlp.n_g))
+        for a, b in zip(mine(*args), reference(*args), strict=True):
+            np.testing.assert_allclose(np.array(ca.densify(a)), np.array(ca.densify(b)), atol=1e-12)
+    assert nlp.hess_lag.sparsity().is_triu()

@@ -1,0 +1,145 @@
+"""Centroidal OCP: every catalogue problem solves, and its result is checked with
+pinocchio numerics written here (not the planner's own functions)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import problems
+import robots
+from planner import ContactWrenchCone, Problem, Solution
+
+CASES = [(name, scheme) for name in problems.available() for scheme in ("trapezoidal", "hermite-simpson")]
+
+
+@pytest.fixture(scope="module")
+def solutions() -> dict[tuple[str, str], Solution]:
+    return {}
+
+
+def solved(solutions, name: str, scheme: str) -> Solution:
+    if (name, scheme) not in solutions:
+        solutions[(name, scheme)] = problems.build(name, scheme=scheme).solve(verbose=False)
+    return solutions[(name, scheme)]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("name", "scheme"), CASES)
+def test_catalogue_problem_solves_and_checks_out(solutions, name: str, scheme: str) -> None:
+    solution = solved(solutions, name, scheme)
+    assert solution.success, solution.stats
+    robot = robots.load(solution.robot)
+    model, data = robot.model, robot.model.createData()
+    weight = robot.mass * 9.81
+
+    first_placement: dict[str, pin.SE3] = {}
+    for k in range(len(solution.t)):
+        q, v, a = solution.q[k], solution.v[k], solution.a[k]
+        # first six rows of the equation of motion: rnea = sum_i J_i^T w_i
+        tau = pin.rnea(model, data, q, v, a).copy()
+        pin.computeJointJacobians(model, data, q)
+        pin.framesForwardKinematics(model, data, q)
+        for c in solution.contacts:
+            fid = model.getFrameId(robot.contacts[c].frame)
+            tau -= pin.getFrameJacobian(model, data, fid, pin.LOCAL).T @ solution.wrenches[c][k]
+            if solution.active[c][k]:
+                # soles of active contacts do not move, and lie flat on z = 0
+                placement = data.oMf[fid]
+                start = first_placement.setdefault(c, placement.copy())
+                assert np.linalg.norm(placement.translation - start.translation) < 1e-6
+                assert np.linalg.norm(pin.log3(start.rotation.T @ placement.rotation)) < 1e-6
+                assert abs(placement.translation[2]) < 1e-6
+                cone = ContactWrenchCone(**solution.cones[c])
+                assert np.all(cone.face_matrix() @ solution.wrenches[c][k] <= 1e-6 * weight)
+            else:
+                first_placement.pop(c, None)
+                np.testing.assert_allclose(solution.wrenches[c][k], 0.0, atol=1e-9)
+        assert np.abs(tau[:6]).max() <= 1e-6 * weight, (k, tau[:6])
+    for kf in solution.keyframes:
+        pin.framesForwardKinematics(model, data, solution.q[kf["point"]])
+        if kf["com"] is not None:
+            target = np.array([np.nan if x is None else x for x in kf["com"]])
+            com = pin.centerOfMass(model, data, solution.q[kf["point"]])
+            assert np.nanmax(np.abs(com - target)) <= kf["tolerance"] + 1e-6
+    assert solution.verify().ok, str(solution.verify())
+
+
+def test_save_load_round_trip(solutions, tmp_path) -> None:
+    solution = solved(solutions, "talos_sway", "trapezoidal")
+    path = solution.save(tmp_path / "sway.npz")
+    loaded = Solution.load(path)
+    for key in ("t", "q", "v", "a"):
+        np.testing.assert_array_equal(getattr(loaded, key), getattr(solution, key))
+    for c in solution.contacts:
+        np.testing.assert_array_equal(loaded.wrenches[c], solution.wrenches[c])
+        np.testing.assert_array_equal(loaded.active[c], solution.active[c])
+    assert loaded.stats == solution.stats
+    assert loaded.footholds == solution.footholds
+    assert loaded.parameters == solution.parameters
+
+
+def test_bad_files_give_clear_errors(tmp_path) -> None:
+    with pytest.raises(FileNotFoundError, match="no solution file"):
+        Solution.load(tmp_path / "missing.npz")
+    broken = tmp_path / "broken.npz"
+    broken.write_bytes(b"PK\x03\x04 not really a zip")
+    with pytest.raises(ValueError, match="not a readable"):
+        Solution.load(broken)
+
+
+def test_failed_solve_names_the_worst_constraint() -> None:
+    problem = problems.build("talos_sway", knots=4)
+    solution = problem.solve(verbose=False, max_iter=1)
+    assert not solution.success
+    assert solution.stats["status"] == "Maximum_Iterations_Exceeded"
+    assert " at t = " in solution.stats["worst_violation"]
+    assert solution.q.shape == (len(solution.t), robots.load("talos").nq)
+
+
+def test_infeasible_keyframe_is_reported_before_solving() -> None:
+    p = Problem("talos")
+    phase = p.phase(["left_foot", "right_foot"], 1.0, knots=2)
+    p.keyframe(at=phase.end, posture={"leg_left_4_joint": 10.0})
+    with pytest.raises(ValueError, match="infeasible keyframe.*leg_left_4_joint"):
+        p.transcribe()
+
+
+@pytest.mark.parametrize(
+    ("build", "message"),
+    [
+        (lambda p: p.phase(["left_hand"], 1.0), "unknown contact 'left_hand'"),
+        (lambda p: p.phase(["left_foot"], -1.0), "duration must be a positive"),
+        (lambda p: p.phase(["left_foot"], 1.0, knots=0), "knots must be a positive integer"),
+        (lambda p: p.phase(["left_foot"], (2.0, 1.0)), "T_min <= T_max"),
+        (lambda p: p.keyframe(at=float("nan"), com=[0, 0, 1]), "keyframe time must be finite"),
+        (lambda p: p.keyframe(at=1.0, posture=[0.0] * 3), "posture must have nq = 39"),
+        (lambda p: p.keyframe(at=1.0, frames={"nose": [0, 0, 1]}), "no frame 'nose'"),
+        (lambda p: p.keyframe(at=1.0, posture={"tail_joint": 0.1}), "no joint 'tail_joint'"),
+        (lambda p: p.contact("left_foot", mu=0.0), "mu must be a positive"),
+        (lambda p: p.set_weight("beauty", 1.0), "unknown cost weight"),
+    ],
+)
+def test_bad_input_is_named(build, message: str) -> None:
+    with pytest.raises(ValueError, match=message):
+        build(Problem("talos"))
+
+
+def test_bad_problem_options_are_named() -> None:
+    with pytest.raises(ValueError, match="unknown robot 'hrp4'.*talos"):
+        Problem("hrp4")
+    with pytest.raises(ValueError, match="unknown scheme"):
+        Problem("talos", scheme="euler")
+    with pytest.raises(ValueError, match="mu must be a positive"):
+        Problem("talos", mu=-0.1)
+    with pytest.raises(ValueError, match="unknown parameter.*speed"):
+        problems.build("talos_step", speed=2)
+
+
+def test_keyframe_outside_horizon() -> None:
+    p = Problem("talos")
+    p.phase(["left_foot", "right_foot"], 1.0, knots=4)
+    p.keyframe(at=3.0, com=[0.0, 0.0, 0.8])
+    with pytest.raises(ValueError, match="after the end of the horizon"):
+        p.transcribe()
