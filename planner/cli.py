@@ -42,9 +42,6 @@ def _add_robots(sub: argparse._SubParsersAction) -> None:
 
 
 def _cmd_view(args: argparse.Namespace) -> int:
-    import signal
-    import time
-
     from planner import viz
     from planner.trajectory import Solution
 
@@ -58,14 +55,9 @@ def _cmd_view(args: argparse.Namespace) -> int:
     except RuntimeError as exc:
         raise UserError(str(exc)) from exc
     print(f"meshcat viewer: {url}", flush=True)
-    print("the motion plays under Animations > default (play, pause, time); Ctrl-C to stop")
-    # SIGTERM stops like Ctrl-C, so that the exit handlers stop the meshcat server.
-    signal.signal(signal.SIGTERM, signal.default_int_handler)
-    try:
-        while True:
-            time.sleep(3600)
-    except KeyboardInterrupt:
-        return 0
+    print("the motion plays under Animations > default (play, pause, time)")
+    _wait_for_interrupt()
+    return 0
 
 
 def _add_view(sub: argparse._SubParsersAction) -> None:
@@ -197,14 +189,41 @@ def _cmd_solve(args: argparse.Namespace) -> int:
 
 
 def _wait_for_interrupt() -> None:
+    """Keep the meshcat server alive until Ctrl-C or SIGTERM (both run the exit handlers)."""
+    import signal
     import time
 
-    print("serving the meshcat viewer; Ctrl-C to quit")
+    print("serving the meshcat viewer; Ctrl-C to quit", flush=True)
+    signal.signal(signal.SIGTERM, signal.default_int_handler)
     try:
         while True:
-            time.sleep(1)
+            time.sleep(3600)
     except KeyboardInterrupt:
         pass
+
+
+def _cmd_preview(args: argparse.Namespace) -> int:
+    import problems
+    from planner.viz import draw_preview, preview, recording_visualizer, save_html
+
+    problem = problems.build(args.problem, **_parse_params(args.param))
+    t, q, keyframes = problem.initial_guess()
+    print(f"{args.problem}: {len(keyframes)} keyframe postures, initial guess over {t[-1]:.2f} s")
+    if args.html:
+        path = save_html(draw_preview(recording_visualizer(), problem.robot, keyframes, t, q), args.html)
+        print(f"wrote {path}")
+        return 0
+    print(f"meshcat: {preview(problem.robot, keyframes, t, q)}")
+    _wait_for_interrupt()
+    return 0
+
+
+def _add_preview(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("preview", help="show a problem's keyframes and initial guess before solving")
+    p.add_argument("problem", nargs="?", default="talos_step")
+    p.add_argument("-p", "--param", action="append", default=[], metavar="KEY=VALUE")
+    p.add_argument("--html", help="write a self-contained HTML file instead of serving")
+    p.set_defaults(func=_cmd_preview)
 
 
 def _add_solve(sub: argparse._SubParsersAction) -> None:
@@ -220,13 +239,85 @@ def _add_solve(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_cmd_solve)
 
 
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from planner.sweep import make_spec, run_sweep
+
+    spec = make_spec(
+        args.problem,
+        grid=args.grid,
+        random=args.random,
+        samples=args.samples,
+        seed=args.seed,
+        fixed=_parse_params(args.param),
+        ipopt=_parse_params(args.ipopt),
+    )
+    out = args.out or f"results/sweep-{args.problem}"
+    report = run_sweep(
+        spec, out, workers=args.workers, scheduler=args.scheduler, timeout=args.timeout,
+        retry_failed=args.retry_failed,
+    )
+    print(report.summary())
+    print(f"results: {report.directory / 'results.csv'}")
+    return 0 if report.ok else 1
+
+
+def _add_sweep(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "sweep", help="solve a problem over a grid / random samples of parameters (resumable)",
+        description="Grid: NAME=v1,v2,... or NAME=start:stop:count; random: NAME=low:high. NAME is a "
+        "build() parameter (see `planner problems`) or an Ipopt option written ipopt.NAME. Finished "
+        "cases in --out are skipped; Ctrl-C keeps every finished case.",
+    )
+    p.add_argument("problem", help="catalogued problem (see `planner problems`)")
+    p.add_argument("--grid", action="append", default=[], metavar="NAME=VALUES",
+                   help="a grid axis (repeatable)")
+    p.add_argument("--random", action="append", default=[], metavar="NAME=LOW:HIGH",
+                   help="a uniformly sampled parameter (repeatable; needs --samples)")
+    p.add_argument("--samples", type=int, default=0, help="number of random draws")
+    p.add_argument("--seed", type=int, default=0, help="seed of the random draws")
+    p.add_argument("-p", "--param", action="append", default=[], metavar="KEY=VALUE",
+                   help="a fixed build() parameter (repeatable)")
+    p.add_argument("--ipopt", action="append", default=[], metavar="KEY=VALUE",
+                   help="a fixed Ipopt option, e.g. max_iter=200 (repeatable)")
+    p.add_argument("--workers", type=int, help="local worker processes (default: CPU count)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="run on Dask: tcp://host:8786, or local:N for a local cluster of N workers")
+    p.add_argument("--timeout", type=float, metavar="SECONDS", help="wall-time limit of one case")
+    p.add_argument("--out", metavar="DIR", help="sweep directory (default: results/sweep-PROBLEM)")
+    p.add_argument("--retry-failed", action="store_true", help="run again the cases that failed")
+    p.set_defaults(func=_cmd_sweep)
+
+
+def _cmd_sweep_plot(args: argparse.Namespace) -> int:
+    from planner.sweep.plots import plot_sweep
+
+    for path in plot_sweep(args.directory, metric=args.metric, x=args.x, y=args.y, out=args.out):
+        print(path)
+    return 0
+
+
+def _add_sweep_plot(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("sweep-plot", help="plot a sweep's metric over one parameter or two (PNG, PDF)")
+    p.add_argument("directory", help="sweep directory written by `planner sweep`")
+    p.add_argument("--metric", default="objective",
+                   help="a results.csv column: objective, success, iterations, solve_time, "
+                   "total_duration, margin_left_foot, ...")
+    p.add_argument("--x", help="parameter on the x axis (default: the swept one)")
+    p.add_argument("--y", help="second parameter: a heatmap")
+    p.add_argument("--out", metavar="DIR", help="output directory (default: DIR/plots)")
+    p.set_defaults(func=_cmd_sweep_plot)
+
+
 COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [
     _add_robots,
     _add_problems,
     _add_solve,
+    _add_preview,
     _add_view,
     _add_plot,
     _add_simulate,
+    _add_sweep,
+    _add_sweep_plot,
 ]
 
 

@@ -88,7 +88,8 @@ def orientation_error(target: ca.SX, rotation: ca.SX) -> ca.SX:
 class NLP:
     """The transcribed problem: variables, constraints, objective, bounds, guess."""
 
-    def __init__(self, problem: Problem) -> None:
+    def __init__(self, problem: Problem, build: bool = True) -> None:
+        """Validate, compute the initial guess and (unless ``build=False``) build the NLP."""
         if not problem.phases:
             raise ValueError("the problem has no phase: add one with Problem.phase()")
         self.problem = problem
@@ -120,7 +121,8 @@ class NLP:
             self.keyframe_points.append(0)
         self.stances = self._stances()
         self.guess: InitialGuess = initial_guess(self)
-        self._build()
+        if build:
+            self._build()
 
     # ------------------------------------------------------------ layout
     def _layout(self) -> None:
@@ -354,7 +356,7 @@ class NLP:
         offsets = np.cumsum([0, *sizes])
         dynamics_names = self._dynamics_names()
         for k in range(self.n_points):
-            self._select(block, k, offsets[0], dynamics_names, 0.0, 0.0)
+            self._select(block, k, offsets[0], dynamics_names, 0.0, 0.0, k)
             for i, c in enumerate(self.contacts):
                 for part, (lb, ub, on_ground) in enumerate(
                     ((0.0, 0.0, True), (-np.inf, 0.0, True), (0.0, np.inf, False)), start=1
@@ -365,7 +367,7 @@ class NLP:
                     names = [
                         f"{n} of {c}" for n in self._contact_row_names(c, ("eq", "ineq", "swing")[part - 1])
                     ]
-                    self._select(block, k, offsets[part] + i * per_contact, names, lb, ub)
+                    self._select(block, k, offsets[part] + i * per_contact, names, lb, ub, k)
         return block
 
     def _stance_at(self, contact: str, k: int) -> int:
@@ -377,11 +379,14 @@ class NLP:
         return own[0] if own else 0
 
     @staticmethod
-    def _select(block: Block, instance: int, offset: int, names: list[str], lb: float, ub: float) -> None:
+    def _select(
+        block: Block, instance: int, offset: int, names: list[str], lb: float, ub: float, point: int
+    ) -> None:
+        """Select rows ``offset + r`` of one instance, named after grid ``point``."""
         block.rows += [(instance, offset + r) for r in range(len(names))]
         block.lb = np.concatenate([block.lb, np.full(len(names), lb)])
         block.ub = np.concatenate([block.ub, np.full(len(names), ub)])
-        block.names += [(name, instance) for name in names]
+        block.names += [(name, point) for name in names]
 
     def _interval_block(self) -> Block:
         """Collocation defects and wrench rate of every interval: z = (x_l, [x_m,] x_r, T_p)."""
@@ -403,8 +408,7 @@ class NLP:
         block = Block(function, np.array(index, int), np.array(params))
         names = [f"collocation {part} row {r}" for part in self._defect_parts() for r in range(self.nv)]
         for i, points in enumerate(self.grid.interval_points()):
-            self._select(block, i, 0, names, 0.0, 0.0)
-            block.names[-len(names) :] = [(name, int(points[0])) for name in names]
+            self._select(block, i, 0, names, 0.0, 0.0, int(points[0]))
         return block
 
     def _dynamics_names(self) -> list[str]:
@@ -459,7 +463,7 @@ class NLP:
             return None
         function = ca.Function(f"keyframe_{i}", [x, qref], [ca.vertcat(*rows), ca.SX(0)])
         block = Block(function, self._x_index(k)[None, :], self.guess.q[k][None, :])
-        self._select(block, 0, 0, names, -kf.tolerance, kf.tolerance)
+        self._select(block, 0, 0, names, -kf.tolerance, kf.tolerance, k)
         return block
 
     def _time_block(self) -> Block:

@@ -342,6 +342,15 @@ class Problem:
 
         return NLP(self)
 
+    def initial_guess(self) -> tuple[np.ndarray, np.ndarray, list[tuple[float, np.ndarray]]]:
+        """Point times (s), guessed configurations (K, nq), and keyframe postures ``(t, q)``."""
+        from planner.nlp import NLP
+
+        nlp = NLP(self, build=False)
+        t = nlp.grid.times(nlp.guess.durations)
+        keyframes = [(float(t[k]), nlp.guess.q[k]) for k in sorted(set(nlp.keyframe_points))]
+        return t, nlp.guess.q, keyframes
+
     def solve(self, verbose: bool = True, **options: Any) -> Solution:
         """Transcribe and solve with Ipopt; see :func:`planner.solver.solve` for options."""
         from planner.solver import solve

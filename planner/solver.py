@@ -1,8 +1,9 @@
 """Ipopt on a transcribed NLP: options, threads, statistics and failures.
 
-Defaults (converge on the catalogue problems): exact Hessian, MUMPS,
-``mu_strategy=adaptive``, ``tol=1e-6``. An HSL linear solver (``ma27``, ``ma57``,
-``ma77``, ``ma86``, ``ma97``) is used when named and its library loads;
+Defaults (converge on the catalogue problems): exact Hessian, MUMPS without
+scaling and with AMD ordering, ``mu_strategy=adaptive``, ``tol=1e-6``. An HSL
+linear solver (``ma27``, ``ma57``, ``ma77``, ``ma86``, ``ma97``) is used when
+named and its library loads;
 otherwise a message says so and MUMPS is used. BLAS/OpenMP thread pools are
 limited to one thread during the solve (on two cores they spin and double the
 time) unless ``threads`` says otherwise.
@@ -37,6 +38,11 @@ DEFAULT_OPTIONS: dict[str, Any] = {
     "mu_strategy": "adaptive",
     "linear_solver": "mumps",
     "hessian_approximation": "exact",
+    # measured on talos_sway (N = 20): MUMPS' default scaling and ordering made each
+    # factorization 3x slower here (scripts/bench_solve.py)
+    "mumps_scaling": 0,
+    "mumps_permuting_scaling": 0,
+    "mumps_pivot_order": 0,
 }
 
 
@@ -76,6 +82,7 @@ def solve(
     verbose: bool = True,
     threads: int | None = 1,
     x0: np.ndarray | None = None,
+    derivatives: str = "assembled",
     **options: Any,
 ) -> Solution:
     """Solve with Ipopt and return the :class:`Solution` (also when Ipopt fails).
@@ -90,16 +97,21 @@ def solve(
         BLAS/OpenMP threads during the solve; ``None`` leaves them alone.
     x0:
         Primal starting point (default: the NLP's initial guess).
+    derivatives:
+        ``"assembled"`` (per-block SX derivatives, :mod:`planner.assembly`) or ``"casadi"``
+        (CasADi's own AD of the mapped expressions; slower, kept as a baseline).
     options:
         Ipopt options, e.g. ``max_iter=100``, ``linear_solver="ma57"``.
     """
+    if derivatives not in ("assembled", "casadi"):
+        raise ValueError(f"derivatives must be 'assembled' or 'casadi', got {derivatives!r}")
     build_start = time.perf_counter()
     solver = ca.nlpsol(
         "planner",
         "ipopt",
         {"x": nlp.x, "f": nlp.f, "g": nlp.g},
         {
-            **nlp.block_nlp.functions(),
+            **(nlp.block_nlp.functions() if derivatives == "assembled" else {}),
             "ipopt": ipopt_options(verbose, options),
             "print_time": False,
             "error_on_fail": False,
