@@ -26,10 +26,9 @@ mu, cwc_scale:
 from __future__ import annotations
 
 import numpy as np
-import pinocchio as pin
 
-import robots
 from planner.problem import Problem
+from problems._talos import talos_problem
 
 
 def build(
@@ -45,13 +44,7 @@ def build(
     mu: float = 0.8,
     cwc_scale: float = 0.9,
 ) -> Problem:
-    robot = robots.load("talos")
-    data = robot.model.createData()
-    pin.framesForwardKinematics(robot.model, data, robot.q0)
-    left = data.oMf[robot.frame_id("left_foot")].translation.copy()
-    right = data.oMf[robot.frame_id("right_foot")].translation.copy()
-    p = Problem(
-        robot,
+    p, left, right = talos_problem(
         dynamics=dynamics,
         scheme=scheme,
         knots_per_phase=knots,

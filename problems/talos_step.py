@@ -23,10 +23,9 @@ mu, cwc_scale:
 from __future__ import annotations
 
 import numpy as np
-import pinocchio as pin
 
-import robots
 from planner.problem import Problem
+from problems._talos import talos_problem
 
 
 def build(
@@ -42,13 +41,7 @@ def build(
     mu: float = 0.8,
     cwc_scale: float = 0.9,
 ) -> Problem:
-    robot = robots.load("talos")
-    data = robot.model.createData()
-    pin.framesForwardKinematics(robot.model, data, robot.q0)
-    left = data.oMf[robot.frame_id("left_foot")].translation.copy()
-    right = data.oMf[robot.frame_id("right_foot")].translation.copy()
-    p = Problem(
-        robot,
+    p, left, right = talos_problem(
         dynamics=dynamics,
         scheme=scheme,
         knots_per_phase=knots,
@@ -64,7 +57,5 @@ def build(
     p.keyframe(at=single.end, frames={"right_foot": landing})
     midswing = right + np.array([step / 2, 0.0, clearance])
     p.keyframe(at=shift + swing / 2, frames={"right_foot": midswing}, tolerance=0.01)
-    p.keyframe(
-        at="end", com=[(left[0] + landing[0]) / 2, (left[1] + landing[1]) / 2, None], tolerance=0.01
-    )
+    p.keyframe(at="end", com=[(left[0] + landing[0]) / 2, (left[1] + landing[1]) / 2, None], tolerance=0.01)
     return p

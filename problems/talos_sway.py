@@ -16,8 +16,8 @@ mu, cwc_scale:
 
 from __future__ import annotations
 
-import robots
 from planner.problem import Problem
+from problems._talos import talos_problem
 
 FEET = ["left_foot", "right_foot"]
 
@@ -32,9 +32,7 @@ def build(
     mu: float = 0.8,
     cwc_scale: float = 0.9,
 ) -> Problem:
-    robot = robots.load("talos")
-    p = Problem(
-        robot,
+    p, _, _ = talos_problem(
         dynamics=dynamics,
         scheme=scheme,
         knots_per_phase=knots,

@@ -11,7 +11,8 @@ import problems
 import robots
 from planner import ContactWrenchCone, Problem, Solution
 
-CASES = [(name, scheme) for name in problems.available() for scheme in ("trapezoidal", "hermite-simpson")]
+CENTROIDAL = ("talos_step", "talos_sway", "talos_single_support_twist")
+CASES = [(name, scheme) for name in CENTROIDAL for scheme in ("trapezoidal", "hermite-simpson")]
 
 
 @pytest.fixture(scope="module")
