@@ -144,3 +144,30 @@ def test_keyframe_outside_horizon() -> None:
     p.keyframe(at=3.0, com=[0.0, 0.0, 0.8])
     with pytest.raises(ValueError, match="after the end of the horizon"):
         p.transcribe()
+
+
+def test_user_cost_term_changes_the_motion() -> None:
+    def com_height(knot):
+        return knot.model.com(knot.q)[2]
+
+    def lowest_com(extra_weight: float) -> float:
+        problem = problems.build("talos_sway", knots=3)
+        if extra_weight:
+            problem.cost(com_height, weight=extra_weight, name="low CoM")
+        solution = problem.solve(verbose=False)
+        assert solution.success
+        model = robots.load("talos").model
+        data = model.createData()
+        return min(pin.centerOfMass(model, data, q)[2] for q in solution.q)
+
+    assert lowest_com(50.0) < lowest_com(0.0) - 0.01
+
+
+def test_missing_hsl_solver_falls_back_to_mumps(capsys) -> None:
+    from planner.solver import hsl_available
+
+    if hsl_available():
+        pytest.skip("an HSL library is installed here: no fallback to test")
+    solution = problems.build("talos_sway", knots=2).solve(verbose=False, linear_solver="ma57", max_iter=3)
+    assert "ma57 needs the HSL library" in capsys.readouterr().err
+    assert solution.stats["iterations"] == 3
