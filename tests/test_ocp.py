@@ -171,3 +171,23 @@ def test_missing_hsl_solver_falls_back_to_mumps(capsys) -> None:
     solution = problems.build("talos_sway", knots=2).solve(verbose=False, linear_solver="ma57", max_iter=3)
     assert "ma57 needs the HSL library" in capsys.readouterr().err
     assert solution.stats["iterations"] == 3
+
+
+@pytest.mark.parametrize("scheme", ["trapezoidal", "hermite-simpson"])
+def test_sample_is_continuous_at_the_knots(solutions, scheme: str) -> None:
+    """Each interval's interpolant must end on the next knot (true only if the defects vanish)."""
+    solution = solved(solutions, "talos_step", scheme)
+    model = robots.load("talos").model
+    stride = 2 if scheme == "hermite-simpson" else 1
+    knots = solution.t[stride::stride]
+    before = solution.sample(knots - 1e-9)
+    at = solution.sample(knots)
+    for k, t in enumerate(knots):
+        index = (k + 1) * stride
+        assert np.linalg.norm(pin.difference(model, before["q"][k], solution.q[index])) < 1e-6, t
+        np.testing.assert_allclose(before["v"][k], solution.v[index], atol=1e-5)
+        np.testing.assert_allclose(at["q"][k], solution.q[index], atol=1e-9)
+    if scheme == "hermite-simpson":  # the midpoints lie on the interpolant too
+        middle = solution.sample(solution.t[1::2])
+        for k in range(len(middle["t"])):
+            assert np.linalg.norm(pin.difference(model, middle["q"][k], solution.q[2 * k + 1])) < 1e-6
