@@ -89,6 +89,36 @@ def _add_plot(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_cmd_plot)
 
 
+def _cmd_verify(args: argparse.Namespace) -> int:
+    from planner.timescaling import saturation, time_scaling
+    from planner.trajectory import Solution
+
+    try:
+        factors = [float(k) for k in (args.time_scaling or "").split(",") if k.strip()]
+    except ValueError as exc:
+        message = f"--time-scaling takes comma-separated numbers, got {args.time_scaling!r}"
+        raise UserError(message) from exc
+    solution = Solution.load(args.result)
+    report = solution.verify()
+    print(report)
+    print(saturation(solution))
+    if factors:
+        print(time_scaling(solution, factors, args.samples))
+    return 0 if report.ok else 1
+
+
+def _add_verify(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "verify", help="check a result with pinocchio; saturated rows; replays k times faster"
+    )
+    p.add_argument("result", help="solution file (.npz) written by `planner solve`")
+    p.add_argument("--time-scaling", metavar="FACTORS",
+                   help="comma-separated speed-up factors, e.g. 1.0,1.05,1.1,1.15")
+    p.add_argument("--samples", type=int, default=1, metavar="N",
+                   help="time samples per interval for --time-scaling (1: the knots)")
+    p.set_defaults(func=_cmd_verify)
+
+
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from planner.sim.report import report_table
     from planner.simulate import save_results, simulate
@@ -316,6 +346,7 @@ COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [
     _add_view,
     _add_plot,
     _add_simulate,
+    _add_verify,
     _add_sweep,
     _add_sweep_plot,
 ]

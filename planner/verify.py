@@ -9,13 +9,18 @@ the discretization error.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
 
 from planner.cwc import ContactWrenchCone
 from planner.trajectory import Solution
+
+if TYPE_CHECKING:
+    from planner.timescaling import TimeScaling
 
 GRAVITY = 9.81
 
@@ -239,3 +244,15 @@ def _keyframe_checks(model: pin.Model, solution: Solution, tolerance: float) -> 
         if errors and max(errors) > worst:
             worst, when = max(errors), solution.t[k]
     return [Check("keyframes: error beyond tolerance", worst, when, tolerance)]
+
+
+def time_scaling(
+    solution: Solution, factors: Sequence[float], samples_per_interval: int = 1, tolerance: float = 1e-5
+) -> TimeScaling:
+    """Replay ``solution`` k times faster and check the planning and true cones.
+
+    See :func:`planner.timescaling.time_scaling` (returns its :class:`~planner.timescaling.TimeScaling`).
+    """
+    from planner.timescaling import time_scaling as replay
+
+    return replay(solution, factors, samples_per_interval, tolerance)

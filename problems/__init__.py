@@ -8,7 +8,7 @@ from typing import Any
 
 from planner.problem import Problem
 
-NAMES = ("talos_step", "talos_sway", "talos_single_support_twist")
+NAMES = ("talos_step", "talos_sway", "talos_single_support_twist", "paper_single_support")
 DEFAULT = "talos_step"
 
 
