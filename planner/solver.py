@@ -15,10 +15,14 @@ A failed solve still returns a :class:`~planner.trajectory.Solution` with
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import ctypes.util
+import functools
 import importlib.metadata
 import sys
 import time
+from collections.abc import Iterator
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import casadi as ca
@@ -44,6 +48,37 @@ DEFAULT_OPTIONS: dict[str, Any] = {
     "mumps_permuting_scaling": 0,
     "mumps_pivot_order": 0,
 }
+
+
+@functools.cache
+def _casadi_openblas() -> ctypes.CDLL | None:
+    """CasADi's bundled OpenBLAS (used by MUMPS), which threadpoolctl does not detect."""
+    for path in sorted(Path(ca.__file__).parent.glob("libcasadi-tp-openblas.so*")):
+        try:
+            library = ctypes.CDLL(str(path))
+            library.openblas_get_num_threads.restype = ctypes.c_int
+            return library
+        except (OSError, AttributeError):
+            continue
+    return None
+
+
+@contextlib.contextmanager
+def blas_threads(threads: int | None) -> Iterator[None]:
+    """Limit BLAS/OpenMP pools (numpy's via threadpoolctl, CasADi's own OpenBLAS) to ``threads``."""
+    if threads is None:
+        yield
+        return
+    library = _casadi_openblas()
+    before = library.openblas_get_num_threads() if library else None
+    with threadpool_limits(threads):
+        if library:
+            library.openblas_set_num_threads(threads)
+        try:
+            yield
+        finally:
+            if library:
+                library.openblas_set_num_threads(before)
 
 
 def hsl_available() -> bool:
@@ -120,7 +155,7 @@ def solve(
     build_time = time.perf_counter() - build_start
     start = nlp.x0 if x0 is None else np.asarray(x0, float)
     solve_start = time.perf_counter()
-    with threadpool_limits(threads) if threads is not None else contextlib.nullcontext():
+    with blas_threads(threads):
         result = solver(x0=start, lbx=nlp.lbx, ubx=nlp.ubx, lbg=nlp.lbg, ubg=nlp.ubg)
     solve_time = time.perf_counter() - solve_start
     stats = solver.stats()
