@@ -1,0 +1,166 @@
+"""The paper's experiment (section V): a time-optimal single-support motion saturates the
+CWC at every knot, and replayed faster it leaves the planning cone at once."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import problems
+import robots
+from planner import Problem, Solution
+from planner.cli import main
+from planner.problem import DEFAULT_WEIGHTS
+from planner.timescaling import required_wrench, saturation, time_scaling
+from planner.verify import cone_of
+from problems.paper_single_support import SEGMENT_BOUNDS, SEGMENTS, start_posture
+
+GRAVITY = 9.81
+LEAN_MARGINS = [(0.1, 0.5), (0.2, 0.5), (0.1, 1.0)]  # (mu, cwc_scale)
+
+
+@pytest.fixture(scope="module")
+def paper() -> Solution:
+    return problems.build("paper_single_support").solve(verbose=False)
+
+
+def lean(mu: float, cwc_scale: float) -> Problem:
+    """Time-optimal, centroidal: on the left foot, CoM 6 cm forward and back to rest (two free phases)."""
+    robot = robots.load("talos")
+    q0 = start_posture(robot, 0.05)
+    com = pin.centerOfMass(robot.model, robot.model.createData(), q0)
+    p = Problem(
+        robot,
+        knots_per_phase=4,
+        cwc_scale=cwc_scale,
+        mu=mu,
+        q0=q0,
+        weights={key: 1e-3 * value for key, value in DEFAULT_WEIGHTS.items()},
+    )
+    out = p.phase(["left_foot"], (0.05, 3.0), duration_guess=0.5)
+    back = p.phase(["left_foot"], (0.05, 3.0), duration_guess=0.5)
+    p.keyframe(at=out.end, com=[com[0] + 0.06, com[1], None])
+    p.keyframe(at=back.end, com=[com[0], com[1], None])
+    p.minimize_time()
+    return p
+
+
+@pytest.fixture(scope="module")
+def leans() -> dict[tuple[float, float], Solution]:
+    return {margins: lean(*margins).solve(verbose=False) for margins in LEAN_MARGINS}
+
+
+@pytest.mark.slow
+def test_paper_problem_solves_with_the_paper_margins(paper: Solution) -> None:
+    assert paper.success, paper.stats
+    report = paper.verify()
+    assert report.ok, str(report)
+    assert paper.dynamics == "full" and paper.contacts == ["left_foot"]
+    robot = robots.load("talos")
+    sole = robot.contacts["left_foot"]
+    planning, true = paper.cones["left_foot"], paper.true_cones["left_foot"]
+    assert planning["half_length"] == pytest.approx(0.7 * sole.half_length)
+    assert planning["half_width"] == pytest.approx(0.7 * sole.half_width)
+    assert planning["mu"] == 0.4
+    assert (true["half_length"], true["half_width"], true["mu"]) == (sole.half_length, sole.half_width, 0.8)
+    assert len(paper.phase_durations) == SEGMENTS
+    assert all(SEGMENT_BOUNDS[0] - 1e-6 <= d <= SEGMENT_BOUNDS[1] for d in paper.phase_durations)
+    assert 1.0 < paper.duration < 10.0
+    # the lifted right foot stays above the ground
+    data = robot.model.createData()
+    for q in paper.q:
+        pin.framesForwardKinematics(robot.model, data, q)
+        assert data.oMf[robot.frame_id("right_foot")].translation[2] > 0.01
+
+
+@pytest.mark.slow
+def test_paper_motion_is_bang_bang_and_loads_every_direction(paper: Solution) -> None:
+    result = saturation(paper, tol=1e-4)
+    assert all(result.cwc), [k for k, rows in enumerate(result.cwc) if not rows]
+    fractions = result.group_fractions()
+    assert fractions["yaw"] > 0.5 and fractions["CoP"] > 0.3
+    # every wrench direction reaches at least half of its planning bound somewhere
+    cone = cone_of(paper.cones["left_foot"])
+    fx, fy, fz, tx, ty, tz = paper.wrenches["left_foot"].T
+    X, Y, mu = cone.half_length, cone.half_width, cone.mu
+    for name, use in {
+        "fx": np.abs(fx) / (mu * fz),
+        "fy": np.abs(fy) / (mu * fz),
+        "tx": np.abs(tx) / (Y * fz),
+        "ty": np.abs(ty) / (X * fz),
+        "tz": np.abs(tz) / (mu * (X + Y) * fz),
+    }.items():
+        assert use.max() > 0.5, name
+
+
+@pytest.mark.slow
+def test_paper_time_scaling_breaks_the_planning_cone_at_once(paper: Solution) -> None:
+    result = time_scaling(paper, [1.0, 1.05])
+    planned, faster = result.table
+    assert planned["planning_violation"] <= 1e-5
+    assert planned["true_violation"] < -1e-3  # strictly inside the true cone
+    assert faster["planning_violation"] > 1e-2
+    assert result.breaks("planning")["factor"] == 1.05
+
+
+@pytest.mark.slow
+def test_cli_verify_prints_the_report_and_the_table(paper: Solution, tmp_path, capsys) -> None:
+    path = paper.save(tmp_path / "paper.npz")
+    assert main(["verify", str(path), "--time-scaling", "1.0,1.05"]) == 0
+    out = capsys.readouterr().out
+    assert "dynamics: base rows / m g" in out
+    assert "saturated at" in out
+    assert "planning cone breaks first at k = 1.05" in out
+    assert main(["verify", str(path), "--time-scaling", "1,fast"]) == 2
+
+
+@pytest.mark.slow
+def test_time_optimal_duration_decreases_with_friction_and_foot_size(leans) -> None:
+    assert all(s.success for s in leans.values()), {m: s.stats["status"] for m, s in leans.items()}
+    base = leans[(0.1, 0.5)].duration
+    assert leans[(0.2, 0.5)].duration < base - 1e-3
+    assert leans[(0.1, 1.0)].duration < base - 1e-3
+
+
+@pytest.mark.slow
+def test_time_scaling_breaks_the_cone_where_the_motion_is_saturated(leans) -> None:
+    solution = leans[(0.1, 0.5)]
+    result = time_scaling(solution, [1.0, 1.1])
+    planned, faster = result.table
+    assert planned["planning_violation"] <= 1e-5
+    assert faster["planning_violation"] > 1e-3
+    k = int(np.argmin(np.abs(solution.t - faster["planning_time"])))
+    assert faster["planning_row"] in saturation(solution, tol=1e-4).cwc[k]
+
+
+def test_required_wrench_at_rest_carries_the_weight() -> None:
+    robot = robots.load("talos")
+    model, data = robot.model, robot.model.createData()
+    frame = robot.frame_id("left_foot")
+    q = robot.q0
+    w = required_wrench(model, data, frame, q, np.zeros(model.nv), np.zeros(model.nv))
+    pin.framesForwardKinematics(model, data, q)
+    sole = data.oMf[frame]
+    weight = np.array([0.0, 0.0, robot.mass * GRAVITY])
+    com = pin.centerOfMass(model, data, q)
+    np.testing.assert_allclose(w[:3], sole.rotation.T @ weight, atol=1e-6)
+    np.testing.assert_allclose(w[3:], sole.rotation.T @ np.cross(com - sole.translation, weight), atol=1e-6)
+
+
+def test_time_scaling_rejects_bad_input() -> None:
+    robot = robots.load("talos")
+    K = 3
+    double = Solution(
+        robot="talos",
+        t=np.linspace(0.0, 1.0, K),
+        q=np.tile(robot.q0, (K, 1)),
+        v=np.zeros((K, robot.nv)),
+        a=np.zeros((K, robot.nv)),
+        wrenches={c: np.zeros((K, 6)) for c in robot.contacts},
+        active={c: np.ones(K, bool) for c in robot.contacts},
+    )
+    with pytest.raises(ValueError, match="single-support"):
+        time_scaling(double, [1.0])
+    with pytest.raises(ValueError, match="positive"):
+        time_scaling(double, [1.0, -1.0])
