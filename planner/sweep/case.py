@@ -1,0 +1,62 @@
+"""Case functions: what runs in a case's own process.
+
+A case function is a top-level (picklable) function ``fn(problem, params, ipopt) -> dict``
+that builds and solves one case and returns its results as plain data: ``success`` and
+``status`` (required), optionally ``iterations``, ``objective``, ``solve_time``,
+``build_time``, ``max_violation``, ``total_duration``, ``phase_durations``, ``margin_<contact>``,
+and ``solution`` (the bytes of the saved :class:`~planner.trajectory.Solution` file, which
+the sweep writes to its store, so workers need no shared file system). Exceptions it
+raises are recorded as the case's error.
+
+:func:`run_case` is the real one; :func:`noop_case` solves nothing and serves to measure
+what the executors cost per case. Tests and benchmarks pass their own.
+
+This module is preloaded by the case processes' fork server, so its imports (CasADi,
+pinocchio, the problem catalogue) are paid once per worker, not once per case.
+"""
+
+from __future__ import annotations
+
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import problems
+from planner import solver  # noqa: F401  (imported for the fork server's preload: CasADi)
+from planner.verify import cone_of
+
+
+def run_case(problem: str, params: dict[str, Any], ipopt: dict[str, Any]) -> dict[str, Any]:
+    """Build ``problem`` with ``params``, solve it with the Ipopt options ``ipopt``, summarize."""
+    start = time.perf_counter()
+    solution = problems.build(problem, **params).solve(verbose=False, **ipopt)
+    elapsed = time.perf_counter() - start
+    stats = solution.stats
+    margins = {}
+    for contact, spec in solution.cones.items():
+        active = solution.active[contact]
+        if active.any():
+            margins[f"margin_{contact}"] = float(
+                cone_of(spec).margins(solution.wrenches[contact][active]).min()
+            )
+    with tempfile.TemporaryDirectory() as tmp:
+        data = solution.save(Path(tmp) / "case.npz").read_bytes()
+    return {
+        "success": solution.success,
+        "status": stats["status"],
+        "iterations": stats["iterations"],
+        "objective": stats["objective"],
+        "solve_time": stats["solve_time"],
+        "build_time": elapsed - stats["solve_time"],
+        "max_violation": stats["max_violation"],
+        "total_duration": solution.duration,
+        "phase_durations": list(solution.phase_durations),
+        **margins,
+        "solution": data,
+    }
+
+
+def noop_case(problem: str, params: dict[str, Any], ipopt: dict[str, Any]) -> dict[str, Any]:
+    """A case that builds and solves nothing and succeeds: the executors' overhead alone."""
+    return {"success": True, "status": "noop", "iterations": 0, "objective": 0.0}

@@ -1,0 +1,254 @@
+"""Where cases run: a worker pool that supervises one child process per case.
+
+Two layers, one code path:
+
+1. **Executors.** :func:`open_executor` gives a ``concurrent.futures.Executor``: by default a
+   local ``ProcessPoolExecutor`` (``spawn`` context), or Dask distributed through
+   ``Client.get_executor()`` (``tcp://host:port`` of a running scheduler, or ``local:N`` for a
+   ``LocalCluster`` of N one-thread worker processes). Both return ``concurrent.futures``
+   futures, so the sweep loop does not know which one it has. Dask does the scheduling; there
+   is no scheduler here.
+2. **Supervision.** Each submitted task is :func:`supervise`, which starts the case in a
+   child process, waits for its result, its exit or the timeout, and always *returns* a plain
+   dict with an ``outcome``:
+
+   - ``solved`` / ``not_converged``: the case function returned (Ipopt's status says which);
+   - ``error``: it raised (``reason`` is ``"ValueError: ..."``);
+   - ``timeout``: it ran longer than ``timeout`` seconds and was killed (SIGKILL);
+   - ``crashed``: the child ended without a result (``"crashed (signal 9)"``,
+     ``"crashed (exit code 3)"``: a segfault, ``os._exit``, the OOM killer).
+
+   A case can only kill or hang its own child; the worker goes on with the next case.
+
+Children come from a ``forkserver`` (one per worker) that preloads :mod:`planner.sweep.case`
+and the case function's module, so CasADi, pinocchio and the catalogue are imported once per
+worker instead of once per case (a fresh interpreter would add about a second per case).
+
+Threads: the BLAS/OpenMP thread counts are set to 1 in the environment before that fork
+server starts, hence before NumPy or CasADi load in any process that solves: one Ipopt per
+process, no oversubscription. The environment is what reaches CasADi's bundled OpenBLAS
+(``libcasadi-tp-openblas``, which MUMPS uses and threadpoolctl does not recognise); its
+thread count changes MUMPS's arithmetic and so Ipopt's path, so a case matches a direct
+solve run with one thread there too (``OPENBLAS_NUM_THREADS=1 planner solve ...``).
+
+Interrupts: workers and children ignore SIGINT, so Ctrl-C reaches only the sweep's own
+loop, which stops the executor: a pool worker turns SIGTERM into ``SystemExit`` and kills
+its child on the way out; on Dask, whose running tasks cannot be cancelled, every worker is
+told to kill its case processes (:func:`stop_running_cases`). Every child also asks the
+kernel (``PR_SET_PDEATHSIG``) to be killed when its fork server exits, which happens when
+its worker dies. Dask workers start as
+daemon processes, which ``multiprocessing`` forbids to have children: ``local:N`` starts
+them with ``distributed.worker.daemon = False``; workers of an external cluster must be
+started so too (``DASK_DISTRIBUTED__WORKER__DAEMON=False dask worker ...``), which
+:func:`open_executor` checks before any case runs.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import contextlib
+import ctypes
+import logging
+import multiprocessing
+import os
+import signal
+import time
+from collections.abc import Callable, Iterator
+from multiprocessing.connection import wait
+from typing import Any
+
+THREAD_VARIABLES = (
+    "OMP_NUM_THREADS",
+    "OPENBLAS_NUM_THREADS",
+    "MKL_NUM_THREADS",
+    "BLIS_NUM_THREADS",
+    "VECLIB_MAXIMUM_THREADS",
+    "NUMEXPR_NUM_THREADS",
+)
+PRELOAD = ["planner.sweep.case"]
+_PR_SET_PDEATHSIG = 1
+_RUNNING: set[multiprocessing.process.BaseProcess] = set()  # case processes of this worker
+
+
+def check_scheduler(scheduler: str | None) -> None:
+    """Raise ``ValueError`` unless ``scheduler`` is None, ``local:N`` or a Dask address."""
+    if scheduler is None or "://" in scheduler:
+        return
+    kind, _, count = scheduler.partition(":")
+    if kind != "local" or not count.isdigit() or int(count) < 1:
+        raise ValueError(
+            f"--scheduler {scheduler!r}: expected local:N (N >= 1 workers) or a Dask scheduler "
+            "address such as tcp://host:8786"
+        )
+
+
+@contextlib.contextmanager
+def open_executor(workers: int, scheduler: str | None = None) -> Iterator[cf.Executor]:
+    """A local process pool of ``workers`` processes, or a Dask executor for ``scheduler``.
+
+    On leaving (normally or by an exception such as ``KeyboardInterrupt``), queued cases are
+    cancelled and running ones stopped.
+    """
+    check_scheduler(scheduler)
+    if scheduler is None:
+        pool = cf.ProcessPoolExecutor(
+            workers, mp_context=multiprocessing.get_context("spawn"), initializer=_init_pool_worker
+        )
+        try:
+            yield pool
+        except BaseException:
+            # No public way to stop running tasks before Python 3.14 (terminate_workers()).
+            processes = list((getattr(pool, "_processes", None) or {}).values())
+            pool.shutdown(wait=False, cancel_futures=True)
+            for process in processes:
+                process.terminate()
+            raise
+        finally:
+            pool.shutdown(wait=True, cancel_futures=True)
+        return
+    import dask
+    from distributed import Client, LocalCluster
+
+    with contextlib.ExitStack() as stack:
+        if scheduler.startswith("local:"):
+            # for the cluster's lifetime: a nanny restarting a lost worker reads it again
+            stack.enter_context(dask.config.set({"distributed.worker.daemon": False}))
+            address = stack.enter_context(
+                LocalCluster(
+                    n_workers=int(scheduler.split(":")[1]),
+                    threads_per_worker=1,
+                    processes=True,
+                    dashboard_address=":0",
+                    silence_logs=logging.ERROR,
+                )
+            )
+        else:
+            address = scheduler
+        try:
+            client = stack.enter_context(Client(address))
+        except OSError as exc:
+            raise ValueError(f"cannot reach the Dask scheduler at {scheduler}: {exc}") from None
+        if scheduler.startswith("local:"):
+            client.run(_ignore_interrupts)  # our cluster: Ctrl-C is the sweep loop's to handle
+        daemons = [w for w, daemon in client.run(_is_daemon).items() if daemon]
+        if daemons:
+            raise ValueError(
+                f"Dask workers {', '.join(daemons)} are daemon processes, which cannot start a "
+                "process per case: start them with DASK_DISTRIBUTED__WORKER__DAEMON=False"
+            )
+        executor = client.get_executor(pure=False)
+        try:
+            yield executor
+        except BaseException:
+            executor.shutdown(wait=False)  # cancels the futures, but cannot stop a running task:
+            with contextlib.suppress(Exception):
+                client.run(stop_running_cases)  # so kill its case process
+            raise
+
+
+def supervise(
+    case_fn: Callable[[str, dict, dict], dict[str, Any]],
+    problem: str,
+    params: dict[str, Any],
+    ipopt: dict[str, Any],
+    timeout: float | None = None,
+) -> dict[str, Any]:
+    """Run ``case_fn(problem, params, ipopt)`` in a child process; never raises for the case.
+
+    Returns the case function's dict plus ``outcome``, ``reason`` and ``wall_time`` (s, from
+    the child's start to its result or its end).
+    """
+    context = _case_context(case_fn)
+    receiver, sender = context.Pipe(duplex=False)
+    child = context.Process(target=_child_main, args=(sender, case_fn, problem, params, ipopt))
+    child.start()
+    sender.close()
+    start = time.perf_counter()
+    _RUNNING.add(child)
+    try:
+        ready = wait([receiver, child.sentinel], timeout)
+        wall_time = time.perf_counter() - start
+        if not ready:
+            return {"outcome": "timeout", "reason": f"timeout after {timeout:g} s", "wall_time": wall_time}
+        try:
+            result = receiver.recv() if receiver.poll() else None
+        except EOFError:
+            result = None
+        child.join()
+        if result is None:
+            code = child.exitcode
+            how = f"signal {-code}" if code < 0 else f"exit code {code}"
+            return {"outcome": "crashed", "reason": f"crashed ({how})", "wall_time": wall_time}
+        result["wall_time"] = wall_time
+        if "outcome" not in result:
+            solved = bool(result.get("success"))
+            result["outcome"] = "solved" if solved else "not_converged"
+            result["reason"] = "" if solved else str(result.get("status", ""))
+        return result
+    finally:
+        _RUNNING.discard(child)
+        if child.is_alive():
+            child.kill()
+            child.join()
+        receiver.close()
+
+
+def stop_running_cases() -> int:
+    """Kill the case processes this worker's supervisors run; returns how many.
+
+    What an interrupted sweep runs on every Dask worker (``client.run``), whose running
+    tasks would otherwise go on to their end.
+    """
+    running = list(_RUNNING)
+    for child in running:
+        child.kill()
+    return len(running)
+
+
+def limit_threads() -> None:
+    """One BLAS/OpenMP thread in this process's environment (inherited by its children)."""
+    for name in THREAD_VARIABLES:
+        os.environ[name] = "1"
+
+
+def _case_context(case_fn: Callable) -> multiprocessing.context.BaseContext:
+    """The fork server context, preloading the planner and the case function's module."""
+    context = multiprocessing.get_context("forkserver")
+    limit_threads()
+    module = getattr(getattr(case_fn, "func", case_fn), "__module__", "")  # func: a partial's
+    preload = PRELOAD + ([module] if module not in PRELOAD and not module.startswith("__") else [])
+    context.set_forkserver_preload(preload)  # has effect until the fork server starts
+    return context
+
+
+def _child_main(sender, case_fn, problem: str, params: dict, ipopt: dict) -> None:
+    """Body of a case process: run the case, send its result or its error, exit."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    with contextlib.suppress(OSError, AttributeError):
+        ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
+    try:
+        result = case_fn(problem, params, ipopt)
+    except Exception as exc:
+        result = {"outcome": "error", "reason": f"{type(exc).__name__}: {exc}"}
+    with contextlib.suppress(BrokenPipeError):  # the supervisor is gone: nobody to tell
+        sender.send(result)
+    sender.close()
+
+
+def _init_pool_worker() -> None:
+    """Pool worker start: ignore Ctrl-C (the sweep loop handles it), exit cleanly on SIGTERM."""
+    _ignore_interrupts()
+    signal.signal(signal.SIGTERM, _exit_on_signal)
+    limit_threads()
+
+
+def _ignore_interrupts() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _exit_on_signal(signum: int, frame: Any) -> None:
+    raise SystemExit(128 + signum)
+
+
+def _is_daemon() -> bool:
+    return multiprocessing.current_process().daemon

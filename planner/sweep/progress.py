@@ -1,0 +1,93 @@
+"""Plain-text progress bar (ETA, running success rate) and the end-of-sweep summary."""
+
+from __future__ import annotations
+
+import time
+from collections import Counter
+from typing import Any, TextIO
+
+
+def clock(seconds: float) -> str:
+    """``h:mm:ss`` or ``m:ss``."""
+    seconds = int(round(seconds))
+    hours, rest = divmod(seconds, 3600)
+    return f"{hours}:{rest // 60:02d}:{rest % 60:02d}" if hours else f"{rest // 60}:{rest % 60:02d}"
+
+
+class Progress:
+    """``[#####-----] 12/50  24%  solved 10/12 (83%)  elapsed 1:02  ETA 3:16``.
+
+    On a terminal the line is redrawn in place; otherwise (a log file) one line per case.
+    """
+
+    def __init__(self, total: int, stream: TextIO, width: int = 30) -> None:
+        self.total, self.stream, self.width = total, stream, width
+        self.done = self.solved = 0
+        self.start = time.perf_counter()
+        self.tty = stream.isatty()
+        if total:
+            self._draw()
+
+    def update(self, row: dict[str, Any]) -> None:
+        """Count one finished case."""
+        self.done += 1
+        self.solved += bool(row.get("success"))
+        self._draw()
+
+    def close(self) -> None:
+        if self.tty and self.total:
+            self.stream.write("\n")
+            self.stream.flush()
+
+    def line(self) -> str:
+        elapsed = time.perf_counter() - self.start
+        filled = self.width * self.done // max(self.total, 1)
+        bar = "#" * filled + "-" * (self.width - filled)
+        text = f"[{bar}] {self.done}/{self.total} {100 * self.done // max(self.total, 1):3d}%"
+        if self.done:
+            rate = 100 * self.solved / self.done
+            eta = elapsed / self.done * (self.total - self.done)
+            text += f"  solved {self.solved}/{self.done} ({rate:.0f}%)"
+            text += f"  elapsed {clock(elapsed)}  ETA {clock(eta)}"
+        return text
+
+    def _draw(self) -> None:
+        if self.tty:
+            self.stream.write("\r" + self.line())
+        elif self.done:
+            self.stream.write(self.line() + "\n")
+        self.stream.flush()
+
+
+def failure_kind(row: dict[str, Any]) -> str:
+    """A short, groupable label of why a case failed."""
+    outcome, reason = row.get("outcome"), str(row.get("reason") or "")
+    if outcome == "not_converged":
+        return f"not converged ({row.get('status')})"
+    if outcome == "error":
+        return f"error ({reason.split(':', 1)[0]})"
+    return reason or str(outcome)
+
+
+def summarize(rows: list[dict[str, Any]], varied: list[str], ran: int, elapsed: float) -> str:
+    """Successes, failures by reason, fastest and slowest solved case, as text."""
+    solved = [r for r in rows if r.get("outcome") == "solved"]
+    lines = [
+        f"{len(rows)} cases ({ran} run now in {clock(elapsed)}, {len(rows) - ran} already done): "
+        f"{len(solved)} solved, {len(rows) - len(solved)} failed"
+    ]
+    for kind, count in Counter(failure_kind(r) for r in rows if r.get("outcome") != "solved").most_common():
+        lines.append(f"  {count:4d} x {kind}")
+    timed = [r for r in solved if r.get("wall_time") is not None]
+    if timed:
+        for label, row in (("fastest", min(timed, key=_wall)), ("slowest", max(timed, key=_wall))):
+            params = ", ".join(f"{k}={row.get(k)}" for k in varied)
+            lines.append(
+                f"  {label}: {row['case_id']} ({params}) {row['wall_time']:.1f} s, "
+                f"{row.get('iterations')} iterations"
+            )
+    return "\n".join(lines)
+
+
+def _wall(row: dict[str, Any]) -> float:
+    return row["wall_time"]
