@@ -1,0 +1,332 @@
+"""Parameter sweeps: the table matches direct solves, local pool and Dask agree, failures of
+every kind are recorded without stopping the sweep, reruns resume, Ctrl-C keeps the store
+consistent, bad input fails before any solve, and the plots are written.
+
+Real solves are few (talos_sway with 3 knots per phase: two for the pool, two for Dask, two
+direct, one that stops at max_iter); the other cases run injected case functions
+(:func:`scenario_case`, :func:`counting_case`) through the same executors.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import functools
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import casadi
+import matplotlib.image
+import pytest
+
+import problems
+from planner import Solution
+from planner.cli import main
+from planner.sweep import make_spec, noop_case, parse_grid, read_manifest, read_results, run_case, run_sweep
+from planner.sweep.plots import plot_sweep
+
+PROBLEM = "talos_sway"
+FIXED = {"knots": 3}
+GRID = ["mu=0.6,0.8"]
+TESTS = Path(__file__).parent
+
+
+# ---------------------------------------------------------------- injected case functions
+def counting_case(counter: str, problem: str, params: dict, ipopt: dict) -> dict:
+    """A successful no-op that appends a line to ``counter`` (bind it with functools.partial)."""
+    with open(counter, "a") as f:
+        f.write(f"{params}\n")
+    return noop_case(problem, params, ipopt)
+
+
+def calls(counter: Path) -> int:
+    return len(counter.read_text().splitlines()) if counter.exists() else 0
+
+
+def scenario_case(problem: str, params: dict, ipopt: dict) -> dict:
+    """What a case does is chosen by its ``sway`` value (see SCENARIOS)."""
+    kind = SCENARIOS[params["sway"]]
+    if kind == "kill":
+        os.kill(os.getpid(), signal.SIGKILL)
+    if kind == "exit":
+        os._exit(3)
+    if kind == "build_error":
+        return run_case(problem, {**params, "knots": 0}, ipopt)  # a real build() that raises
+    if kind == "not_converged":
+        return run_case(problem, params, {**ipopt, "max_iter": 2})  # a real solve that stops
+    if kind == "real":
+        return run_case(problem, params, ipopt)
+    if kind == "sleep":
+        time.sleep(params["duration"])
+    return noop_case(problem, params, ipopt)
+
+
+SCENARIOS = {
+    0.01: "ok",
+    0.02: "kill",
+    0.03: "exit",
+    0.04: "build_error",
+    0.05: "not_converged",
+    0.06: "real",
+    0.07: "sleep",
+}
+
+
+# ---------------------------------------------------------------- sweeps shared by the tests
+@pytest.fixture(scope="module")
+def pool_dir(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("pool")
+    run_sweep(make_spec(PROBLEM, grid=GRID, fixed=FIXED), out, workers=2, progress=False)
+    return out
+
+
+@pytest.fixture(scope="module")
+def direct() -> dict[float, Solution]:
+    """Direct solves, with CasADi's bundled OpenBLAS at one thread as in a sweep's case processes.
+
+    Its thread count changes MUMPS's arithmetic, hence Ipopt's path (talos_sway, mu = 0.5:
+    24 iterations with 2 threads, 120 with 1), and threadpoolctl does not see that library,
+    so set it here as the sweep's environment variables do, and restore it afterwards.
+    """
+    openblas = ctypes.CDLL(os.path.join(os.path.dirname(casadi.__file__), "libcasadi-tp-openblas.so.0"))
+    threads = openblas.openblas_get_num_threads()
+    openblas.openblas_set_num_threads(1)
+    try:
+        return {mu: problems.build(PROBLEM, mu=mu, **FIXED).solve(verbose=False) for mu in (0.6, 0.8)}
+    finally:
+        openblas.openblas_set_num_threads(threads)
+
+
+@pytest.fixture(scope="module")
+def isolation_dir(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("isolation")
+    spec = make_spec(PROBLEM, grid=["sway=0.01,0.02,0.03,0.04,0.05"], fixed=FIXED)
+    run_sweep(spec, out, workers=2, timeout=300, case_fn=scenario_case, progress=False)
+    return out
+
+
+def by_mu(directory: Path) -> dict[float, dict]:
+    return {row["mu"]: row for row in read_results(directory)}
+
+
+# ---------------------------------------------------------------- results
+def test_grid_sweep_gives_the_values_of_direct_solves(pool_dir: Path, direct) -> None:
+    rows = by_mu(pool_dir)
+    assert sorted(rows) == [0.6, 0.8]
+    for mu, solution in direct.items():
+        row = rows[mu]
+        assert row["outcome"] == "solved" and row["success"] is True
+        assert row["status"] == solution.stats["status"]
+        assert row["iterations"] == solution.stats["iterations"]
+        assert row["objective"] == pytest.approx(solution.stats["objective"], rel=1e-8)
+        assert row["phase_durations"] == pytest.approx(solution.phase_durations)
+        assert row["total_duration"] == pytest.approx(solution.duration)
+        for contact in ("left_foot", "right_foot"):
+            assert abs(row[f"margin_{contact}"]) < 1e-3  # the sway reaches the cone's boundary
+        saved = Solution.load(pool_dir / row["solution"])
+        assert row["solution"] == f"cases/{row['case_id']}.npz"
+        assert saved.parameters["mu"] == mu and saved.stats["objective"] == row["objective"]
+    manifest = read_manifest(pool_dir)
+    assert manifest["problem"] == PROBLEM
+    assert manifest["specs"][0]["grid"] == {"mu": [0.6, 0.8]} and manifest["specs"][0]["fixed"] == FIXED
+    assert {"casadi", "pin", "dask", "python"} <= set(manifest["versions"])
+    assert manifest["created"] and manifest["defaults"]["sway"] == 0.06
+
+
+def test_dask_local_cluster_gives_the_same_table(pool_dir: Path, tmp_path: Path) -> None:
+    run_sweep(make_spec(PROBLEM, grid=GRID, fixed=FIXED), tmp_path, scheduler="local:2", progress=False)
+    pool, dask = read_results(pool_dir), read_results(tmp_path)
+    assert len(pool) == 2 and [r["case_id"] for r in dask] == [r["case_id"] for r in pool]  # same order
+    for a, b in zip(pool, dask, strict=True):
+        for key in ("mu", "knots", "outcome", "status", "iterations", "phase_durations"):
+            assert a[key] == b[key], key
+        for key in ("objective", "margin_left_foot", "margin_right_foot"):
+            assert b[key] == pytest.approx(a[key], rel=1e-8), key
+
+
+# ---------------------------------------------------------------- resumption
+def test_rerun_skips_finished_cases_and_runs_only_new_ones(pool_dir: Path, tmp_path: Path) -> None:
+    out = shutil.copytree(pool_dir, tmp_path / "copy")
+    counter = tmp_path / "calls"
+    count = functools.partial(counting_case, str(counter))
+    before = read_results(out)
+    spec = make_spec(PROBLEM, grid=GRID, fixed=FIXED)
+    report = run_sweep(spec, out, workers=2, case_fn=count, progress=False)
+    assert calls(counter) == 0 and report.ran == 0 and report.ok
+    assert read_results(out) == before
+    bigger = make_spec(PROBLEM, grid=["mu=0.6,0.8,1.0"], fixed=FIXED)
+    report = run_sweep(bigger, out, case_fn=count, progress=False)
+    assert calls(counter) == 1 and report.ran == 1 and len(report.rows) == 3
+    assert read_results(out)[:2] == before  # the finished rows are untouched
+    assert len(read_manifest(out)["specs"]) == 2
+
+
+def test_failed_cases_are_redone_only_when_asked(isolation_dir: Path, tmp_path: Path) -> None:
+    out = shutil.copytree(isolation_dir, tmp_path / "copy")
+    counter = tmp_path / "calls"
+    count = functools.partial(counting_case, str(counter))
+    spec = make_spec(PROBLEM, grid=["sway=0.01,0.02,0.03,0.04,0.05"], fixed=FIXED)
+    run_sweep(spec, out, case_fn=count, progress=False)
+    assert calls(counter) == 0
+    report = run_sweep(spec, out, workers=2, case_fn=count, retry_failed=True, progress=False)
+    assert calls(counter) == 4 and report.ran == 4 and report.ok
+
+
+# ---------------------------------------------------------------- isolation
+def test_crashes_errors_and_non_convergence_are_recorded_and_the_rest_succeed(isolation_dir: Path) -> None:
+    rows = {SCENARIOS[row["sway"]]: row for row in read_results(isolation_dir)}
+    assert rows["ok"]["outcome"] == "solved"
+    assert rows["kill"]["outcome"] == "crashed" and rows["kill"]["reason"] == "crashed (signal 9)"
+    assert rows["exit"]["outcome"] == "crashed" and rows["exit"]["reason"] == "crashed (exit code 3)"
+    error = rows["build_error"]
+    assert error["outcome"] == "error"
+    assert error["reason"].startswith("ValueError: knots_per_phase must be a positive integer")
+    stopped = rows["not_converged"]
+    assert stopped["outcome"] == "not_converged" and stopped["success"] is False
+    assert stopped["status"] == stopped["reason"] == "Maximum_Iterations_Exceeded"
+    assert stopped["iterations"] == 2 and (isolation_dir / stopped["solution"]).is_file()
+    for kind in ("kill", "exit", "build_error"):
+        assert rows[kind]["solution"] is None
+    report = run_sweep(
+        make_spec(PROBLEM, grid=["sway=0.01,0.02,0.03,0.04,0.05"], fixed=FIXED), isolation_dir, progress=False
+    )
+    summary = report.summary()
+    assert "5 cases (0 run now" in summary and "1 solved, 4 failed" in summary
+    for kind in ("crashed (signal 9)", "crashed (exit code 3)", "error (ValueError)", "not converged"):
+        assert kind in summary
+
+
+def test_a_timed_out_case_is_recorded_and_the_rest_succeed(tmp_path: Path) -> None:
+    spec = make_spec(PROBLEM, grid=["sway=0.01,0.06"], fixed=FIXED)
+    report = run_sweep(spec, tmp_path, workers=2, timeout=1.0, case_fn=scenario_case, progress=False)
+    rows = {SCENARIOS[row["sway"]]: row for row in report.rows}
+    assert rows["ok"]["outcome"] == "solved"
+    assert rows["real"]["outcome"] == "timeout" and rows["real"]["reason"] == "timeout after 1 s"
+    assert rows["real"]["wall_time"] == pytest.approx(1.0, abs=0.5)
+
+
+def test_cli_sweep_with_a_timeout_prints_the_summary(tmp_path: Path, capsys) -> None:
+    out = tmp_path / "sweep"
+    argv = ["sweep", PROBLEM, "--grid", "cwc_scale=0.8:0.9:2", "-p", "knots=3", "--ipopt", "max_iter=50",
+            "--timeout", "1", "--workers", "2", "--out", str(out)]  # fmt: skip
+    assert main(argv) == 1
+    captured = capsys.readouterr()
+    assert "2 cases (2 run now" in captured.out and "2 x timeout after 1 s" in captured.out
+    assert "2/2 100%" in captured.err  # the progress bar
+    rows = read_results(out)
+    assert [r["cwc_scale"] for r in rows] == [0.8, 0.9] and {r["ipopt.max_iter"] for r in rows} == {50}
+
+
+# ---------------------------------------------------------------- interrupts
+def test_ctrl_c_keeps_finished_cases_and_the_store_consistent(tmp_path: Path) -> None:
+    out = tmp_path / "sweep"
+    grid = ["sway=0.07", "duration=1.0:1.1:8"]  # 8 cases that sleep about a second each
+    script = textwrap.dedent(f"""
+        import sys
+        sys.path.insert(0, {str(TESTS)!r})
+        from test_sweep import scenario_case
+        from planner.sweep import make_spec, run_sweep
+        try:
+            run_sweep(make_spec({PROBLEM!r}, grid={grid!r}), {str(out)!r}, workers=2,
+                      case_fn=scenario_case, progress=False)
+        except KeyboardInterrupt:
+            sys.exit(130)
+    """)
+    process = subprocess.Popen([sys.executable, "-c", script], start_new_session=True)
+    deadline = time.monotonic() + 120
+    while not read_results(out) and time.monotonic() < deadline and process.poll() is None:
+        time.sleep(0.1)
+    os.killpg(process.pid, signal.SIGINT)  # like Ctrl-C in a terminal: the whole process group
+    assert process.wait(timeout=60) == 130
+    for _ in range(100):  # every worker and case process ends too
+        try:
+            os.killpg(process.pid, 0)
+        except ProcessLookupError:
+            break
+        time.sleep(0.1)
+    else:
+        pytest.fail("processes of the interrupted sweep are still running")
+    rows = read_results(out)
+    assert 1 <= len(rows) < 8 and all(row["outcome"] == "solved" for row in rows)
+    assert not [p for p in out.rglob("*") if p.name.endswith(".tmp")]
+    counter = tmp_path / "calls"
+    count = functools.partial(counting_case, str(counter))
+    report = run_sweep(make_spec(PROBLEM, grid=grid), out, workers=2, case_fn=count, progress=False)
+    assert calls(counter) == 8 - len(rows) and report.ok and len(read_results(out)) == 8
+
+
+# ---------------------------------------------------------------- bad input
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--grid", "foo=1,2"], "unknown parameter(s) foo for problem 'talos_sway'"),
+        (["--grid", "mu="], "empty grid 'mu='"),
+        (["--grid", "mu=1:"], "malformed grid range 'mu=1:'"),
+        (["--grid", "cwc_scale=a:b:c"], "start 'a' is not a number"),
+        (["--grid", "mu=0.5:1.0:x"], "count 'x' is not a positive integer"),
+        (["--random", "duration=3:1", "--samples", "2"], "low must be smaller than high"),
+        (["--random", "duration=1:3"], "--random needs --samples"),
+        (["--grid", "knots=2:5:3"], "knots is an integer parameter"),
+        (["--grid", "ipopt.max_itr=1,2"], "No such IPOPT option: max_itr"),
+        (["--grid", "mu=0.5", "-p", "mu=0.8"], "given more than once: mu"),
+        ([], "nothing to sweep"),
+        (["--grid", "mu=0.5", "--scheduler", "dask"], "--scheduler 'dask'"),
+        (["--grid", "mu=0.5", "--timeout", "0"], "--timeout must be a positive"),
+    ],
+)
+def test_bad_input_is_a_clear_error_before_any_solve(argv, message, tmp_path: Path, capsys) -> None:
+    out = tmp_path / "sweep"
+    assert main(["sweep", PROBLEM, *argv, "--out", str(out)]) == 2
+    assert message in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_a_directory_of_another_problem_is_refused(pool_dir: Path) -> None:
+    with pytest.raises(ValueError, match="holds a sweep of 'talos_sway'"):
+        run_sweep(make_spec("talos_step", grid=["mu=0.5"]), pool_dir, case_fn=noop_case, progress=False)
+
+
+# ---------------------------------------------------------------- spec
+def test_grid_and_random_axes_expand_reproducibly() -> None:
+    assert parse_grid("cwc_scale=0.5:1.0:6").values == (0.5, 0.6, 0.7, 0.8, 0.9, 1.0)
+    assert parse_grid("scheme=trapezoidal,hermite-simpson").values == ("trapezoidal", "hermite-simpson")
+    spec = make_spec(PROBLEM, grid=["mu=0.3,0.8", "knots=3:9:4"], random=["duration=1:3"], samples=3, seed=0)
+    cases = spec.cases()
+    assert len(cases) == 2 * 4 * 3 and len({c.id for c in cases}) == len(cases)
+    assert {c.params["knots"] for c in cases} == {3, 5, 7, 9}
+    durations = [c.params["duration"] for c in cases[:3]]
+    assert all(isinstance(d, float) and 1 <= d <= 3 for d in durations)
+    assert [c.params["duration"] for c in cases[3:6]] == durations  # common random numbers
+    again = make_spec(PROBLEM, grid=["knots=3:9:4", "mu=0.3,0.8"], random=["duration=1:3"], samples=3, seed=0)
+    assert {c.id for c in again.cases()} == {c.id for c in cases}  # ids ignore the axis order
+    other = make_spec(PROBLEM, grid=["mu=0.3,0.8"], random=["duration=1:3"], samples=3, seed=1)
+    assert other.cases()[0].params["duration"] != durations[0]
+    ipopt = make_spec(PROBLEM, grid=["ipopt.tol=1e-6,1e-8"], ipopt={"max_iter": 50}).cases()
+    assert [c.ipopt for c in ipopt] == [{"max_iter": 50, "tol": 1e-6}, {"max_iter": 50, "tol": 1e-8}]
+    assert ipopt[0].columns == {"ipopt.max_iter": 50, "ipopt.tol": 1e-6}
+
+
+# ---------------------------------------------------------------- plots
+def test_sweep_plot_over_one_and_two_parameters(pool_dir, isolation_dir, tmp_path: Path, capsys) -> None:
+    assert main(["sweep-plot", str(pool_dir), "--out", str(tmp_path / "a")]) == 0
+    expected = [str(tmp_path / "a" / f"objective_vs_mu.{e}") for e in ("png", "pdf")]
+    assert capsys.readouterr().out.split() == expected
+    paths = plot_sweep(isolation_dir, metric="iterations", out=tmp_path / "b")  # with failures
+    grid = tmp_path / "grid"
+    spec = make_spec(PROBLEM, grid=["mu=0.3,0.8", "cwc_scale=0.5:1.0:3"])
+    run_sweep(spec, grid, case_fn=noop_case, progress=False)
+    paths += plot_sweep(grid, metric="success")
+    assert [p.name for p in paths] == [
+        "iterations_vs_sway.png", "iterations_vs_sway.pdf", "success_vs_mu_cwc_scale.png",
+        "success_vs_mu_cwc_scale.pdf",
+    ]  # fmt: skip
+    for path in paths:
+        assert path.stat().st_size > 1000
+    assert matplotlib.image.imread(paths[2]).ndim == 3
+    with pytest.raises(ValueError, match="no column 'nope'"):
+        plot_sweep(grid, metric="nope")
