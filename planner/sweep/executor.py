@@ -36,11 +36,14 @@ loop, which stops the executor: a pool worker turns SIGTERM into ``SystemExit`` 
 its child on the way out; on Dask, whose running tasks cannot be cancelled, every worker is
 told to kill its case processes (:func:`stop_running_cases`). Every child also asks the
 kernel (``PR_SET_PDEATHSIG``) to be killed when its fork server exits, which happens when
-its worker dies. Dask workers start as
-daemon processes, which ``multiprocessing`` forbids to have children: ``local:N`` starts
-them with ``distributed.worker.daemon = False``; workers of an external cluster must be
-started so too (``DASK_DISTRIBUTED__WORKER__DAEMON=False dask worker ...``), which
-:func:`open_executor` checks before any case runs.
+its worker dies.
+
+Dask workers start as daemon processes, which ``multiprocessing`` forbids to have children:
+``local:N`` starts them with ``distributed.worker.daemon = False``; the workers of an
+external cluster must be started so too (``DASK_DISTRIBUTED__WORKER__DAEMON=False dask
+worker ...``), which :func:`open_executor` checks before any case runs. They also need this
+package installed (the same environment): tasks refer to :func:`supervise` and the case
+function by name.
 """
 
 from __future__ import annotations
@@ -66,6 +69,7 @@ THREAD_VARIABLES = (
     "NUMEXPR_NUM_THREADS",
 )
 PRELOAD = ["planner.sweep.case"]
+EXIT_GRACE = 10.0  # s a case process may take to exit after sending its result
 _PR_SET_PDEATHSIG = 1
 _RUNNING: set[multiprocessing.process.BaseProcess] = set()  # case processes of this worker
 
@@ -174,10 +178,10 @@ def supervise(
             result = receiver.recv() if receiver.poll() else None
         except EOFError:
             result = None
-        child.join()
+        child.join(EXIT_GRACE)  # a child that hangs on its way out is killed below
         if result is None:
             code = child.exitcode
-            how = f"signal {-code}" if code < 0 else f"exit code {code}"
+            how = "no result" if code is None else f"signal {-code}" if code < 0 else f"exit code {code}"
             return {"outcome": "crashed", "reason": f"crashed ({how})", "wall_time": wall_time}
         result["wall_time"] = wall_time
         if "outcome" not in result:

@@ -66,7 +66,8 @@ def run_sweep(
         Whether to show the progress bar, and where (default: ``sys.stderr``).
 
     A ``KeyboardInterrupt`` stops the workers and propagates; every case finished before it
-    is in the store, and running the same sweep again resumes.
+    is in the store, and running the same sweep again resumes. The local pool spawns its
+    workers, so a script calling this needs the ``if __name__ == "__main__":`` guard.
     """
     check_scheduler(scheduler)
     if timeout is not None and not timeout > 0:
