@@ -15,8 +15,9 @@ are off the ground are fixed to zero by their bounds, and only the rows of
 active contacts are selected, so no row is duplicated or degenerate. Each
 per-point block (dynamics, cones, contact fixity, swing clearance, running cost)
 is one SX ``casadi.Function`` mapped over the points, and each per-interval block
-(collocation defects, wrench rate) one mapped over the intervals: building the
-NLP does a fixed amount of Python work whatever the number of knots.
+(collocation defects, wrench rate) one mapped over the intervals; their
+derivatives are built once per block (:mod:`planner.assembly`): building the NLP
+does a fixed amount of Python work whatever the number of knots.
 """
 
 from __future__ import annotations
@@ -31,20 +32,19 @@ import pinocchio as pin
 from planner.assembly import Block, BlockNLP
 from planner.dynamics import ContactVariables, centroidal_residual, whole_body_residual
 from planner.keyframes import InitialGuess, initial_guess, resolve_point
-from planner.problem import Boundary, Keyframe, Problem
+from planner.problem import Keyframe, Problem
 from planner.symbolic import SymbolicModel
 from planner.transcription import TimeGrid, collocation_defects
 
 GRAVITY = 9.81
-_SYMBOLIC: dict[int, SymbolicModel] = {}
-_FUNCTION_OPTIONS: dict = {}
+_SYMBOLIC: dict[int, tuple[pin.Model, SymbolicModel]] = {}
 
 
 def symbolic_model(model: pin.Model) -> SymbolicModel:
-    """The cached :class:`SymbolicModel` of a pinocchio model."""
+    """The cached :class:`SymbolicModel` of a pinocchio model (kept alive with it)."""
     if id(model) not in _SYMBOLIC:
-        _SYMBOLIC[id(model)] = SymbolicModel(model)
-    return _SYMBOLIC[id(model)]
+        _SYMBOLIC[id(model)] = (model, SymbolicModel(model))
+    return _SYMBOLIC[id(model)][1]
 
 
 @dataclass(frozen=True)
@@ -274,7 +274,7 @@ class NLP:
             ],
             ["x", "qref", "target"],
             ["dynamics", "contact_eq", "contact_ineq", "swing", "running"],
-            {"cse": True, **_FUNCTION_OPTIONS},
+            {"cse": True},
         )
 
     def _interval_function(self) -> ca.Function:
@@ -299,7 +299,7 @@ class NLP:
             "interval",
             [*xs, *qrefs, h],
             [defects, self.problem.weights["wrench_rate"] * rate],
-            {"cse": True, **_FUNCTION_OPTIONS},
+            {"cse": True},
         )
 
     # ------------------------------------------------------------ assembly
@@ -569,11 +569,3 @@ class NLP:
         """A sentence naming constraint ``row``, e.g. 'CWC yaw-max 2 of right_foot at t = 1.23 s'."""
         name, k = self.row_names[row]
         return f"{name} at t = {times[k]:.3f} s (point {k})"
-
-    @property
-    def boundary_points(self) -> dict[Boundary, int]:
-        return {
-            Boundary(p, side): self.grid.phase_start_point(p + (side == "end"))
-            for p in range(self.grid.n_phases)
-            for side in ("start", "end")
-        }
