@@ -308,6 +308,8 @@ def test_grid_and_random_axes_expand_reproducibly() -> None:
     assert other.cases()[0].params["duration"] != durations[0]
     ipopt = make_spec(PROBLEM, grid=["ipopt.tol=1e-6,1e-8"], ipopt={"max_iter": 50}).cases()
     assert [c.ipopt for c in ipopt] == [{"max_iter": 50, "tol": 1e-6}, {"max_iter": 50, "tol": 1e-8}]
+    (case,) = make_spec(PROBLEM, grid=["mu=0.5"], fixed={"ipopt.max_iter": 50}).cases()  # -p ipopt.NAME
+    assert case.ipopt == {"max_iter": 50} and case.params == {"mu": 0.5}
     assert ipopt[0].columns == {"ipopt.max_iter": 50, "ipopt.tol": 1e-6}
 
 

@@ -29,6 +29,7 @@ import hashlib
 import itertools
 import json
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -123,7 +124,7 @@ class SweepSpec:
 
 def case_id(problem: str, params: dict[str, Any], ipopt: dict[str, Any]) -> str:
     """Stable 12-hex-digit id of a case (independent of key order)."""
-    text = json.dumps({"problem": problem, "params": params, "ipopt": ipopt}, sort_keys=True)
+    text = json.dumps({"problem": problem, "params": params, "ipopt": ipopt}, sort_keys=True, default=str)
     return hashlib.sha1(text.encode()).hexdigest()[:12]
 
 
@@ -186,8 +187,8 @@ def parse_random(text: str, integer: bool | None = None) -> RandomAxis:
 
 def make_spec(
     problem: str,
-    grid: list[str | GridAxis] = (),
-    random: list[str | RandomAxis] = (),
+    grid: Sequence[str | GridAxis] = (),
+    random: Sequence[str | RandomAxis] = (),
     samples: int = 0,
     seed: int = 0,
     fixed: dict[str, Any] | None = None,
@@ -202,6 +203,8 @@ def make_spec(
         a if isinstance(a, RandomAxis) else parse_random(a, _integer(a, known)) for a in random
     )
     fixed, ipopt = dict(fixed or {}), dict(ipopt or {})
+    for key in [k for k in fixed if _is_ipopt(k)]:  # -p ipopt.tol=... means --ipopt tol=...
+        ipopt[key[len(IPOPT_PREFIX) :]] = fixed.pop(key)
     if not grid_axes and not random_axes:
         raise ValueError("nothing to sweep: give at least one --grid or --random parameter")
     if random_axes and samples < 1:
