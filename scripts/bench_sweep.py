@@ -3,8 +3,10 @@
 Runs the same cases (talos_sway, a grid over mu) serially in this process (a loop over
 ``run_case``: the baseline, no isolation), then through ``run_sweep`` with 1 and 2 local
 pool workers and with Dask on a 2-worker LocalCluster; prints cases per minute and the
-ratio to serial. Then the executors' own cost with ``noop_case`` (a case that does
-nothing): the start-up of a sweep (one case) and the marginal cost of one more case.
+ratio to serial, and the CPU time the cases got (a shared machine's other processes show
+up as cases getting fewer cores than workers). Then the executors' own cost with
+``noop_case`` (a case that does nothing): the start-up of a sweep (one case) and the
+marginal cost of one more case.
 
 All timings are wall-clock and include starting the workers; on a shared machine they move
 with the load, which is printed with the results.
@@ -52,20 +54,26 @@ def main() -> None:
     spec = make_spec("talos_sway", grid=[f"mu=0.6:1.0:{args.cases}"], fixed={"knots": args.knots})
     cases = spec.cases()
     start = time.perf_counter()
-    serial = {c.id: run_case(spec.problem, c.params, c.ipopt)["objective"] for c in cases}
+    serial = {c.id: run_case(spec.problem, c.params, c.ipopt) for c in cases}
     base = time.perf_counter() - start
-    rows = [("serial (in-process loop)", base, 0.0)]
+    rows = [("serial (in-process loop)", base, list(serial.values()), 0.0)]
     for name, workers, scheduler in EXECUTORS:
         seconds, results = timed_sweep(spec, workers, scheduler, run_case)
-        error = max(abs(r["objective"] / serial[r["case_id"]] - 1) for r in results)
-        rows.append((name, seconds, error))
+        error = max(abs(r["objective"] / serial[r["case_id"]]["objective"] - 1) for r in results)
+        rows.append((name, seconds, results, error))
     print(f"\n{len(cases)} cases of talos_sway (knots={args.knots}, mu 0.6..1.0)")
-    print(f"{'executor':<26} {'wall s':>8} {'cases/min':>10} {'vs serial':>10} {'objective vs serial':>20}")
-    for name, seconds, error in rows:
+    print(
+        f"{'executor':<26} {'wall s':>7} {'cases/min':>10} {'vs serial':>10} {'CPU s/case':>11}"
+        f" {'cases CPU/wall':>15} {'objective vs serial':>20}"
+    )
+    for name, seconds, results, error in rows:
+        cpu = sum(r["cpu_time"] for r in results)
         print(
-            f"{name:<26} {seconds:>8.1f} {60 * len(cases) / seconds:>10.2f} {base / seconds:>9.2f}x"
-            f" {error:>20.1e}"
+            f"{name:<26} {seconds:>7.1f} {60 * len(cases) / seconds:>10.2f} {base / seconds:>9.2f}x"
+            f" {cpu / len(results):>11.1f} {cpu / seconds:>15.2f} {error:>20.1e}"
         )
+    print("cases CPU/wall: cores the cases actually got on average (at most the workers; less when")
+    print("other processes hold the CPUs)")
 
     one = make_spec("talos_sway", grid=["mu=0.5"])
     many = make_spec("talos_sway", grid=[f"mu=0.1:1.0:{args.noop}"])

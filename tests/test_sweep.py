@@ -126,6 +126,7 @@ def test_grid_sweep_gives_the_values_of_direct_solves(pool_dir: Path, direct) ->
         assert row["objective"] == pytest.approx(solution.stats["objective"], rel=1e-8)
         assert row["phase_durations"] == pytest.approx(solution.phase_durations)
         assert row["total_duration"] == pytest.approx(solution.duration)
+        assert 0 < row["solve_time"] < row["wall_time"] and 0 < row["cpu_time"] < 1.1 * row["wall_time"]
         for contact in ("left_foot", "right_foot"):
             assert abs(row[f"margin_{contact}"]) < 1e-3  # the sway reaches the cone's boundary
         saved = Solution.load(pool_dir / row["solution"])

@@ -50,6 +50,7 @@ RESULT_COLUMNS = (
     "solve_time",
     "build_time",
     "wall_time",
+    "cpu_time",
     "max_violation",
     "solution",
     "reason",
