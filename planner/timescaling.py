@@ -15,7 +15,11 @@ with ``J`` the sole frame's Jacobian in its own frame (``pin.LOCAL``), so ``w``
 is in the sole frame at the sole centre, like :attr:`Solution.wrenches`.
 Violations are the largest row of ``U w / (m g)`` (``U`` the cone's face
 matrix): positive means outside the cone, by that many body weights (friction
-rows) or body weights times metres (CoP and yaw rows).
+rows) or body weights times metres (CoP and yaw rows). Since the required wrench is
+``w(k) = k^2 w(1) + (1 - k^2) w_static`` (``w_static`` that of the same posture at
+rest), a row saturated at ``k = 1`` is violated by ``(k^2 - 1)`` times its static
+margin: ``mu (k^2 - 1)`` body weights for a friction row, which is why friction rows
+are often the worst by this measure even where CoP and yaw rows break too.
 """
 
 from __future__ import annotations
@@ -43,7 +47,7 @@ class Saturation:
         Per knot, the saturated planning-CWC rows of the active contacts, named
         ``"<row> of <contact>"`` with ``<row>`` from :meth:`ContactWrenchCone.row_names`.
     torque:
-        Per knot, the joints at a torque limit, named ``"<joint> +"`` or ``"<joint> -"``.
+        Per knot, the joints at a torque limit, named ``"torque <joint> +"`` or ``"torque <joint> -"``.
     """
 
     t: np.ndarray
@@ -73,7 +77,7 @@ class Saturation:
     def summary(self, top: int = 8) -> str:
         """Fractions of knots per kind of constraint, then the ``top`` most often saturated rows."""
         fractions = self.group_fractions()
-        lines = ["saturated at ... of the knots: " + ", ".join(f"{k} {v:.0%}" for k, v in fractions.items())]
+        lines = ["knots with a saturated row: " + ", ".join(f"{k} {v:.0%}" for k, v in fractions.items())]
         counts = list(self.counts().items())
         lines += [f"  {name:<36} {count:>4} of {len(self.t)} knots" for name, count in counts[:top]]
         if len(counts) > top:
@@ -107,7 +111,7 @@ def saturation(solution: Solution, tol: float = 1e-4) -> Saturation:
         ratio = solution.tau / robot.tau_max
         torque = [
             tuple(
-                f"{robot.joint_names[j]} {'+' if ratio[k, j] > 0 else '-'}"
+                f"torque {robot.joint_names[j]} {'+' if ratio[k, j] > 0 else '-'}"
                 for j in np.flatnonzero(np.abs(ratio[k]) >= 1 - tol)
             )
             for k in range(K)
@@ -136,7 +140,9 @@ class TimeScaling:
     tolerance:
         Violation above which a cone counts as broken.
     samples:
-        Number of time samples evaluated (single-support points only).
+        Number of time samples evaluated (single-support points).
+    skipped:
+        Number of time samples skipped (no contact, or several: the wrench is not determined).
     """
 
     table: list[dict[str, Any]]
@@ -166,8 +172,9 @@ class TimeScaling:
             else:
                 where = f"{row[f'{cone}_row']}, t = {row[f'{cone}_time']:.3f} s"
                 lines.append(f"{cone} cone breaks first at k = {row['factor']:g} ({where})")
+        skipped = f", {self.skipped} skipped (not in single support)" if self.skipped else ""
         lines.append(
-            f"({self.samples} single-support samples; t is the time in the original motion; "
+            f"({self.samples} single-support samples{skipped}; t is the time in the original motion; "
             f"broken means above {self.tolerance:g})"
         )
         return "\n".join(lines)

@@ -16,6 +16,20 @@ The motion starts and ends at rest in single support, in a posture with the
 CoM over the centre of the left sole (solved by inverse kinematics from
 Talos' half-sitting posture, right sole lifted by ``lift``).
 
+Measured here (defaults, trapezoidal, 40 intervals, 2 shared cores): T* = 2.64 s
+(the paper's HRP-4 path, retimed along a fixed path, took 7.3 s; here the path between
+key postures is free), 104 Ipopt iterations, 24 s solve + 7 s transcription. Every
+knot saturates at least one planning-CWC row (yaw rows at 93% of the knots, CoP rows
+76%, friction 17%) and a torque limit is saturated at 95% of them. Replayed faster
+(:func:`planner.verify.time_scaling`, at the knots) the planning cone breaks at
+k = 1.02 and the true cone at k = 1.05 (yaw). Caveat: between knots the plan's
+dynamics hold only approximately; time-optimal plans push the grid (for instance,
+joint accelerations alternating in sign at consecutive knots while a velocity limit
+is active, which the trapezoidal rule does not see), and the wrench that the
+interpolated motion needs (``time_scaling(..., samples_per_interval=4)``) leaves even
+the true cone at k = 1: largest ``U w / (m g)`` 0.24 at 40 intervals, 0.04 at 80,
+0.016 with Hermite-Simpson at 40.
+
 Parameters
 ----------
 knots:

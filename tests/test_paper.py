@@ -12,7 +12,7 @@ import robots
 from planner import Problem, Solution
 from planner.cli import main
 from planner.problem import DEFAULT_WEIGHTS
-from planner.timescaling import required_wrench, saturation, time_scaling
+from planner.timescaling import active_rows, required_wrench, saturation, time_scaling
 from planner.verify import cone_of
 from problems.paper_single_support import SEGMENT_BOUNDS, SEGMENTS, start_posture
 
@@ -78,6 +78,8 @@ def test_paper_problem_solves_with_the_paper_margins(paper: Solution) -> None:
 def test_paper_motion_is_bang_bang_and_loads_every_direction(paper: Solution) -> None:
     result = saturation(paper, tol=1e-4)
     assert all(result.cwc), [k for k, rows in enumerate(result.cwc) if not rows]
+    assert all(active_rows(paper, tol=1e-4))
+    assert any(name.startswith("torque ") for rows in result.torque for name in rows)
     fractions = result.group_fractions()
     assert fractions["yaw"] > 0.5 and fractions["CoP"] > 0.3
     # every wrench direction reaches at least half of its planning bound somewhere
@@ -110,7 +112,7 @@ def test_cli_verify_prints_the_report_and_the_table(paper: Solution, tmp_path, c
     assert main(["verify", str(path), "--time-scaling", "1.0,1.05"]) == 0
     out = capsys.readouterr().out
     assert "dynamics: base rows / m g" in out
-    assert "saturated at" in out
+    assert "knots with a saturated row" in out
     assert "planning cone breaks first at k = 1.05" in out
     assert main(["verify", str(path), "--time-scaling", "1,fast"]) == 2
 
