@@ -22,6 +22,7 @@ does a fixed amount of Python work whatever the number of knots.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
@@ -119,10 +120,32 @@ class NLP:
         ):
             self.keyframes.append(Keyframe("start", problem._posture(problem.q0)))
             self.keyframe_points.append(0)
+        self.keyframes = [
+            dataclasses.replace(kf, posture=self._independent_posture(kf.posture, k))
+            for kf, k in zip(self.keyframes, self.keyframe_points, strict=True)
+        ]
         self.stances = self._stances()
         self.guess: InitialGuess = initial_guess(self)
         if build:
             self._build()
+
+    def _independent_posture(self, posture: dict[str, float], k: int) -> dict[str, float]:
+        """The joints of a posture keyframe that the supporting soles leave free at point k.
+
+        One support sole and the joints fix the base; with more soles on the ground,
+        the joints of every other support chain are set by the soles, and fixing them
+        too would duplicate rows (6 per extra sole). Those joints are left out.
+        """
+        model = self.model
+        contacts = self.problem.robot.contacts
+        supports = [contacts[c].frame for i, c in enumerate(self.contacts) if self.active[i, k]]
+        chained = {
+            model.names[j]
+            for frame in supports[1:]
+            for j in model.supports[model.frames[model.getFrameId(frame)].parentJoint]
+            if j > 1
+        }
+        return {joint: value for joint, value in posture.items() if joint not in chained}
 
     # ------------------------------------------------------------ layout
     def _layout(self) -> None:

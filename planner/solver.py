@@ -37,7 +37,6 @@ if TYPE_CHECKING:
 HSL_SOLVERS = ("ma27", "ma57", "ma77", "ma86", "ma97")
 DEFAULT_OPTIONS: dict[str, Any] = {
     "tol": 1e-6,
-    "acceptable_tol": 1e-4,
     "max_iter": 500,
     "mu_strategy": "adaptive",
     "linear_solver": "mumps",
@@ -89,6 +88,9 @@ def hsl_available() -> bool:
 def ipopt_options(verbose: bool, options: dict[str, Any]) -> dict[str, Any]:
     """Ipopt options from the defaults, the user's overrides and the HSL fallback."""
     ipopt = {**DEFAULT_OPTIONS, **options}
+    # Ipopt's own pairing (tol 1e-8, acceptable_tol 1e-6): a tighter tol must not stop
+    # early at a loose "acceptable" point
+    ipopt.setdefault("acceptable_tol", 100 * ipopt["tol"])
     if ipopt["linear_solver"] in HSL_SOLVERS and not hsl_available():
         print(
             f"[planner] linear solver {ipopt['linear_solver']} needs the HSL library, which is not "
@@ -229,7 +231,7 @@ def to_solution(nlp: NLP, values: dict[str, Any], stats: dict[str, Any]) -> Solu
                     name: [None if np.isnan(x) else float(x) for x in target.position]
                     for name, target in kf.frames.items()
                 },
-                "posture": kf.posture,
+                "posture": kf.posture,  # as enforced (see NLP._independent_posture)
                 "tolerance": kf.tolerance,
             }
             for kf, k in zip(nlp.keyframes, nlp.keyframe_points, strict=True)
