@@ -51,7 +51,7 @@ def measure(name: str, scheme: str, repeat: int, **options) -> dict:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=3)
-    parser.add_argument("--problems", default=",".join(problems.available()))
+    parser.add_argument("--problems", default="talos_step,talos_sway,talos_single_support_twist")
     parser.add_argument("--schemes", default="trapezoidal,hermite-simpson")
     parser.add_argument("--no-baseline", action="store_true")
     args = parser.parse_args()
