@@ -163,11 +163,8 @@ def test_user_cost_term_changes_the_motion() -> None:
     assert lowest_com(50.0) < lowest_com(0.0) - 0.01
 
 
-def test_missing_hsl_solver_falls_back_to_mumps(capsys) -> None:
-    from planner.solver import hsl_available
-
-    if hsl_available():
-        pytest.skip("an HSL library is installed here: no fallback to test")
+def test_missing_hsl_solver_falls_back_to_mumps(capsys, monkeypatch) -> None:
+    monkeypatch.setattr("planner.solver.hsl_available", lambda: False)
     solution = problems.build("talos_sway", knots=2).solve(verbose=False, linear_solver="ma57", max_iter=3)
     assert "ma57 needs the HSL library" in capsys.readouterr().err
     assert solution.stats["iterations"] == 3

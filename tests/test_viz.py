@@ -20,6 +20,7 @@ import pinocchio as pin
 import pytest
 import umsgpack
 
+import problems
 import robots
 from planner import viz
 from planner.cli import main
@@ -488,9 +489,8 @@ def test_cli_rejects_bad_result_files(command, result_file, tmp_path, capsys):
 # ----------------------------------------------------------------- with the solver
 @pytest.mark.slow
 def test_a_solved_step_is_shown_and_plotted(robot):
-    """End to end on the real optimizer, when it is there (talos_step, coarse grid)."""
-    talos_step = pytest.importorskip("problems.talos_step")
-    solution = talos_step.build(knots=4).solve(verbose=False)
+    """End to end on the real optimizer (talos_step, coarse grid)."""
+    solution = problems.build("talos_step", knots=4).solve(verbose=False)
     assert solution.success
     commands = scene_commands(viz.static_html(solution, robot))
     (animation,) = [c for c in commands if c["type"] == "set_animation"]
