@@ -81,11 +81,17 @@ class InitialGuess:
 
 
 def yaw_of(rotation: np.ndarray) -> float:
+    """Yaw (rad) of a rotation matrix: the heading of its x axis in the ground plane."""
     return float(np.arctan2(rotation[1, 0], rotation[0, 0]))
 
 
+def foothold_of(placement: pin.SE3) -> np.ndarray:
+    """``(x, y, yaw)`` of a sole placement projected on the ground plane (m, rad)."""
+    return np.array([*placement.translation[:2], yaw_of(placement.rotation)])
+
+
 def foothold_placement(foothold: np.ndarray) -> pin.SE3:
-    """Sole placement on the ground of ``(x, y, yaw)``."""
+    """Sole placement on the ground of ``(x, y, yaw)``: the inverse of :func:`foothold_of`."""
     return pin.SE3(
         pin.rpy.rpyToMatrix(0.0, 0.0, foothold[2]), np.array([foothold[0], foothold[1], 0.0])
     )
@@ -173,7 +179,7 @@ def initial_guess(nlp: NLP) -> InitialGuess:
             if stance.first <= k <= stance.last:
                 if footholds[j] is None:
                     oMf = data.oMf[model.getFrameId(frames[stance.contact])]
-                    footholds[j] = np.array([*oMf.translation[:2], yaw_of(oMf.rotation)])
+                    footholds[j] = foothold_of(oMf)
                 soles[frames[stance.contact]] = foothold_placement(footholds[j])
         return soles
 

@@ -32,7 +32,7 @@ import pinocchio as pin
 
 from planner.assembly import Block, BlockNLP
 from planner.dynamics import ContactVariables, centroidal_residual, whole_body_residual
-from planner.keyframes import InitialGuess, initial_guess, resolve_point
+from planner.keyframes import InitialGuess, foothold_of, initial_guess, resolve_point, yaw_of
 from planner.problem import Keyframe, Problem
 from planner.symbolic import SymbolicModel
 from planner.transcription import TimeGrid, collocation_defects
@@ -201,9 +201,7 @@ class NLP:
                     raise ValueError(
                         f"{contact} lands at z = {target.position[2]:.3f} m; the ground is z = 0"
                     )
-                yaw = 0.0
-                if target.rotation is not None:
-                    yaw = float(np.arctan2(target.rotation[1, 0], target.rotation[0, 0]))
+                yaw = 0.0 if target.rotation is None else yaw_of(target.rotation)
                 return np.array([target.position[0], target.position[1], yaw])
         if first == 0:
             data = self.model.createData()
@@ -214,8 +212,7 @@ class NLP:
                     f"{contact} is active at t = 0 but its sole is at "
                     f"z = {placement.translation[2]:.4f} m in q0"
                 )
-            r = placement.rotation
-            return np.array([*placement.translation[:2], np.arctan2(r[1, 0], r[0, 0])])
+            return foothold_of(placement)
         return None
 
     # ------------------------------------------------------------ blocks

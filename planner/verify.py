@@ -17,6 +17,7 @@ import numpy as np
 import pinocchio as pin
 
 from planner.cwc import ContactWrenchCone
+from planner.keyframes import foothold_placement
 from planner.trajectory import Solution
 
 if TYPE_CHECKING:
@@ -214,10 +215,7 @@ def _drift(model, frames, footholds, qs, active, indices, times=None, knot_times
                 k if times is None else int(np.searchsorted(knot_times, times[k], side="right") - 1)
             )
             foothold = [f for first, f in stances if first <= point][-1]
-            target = pin.SE3(
-                pin.rpy.rpyToMatrix(0, 0, foothold[2]), np.array([foothold[0], foothold[1], 0.0])
-            )
-            error = target.actInv(data.oMf[model.getFrameId(frames[c])])
+            error = foothold_placement(foothold).actInv(data.oMf[model.getFrameId(frames[c])])
             dp[k] = max(dp[k], np.linalg.norm(error.translation))
             dr[k] = max(dr[k], np.linalg.norm(pin.log3(error.rotation)))
     return dp, dr

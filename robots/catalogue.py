@@ -24,6 +24,7 @@ import numpy as np
 import pinocchio as pin
 
 from planner.contact import ContactSurface
+from planner.keyframes import foothold_of, foothold_placement, solve_ik
 
 FOOT_NAMES = ("left_foot", "right_foot")
 
@@ -211,13 +212,9 @@ def load(name: str = DEFAULT) -> Robot:
         q[model.idx_qs[model.getJointId(joint)]] = angle
     contacts = {}
     for foot, sole_frame in zip(FOOT_NAMES, spec.sole_frames, strict=True):
-        placement, half_length, half_width = _measure_sole(
-            model, (collision_model, visual_model), sole_frame
-        )
+        placement, half_length, half_width = _measure_sole(model, (collision_model, visual_model), sole_frame)
         sole = model.frames[model.getFrameId(sole_frame)]
-        model.addFrame(
-            pin.Frame(foot, sole.parentJoint, sole.placement * placement, pin.FrameType.OP_FRAME)
-        )
+        model.addFrame(pin.Frame(foot, sole.parentJoint, sole.placement * placement, pin.FrameType.OP_FRAME))
         contacts[foot] = ContactSurface(foot, half_length, half_width, spec.mu)
     q0 = _flatten_soles(model, q, FOOT_NAMES)
     # Geometry objects keep their parent frame index; adding frames at the end keeps them valid.
@@ -260,36 +257,17 @@ def _measure_sole(
 def _flatten_soles(model: pin.Model, q: np.ndarray, feet: tuple[str, ...]) -> np.ndarray:
     """Smallest correction of ``q`` that puts every sole flat at z = 0.
 
-    Each sole keeps its x, y and yaw; its height, roll and pitch are driven to
-    zero by damped Gauss-Newton steps on pinocchio's frame Jacobians.
+    Each sole keeps its x, y and yaw (its foothold); its height, roll and pitch
+    are driven to zero by :func:`planner.keyframes.solve_ik`.
     """
     data = model.createData()
-    ids = [model.getFrameId(f) for f in feet]
     pin.framesForwardKinematics(model, data, q)
-    targets = []
-    for fid in ids:
-        oMf = data.oMf[fid]
-        yaw = np.arctan2(oMf.rotation[1, 0], oMf.rotation[0, 0])
-        p = oMf.translation.copy()
-        p[2] = 0.0
-        targets.append(pin.SE3(pin.rpy.rpyToMatrix(0.0, 0.0, yaw), p))
-    for _ in range(50):
-        pin.framesForwardKinematics(model, data, q)
-        errors, jacobians = [], []
-        for fid, target in zip(ids, targets, strict=True):
-            err = pin.log6(target.actInv(data.oMf[fid])).vector
-            jac = pin.Jlog6(target.actInv(data.oMf[fid])) @ pin.computeFrameJacobian(
-                model, data, q, fid, pin.LOCAL
-            )
-            errors.append(err)
-            jacobians.append(jac)
-        e, J = np.concatenate(errors), np.vstack(jacobians)
-        if np.linalg.norm(e) < 1e-12:
-            break
-        dq = -J.T @ np.linalg.solve(J @ J.T + 1e-12 * np.eye(len(e)), e)
-        q = pin.integrate(model, q, dq)
-    else:
-        raise RuntimeError(f"could not put the soles of {model.name} flat on the ground")
+    soles = {f: foothold_placement(foothold_of(data.oMf[model.getFrameId(f)])) for f in feet}
+    q = solve_ik(model, q, soles)
+    pin.framesForwardKinematics(model, data, q)
+    for frame, target in soles.items():
+        if np.linalg.norm(pin.log6(target.actInv(data.oMf[model.getFrameId(frame)])).vector) > 1e-9:
+            raise RuntimeError(f"could not put the soles of {model.name} flat on the ground")
     return q
 
 
