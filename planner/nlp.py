@@ -15,7 +15,7 @@ are off the ground are fixed to zero by their bounds, and only the rows of
 active contacts are selected, so no row is duplicated or degenerate. Each
 per-point block (dynamics, cones, contact fixity, swing clearance, running cost)
 is one SX ``casadi.Function`` mapped over the points, and each per-interval block
-(collocation defects, wrench rate) one mapped over the intervals; their
+(collocation defects, wrench rate, jerk) one mapped over the intervals; their
 derivatives are built once per block (:mod:`planner.assembly`): building the NLP
 does a fixed amount of Python work whatever the number of knots.
 """
@@ -311,16 +311,13 @@ class NLP:
             [x[self.slices["a"]] for x in xs],
             h,
         )
-        rate = 0
+        weights = self.problem.weights
+        rate = weights["jerk"] * _rate([x[self.slices["a"]] for x in xs], h / s)
         for c in self.contacts:
-            ws = [self.contact_vars[c].wrench(x[self.slices[c]]) for x in xs]
-            rate += sum(ca.sumsqr(w1 - w0) for w0, w1 in zip(ws[:-1], ws[1:], strict=True)) * s / h
-        return ca.Function(
-            "interval",
-            [*xs, *qrefs, h],
-            [defects, self.problem.weights["wrench_rate"] * rate],
-            {"cse": True},
-        )
+            rate += weights["wrench_rate"] * _rate(
+                [self.contact_vars[c].wrench(x[self.slices[c]]) for x in xs], h / s
+            )
+        return ca.Function("interval", [*xs, *qrefs, h], [defects, rate], {"cse": True})
 
     # ------------------------------------------------------------ assembly
     def _build(self) -> None:
@@ -409,7 +406,7 @@ class NLP:
         block.names += [(name, point) for name in names]
 
     def _interval_block(self) -> Block:
-        """Collocation defects and wrench rate of every interval: z = (x_l, [x_m,] x_r, T_p)."""
+        """Collocation defects, wrench rate and jerk of every interval: z = (x_l, [x_m,] x_r, T_p)."""
         interval = self._interval_function()
         s = self.grid.points_per_interval
         xs = [ca.SX.sym(f"x{j}", self.n_x) for j in range(s + 1)]
@@ -589,3 +586,9 @@ class NLP:
         """A sentence naming constraint ``row``, e.g. 'CWC yaw-max 2 of right_foot at t = 1.23 s'."""
         name, k = self.row_names[row]
         return f"{name} at t = {times[k]:.3f} s (point {k})"
+
+
+def _rate(values: list[ca.SX], step: ca.SX) -> ca.SX:
+    """``integral |dx/dt|^2 dt`` of a sequence sampled every ``step`` s, by finite
+    differences: ``sum |x_j+1 - x_j|^2 / step``."""
+    return sum(ca.sumsqr(x1 - x0) for x0, x1 in zip(values[:-1], values[1:], strict=True)) / step

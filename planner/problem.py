@@ -42,6 +42,7 @@ DEFAULT_WEIGHTS: dict[str, float] = {
     "acceleration": 1e-3,  # (rad/s^2)^2 s
     "wrench": 1e-2,  # (w / m g)^2 s
     "wrench_rate": 1e-4,  # (dw/dt / m g)^2 s
+    "jerk": 0.0,  # (da/dt, rad/s^3)^2 s
     "torque": 1e-2,  # (tau / tau_max)^2 s, full dynamics only
     "time": 0.0,  # s: total duration (set by minimize_time)
 }

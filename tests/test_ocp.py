@@ -163,6 +163,23 @@ def test_user_cost_term_changes_the_motion() -> None:
     assert lowest_com(50.0) < lowest_com(0.0) - 0.01
 
 
+def test_jerk_weight_smooths_the_accelerations() -> None:
+    """The jerk cost, recomputed here from the solution's accelerations by finite differences
+    (``sum |a_k+1 - a_k|^2 / h``, trapezoidal), drops when its weight is raised."""
+
+    def jerk_integral(weight: float) -> float:
+        problem = problems.build("talos_sway", knots=4)
+        problem.set_weight("jerk", weight)
+        solution = problem.solve(verbose=False)
+        assert solution.success, solution.stats
+        h = np.diff(solution.t)
+        steps = h > 0
+        return float(np.sum(np.sum(np.diff(solution.a, axis=0) ** 2, axis=1)[steps] / h[steps]))
+
+    free, smooth = jerk_integral(0.0), jerk_integral(1e-2)
+    assert smooth < 0.5 * free, (free, smooth)
+
+
 def test_missing_hsl_solver_falls_back_to_mumps(capsys, monkeypatch) -> None:
     monkeypatch.setattr("planner.solver.hsl_available", lambda: False)
     solution = problems.build("talos_sway", knots=2).solve(verbose=False, linear_solver="ma57", max_iter=3)
