@@ -237,12 +237,20 @@ def sway_results(sway, talos_sim):
 def test_reference_time_scaling(sway):
     robot = robots.load("talos")
     k = 1.5
-    reference = from_solution(sway, robot, k)
-    np.testing.assert_allclose(reference.t, sway.t / k)
-    np.testing.assert_allclose(reference.v, k * sway.v)
-    np.testing.assert_allclose(reference.a, k**2 * sway.a)
+    reference = from_solution(sway, robot, k, step=4e-3)
+    knots = np.searchsorted(reference.t, sway.t / k)
+    np.testing.assert_allclose(reference.t[knots], sway.t / k)  # every knot is a sample
+    assert np.diff(reference.t).max() <= 4e-3 / k + 1e-12
+    # (the analytic fixture satisfies the trapezoidal rule only to O(h^3))
+    np.testing.assert_allclose(reference.q[knots], sway.q, atol=1e-5)
+    np.testing.assert_allclose(reference.v[knots], k * sway.v, atol=1e-4)
+    np.testing.assert_allclose(reference.a[knots], k**2 * sway.a, atol=1e-12)
+    # Between knots, the trapezoidal interpolant: a linear in time.
+    between = np.arange(knots[3] + 1, knots[4])
+    s = (reference.t[between, None] - reference.t[knots[3]]) / (reference.t[knots[4]] - reference.t[knots[3]])
+    np.testing.assert_allclose(reference.a[between], k**2 * ((1 - s) * sway.a[3] + s * sway.a[4]), atol=1e-12)
     data = robot.model.createData()
-    for i in (0, 30, 77):
+    for i in (0, 30, 77, 301):
         # M a + b = S^T tau + J^T w at the scaled motion: base rows vanish with the wrench.
         jacobian = pin.computeFrameJacobian(
             robot.model, data, reference.q[i], robot.frame_id("left_foot"), pin.LOCAL
@@ -258,8 +266,15 @@ def test_reference_time_scaling(sway):
     rest = reference.rest_wrenches["left_foot"]
     np.testing.assert_allclose(rest[:, 2], robot.mass * G, rtol=1e-9)  # single support
     np.testing.assert_allclose(reference.wrench("left_foot", np.array([-1.0, 9.0])), rest)
-    planned = Solution(**{**sway.__dict__, "tau": np.ones((len(sway.t), robot.nv - 6))})
-    assert from_solution(planned, robot, 1.0).tau is planned.tau  # plan's torques at k = 1
+    # At k = 1 the knots of a consistent plan get the plan's own torques and wrenches.
+    tau, wrenches = inverse_dynamics(robot, sway.q, sway.v, sway.a, sway.active, sway.wrenches)
+    replay = from_solution(sway, robot, 1.0)
+    # (the last knot is sampled at the end of the last interval, off the analytic q by O(h^3))
+    knots = np.searchsorted(replay.t, sway.t)[:-1]
+    np.testing.assert_allclose(replay.tau[knots], tau[:-1], atol=1e-8)
+    np.testing.assert_allclose(
+        replay.wrenches["left_foot"][knots], sway.wrenches["left_foot"][:-1], atol=1e-8
+    )
 
 
 def test_sway_tracked_with_flat_foot(sway_results, talos_sim):

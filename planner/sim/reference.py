@@ -1,30 +1,32 @@
-"""Reference motions for the tracking controller: knots, time scaling, inverse dynamics.
+"""Reference motions for the tracking controller: samples, time scaling, inverse dynamics.
 
-A :class:`Reference` holds, at knot times ``t`` (s), the planned pinocchio state
+A :class:`Reference` holds, at sample times ``t`` (s), the planned pinocchio state
 ``(q, v, a)``, the feedforward joint torques ``tau`` (N m or N, pinocchio's ``v[6:]``
 order) and the contact wrenches ``wrenches`` the motion is expected to produce (ground on
 foot, in the sole frame at the sole centre: ``(fx, fy, fz, tx, ty, tz)``, N and N m).
-Between knots everything is interpolated linearly (joint coordinates are linear on their
-own; the base is not used by the controller). Before the first knot and after the last
-one the reference holds that knot **at rest**: zero velocity, and the torques and wrenches
-of inverse dynamics at ``(q, 0, 0)`` (a plan may start or end with a nonzero
+A plan is sampled densely (every 2 ms by default) with its scheme's own interpolant;
+between samples everything is interpolated linearly (joint coordinates are linear on
+their own; the base is not used by the controller). Before the first sample and after
+the last one the reference holds it **at rest**: zero velocity, and the torques and
+wrenches of inverse dynamics at ``(q, 0, 0)`` (a plan may start or end with a nonzero
 acceleration, whose torques would not hold the robot still).
 
-Feedforward torques come either from the plan (full dynamics) or from pinocchio's inverse
-dynamics with the contact wrenches as external forces,
-``tau = rnea(q, v, a, fext = wrenches)[6:]``, once the wrenches satisfy the six unactuated
-(base) rows ``rnea(q, v, a)[:6] = sum_i J_i[:, :6]^T w_i``, with ``J_i`` the sole frame
-Jacobian in the LOCAL frame.
+Feedforward torques come from pinocchio's inverse dynamics of the sampled motion with the
+contact wrenches as external forces, ``tau = rnea(q, v, a, fext = wrenches)[6:]``, once
+the wrenches satisfy the six unactuated (base) rows
+``rnea(q, v, a)[:6] = sum_i J_i[:, :6]^T w_i``, with ``J_i`` the sole frame Jacobian in
+the LOCAL frame. The wrenches are **the ones closest to the planned (interpolated)
+wrenches that satisfy the base rows** (least squares, forces in units of ``m g`` and
+torques in units of ``m g X``, ``X`` the sole half-length): in single support this is the
+unique wrench the six base rows determine; in double support the split between the feet
+is not determined by the motion, and keeping the plan's split (corrected by the smallest
+change the motion requires) is the choice that changes the plan least. At the knots of a
+consistent plan the correction vanishes and the torques are the planned ones; between
+knots they are what the interpolated motion needs, which the plan does not constrain.
 
-Time scaling (speed factor ``k``): ``q_k(t) = q(k t)``, ``v_k = k v``, ``a_k = k^2 a``.
-The plan's torques no longer apply (``rnea(q, k v, k^2 a) = g(q) + k^2 (M a + C v)``),
-so they are recomputed by inverse dynamics. The wrenches are **the ones closest to the
-planned wrenches that satisfy the base rows of the scaled motion** (least squares, forces
-in units of ``m g`` and torques in units of ``m g X``, ``X`` the sole half-length):
-in single support this is the unique wrench the six base rows determine; in double
-support the split between the feet is not determined by the motion, and keeping the
-plan's split (corrected by the smallest change the scaled motion requires) is the choice
-that changes the plan least. At ``k = 1`` on a consistent plan the correction vanishes.
+Time scaling (speed factor ``k``): ``q_k(t) = q(k t)``, ``v_k = k v``, ``a_k = k^2 a``, so
+``rnea(q, k v, k^2 a) = g(q) + k^2 (M a + C v)``: torques and wrenches are recomputed the
+same way for the scaled motion.
 """
 
 from __future__ import annotations
@@ -40,12 +42,12 @@ from robots.catalogue import Robot
 
 @dataclass(frozen=True)
 class Reference:
-    """A motion to track, at knots.
+    """A motion to track, at samples.
 
     Attributes
     ----------
     t:
-        (K,) knot times, s, non-decreasing.
+        (K,) sample times, s, increasing.
     q, v, a:
         (K, nq), (K, nv), (K, nv) pinocchio configuration, velocity, acceleration.
     tau:
@@ -56,7 +58,7 @@ class Reference:
         ``{contact: (K,) bool}`` whether each contact supports the robot.
     rest_tau, rest_wrenches:
         (2, nv - 6) and ``{contact: (2, 6)}``: torques and wrenches holding the first and
-        the last knot's configuration at rest.
+        the last sample's configuration at rest.
     """
 
     t: np.ndarray
@@ -88,7 +90,7 @@ class Reference:
         return lerp(self.q[:, 7:]), lerp(self.v[:, 6:]), lerp(self.tau)
 
     def is_active(self, contact: str, times: np.ndarray) -> np.ndarray:
-        """(n,) whether ``contact`` is active at ``times``: between two knots only when it
+        """(n,) whether ``contact`` is active at ``times``: between two samples only when it
         is active at both (phase transitions count as inactive); held beyond the ends.
         A contact the reference does not have is never active."""
         if contact not in self.active:
@@ -106,26 +108,46 @@ class Reference:
         )
 
 
-def from_solution(solution: Solution, robot: Robot, speed: float = 1.0) -> Reference:
+def from_solution(solution: Solution, robot: Robot, speed: float = 1.0, step: float = 2e-3) -> Reference:
     """Reference for replaying ``solution`` ``speed`` times faster.
 
-    At ``speed == 1`` a full-dynamics solution keeps its planned torques and wrenches;
-    otherwise (and for centroidal solutions, which have no torques) the torques come from
-    inverse dynamics, see the module docstring.
+    The plan is sampled at its points and at least every ``step`` s of its own clock in
+    between, with :meth:`~planner.trajectory.Solution.sample` (the interpolant of its
+    collocation scheme, not a straight line between knots: the controller then sees the
+    accelerations the plan integrates). Torques and wrenches come from inverse dynamics of
+    the sampled, time-scaled motion (see the module docstring); at the knots of a
+    consistent full-dynamics plan at ``speed == 1`` they are the planned ones.
     """
     if speed <= 0:
         raise ValueError(f"speed factor must be positive, got {speed}")
-    t = solution.t[0] + (solution.t - solution.t[0]) / speed
-    q, v, a = solution.q, speed * solution.v, speed**2 * solution.a
+    if step <= 0:
+        raise ValueError(f"sampling step must be positive, got {step}")
+    times = _sample_times(solution.t, step)
+    planned = solution.sample(times)
+    active = {c: np.interp(times, solution.t, on.astype(float)) == 1.0 for c, on in solution.active.items()}
+    t = solution.t[0] + (times - solution.t[0]) / speed
+    q, v, a = planned["q"], speed * planned["v"], speed**2 * planned["a"]
+    tau, wrenches = inverse_dynamics(robot, q, v, a, active, planned["wrenches"])
     ends, rest = [0, -1], np.zeros((2, robot.nv))
-    rest_active = {c: on[ends] for c, on in solution.active.items()}
-    rest_prior = {c: w[ends] for c, w in solution.wrenches.items()}
-    rest_tau, rest_wrenches = inverse_dynamics(robot, q[ends], rest, rest, rest_active, rest_prior)
-    if speed == 1.0 and solution.tau is not None:
-        tau, wrenches = solution.tau, dict(solution.wrenches)
-    else:
-        tau, wrenches = inverse_dynamics(robot, q, v, a, solution.active, solution.wrenches)
-    return Reference(t, q, v, a, tau, wrenches, dict(solution.active), rest_tau, rest_wrenches)
+    rest_tau, rest_wrenches = inverse_dynamics(
+        robot,
+        q[ends],
+        rest,
+        rest,
+        {c: on[ends] for c, on in active.items()},
+        {c: w[ends] for c, w in planned["wrenches"].items()},
+    )
+    return Reference(t, q, v, a, tau, wrenches, active, rest_tau, rest_wrenches)
+
+
+def _sample_times(points: np.ndarray, step: float) -> np.ndarray:
+    """``points`` and, in every gap between two of them, equally spaced times at most ``step``
+    apart (zero-length gaps at phase boundaries are kept once)."""
+    pieces = [points[:1]]
+    for start, end in zip(points[:-1], points[1:], strict=True):
+        if end > start:
+            pieces.append(np.linspace(start, end, int(np.ceil((end - start) / step)) + 1)[1:])
+    return np.concatenate(pieces)
 
 
 def static_reference(robot: Robot, q: np.ndarray, contacts: list[str], duration: float) -> Reference:
@@ -149,7 +171,7 @@ def inverse_dynamics(
     active: dict[str, np.ndarray],
     prior: dict[str, np.ndarray],
 ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-    """Joint torques and contact wrenches that realise a motion, knot by knot.
+    """Joint torques and contact wrenches that realise a motion, sample by sample.
 
     Parameters
     ----------
@@ -193,7 +215,7 @@ def inverse_dynamics(
 
 
 def _external_forces(robot: Robot, wrenches: dict[str, np.ndarray], k: int) -> list[pin.Force]:
-    """Contact wrenches at knot ``k`` as pinocchio external forces (joint frames)."""
+    """Contact wrenches at sample ``k`` as pinocchio external forces (joint frames)."""
     model = robot.model
     fext = [pin.Force.Zero() for _ in range(model.njoints)]
     for c in wrenches:
