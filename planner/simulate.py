@@ -72,8 +72,9 @@ def simulate(
     Parameters
     ----------
     solution:
-        A planned motion (full dynamics: planned torques are the feedforward at ``k = 1``;
-        centroidal: inverse-dynamics feedforward), see :mod:`planner.sim.reference`.
+        A planned motion (full or centroidal dynamics), sampled with its scheme's
+        interpolant; the feedforward torques are the inverse dynamics of the sampled,
+        time-scaled motion, see :mod:`planner.sim.reference`.
     speeds:
         Speed factors ``k`` (1.0 = as planned).
     robot:

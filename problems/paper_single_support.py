@@ -16,19 +16,21 @@ The motion starts and ends at rest in single support, in a posture with the
 CoM over the centre of the left sole (solved by inverse kinematics from
 Talos' half-sitting posture, right sole lifted by ``lift``).
 
-Measured here (defaults, trapezoidal, 40 intervals, 2 shared cores): T* = 2.64 s
+Time-optimal plans push the grid: the constraints hold at the collocation points only,
+and without a smoothness cost the optimum exploits it (the normal force peaks at the
+points, where the cone is checked, and sags between them; joint accelerations alternate
+in sign from knot to knot). Replayed in MuJoCo that plan tips the foot onto an edge even
+as planned. A small jerk cost (``jerk``, 1e-7) and Hermite-Simpson remove the chatter
+for a 15 % longer motion (2.38 s without it).
+
+Measured here (defaults: Hermite-Simpson, 40 intervals, jerk 1e-7, 2 cores): T* = 2.735 s
 (the paper's HRP-4 path, retimed along a fixed path, took 7.3 s; here the path between
-key postures is free), 104 Ipopt iterations, 24 s solve + 7 s transcription. Every
-knot saturates at least one planning-CWC row (yaw rows at 93% of the knots, CoP rows
-76%, friction 17%) and a torque limit is saturated at 95% of them. Replayed faster
-(:func:`planner.verify.time_scaling`, at the knots) the planning cone breaks at
-k = 1.02 and the true cone at k = 1.05 (yaw). Caveat: between knots the plan's
-dynamics hold only approximately; time-optimal plans push the grid (for instance,
-joint accelerations alternating in sign at consecutive knots while a velocity limit
-is active, which the trapezoidal rule does not see), and the wrench that the
-interpolated motion needs (``time_scaling(..., samples_per_interval=4)``) leaves even
-the true cone at k = 1: largest ``U w / (m g)`` 0.24 at 40 intervals, 0.04 at 80,
-0.016 with Hermite-Simpson at 40.
+key postures is free), 80 Ipopt iterations, 36 s solve + 7 s transcription. At least one
+planning-CWC row is saturated at 96 % of the points (yaw rows 78 %, CoP 63 %) and a
+torque limit at 70 %. Replayed faster (:func:`planner.verify.time_scaling`) the planning
+cone breaks at once (k = 1.02) and the true cone between the points at k = 1.05
+(``samples_per_interval=4``). In MuJoCo (``planner simulate``) the sole stays flat at
+1.0x (tilt 0.11 deg) and tips onto an edge at 1.1x and 1.15x.
 
 Parameters
 ----------
@@ -46,6 +48,8 @@ lift:
     Height of the lifted right sole above the ground (m).
 regularization:
     Factor on :data:`planner.problem.DEFAULT_WEIGHTS` (the time weight is 1).
+jerk:
+    Weight of the jerk cost, (rad/s^3)^2 s (not scaled by ``regularization``); see above.
 scheme, contact_model:
     See :class:`planner.Problem`.
 """
@@ -115,7 +119,8 @@ def build(
     ellipse: tuple[float, float] = (0.03, 0.03),
     lift: float = 0.05,
     regularization: float = 1e-3,
-    scheme: str = "trapezoidal",
+    jerk: float = 1e-7,
+    scheme: str = "hermite-simpson",
     contact_model: str = "wrench",
 ) -> Problem:
     catalogued = robots.load("talos")
@@ -133,7 +138,7 @@ def build(
         cwc_scale=cwc_scale,
         mu=mu,
         q0=q0,
-        weights={key: regularization * value for key, value in DEFAULT_WEIGHTS.items()},
+        weights={**{key: regularization * value for key, value in DEFAULT_WEIGHTS.items()}, "jerk": jerk},
     )
     data = robot.model.createData()
     com0 = pin.centerOfMass(robot.model, data, q0)
