@@ -11,7 +11,9 @@ Decision variables (scaled, see :mod:`planner.dynamics.contacts`):
   the ground), fixed by their bounds unless free.
 
 Every point carries the same variables: the wrench variables of contacts that
-are off the ground are fixed to zero by their bounds, and only the rows of
+are off the ground are fixed to zero by their bounds (also at the phase boundary
+where a contact is made or broken: feet lift off and touch down unloaded, so the
+planned wrench is continuous), and only the rows of
 active contacts are selected, so no row is duplicated or degenerate. Each
 per-point block (dynamics, cones, contact fixity, swing clearance, running cost)
 is one SX ``casadi.Function`` mapped over the points, and each per-interval block
@@ -174,6 +176,24 @@ class NLP:
             dtype=bool,
         )
 
+    def _unloaded_matrix(self) -> np.ndarray:
+        """(n_contacts, n_points) bool: the contact is made or broken at this phase boundary.
+
+        There it is on the ground (``active``) but carries no wrench: the foot lifts off
+        unloaded and touches down without an impact, so the planned wrench is continuous
+        in time (a tracking controller cannot drop a load in zero time)."""
+        phases = self.grid.point_phases()
+        return np.array(
+            [
+                [
+                    len({c in self.problem.phases[p].contacts for p in phases[k]}) == 2
+                    for k in range(self.n_points)
+                ]
+                for c in self.contacts
+            ],
+            dtype=bool,
+        )
+
     def _stances(self) -> list[Stance]:
         stances = []
         for i, c in enumerate(self.contacts):
@@ -214,6 +234,15 @@ class NLP:
                 )
             return foothold_of(placement)
         return None
+
+    def _wrench_unit(self, contact: str) -> ca.DM:
+        """Units of the wrench cost for a scaled wrench ``w / (m g)``: 1 for the forces, the
+        planning sole's ``Y``, ``X`` and ``X + Y`` for ``tx, ty, tz``, so that the cost of
+        a torque is that of moving the CoP by its share of the sole (and a CoP at the
+        edge of the sole costs as much as a tangential force of ``m g``)."""
+        cone = self.cones[contact]
+        X, Y = cone.half_length, cone.half_width
+        return ca.DM([1.0, 1.0, 1.0, Y, X, X + Y])
 
     # ------------------------------------------------------------ blocks
     def _point_function(self) -> ca.Function:
@@ -265,7 +294,7 @@ class NLP:
             weights["posture"] * ca.sumsqr(posture)
             + weights["velocity"] * ca.sumsqr(v)
             + weights["acceleration"] * ca.sumsqr(a)
-            + weights["wrench"] * sum(ca.sumsqr(w[c]) for c in self.contacts)
+            + weights["wrench"] * sum(ca.sumsqr(w[c] / self._wrench_unit(c)) for c in self.contacts)
         )
         if self.full:
             running += weights["torque"] * ca.sumsqr(tau)
@@ -529,10 +558,10 @@ class NLP:
         for end, flag in ((0, self.problem.start_at_rest), (K - 1, self.problem.end_at_rest)):
             if flag:
                 lbx[end, self.slices["v"]] = ubx[end, self.slices["v"]] = 0.0
+        unloaded = ~self.active | self._unloaded_matrix()
         for i, c in enumerate(self.contacts):
             sl = self.slices[c]
-            off = ~self.active[i]
-            lbx[off, sl] = ubx[off, sl] = 0.0
+            lbx[unloaded[i], sl] = ubx[unloaded[i], sl] = 0.0
             x0[:, sl] = guess.z[c]
         if self.full:
             lbx[:, self.slices["tau"]], ubx[:, self.slices["tau"]] = -1.0, 1.0

@@ -40,7 +40,7 @@ DEFAULT_WEIGHTS: dict[str, float] = {
     "posture": 1e-1,  # (rad)^2 s: joints toward the reference posture
     "velocity": 1e-2,  # (rad/s)^2 s
     "acceleration": 1e-3,  # (rad/s^2)^2 s
-    "wrench": 1e-2,  # (w / m g)^2 s
+    "wrench": 1e-2,  # (f / m g)^2 s, torques in m g times the sole's Y, X, X + Y (CoP shift)
     "wrench_rate": 1e-4,  # (dw/dt / m g)^2 s
     "jerk": 0.0,  # (da/dt, rad/s^3)^2 s
     "torque": 1e-2,  # (tau / tau_max)^2 s, full dynamics only

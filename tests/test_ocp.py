@@ -163,6 +163,27 @@ def test_user_cost_term_changes_the_motion() -> None:
     assert lowest_com(50.0) < lowest_com(0.0) - 0.01
 
 
+def test_feet_lift_off_and_touch_down_unloaded(solutions) -> None:
+    """talos_step: the right foot breaks contact at t = 0.8 s and makes it at t = 1.6 s;
+    at both instants its wrench is zero, and the left sole alone carries the robot
+    (checked with pinocchio: the left wrench alone balances the base rows of RNEA)."""
+    solution = solved(solutions, "talos_step", "trapezoidal")
+    robot = robots.load("talos")
+    model, data = robot.model, robot.model.createData()
+    weight = robot.mass * 9.81
+    for boundary in (0.8, 1.6):
+        k = int(np.argmin(np.abs(solution.t - boundary)))
+        assert abs(solution.t[k] - boundary) < 1e-9
+        np.testing.assert_array_equal(solution.wrenches["right_foot"][k], 0.0)
+        assert solution.wrenches["left_foot"][k][2] > 0.9 * weight
+        q, left = solution.q[k], solution.wrenches["left_foot"][k]
+        jacobian = pin.computeFrameJacobian(model, data, q, robot.frame_id("left_foot"), pin.LOCAL)
+        base = pin.rnea(model, data, q, solution.v[k], solution.a[k])[:6]
+        np.testing.assert_allclose(base, jacobian[:, :6].T @ left, atol=1e-5 * weight)
+    # one knot inside the double-support phases, the right foot does carry load
+    assert solution.wrenches["right_foot"][np.searchsorted(solution.t, 0.7)][2] > 0.05 * weight
+
+
 def test_jerk_weight_smooths_the_accelerations() -> None:
     """The jerk cost, recomputed here from the solution's accelerations by finite differences
     (``sum |a_k+1 - a_k|^2 / h``, trapezoidal), drops when its weight is raised."""

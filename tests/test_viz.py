@@ -297,7 +297,9 @@ def expected_cwc_lines(solution: Solution, contact: str) -> dict[str, np.ndarray
     """The plotted quantities, from the CWC formulas written out (DESIGN.md)."""
     spec = solution.cones[contact]
     X, Y, mu = spec["half_length"], spec["half_width"], spec["mu"]
-    w = np.where(solution.active[contact][:, None], solution.wrenches[contact], np.nan)
+    # nothing to plot where the contact is off or unloaded (fz = 0 at lift-off and touch-down)
+    loaded = solution.active[contact] & (solution.wrenches[contact][:, 2] > 0)
+    w = np.where(loaded[:, None], solution.wrenches[contact], np.nan)
     fx, fy, fz, tx, ty, tz = w.T
     tz_min = -mu * (X + Y) * fz + np.abs(Y * fx - mu * tx) + np.abs(X * fy - mu * ty)
     tz_max = mu * (X + Y) * fz - np.abs(Y * fx + mu * tx) - np.abs(X * fy + mu * ty)
@@ -502,9 +504,13 @@ def test_a_solved_step_is_shown_and_plotted(robot):
         (visible,) = [
             tr for tr in clips[f"/meshcat/overlays/{contact}/force"]["tracks"] if tr["name"] == ".visible"
         ]
-        assert [k["value"] for k in visible["keys"]] == list(solution.active[contact])
+        # the arrow shows while the contact is active and loaded (feet lift off and touch
+        # down unloaded: zero wrench at those boundary knots)
+        loaded = solution.active[contact] & (solution.wrenches[contact][:, 2] > 0)
+        assert loaded.sum() == solution.active[contact].sum() - (2 if contact == "right_foot" else 0)
+        assert [k["value"] for k in visible["keys"]] == list(loaded)
         cone = wrench_metrics.solution_cone(solution, contact)
-        active = solution.active[contact]
+        active = loaded
         margins = wrench_metrics.smallest_margin(cone, solution.wrenches[contact][active])
         assert (meshcat_viewer.margin_level(margins) > 0).all(), "a feasible wrench shown as violating"
     lines = lines_by_gid(plots.plot_cwc(solution))
