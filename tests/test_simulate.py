@@ -11,8 +11,10 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+import problems
 import robots
 from planner.cli import main
+from planner.sim.measure import Recording
 from planner.sim.mjcf import build_model, inertia_errors, urdf_for_mujoco
 from planner.sim.reference import from_solution, inverse_dynamics, static_reference
 from planner.sim.report import plot_cop, plot_tilt, report_table, summarize
@@ -313,6 +315,66 @@ def test_plots(sway_results, talos_sim):
     fig = plot_cop(recordings, talos_sim.soles, {"left_foot": (0.07, 0.04)})
     assert len(fig.axes) == 1 and len(fig.axes[0].lines) == 2  # the swing foot has no CoP
     assert len(plot_tilt(recordings).axes[0].lines) == 2 + 1
+
+
+@pytest.mark.slow
+def test_solved_centroidal_step_keeps_the_soles_flat() -> None:
+    """The default problem (centroidal, a step): replayed with inverse-dynamics feedforward
+    the soles stay flat and in place, the swing foot lands, and the measured wrenches follow
+    the planned ones."""
+    solution = problems.build("talos_step").solve(verbose=False)
+    assert solution.success, solution.stats
+    robot = robots.load("talos")
+    result = simulate(solution, [1.0], robot=robot)[0]
+    report, weight = result.report, robot.mass * G
+    print("\n" + report_table([report]))
+    assert report.flat, report.summary()
+    assert set(report.contacts) == {"left_foot", "right_foot"}
+    for contact in report.contacts.values():
+        assert contact.max_tilt_deg < 0.5 and contact.max_slip < 2e-3
+        assert contact.force_error < 0.03 * weight
+    # the right sole lands where it was planned (the landing keyframe), within 5 mm
+    landing = result.recording.position["right_foot"][-1]
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, solution.q[-1])
+    planned = data.oMf[robot.frame_id("right_foot")].translation
+    np.testing.assert_allclose(landing[:2], planned[:2], atol=5e-3)
+
+
+@pytest.mark.parametrize(("share", "breaks"), [(0.1, False), (0.5, True)])
+def test_line_contact_breaks_flatness_only_on_a_loaded_sole(talos_sim, share: float, breaks: bool) -> None:
+    """A synthetic recording: the sole's contact is on a line for 50 ms, carrying ``share``
+    of the weight (an unloading foot in double support, or a supporting one)."""
+    robot, sole = talos_sim.robot, talos_sim.soles["left_foot"]
+    t = np.arange(-0.1, 0.3, 1e-3)
+    n, weight = len(t), robot.mass * G
+    wrench = np.tile([0.0, 0.0, share * weight, 0.0, 0.0, 0.0], (n, 1))
+    line = (t > 0.1) & (t < 0.15)
+    recording = Recording(
+        t=t,
+        wrench={"left_foot": wrench},
+        position={"left_foot": np.zeros((n, 3))},
+        rotation={"left_foot": np.tile(np.eye(3), (n, 1, 1))},
+        points={"left_foot": np.where(line, 2, 4)},
+        line={"left_foot": line},
+        base_height=np.ones(n),
+        com=np.zeros((n, 3)),
+        net_wrench=np.zeros((n, 6)),
+        joint_error=np.zeros(n),
+        torque_ratio=np.zeros(n),
+        expected={"left_foot": wrench},
+        active={"left_foot": np.ones(n, bool)},
+        duration=0.2,
+    )
+    report = summarize(recording, {"left_foot": sole}, 1.0, robot.mass)
+    contact = report.contacts["left_foot"]
+    assert report.flat is not breaks
+    edge, light = (contact.edge_time, contact.light_edge_time)
+    assert (edge, light) == (
+        (pytest.approx(0.1, abs=2e-3), None) if breaks else (None, pytest.approx(0.1, abs=2e-3))
+    )
+    assert ("tilts onto an edge" in report.summary()) is breaks
+    assert ("rolls on an edge while lightly loaded" in report.summary()) is not breaks
 
 
 # ------------------------------------------------------------------------------ CLI

@@ -7,7 +7,12 @@ the reference has it active (between two active knots):
   ``tilt_deg``;
 * **edge**: for at least ``edge_duration`` s, fewer than three of the sole's contact
   points carry a normal force or they lie on one line: the foot rotates about an edge
-  or a corner, or lifts off;
+  or a corner, or lifts off; counted while the sole carries at least ``edge_load`` of
+  the robot's weight. A sole carrying less (unloading before lift-off or loading after
+  touch-down, in double support) has its CoP set by sub-milliradian joint tracking
+  errors: its line contacts are reported apart (``light_edge_time``, "rolls on an edge
+  while lightly loaded") and do not make the motion "not flat"; tilt and slip events
+  still apply to it;
 * **slip**: the sole centre moves horizontally by more than ``slip`` m, or the sole turns
   about the vertical by more than ``yaw_deg``, from where it was when the contact became
   active (its position at ``t = 0`` for a contact active from the start);
@@ -39,6 +44,7 @@ class Thresholds:
     slip: float = 5e-3
     yaw_deg: float = 2.0
     edge_duration: float = 0.02
+    edge_load: float = 0.25
     fall_fraction: float = 0.6
 
 
@@ -46,7 +52,9 @@ class Thresholds:
 class ContactReport:
     """What happened to one sole during the motion.
 
-    Times are s from the start of the motion, ``None`` when the event did not happen.
+    Times are s from the start of the motion, ``None`` when the event did not happen;
+    ``light_edge_time`` is a line contact while the sole carried less than ``edge_load``
+    of the weight (reported, not an event).
     ``cop_margin`` (m) is the smallest distance of the measured CoP from the edge of the
     true sole rectangle while the sole carries more than 1% of the weight.
     """
@@ -59,6 +67,7 @@ class ContactReport:
     tilt_time: float | None
     edge_time: float | None
     slip_time: float | None
+    light_edge_time: float | None
     force_error: float
     torque_error: float
 
@@ -103,9 +112,14 @@ class SimReport:
         ]
         if self.fall_time is not None:
             events.append((self.fall_time, f"the robot falls at {self.fall_time:.3f} s"))
+        notes = "".join(
+            f" ({c.contact} rolls on an edge while lightly loaded at {c.light_edge_time:.3f} s)"
+            for c in self.contacts.values()
+            if c.light_edge_time is not None
+        )
         if not events:
-            return f"x{self.speed:g}: soles stay flat and in place"
-        return f"x{self.speed:g}: " + "; ".join(text for _, text in sorted(events))
+            return f"x{self.speed:g}: soles stay flat and in place{notes}"
+        return f"x{self.speed:g}: " + "; ".join(text for _, text in sorted(events)) + notes
 
 
 def summarize(
@@ -139,6 +153,8 @@ def summarize(
         cop = np.stack([-wrench[loaded, 4], wrench[loaded, 3]], 1) / wrench[loaded, 2:3]
         margin = np.minimum(sole.half_length - np.abs(cop[:, 0]), sole.half_width - np.abs(cop[:, 1]))
         error = (wrench - recording.expected[name])[in_motion & active]
+        heavy = wrench[:, 2] >= thresholds.edge_load * mass * 9.81
+        line = active & recording.line[name]
         slipped = (slip > thresholds.slip) | (np.abs(yaw) > thresholds.yaw_deg)
         contacts[name] = ContactReport(
             contact=name,
@@ -147,8 +163,9 @@ def summarize(
             max_yaw_deg=float(np.abs(yaw[active]).max()),
             cop_margin=float(margin.min()) if len(margin) else float("nan"),
             tilt_time=_first(t, active & (tilt > thresholds.tilt_deg)),
-            edge_time=_first(t, _persistent(active & recording.line[name], edge_steps)),
+            edge_time=_first(t, _persistent(line & heavy, edge_steps)),
             slip_time=_first(t, active & slipped),
+            light_edge_time=_first(t, _persistent(line & ~heavy, edge_steps)),
             force_error=_rms(error[:, :3]),
             torque_error=_rms(error[:, 3:]),
         )
