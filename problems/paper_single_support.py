@@ -23,14 +23,14 @@ in sign from knot to knot). Replayed in MuJoCo that plan tips the foot onto an e
 as planned. A small jerk cost (``jerk``, 1e-7) and Hermite-Simpson remove the chatter
 for a 15 % longer motion (2.38 s without it).
 
-Measured here (defaults: Hermite-Simpson, 40 intervals, jerk 1e-7, 2 cores): T* = 2.735 s
+Measured here (defaults: Hermite-Simpson, 40 intervals, jerk 1e-7, 2 cores): T* = 2.733 s
 (the paper's HRP-4 path, retimed along a fixed path, took 7.3 s; here the path between
-key postures is free), 80 Ipopt iterations, 36 s solve + 7 s transcription. At least one
-planning-CWC row is saturated at 96 % of the points (yaw rows 78 %, CoP 63 %) and a
+key postures is free), 85 Ipopt iterations, 38 s solve + 7 s transcription. At least one
+planning-CWC row is saturated at 93 % of the points (yaw rows 74 %, CoP 54 %) and a
 torque limit at 70 %. Replayed faster (:func:`planner.verify.time_scaling`) the planning
-cone breaks at once (k = 1.02) and the true cone between the points at k = 1.05
+cone breaks at once (k = 1.02), and so does the true cone between the points
 (``samples_per_interval=4``). In MuJoCo (``planner simulate``) the sole stays flat at
-1.0x (tilt 0.11 deg) and tips onto an edge at 1.1x and 1.15x.
+1.0x (tilt 0.12 deg) and tips onto an edge at 1.1x and 1.15x.
 
 Parameters
 ----------
