@@ -8,7 +8,7 @@ The guess is built with pinocchio numerics only:
 2. between keyframes, configurations are interpolated on the Lie group
    (``pin.interpolate``) and projected back onto the footholds by the same IK;
 3. velocities and accelerations are finite differences of that path; the body
-   weight is shared equally by the supporting soles.
+   weight is shared equally by the loaded soles (not those lifting off or touching down).
 """
 
 from __future__ import annotations
@@ -208,11 +208,11 @@ def initial_guess(nlp: NLP) -> InitialGuess:
     a = np.gradient(v, times, axis=0) if K > 2 else np.zeros_like(v)
     z = {}
     for i, c in enumerate(nlp.contacts):
-        n_active = nlp.active.sum(axis=0).clip(min=1)
+        n_loaded = nlp.loaded.sum(axis=0).clip(min=1)
         z[c] = np.array(
             [
-                nlp.contact_vars[c].guess(1.0 / n_active[k])
-                if nlp.active[i, k]
+                nlp.contact_vars[c].guess(1.0 / n_loaded[k])
+                if nlp.loaded[i, k]
                 else np.zeros(nlp.contact_vars[c].size)
                 for k in range(K)
             ]
@@ -225,9 +225,9 @@ def initial_guess(nlp: NLP) -> InitialGuess:
             for _ in range(model.njoints):
                 fext.append(pin.Force.Zero())
             for i, c in enumerate(nlp.contacts):
-                if nlp.active[i, k]:
+                if nlp.loaded[i, k]:
                     frame = model.frames[model.getFrameId(frames[c])]
-                    fz = nlp.weight / nlp.active[:, k].sum()
+                    fz = nlp.weight / nlp.loaded[:, k].sum()
                     fext[frame.parentJoint] += frame.placement.act(
                         pin.Force(np.array([0, 0, fz]), np.zeros(3))
                     )

@@ -12,9 +12,9 @@ Decision variables (scaled, see :mod:`planner.dynamics.contacts`):
 
 Every point carries the same variables: the wrench variables of contacts that
 are off the ground are fixed to zero by their bounds (also at the phase boundary
-where a contact is made or broken: feet lift off and touch down unloaded, so the
-planned wrench is continuous), and only the rows of
-active contacts are selected, so no row is duplicated or degenerate. Each
+where a contact is made or broken, where only its sole pose rows are kept: feet lift
+off and touch down unloaded, so the planned wrench is continuous), and only the rows
+of active contacts are selected, so no row is duplicated or degenerate. Each
 per-point block (dynamics, cones, contact fixity, swing clearance, running cost)
 is one SX ``casadi.Function`` mapped over the points, and each per-interval block
 (collocation defects, wrench rate, jerk) one mapped over the intervals; their
@@ -115,6 +115,8 @@ class NLP:
         self.tau_scale = np.maximum(robot.tau_max, 1e-3)
         self._layout()
         self.active = self._active_matrix()
+        self.loaded = self.active & ~self._unloaded_matrix()
+        self._check_support()
         self.keyframes = list(problem.keyframes)
         self.keyframe_points = [resolve_point(problem, self.grid, kf.at) for kf in self.keyframes]
         if problem.start_posture and not any(
@@ -193,6 +195,27 @@ class NLP:
             ],
             dtype=bool,
         )
+
+    def _check_support(self) -> None:
+        """Refuse grids where lift-off and touch-down leave nothing to carry a load."""
+        times = self.grid.times(np.array([ph.duration_guess for ph in self.problem.phases]))
+        for i, c in enumerate(self.contacts):
+            on = np.flatnonzero(self.active[i])
+            runs = np.split(on, np.flatnonzero(np.diff(on) > 1) + 1) if len(on) else []
+            for run in runs:
+                if not self.loaded[i, run].any():
+                    raise ValueError(
+                        f"{c} is on the ground only from t = {times[run[0]]:.3f} to {times[run[-1]]:.3f} s,"
+                        " one interval: it lifts off and touches down unloaded, so it never carries"
+                        " load; give that phase more knots"
+                    )
+        for k, phases in enumerate(self.grid.point_phases()):
+            with_contacts = all(self.problem.phases[p].contacts for p in phases)
+            if len(phases) == 2 and with_contacts and not self.loaded[:, k].any():
+                raise ValueError(
+                    f"at t = {times[k]:.3f} s (point {k}) every contact is made or broken at once"
+                    " and nothing supports the robot; put a phase with both contacts in between"
+                )
 
     def _stances(self) -> list[Stance]:
         stances = []
@@ -413,6 +436,8 @@ class NLP:
                     names = [
                         f"{n} of {c}" for n in self._contact_row_names(c, ("eq", "ineq", "swing")[part - 1])
                     ]
+                    if on_ground and not self.loaded[i, k]:  # wrench fixed to zero: sole pose only
+                        names = names[:6] if part == 1 else []
                     self._select(block, k, offsets[part] + i * per_contact, names, lb, ub, k)
         return block
 
@@ -558,10 +583,9 @@ class NLP:
         for end, flag in ((0, self.problem.start_at_rest), (K - 1, self.problem.end_at_rest)):
             if flag:
                 lbx[end, self.slices["v"]] = ubx[end, self.slices["v"]] = 0.0
-        unloaded = ~self.active | self._unloaded_matrix()
         for i, c in enumerate(self.contacts):
             sl = self.slices[c]
-            lbx[unloaded[i], sl] = ubx[unloaded[i], sl] = 0.0
+            lbx[~self.loaded[i], sl] = ubx[~self.loaded[i], sl] = 0.0
             x0[:, sl] = guess.z[c]
         if self.full:
             lbx[:, self.slices["tau"]], ubx[:, self.slices["tau"]] = -1.0, 1.0

@@ -41,8 +41,9 @@ DEFAULT_WEIGHTS: dict[str, float] = {
     "velocity": 1e-2,  # (rad/s)^2 s
     "acceleration": 1e-3,  # (rad/s^2)^2 s
     "wrench": 1e-2,  # (f / m g)^2 s, torques in m g times the sole's Y, X, X + Y (CoP shift)
-    "wrench_rate": 1e-4,  # (dw/dt / m g)^2 s
-    "jerk": 0.0,  # (da/dt, rad/s^3)^2 s
+    "wrench_rate": 1e-4,  # (dw/dt / m g)^2 s, torques in m g times 1 m (CoP units here made
+    # talos_sway with Hermite-Simpson stall at Ipopt's acceptable level: 328 iterations)
+    "jerk": 0.0,  # (da/dt)^2 s: rad/s^3 (joints, base rotation), m/s^3 (base translation)
     "torque": 1e-2,  # (tau / tau_max)^2 s, full dynamics only
     "time": 0.0,  # s: total duration (set by minimize_time)
 }

@@ -107,7 +107,9 @@ class Solution:
         linear ``a``), ``q = q_k (+) (tau v_k + tau^2/(2h) (v_k+1 - v_k))`` on the Lie group.
         Hermite–Simpson: ``q`` and ``v`` are cubic Hermite interpolants of the interval
         ends (in the tangent space at ``q_k``), ``a`` and the wrenches quadratic through
-        the ends and the midpoint.
+        the ends and the midpoint. A time on a knot is taken at the start of the interval
+        that begins there (the last knot: at the end of the last interval, reconstructed
+        from the interval's left end; equal to the stored knot when the defects vanish).
         """
         import pinocchio as pin
 

@@ -25,7 +25,7 @@ for a 15 % longer motion (2.38 s without it).
 
 Measured here (defaults: Hermite-Simpson, 40 intervals, jerk 1e-7, 2 cores): T* = 2.733 s
 (the paper's HRP-4 path, retimed along a fixed path, took 7.3 s; here the path between
-key postures is free), 85 Ipopt iterations, 38 s solve + 7 s transcription. At least one
+key postures is free), 85 Ipopt iterations, 36 s solve + 7 s transcription. At least one
 planning-CWC row is saturated at 93 % of the points (yaw rows 74 %, CoP 54 %) and a
 torque limit at 70 %. Replayed faster (:func:`planner.verify.time_scaling`) the planning
 cone breaks at once (k = 1.02), and so does the true cone between the points

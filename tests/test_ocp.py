@@ -10,6 +10,7 @@ import pytest
 import problems
 import robots
 from planner import ContactWrenchCone, Problem, Solution
+from planner.nlp import NLP
 
 CENTROIDAL = ("talos_step", "talos_sway", "talos_single_support_twist")
 CASES = [(name, scheme) for name in CENTROIDAL for scheme in ("trapezoidal", "hermite-simpson")]
@@ -138,6 +139,23 @@ def test_bad_problem_options_are_named() -> None:
         problems.build("talos_step", speed=2)
 
 
+def test_contact_changes_that_leave_no_support_are_refused() -> None:
+    """Feet lift off and touch down unloaded, so a switch from one foot straight to the
+    other, or a stance of one interval, cannot carry the robot: named before solving."""
+    p = Problem("talos", knots_per_phase=4)
+    p.phase(["left_foot", "right_foot"], 0.5)
+    p.phase(["left_foot"], 0.5)
+    p.phase(["right_foot"], 0.5)
+    with pytest.raises(ValueError, match=r"at t = 1\.000 s \(point 8\) every contact is made or broken"):
+        p.transcribe()
+    p = Problem("talos", knots_per_phase=4)
+    p.phase(["left_foot"], 0.5)
+    p.phase(["left_foot", "right_foot"], 0.2, knots=1)
+    p.phase(["left_foot"], 0.5)
+    with pytest.raises(ValueError, match="right_foot is on the ground only from t = 0.500 to 0.700 s"):
+        p.transcribe()
+
+
 def test_keyframe_outside_horizon() -> None:
     p = Problem("talos")
     p.phase(["left_foot", "right_foot"], 1.0, knots=4)
@@ -199,6 +217,26 @@ def test_jerk_weight_smooths_the_accelerations() -> None:
 
     free, smooth = jerk_integral(0.0), jerk_integral(1e-2)
     assert smooth < 0.5 * free, (free, smooth)
+
+
+@pytest.mark.parametrize("scheme", ["trapezoidal", "hermite-simpson"])
+def test_jerk_cost_of_a_linear_acceleration_is_its_slope_squared(scheme: str) -> None:
+    """The interval cost with only the jerk weight, on a(t) = a0 + c t over an interval of
+    length h (at 2 or 3 points): exactly |c|^2 h, whatever the scheme."""
+    problem = problems.build("talos_sway", knots=2, scheme=scheme)
+    problem.set_weight("jerk", 1.0)
+    problem.set_weight("wrench_rate", 0.0)
+    nlp = NLP(problem, build=False)
+    s, h = nlp.grid.points_per_interval, 0.3
+    rng = np.random.default_rng(0)
+    a0, c = rng.normal(size=nlp.nv), rng.normal(size=nlp.nv)
+    xs = []
+    for j in range(s + 1):
+        x = rng.normal(size=nlp.n_x)  # everything else is irrelevant to the jerk
+        x[nlp.slices["a"]] = a0 + c * h * j / s
+        xs.append(x)
+    _, cost = nlp._interval_function()(*xs, *[problem.q0] * (s + 1), h)
+    assert float(cost) == pytest.approx(float(c @ c) * h, rel=1e-12)
 
 
 def test_missing_hsl_solver_falls_back_to_mumps(capsys, monkeypatch) -> None:

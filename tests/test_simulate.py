@@ -341,28 +341,35 @@ def test_solved_centroidal_step_keeps_the_soles_flat() -> None:
     np.testing.assert_allclose(landing[:2], planned[:2], atol=5e-3)
 
 
-@pytest.mark.parametrize(("share", "breaks"), [(0.1, False), (0.5, True)])
-def test_line_contact_breaks_flatness_only_on_a_loaded_sole(talos_sim, share: float, breaks: bool) -> None:
-    """A synthetic recording: the sole's contact is on a line for 50 ms, carrying ``share``
-    of the weight (an unloading foot in double support, or a supporting one)."""
+@pytest.mark.parametrize(
+    ("planned", "measured", "breaks"), [(0.1, 0.1, False), (0.5, 0.5, True), (0.5, 0.0, True)]
+)
+def test_line_contact_breaks_flatness_only_on_a_loaded_sole(
+    talos_sim, planned: float, measured: float, breaks: bool
+) -> None:
+    """A synthetic recording: for 50 ms the sole's contact is on a line (or, measured load
+    0, lifted off) while the plan has it carry ``planned`` of the weight: an unloading
+    foot in double support, a supporting one, a supporting one that lifted off."""
     robot, sole = talos_sim.robot, talos_sim.soles["left_foot"]
     t = np.arange(-0.1, 0.3, 1e-3)
     n, weight = len(t), robot.mass * G
-    wrench = np.tile([0.0, 0.0, share * weight, 0.0, 0.0, 0.0], (n, 1))
     line = (t > 0.1) & (t < 0.15)
+    expected = np.tile([0.0, 0.0, planned * weight, 0.0, 0.0, 0.0], (n, 1))
+    wrench = expected.copy()
+    wrench[line, 2] = measured * weight
     recording = Recording(
         t=t,
         wrench={"left_foot": wrench},
         position={"left_foot": np.zeros((n, 3))},
         rotation={"left_foot": np.tile(np.eye(3), (n, 1, 1))},
-        points={"left_foot": np.where(line, 2, 4)},
+        points={"left_foot": np.where(line, 2 if measured else 0, 4)},
         line={"left_foot": line},
         base_height=np.ones(n),
         com=np.zeros((n, 3)),
         net_wrench=np.zeros((n, 6)),
         joint_error=np.zeros(n),
         torque_ratio=np.zeros(n),
-        expected={"left_foot": wrench},
+        expected={"left_foot": expected},
         active={"left_foot": np.ones(n, bool)},
         duration=0.2,
     )

@@ -16,8 +16,9 @@ contact wrenches as external forces, ``tau = rnea(q, v, a, fext = wrenches)[6:]`
 the wrenches satisfy the six unactuated (base) rows
 ``rnea(q, v, a)[:6] = sum_i J_i[:, :6]^T w_i``, with ``J_i`` the sole frame Jacobian in
 the LOCAL frame. The wrenches are **the ones closest to the planned (interpolated)
-wrenches that satisfy the base rows** (least squares, forces in units of ``m g`` and
-torques in units of ``m g X``, ``X`` the sole half-length): in single support this is the
+wrenches that satisfy the base rows** (least squares, forces in units of ``m g``, the
+torques ``tx, ty, tz`` in units of ``m g`` times the sole's ``Y, X, X + Y``, as in the
+planner's wrench cost): in single support this is the
 unique wrench the six base rows determine; in double support the split between the feet
 is not determined by the motion, and keeping the plan's split (corrected by the smallest
 change the motion requires) is the choice that changes the plan least. At the knots of a
@@ -204,7 +205,8 @@ def inverse_dynamics(
                 surface = robot.contacts[c]
                 jacobian = pin.getFrameJacobian(model, data, robot.frame_id(surface.frame), pin.LOCAL)
                 columns.append(jacobian[:, :6].T)
-                scales.append(np.repeat([weight, weight * surface.half_length], 3))
+                X, Y = surface.half_length, surface.half_width
+                scales.append(weight * np.array([1.0, 1.0, 1.0, Y, X, X + Y]))
             A, scale2 = np.hstack(columns), np.concatenate(scales) ** 2
             w0 = np.concatenate([prior[c][k] for c in on])
             w = w0 + scale2 * (A.T @ np.linalg.solve((A * scale2) @ A.T, base - A @ w0))

@@ -7,12 +7,13 @@ the reference has it active (between two active knots):
   ``tilt_deg``;
 * **edge**: for at least ``edge_duration`` s, fewer than three of the sole's contact
   points carry a normal force or they lie on one line: the foot rotates about an edge
-  or a corner, or lifts off; counted while the sole carries at least ``edge_load`` of
-  the robot's weight. A sole carrying less (unloading before lift-off or loading after
-  touch-down, in double support) has its CoP set by sub-milliradian joint tracking
-  errors: its line contacts are reported apart (``light_edge_time``, "rolls on an edge
-  while lightly loaded") and do not make the motion "not flat"; tilt and slip events
-  still apply to it;
+  or a corner, or lifts off; counted while the plan has the sole carry at least
+  ``edge_load`` of the robot's weight. A sole planned to carry less (unloading before
+  lift-off or loading after touch-down, in double support) has its CoP set by small
+  tracking errors (12 mm of CoP under 200 N is 2.4 N m, under a milliradian of ankle
+  error at the default gains): its line contacts are reported apart
+  (``light_edge_time``, "rolls on an edge while lightly loaded") and do not make the
+  motion "not flat"; tilt and slip events still apply to it;
 * **slip**: the sole centre moves horizontally by more than ``slip`` m, or the sole turns
   about the vertical by more than ``yaw_deg``, from where it was when the contact became
   active (its position at ``t = 0`` for a contact active from the start);
@@ -53,8 +54,8 @@ class ContactReport:
     """What happened to one sole during the motion.
 
     Times are s from the start of the motion, ``None`` when the event did not happen;
-    ``light_edge_time`` is a line contact while the sole carried less than ``edge_load``
-    of the weight (reported, not an event).
+    ``light_edge_time`` is a line contact while the plan had the sole carry less than
+    ``edge_load`` of the weight (reported, not an event).
     ``cop_margin`` (m) is the smallest distance of the measured CoP from the edge of the
     true sole rectangle while the sole carries more than 1% of the weight.
     """
@@ -153,7 +154,7 @@ def summarize(
         cop = np.stack([-wrench[loaded, 4], wrench[loaded, 3]], 1) / wrench[loaded, 2:3]
         margin = np.minimum(sole.half_length - np.abs(cop[:, 0]), sole.half_width - np.abs(cop[:, 1]))
         error = (wrench - recording.expected[name])[in_motion & active]
-        heavy = wrench[:, 2] >= thresholds.edge_load * mass * 9.81
+        heavy = recording.expected[name][:, 2] >= thresholds.edge_load * mass * 9.81
         line = active & recording.line[name]
         slipped = (slip > thresholds.slip) | (np.abs(yaw) > thresholds.yaw_deg)
         contacts[name] = ContactReport(
