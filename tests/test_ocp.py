@@ -207,7 +207,7 @@ def test_jerk_weight_smooths_the_accelerations() -> None:
     (``sum |a_k+1 - a_k|^2 / h``, trapezoidal), drops when its weight is raised."""
 
     def jerk_integral(weight: float) -> float:
-        problem = problems.build("talos_sway", knots=4)
+        problem = problems.build("talos_step", knots=4)
         problem.set_weight("jerk", weight)
         solution = problem.solve(verbose=False)
         assert solution.success, solution.stats
@@ -215,7 +215,7 @@ def test_jerk_weight_smooths_the_accelerations() -> None:
         steps = h > 0
         return float(np.sum(np.sum(np.diff(solution.a, axis=0) ** 2, axis=1)[steps] / h[steps]))
 
-    free, smooth = jerk_integral(0.0), jerk_integral(1e-2)
+    free, smooth = jerk_integral(0.0), jerk_integral(1e-3)
     assert smooth < 0.5 * free, (free, smooth)
 
 
