@@ -17,7 +17,8 @@ from collections import defaultdict
 from pathlib import Path
 from typing import Any
 
-from planner.sweep.store import atomic_write, read_manifest, read_results
+from planner.files import atomic_write
+from planner.sweep.store import read_manifest, read_results
 
 
 def swept(manifest: dict[str, Any]) -> tuple[list[str], set[str]]:

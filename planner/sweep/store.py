@@ -28,11 +28,11 @@ import csv
 import io
 import json
 import os
-import tempfile
 import time
 from pathlib import Path
 from typing import Any
 
+from planner.files import atomic_write
 from planner.sweep.spec import Case, SweepSpec
 
 FORMAT = "cwc-planner-sweep"
@@ -156,19 +156,6 @@ def read_manifest(directory: str | os.PathLike) -> dict[str, Any]:
     if manifest.get("format") != FORMAT:
         raise ValueError(f"{path} is not a cwc-planner sweep manifest")
     return manifest
-
-
-def atomic_write(path: str | os.PathLike, data: bytes) -> None:
-    """Write ``data`` to ``path`` through a temporary file and ``os.replace``."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def _columns(rows: list[dict[str, Any]]) -> list[str]:

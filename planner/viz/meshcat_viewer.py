@@ -45,8 +45,8 @@ from meshcat.animation import Animation
 from numpy.typing import ArrayLike, NDArray
 from pinocchio.visualize import MeshcatVisualizer
 
+from planner.files import atomic_open
 from planner.viz import geometry
-from planner.viz.files import atomic_open
 from planner.viz.static_html import recording_visualizer
 from planner.viz.wrench_metrics import smallest_margin, solution_cone
 

@@ -23,7 +23,7 @@ import pinocchio as pin
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
-from planner.viz.files import atomic_open
+from planner.files import atomic_open
 from planner.viz.wrench_metrics import (
     normalized_components,
     smallest_margin,
