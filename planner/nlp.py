@@ -116,7 +116,6 @@ class NLP:
         self._layout()
         self.active = self._active_matrix()
         self.loaded = self.active & ~self._unloaded_matrix()
-        self._check_support()
         self.keyframes = list(problem.keyframes)
         self.keyframe_points = [resolve_point(problem, self.grid, kf.at) for kf in self.keyframes]
         if problem.start_posture and not any(
@@ -129,6 +128,7 @@ class NLP:
             for kf, k in zip(self.keyframes, self.keyframe_points, strict=True)
         ]
         self.stances = self._stances()
+        self._check_support()
         self.guess: InitialGuess = initial_guess(self)
         if build:
             self._build()
@@ -199,16 +199,14 @@ class NLP:
     def _check_support(self) -> None:
         """Refuse grids where lift-off and touch-down leave nothing to carry a load."""
         times = self.grid.times(np.array([ph.duration_guess for ph in self.problem.phases]))
-        for i, c in enumerate(self.contacts):
-            on = np.flatnonzero(self.active[i])
-            runs = np.split(on, np.flatnonzero(np.diff(on) > 1) + 1) if len(on) else []
-            for run in runs:
-                if not self.loaded[i, run].any():
-                    raise ValueError(
-                        f"{c} is on the ground only from t = {times[run[0]]:.3f} to {times[run[-1]]:.3f} s,"
-                        " one interval: it lifts off and touches down unloaded, so it never carries"
-                        " load; give that phase more knots"
-                    )
+        for stance in self.stances:
+            i = self.contacts.index(stance.contact)
+            if not self.loaded[i, stance.first : stance.last + 1].any():
+                raise ValueError(
+                    f"{stance.contact} is on the ground only from t = {times[stance.first]:.3f} to"
+                    f" {times[stance.last]:.3f} s, one interval: it lifts off and touches down"
+                    " unloaded, so it never carries load; give that phase more knots"
+                )
         for k, phases in enumerate(self.grid.point_phases()):
             with_contacts = all(self.problem.phases[p].contacts for p in phases)
             if len(phases) == 2 and with_contacts and not self.loaded[:, k].any():

@@ -510,8 +510,7 @@ def test_a_solved_step_is_shown_and_plotted(robot):
         assert loaded.sum() == solution.active[contact].sum() - (2 if contact == "right_foot" else 0)
         assert [k["value"] for k in visible["keys"]] == list(loaded)
         cone = wrench_metrics.solution_cone(solution, contact)
-        active = loaded
-        margins = wrench_metrics.smallest_margin(cone, solution.wrenches[contact][active])
+        margins = wrench_metrics.smallest_margin(cone, solution.wrenches[contact][loaded])
         assert (meshcat_viewer.margin_level(margins) > 0).all(), "a feasible wrench shown as violating"
     lines = lines_by_gid(plots.plot_cwc(solution))
     for key, expected in expected_cwc_lines(solution, "right_foot").items():

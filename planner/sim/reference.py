@@ -96,7 +96,7 @@ class Reference:
         A contact the reference does not have is never active."""
         if contact not in self.active:
             return np.zeros(len(times), dtype=bool)
-        return np.interp(times, self.t, self.active[contact].astype(float)) == 1.0
+        return _active_at(times, self.t, self.active[contact])
 
     def wrench(self, contact: str, times: np.ndarray) -> np.ndarray:
         """(n, 6) expected wrench of ``contact`` at ``times``, zero where it is inactive."""
@@ -125,7 +125,7 @@ def from_solution(solution: Solution, robot: Robot, speed: float = 1.0, step: fl
         raise ValueError(f"sampling step must be positive, got {step}")
     times = _sample_times(solution.t, step)
     planned = solution.sample(times)
-    active = {c: np.interp(times, solution.t, on.astype(float)) == 1.0 for c, on in solution.active.items()}
+    active = {c: _active_at(times, solution.t, on) for c, on in solution.active.items()}
     t = solution.t[0] + (times - solution.t[0]) / speed
     q, v, a = planned["q"], speed * planned["v"], speed**2 * planned["a"]
     tau, wrenches = inverse_dynamics(robot, q, v, a, active, planned["wrenches"])
@@ -139,6 +139,12 @@ def from_solution(solution: Solution, robot: Robot, speed: float = 1.0, step: fl
         {c: w[ends] for c, w in planned["wrenches"].items()},
     )
     return Reference(t, q, v, a, tau, wrenches, active, rest_tau, rest_wrenches)
+
+
+def _active_at(times: np.ndarray, t: np.ndarray, active: np.ndarray) -> np.ndarray:
+    """(n,) ``active`` (given at times ``t``) at ``times``: between two of ``t`` only when
+    it holds at both; held beyond the ends."""
+    return np.interp(times, t, active.astype(float)) == 1.0
 
 
 def _sample_times(points: np.ndarray, step: float) -> np.ndarray:
