@@ -203,8 +203,7 @@ def _cmd_solve(args: argparse.Namespace) -> int:
     from planner.verify import cone_of
 
     for contact, spec in solution.cones.items():
-        active = solution.active[contact]
-        margins = cone_of(spec).margins(solution.wrenches[contact][active])
+        margins = cone_of(spec).margins(solution.wrenches[contact][solution.loaded(contact)])
         print(f"smallest CWC margin of {contact}: {margins.min():.4g} (N or N m)")
     report = solution.verify()
     print(report)

@@ -93,9 +93,9 @@ def saturation(solution: Solution, tol: float = 1e-4) -> Saturation:
 
     A CWC row is saturated where ``U w / (m g) >= -tol`` (for a CoP row ``tol`` is
     the CoP's distance to the planning edge in m, times ``f_z / (m g)``), at the knots
-    where the contact is active, except where it lifts off or touches down (active there
-    but not at a neighbouring knot: its wrench is zero, which sits on every row); a
-    torque where ``|tau| >= (1 - tol) tau_max``.
+    where the contact carries load (:meth:`Solution.loaded`: not where it lifts off or
+    touches down, whose zero wrench sits on every row); a torque where
+    ``|tau| >= (1 - tol) tau_max``.
     """
     import robots
 
@@ -106,9 +106,7 @@ def saturation(solution: Solution, tol: float = 1e-4) -> Saturation:
     for contact, spec in solution.cones.items():
         cone = cone_of(spec)
         rows = cone.rows(solution.wrenches[contact]) / weight
-        on = np.asarray(solution.active[contact], dtype=bool)
-        neighbours = np.concatenate([[True], on[:-1]]) & np.concatenate([on[1:], [True]])
-        for k in np.flatnonzero(on & neighbours):  # not where it lifts off or touches down
+        for k in np.flatnonzero(solution.loaded(contact)):
             cwc[k] += [f"{cone.row_names()[r]} of {contact}" for r in np.flatnonzero(rows[k] >= -tol)]
     torque: list[tuple[str, ...]] = [() for _ in range(K)]
     if solution.tau is not None:

@@ -100,6 +100,13 @@ class Solution:
     def contacts(self) -> list[str]:
         return list(self.wrenches)
 
+    def loaded(self, contact: str) -> np.ndarray:
+        """(K,) bool: ``contact`` carries load at each point: active there and at both
+        neighbouring points. Where it lifts off or touches down (active, but not at a
+        neighbour) the planner fixes its wrench to zero."""
+        on = np.asarray(self.active[contact], dtype=bool)
+        return on & np.concatenate([[True], on[:-1]]) & np.concatenate([on[1:], [True]])
+
     # ------------------------------------------------------------------ interpolation
     def sample(self, times: np.ndarray) -> dict[str, np.ndarray]:
         """Interpolate ``q, v, a`` and the wrenches at ``times`` (s), consistently with the scheme.

@@ -200,6 +200,9 @@ def test_feet_lift_off_and_touch_down_unloaded(solutions) -> None:
         np.testing.assert_allclose(base, jacobian[:, :6].T @ left, atol=1e-5 * weight)
     # one knot inside the double-support phases, the right foot does carry load
     assert solution.wrenches["right_foot"][np.searchsorted(solution.t, 0.7)][2] > 0.05 * weight
+    boundaries = np.isin(np.round(solution.t, 9), [0.8, 1.6])
+    np.testing.assert_array_equal(solution.loaded("right_foot"), solution.active["right_foot"] & ~boundaries)
+    assert solution.loaded("left_foot").all()
 
 
 def test_jerk_weight_smooths_the_accelerations() -> None:

@@ -36,10 +36,10 @@ def run_case(problem: str, params: dict[str, Any], ipopt: dict[str, Any]) -> dic
     stats = solution.stats
     margins = {}
     for contact, spec in solution.cones.items():
-        active = solution.active[contact]
-        if active.any():
+        loaded = solution.loaded(contact)
+        if loaded.any():
             margins[f"margin_{contact}"] = float(
-                cone_of(spec).margins(solution.wrenches[contact][active]).min()
+                cone_of(spec).margins(solution.wrenches[contact][loaded]).min()
             )
     with tempfile.TemporaryDirectory() as tmp:
         data = solution.save(Path(tmp) / "case.npz").read_bytes()

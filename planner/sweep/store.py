@@ -11,7 +11,7 @@ sweep has hundreds to thousands of rows, which any tool reads as CSV (a spreadsh
 pandas, ``grep``), and at that size rewriting the whole file after each case is cheap,
 which is what makes every write atomic. Columns: ``case_id``; the case's parameters (build()
 names, Ipopt options as ``ipopt.NAME``); :data:`RESULT_COLUMNS`, where ``margin_<contact>``
-is the smallest slack of the contact's planning-cone rows over its active knots (N or N m,
+is the smallest slack of the contact's planning-cone rows over its loaded knots (N or N m,
 negative when violated) and ``solution`` the Solution file relative to DIR.
 
 Consistency: only the sweep's own process writes here (workers send results back, the
