@@ -1,6 +1,7 @@
 # Sourced by scripts/demo and scripts/test: make sure .venv exists with the pinned
-# dependencies of pyproject.toml. Usage: `source scripts/_venv.sh [EXTRAS]`.
-#   (no argument)  the runtime only: what `planner solve/view/plot` need; wheels only,
+# dependencies of pyproject.toml. Usage: `source scripts/_venv.sh runtime|all` (always
+# name it: a sourced file without arguments sees the caller's own arguments).
+#   runtime        the runtime only: what `planner solve/view/plot` need; wheels only,
 #                  so neither root nor a compiler is needed (scripts/demo)
 #   all            runtime + simulator + sweeps + test tools (scripts/test; pycddlib-standalone
 #                  builds its bundled cddlib with gcc)
@@ -10,7 +11,11 @@ set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 VENV="$ROOT/.venv"
 PY="$VENV/bin/python"
-EXTRAS="${1:-}"
+case "${1:-}" in
+    runtime) EXTRAS="" ;;
+    all) EXTRAS=all ;;
+    *) echo "[setup] _venv.sh needs 'runtime' or 'all', got '${1:-}'" >&2; exit 2 ;;
+esac
 WANT="$(sha256sum "$ROOT/pyproject.toml" | cut -d' ' -f1)"
 _stamp() { echo "$VENV/.cwc-planner-installed-${1:-runtime}"; }
 _installed() { [ -f "$(_stamp "$1")" ] && [ "$(cat "$(_stamp "$1")")" = "$WANT" ]; }
