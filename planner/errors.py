@@ -1,0 +1,67 @@
+"""The planner's own errors: what a user asked for that cannot be done, named.
+
+Every error the planner raises on purpose derives from :class:`PlannerError`, which
+derives from :class:`ValueError` (so ``except ValueError`` keeps working). Each carries
+the offending ``name`` (a parameter, field, frame, file, ...) and, when there is one,
+the offending ``value``. The CLI prints these without a traceback; any other exception
+is a bug and shows its traceback.
+
+>>> raise ProblemError("mu must be > 0", name="mu", value=-1.0)
+Traceback (most recent call last):
+...
+planner.errors.ProblemError: mu must be > 0
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+_UNSET: Any = object()
+
+
+class PlannerError(ValueError):
+    """Base of the planner's named errors.
+
+    Parameters
+    ----------
+    message
+        What is wrong, in words a user understands; it should name ``name``.
+    name
+        The offending parameter, field, frame, robot, file, ... (``None`` if none).
+    value
+        The offending value, when there is one.
+    """
+
+    def __init__(self, message: str, *, name: str | None = None, value: Any = _UNSET) -> None:
+        super().__init__(message)
+        self.name = name
+        self.value = None if value is _UNSET else value
+        self.has_value = value is not _UNSET
+
+
+class ProblemError(PlannerError):
+    """A problem specification that cannot be transcribed: bad phase, keyframe, cost, option."""
+
+
+class RobotError(PlannerError):
+    """An unknown robot, frame, contact or joint, or a robot model that does not fit."""
+
+
+class ContactError(PlannerError):
+    """A contact surface or cone with invalid parameters (sizes, friction, pose)."""
+
+
+class ResultFileError(PlannerError):
+    """A file that is not a valid cwc-planner result (or cannot be written as one)."""
+
+
+class OutputError(PlannerError):
+    """An output path that cannot be written (read-only, a directory, under a file)."""
+
+
+class SweepError(PlannerError):
+    """A sweep specification or sweep store that is invalid, corrupt or locked."""
+
+
+class SimulationError(PlannerError):
+    """A simulation request that cannot be run (bad speed factor, push, controller)."""
