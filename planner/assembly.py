@@ -16,6 +16,11 @@ functions of the local variables, mapped over the instances, and their
 nonzeros scattered into the global sparse patterns by constant sparse
 matrices. The result feeds Ipopt through ``nlpsol``'s ``grad_f``, ``jac_g`` and
 ``hess_lag`` options.
+
+The block functions are created without common-subexpression elimination: on the
+Talos point block (a 9k-nonzero Lagrangian Hessian), ``cse=True`` took 3.4-7.8 s to
+create the function for 5 % fewer instructions and no faster evaluation (4.2 vs 4.3 ms
+per call), and gave the same iterates.
 """
 
 from __future__ import annotations
@@ -112,13 +117,13 @@ class BlockNLP:
             row_offset += len(block.rows)
 
             grad_fn = ca.Function(
-                "block_gradient", [z_sym, p_sym], [ca.gradient(l_sym, z_sym)], {"cse": True}
+                "block_gradient", [z_sym, p_sym], [ca.gradient(l_sym, z_sym)]
             )
             grad_terms.append((ca.vec(grad_fn.map(n_inst)(Z, P)), block.index.ravel()))
 
             if m:
                 jac = ca.jacobian(g_sym, z_sym)
-                jac_fn = ca.Function("block_jacobian", [z_sym, p_sym], [jac], {"cse": True})
+                jac_fn = ca.Function("block_jacobian", [z_sym, p_sym], [jac])
                 sp = jac.sparsity()
                 r_loc, c_loc = np.array(sp.get_triplet())
                 out = jac_fn.map(n_inst)(Z, P)
@@ -132,7 +137,7 @@ class BlockNLP:
             lagrangian = sigma * l_sym + (ca.dot(lam_sym, g_sym) if m else 0)
             hess = ca.hessian(lagrangian, z_sym)[0]
             if hess.nnz():
-                hess_fn = ca.Function("block_hessian", [z_sym, p_sym, lam_sym, sigma], [hess], {"cse": True})
+                hess_fn = ca.Function("block_hessian", [z_sym, p_sym, lam_sym, sigma], [hess])
                 sp = hess.sparsity()
                 a_loc, b_loc = np.array(sp.get_triplet())
                 lam_index = np.where(global_row >= 0, global_row, self.n_g)
