@@ -97,7 +97,7 @@ def synthetic_solution(robot: robots.Robot) -> Solution:
         true_cones=true_cones,
         dynamics="full",
         problem="synthetic_sway",
-        keyframes=[{"t": float(t[k]), "point": f"k{k}", "q": q[k].tolist()} for k in (10, 30)],
+        keyframes=[{"t": float(t[k]), "point": k, "q": q[k].tolist()} for k in (10, 30)],
     )
 
 
