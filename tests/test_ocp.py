@@ -87,7 +87,7 @@ def test_bad_files_give_clear_errors(tmp_path) -> None:
         Solution.load(tmp_path / "missing.npz")
     broken = tmp_path / "broken.npz"
     broken.write_bytes(b"PK\x03\x04 not really a zip")
-    with pytest.raises(ValueError, match="not a readable"):
+    with pytest.raises(ValueError, match="not a cwc-planner result: not a readable"):
         Solution.load(broken)
 
 

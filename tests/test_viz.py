@@ -477,8 +477,8 @@ def test_cli_rejects_bad_result_files(command, result_file, tmp_path, capsys):
     np.savez(other, x=np.zeros(3))
     cases = {
         tmp_path / "missing.npz": "no solution file",
-        truncated: "not a readable cwc-planner solution file",
-        other: "not a readable cwc-planner solution file",
+        truncated: "is not a cwc-planner result: not a readable zip",
+        other: "is not a cwc-planner result: no 'meta' entry",
     }
     for path, message in cases.items():
         assert (
