@@ -65,3 +65,7 @@ class SweepError(PlannerError):
 
 class SimulationError(PlannerError):
     """A simulation request that cannot be run (bad speed factor, push, controller)."""
+
+
+class ViewerError(PlannerError):
+    """A viewer that cannot be served (no free port on 127.0.0.1, a server that does not start)."""
