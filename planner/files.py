@@ -1,7 +1,9 @@
 """Atomic file output: write to a temporary file beside the target, then rename.
 
 Every file the planner writes (solutions, plots, HTML views, sweep tables) goes through
-:func:`atomic_open`, so an interrupted write leaves the previous file or none.
+:func:`atomic_open`, so an interrupted write leaves the previous file or none. Commands
+call :func:`check_writable` on their output paths before any work, so a mistyped path
+fails at once instead of after a long solve.
 """
 
 from __future__ import annotations
@@ -12,6 +14,8 @@ import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 from typing import IO
+
+from planner.errors import OutputError
 
 
 @contextlib.contextmanager
@@ -40,3 +44,59 @@ def atomic_write(path: str | os.PathLike, data: bytes) -> None:
     """Write ``data`` to ``path`` atomically (see :func:`atomic_open`)."""
     with atomic_open(path, "wb") as f:
         f.write(data)
+
+
+def check_writable(path: str | os.PathLike, kind: str = "file", option: str | None = None) -> Path:
+    """Check, before any work is done, that ``path`` can be written as a ``kind`` (``"file"``/``"dir"``).
+
+    A file must not be an existing directory; a directory must not be an existing file.
+    Missing parents are fine (they are created when writing), but the nearest existing
+    ancestor must be a directory (not a file: "under a file") in which a file can be
+    created. That last point is asked of the OS itself, by creating and removing a
+    temporary file there: permission bits alone say nothing for root, read-only mounts
+    or pseudo file systems such as ``/proc``.
+
+    Parameters
+    ----------
+    path
+        The file or directory to be written.
+    kind
+        ``"file"`` or ``"dir"``.
+    option
+        The command-line option or parameter that gave ``path`` (named in the error).
+
+    Returns
+    -------
+    Path
+        ``path`` as a :class:`~pathlib.Path`.
+
+    Raises
+    ------
+    OutputError
+        Naming ``option`` (or the path) and saying what is wrong.
+    """
+    if kind not in ("file", "dir"):
+        raise ValueError(f"kind must be 'file' or 'dir', got {kind!r}")
+    path = Path(path)
+    label = f"{option} {path}" if option else str(path)
+    name = option or str(path)
+
+    def fail(reason: str) -> OutputError:
+        return OutputError(f"cannot write {label}: {reason}", name=name, value=str(path))
+
+    if kind == "file" and path.is_dir():
+        raise fail("it is an existing directory (give a file name)")
+    if kind == "dir" and path.exists() and not path.is_dir():
+        raise fail("it is an existing file, not a directory")
+    here = path if kind == "dir" and path.is_dir() else path.parent
+    while not here.exists() and here != here.parent:
+        here = here.parent
+    if not here.is_dir():
+        raise fail(f"{here} is a file, not a directory")
+    try:
+        fd, probe = tempfile.mkstemp(dir=here, prefix=".planner-probe-")
+    except OSError as exc:
+        raise fail(f"no file can be created in {here} ({exc.strerror})") from None
+    os.close(fd)
+    os.unlink(probe)
+    return path

@@ -25,6 +25,7 @@ does a fixed amount of Python work whatever the number of knots.
 from __future__ import annotations
 
 import dataclasses
+import time
 from dataclasses import dataclass
 from typing import Any
 
@@ -92,7 +93,9 @@ class NLP:
     """The transcribed problem: variables, constraints, objective, bounds, guess."""
 
     def __init__(self, problem: Problem, build: bool = True) -> None:
-        """Validate, compute the initial guess and (unless ``build=False``) build the NLP."""
+        """Validate, compute the initial guess and (unless ``build=False``) build the NLP;
+        ``transcription_time`` is the wall time (s) all this took."""
+        start = time.perf_counter()
         if not problem.phases:
             raise ValueError("the problem has no phase: add one with Problem.phase()")
         self.problem = problem
@@ -132,6 +135,7 @@ class NLP:
         self.guess: InitialGuess = initial_guess(self)
         if build:
             self._build()
+        self.transcription_time = time.perf_counter() - start
 
     def _independent_posture(self, posture: dict[str, float], k: int) -> dict[str, float]:
         """The joints of a posture keyframe that the supporting soles leave free at point k.

@@ -10,6 +10,14 @@ time) unless ``threads`` says otherwise.
 
 A failed solve still returns a :class:`~planner.trajectory.Solution` with
 ``success=False``, the Ipopt status and the worst violated constraint named.
+``max_iter`` and ``max_wall_time`` (s) bound a solve; a bounded solve that stops
+early is such a failure (``Maximum_Iterations_Exceeded``, ``Maximum_WallTime_Exceeded``).
+
+Times in ``Solution.stats`` (wall clock, s), one definition everywhere:
+``transcription_time`` (:class:`planner.nlp.NLP`: validation, initial guess, symbolic
+blocks and their derivatives), ``solver_creation_time`` (``nlpsol``), ``build_time`` =
+their sum, ``solve_time`` (Ipopt); ``robot_time`` (loading the robot model) and
+``problem_time`` (the problem script) when the caller measured them (the CLI does).
 """
 
 from __future__ import annotations
@@ -19,16 +27,20 @@ import ctypes
 import ctypes.util
 import functools
 import importlib.metadata
+import io
+import re
 import sys
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import IO, TYPE_CHECKING, Any
 
 import casadi as ca
 import numpy as np
 from threadpoolctl import threadpool_limits
 
+from planner.errors import ProblemError
 from planner.trajectory import Solution
 
 if TYPE_CHECKING:
@@ -114,6 +126,210 @@ def versions() -> dict[str, str]:
     return out
 
 
+@dataclass(frozen=True)
+class Iteration:
+    """One line of Ipopt's iteration table: iteration number, objective, and the
+    primal (constraint violation, the NLP's units) and dual (gradient of the
+    Lagrangian) infeasibilities; ``restoration`` marks Ipopt's restoration phase."""
+
+    number: int
+    objective: float
+    primal_infeasibility: float
+    dual_infeasibility: float
+    restoration: bool
+
+
+# "iter objective inf_pr inf_du lg(mu) ||d|| lg(rg) alpha_du alpha_pr ls", e.g.
+# "  12r 3.4567890e-01 1.23e-04 5.67e+00  -3.8 1.00e-01    -  1.00e+00 1.00e+00h  1"
+_ITERATION = re.compile(r"^\s*(\d+)(r?)\s+(\S+)\s+(\S+)\s+(\S+)\s+\S+\s+\S+\s+\S+\s+\S+\s+\S+\s+\S+\s*$")
+
+
+def parse_iteration(line: str) -> Iteration | None:
+    """The :class:`Iteration` of a line of Ipopt's output, ``None`` for any other line."""
+    match = _ITERATION.match(line)
+    if not match:
+        return None
+    try:
+        objective, primal, dual = (float(match.group(i)) for i in (3, 4, 5))
+    except ValueError:
+        return None
+    return Iteration(int(match.group(1)), objective, primal, dual, bool(match.group(2)))
+
+
+class _IpoptOutput(io.TextIOBase):
+    """Stands in for ``sys.stdout`` during a solve (CasADi writes Ipopt's output there).
+
+    Whole lines go to ``on_iteration`` as :class:`Iteration` (other lines are dropped)
+    or, without a callback, on to the real stdout, flushed line by line so that a pipe
+    shows the iterations as they happen.
+    """
+
+    def __init__(self, target: IO[str], on_iteration: Callable[[Iteration], None] | None) -> None:
+        self._target = target
+        self._on_iteration = on_iteration
+        self._pending = ""
+
+    def writable(self) -> bool:
+        return True
+
+    def write(self, text: str) -> int:
+        self._pending += text
+        *lines, self._pending = self._pending.split("\n")
+        for line in lines:
+            if self._on_iteration is None:
+                self._target.write(line + "\n")
+                self._target.flush()
+            elif (iteration := parse_iteration(line)) is not None:
+                self._on_iteration(iteration)
+        return len(text)
+
+    def flush(self) -> None:
+        if self._on_iteration is None:
+            self._target.flush()
+
+
+class IpoptSolver:
+    """Ipopt created for one transcribed NLP; :meth:`solve` runs it.
+
+    Creating the solver (CasADi's ``nlpsol``: code for the derivative functions, Ipopt's
+    options) is the second half of the build time, after the transcription; the CLI
+    reports it as a stage of its own.
+
+    Parameters
+    ----------
+    nlp:
+        The transcribed problem (:meth:`planner.Problem.transcribe`).
+    verbose:
+        Print Ipopt's iteration table (iteration, objective, infeasibilities).
+    on_iteration:
+        Called with each :class:`Iteration` instead of printing the table (a progress
+        display); Ipopt's other output is dropped.
+    derivatives:
+        ``"assembled"`` (per-block SX derivatives, :mod:`planner.assembly`) or ``"casadi"``
+        (CasADi's own AD of the mapped expressions; slower, kept as a baseline).
+    options:
+        Ipopt options, e.g. ``max_iter=100``, ``max_wall_time=60.0`` (s),
+        ``linear_solver="ma57"``.
+
+    Raises
+    ------
+    ProblemError
+        For an unknown ``derivatives`` or an option Ipopt rejects.
+    """
+
+    def __init__(
+        self,
+        nlp: NLP,
+        verbose: bool = True,
+        on_iteration: Callable[[Iteration], None] | None = None,
+        derivatives: str = "assembled",
+        **options: Any,
+    ) -> None:
+        if derivatives not in ("assembled", "casadi"):
+            raise ProblemError(
+                f"derivatives must be 'assembled' or 'casadi', got {derivatives!r}",
+                name="derivatives",
+                value=derivatives,
+            )
+        self.nlp = nlp
+        self.on_iteration = on_iteration
+        start = time.perf_counter()
+        try:
+            self._solver = ca.nlpsol(
+                "planner",
+                "ipopt",
+                {"x": nlp.x, "f": nlp.f, "g": nlp.g},
+                {
+                    **(nlp.block_nlp.functions() if derivatives == "assembled" else {}),
+                    "ipopt": ipopt_options(verbose or on_iteration is not None, options),
+                    "print_time": False,
+                    "error_on_fail": False,
+                },
+            )
+        except RuntimeError as exc:
+            raise _rejected(options, exc) from None
+        #: Wall time of ``nlpsol`` (s).
+        self.creation_time = time.perf_counter() - start
+
+    def solve(
+        self, threads: int | None = 1, x0: np.ndarray | None = None, timings: dict[str, float] | None = None
+    ) -> Solution:
+        """Run Ipopt and return the :class:`Solution` (also when Ipopt fails).
+
+        ``threads``: BLAS/OpenMP threads during the solve (``None`` leaves them alone);
+        ``x0``: primal starting point (default: the NLP's initial guess); ``timings``: times
+        measured before the transcription (``robot_time``, ``problem_time``, s) to record
+        in ``Solution.stats`` with the transcription, creation, build and solve times.
+        """
+        nlp = self.nlp
+        start = nlp.x0 if x0 is None else np.asarray(x0, float)
+        output = _IpoptOutput(sys.stdout, self.on_iteration)
+        solve_start = time.perf_counter()
+        with blas_threads(threads), contextlib.redirect_stdout(output):
+            result = self._solver(x0=start, lbx=nlp.lbx, ubx=nlp.ubx, lbg=nlp.lbg, ubg=nlp.ubg)
+        solve_time = time.perf_counter() - solve_start
+        stats = self._solver.stats()
+        x = np.array(result["x"]).ravel()
+        g = np.array(result["g"]).ravel()
+        values = nlp.unpack(x)
+        violation = np.maximum(nlp.lbg - g, g - nlp.ubg)
+        worst = int(np.argmax(violation)) if violation.size else 0
+        iterations = stats.get("iterations", {})
+        summary = {
+            "status": stats.get("return_status", "unknown"),
+            "success": bool(stats.get("success", False)),
+            "iterations": int(stats.get("iter_count", 0)),
+            **(timings or {}),
+            "transcription_time": nlp.transcription_time,
+            "solver_creation_time": self.creation_time,
+            "build_time": nlp.transcription_time + self.creation_time,
+            "solve_time": solve_time,
+            "objective": float(result["f"]),
+            "primal_infeasibility": float(iterations["inf_pr"][-1])
+            if iterations.get("inf_pr")
+            else np.nan,
+            "dual_infeasibility": float(iterations["inf_du"][-1])
+            if iterations.get("inf_du")
+            else np.nan,
+            "max_violation": float(violation[worst]) if violation.size else 0.0,
+            "worst_violation": nlp.describe_row(worst, values["t"]) if violation.size else "",
+            "n_variables": int(nlp.x.shape[0]),
+            "n_free_variables": free_variables(nlp),
+            "n_constraints": int(nlp.g.shape[0]),
+            "function_time": float(
+                sum(
+                    stats.get(f"t_wall_{name}", 0.0)
+                    for name in ("nlp_f", "nlp_g", "nlp_grad_f", "nlp_jac_g", "nlp_hess_l")
+                )
+            ),
+        }
+        return to_solution(nlp, values, summary)
+
+
+def free_variables(nlp: NLP) -> int:
+    """Variables Ipopt optimizes: those whose bounds differ (Ipopt removes fixed ones,
+    ``lbx == ubx``, from its problem and from its "Total number of variables")."""
+    return int(np.count_nonzero(np.asarray(nlp.lbx) != np.asarray(nlp.ubx)))
+
+
+def check_options(options: dict[str, Any]) -> None:
+    """Let Ipopt itself accept the options on a one-variable NLP (milliseconds), so that a
+    misspelt option fails before a long transcription; raises :class:`ProblemError`."""
+    if not options:
+        return
+    x = ca.SX.sym("x")
+    try:
+        ca.nlpsol("check", "ipopt", {"x": x, "f": x**2}, {"ipopt": ipopt_options(False, options)})
+    except RuntimeError as exc:
+        raise _rejected(options, exc) from None
+
+
+def _rejected(options: dict[str, Any], exc: RuntimeError) -> ProblemError:
+    reason = str(exc).strip().splitlines()[-1].split(": ", 1)[-1]
+    names = ", ".join(f"ipopt.{key}" for key in options)
+    return ProblemError(f"Ipopt rejects the options {options}: {reason}", name=names, value=options)
+
+
 def solve(
     nlp: NLP,
     verbose: bool = True,
@@ -122,76 +338,9 @@ def solve(
     derivatives: str = "assembled",
     **options: Any,
 ) -> Solution:
-    """Solve with Ipopt and return the :class:`Solution` (also when Ipopt fails).
-
-    Parameters
-    ----------
-    nlp:
-        The transcribed problem.
-    verbose:
-        Print Ipopt's iteration table (iteration, objective, infeasibilities).
-    threads:
-        BLAS/OpenMP threads during the solve; ``None`` leaves them alone.
-    x0:
-        Primal starting point (default: the NLP's initial guess).
-    derivatives:
-        ``"assembled"`` (per-block SX derivatives, :mod:`planner.assembly`) or ``"casadi"``
-        (CasADi's own AD of the mapped expressions; slower, kept as a baseline).
-    options:
-        Ipopt options, e.g. ``max_iter=100``, ``linear_solver="ma57"``.
-    """
-    if derivatives not in ("assembled", "casadi"):
-        raise ValueError(f"derivatives must be 'assembled' or 'casadi', got {derivatives!r}")
-    build_start = time.perf_counter()
-    solver = ca.nlpsol(
-        "planner",
-        "ipopt",
-        {"x": nlp.x, "f": nlp.f, "g": nlp.g},
-        {
-            **(nlp.block_nlp.functions() if derivatives == "assembled" else {}),
-            "ipopt": ipopt_options(verbose, options),
-            "print_time": False,
-            "error_on_fail": False,
-        },
-    )
-    build_time = time.perf_counter() - build_start
-    start = nlp.x0 if x0 is None else np.asarray(x0, float)
-    solve_start = time.perf_counter()
-    with blas_threads(threads):
-        result = solver(x0=start, lbx=nlp.lbx, ubx=nlp.ubx, lbg=nlp.lbg, ubg=nlp.ubg)
-    solve_time = time.perf_counter() - solve_start
-    stats = solver.stats()
-    x = np.array(result["x"]).ravel()
-    g = np.array(result["g"]).ravel()
-    values = nlp.unpack(x)
-    violation = np.maximum(nlp.lbg - g, g - nlp.ubg)
-    worst = int(np.argmax(violation)) if violation.size else 0
-    iterations = stats.get("iterations", {})
-    summary = {
-        "status": stats.get("return_status", "unknown"),
-        "success": bool(stats.get("success", False)),
-        "iterations": int(stats.get("iter_count", 0)),
-        "solve_time": solve_time,
-        "build_time": build_time,
-        "objective": float(result["f"]),
-        "primal_infeasibility": float(iterations["inf_pr"][-1])
-        if iterations.get("inf_pr")
-        else np.nan,
-        "dual_infeasibility": float(iterations["inf_du"][-1])
-        if iterations.get("inf_du")
-        else np.nan,
-        "max_violation": float(violation[worst]) if violation.size else 0.0,
-        "worst_violation": nlp.describe_row(worst, values["t"]) if violation.size else "",
-        "n_variables": int(nlp.x.shape[0]),
-        "n_constraints": int(nlp.g.shape[0]),
-        "function_time": float(
-            sum(
-                stats.get(f"t_wall_{name}", 0.0)
-                for name in ("nlp_f", "nlp_g", "nlp_grad_f", "nlp_jac_g", "nlp_hess_l")
-            )
-        ),
-    }
-    return to_solution(nlp, values, summary)
+    """Create Ipopt for ``nlp`` and solve (:class:`IpoptSolver`); returns the :class:`Solution`
+    also when Ipopt fails. ``options`` are Ipopt options, e.g. ``max_iter=100``."""
+    return IpoptSolver(nlp, verbose=verbose, derivatives=derivatives, **options).solve(threads, x0)
 
 
 def to_solution(nlp: NLP, values: dict[str, Any], stats: dict[str, Any]) -> Solution:

@@ -1,15 +1,49 @@
-"""Problem catalogue: each module has ``build(**params) -> Problem`` with documented parameters."""
+"""Problem catalogue: each module has ``build(**params) -> Problem`` with documented parameters.
+
+A problem module states the catalogue robot it loads (``ROBOT``) and documents every
+``build()`` parameter in the ``Parameters`` section of its docstring, numpy style, with
+the parameter's **unit** where numpy style puts a type (the type is ``build()``'s
+annotation; ``-`` for numbers without a unit, counts and names)::
+
+    Parameters
+    ----------
+    step : m
+        Step length of the right foot along x.
+    shift, swing, settle : s
+        Durations of the three phases.
+
+:func:`build` checks every value against ``build()``'s annotation before building
+(integers are integers, booleans are not numbers, numbers are finite), so that a value
+typed on the command line and one passed from Python get the same named error.
+"""
 
 from __future__ import annotations
 
 import importlib
 import inspect
+import math
+import numbers
+import types
+import typing
+from dataclasses import dataclass
 from typing import Any
 
+from planner.errors import ProblemError
 from planner.problem import Problem
 
 NAMES = ("talos_step", "talos_sway", "talos_single_support_twist", "paper_single_support")
 DEFAULT = "talos_step"
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """A ``build()`` parameter: its default, annotation (as text), unit and meaning (from the docstring)."""
+
+    name: str
+    default: Any
+    type: str
+    unit: str
+    meaning: str
 
 
 def available() -> list[str]:
@@ -17,11 +51,18 @@ def available() -> list[str]:
     return list(NAMES)
 
 
-def get(name: str):
-    """The module of a catalogued problem (raises ``ValueError`` listing the names)."""
+def get(name: str) -> types.ModuleType:
+    """The module of a catalogued problem (raises :class:`ProblemError` listing the names)."""
     if name not in NAMES:
-        raise ValueError(f"unknown problem {name!r}; available: {', '.join(NAMES)}")
+        raise ProblemError(
+            f"unknown problem {name!r}; available: {', '.join(NAMES)}", name="problem", value=name
+        )
     return importlib.import_module(f"problems.{name}")
+
+
+def robot(name: str) -> str:
+    """Catalogue name of the robot that problem ``name`` loads."""
+    return get(name).ROBOT
 
 
 def parameters(name: str) -> dict[str, Any]:
@@ -30,16 +71,132 @@ def parameters(name: str) -> dict[str, Any]:
     return {p.name: p.default for p in signature.parameters.values()}
 
 
+def describe(name: str) -> list[Parameter]:
+    """Every ``build()`` parameter of problem ``name`` with its default, type, unit and meaning.
+
+    Unit and meaning come from the module docstring's ``Parameters`` section (empty when a
+    parameter is not documented there).
+    """
+    module = get(name)
+    hints = typing.get_type_hints(module.build)
+    documented = parse_parameters(module.__doc__ or "")
+    out = []
+    for key, default in parameters(name).items():
+        unit, meaning = documented.get(key, ("", ""))
+        out.append(Parameter(key, default, _type_name(hints[key]), unit, meaning))
+    return out
+
+
+def parse_parameters(doc: str) -> dict[str, tuple[str, str]]:
+    """``{name: (unit, meaning)}`` from the ``Parameters`` section of a numpy-style docstring.
+
+    An entry is a line ``name : unit`` or ``name1, name2 : unit`` (the unit may be left out),
+    followed by its indented description; the section ends at the next section header
+    (a line underlined with dashes) or at the end of the docstring.
+    """
+    lines = inspect.cleandoc(doc).splitlines()
+    out: dict[str, tuple[str, str]] = {}
+    try:
+        start = next(
+            i + 2
+            for i, line in enumerate(lines[:-1])
+            if line.strip() == "Parameters" and set(lines[i + 1].strip()) == {"-"}
+        )
+    except StopIteration:
+        return out
+    names: list[str] = []
+    unit, meaning = "", []
+
+    def flush() -> None:
+        for key in names:
+            out[key] = (unit, " ".join(meaning))
+
+    for i in range(start, len(lines)):
+        line = lines[i]
+        if i + 1 < len(lines) and line.strip() and set(lines[i + 1].strip()) == {"-"}:
+            break  # the next section
+        if line and not line[0].isspace():
+            flush()
+            head, _, unit = line.partition(":")
+            names = [n.strip() for n in head.split(",") if n.strip()]
+            unit, meaning = unit.strip(), []
+        elif line.strip():
+            meaning.append(line.strip())
+    flush()
+    return out
+
+
 def build(name: str, **params: Any) -> Problem:
-    """Build a catalogued problem; unknown parameter names raise ``ValueError``."""
+    """Build a catalogued problem.
+
+    Raises
+    ------
+    ProblemError
+        For an unknown problem or parameter name, or a value that does not fit the
+        parameter's annotation in ``build()`` (named, with the expected type).
+    """
     known = parameters(name)
     unknown = set(params) - set(known)
     if unknown:
-        raise ValueError(
+        raise ProblemError(
             f"unknown parameter(s) {', '.join(sorted(unknown))} for problem {name!r}; "
-            f"parameters: {', '.join(known)}"
+            f"parameters: {', '.join(known)}",
+            name=", ".join(sorted(unknown)),
         )
+    hints = typing.get_type_hints(get(name).build)
+    for key, value in params.items():
+        if not _fits(value, hints[key]):
+            raise ProblemError(
+                f"parameter {key} of problem {name!r} must be {_expected(hints[key])} "
+                f"({_type_name(hints[key])}), got {value!r} ({type(value).__name__})",
+                name=key,
+                value=value,
+            )
     problem = get(name).build(**params)
     problem.name = name
     problem.parameters = {**known, **params}
     return problem
+
+
+def _fits(value: Any, annotation: Any) -> bool:
+    """Whether ``value`` is of type ``annotation``: int, float (finite, ints accepted), str,
+    bool, ``None``, ``tuple[...]`` (a tuple or a list of that length) and unions of these."""
+    origin, args = typing.get_origin(annotation), typing.get_args(annotation)
+    if annotation is bool:
+        return isinstance(value, bool)
+    if annotation is int:
+        return isinstance(value, numbers.Integral) and not isinstance(value, bool)
+    if annotation is float:
+        return (
+            isinstance(value, numbers.Real) and not isinstance(value, bool) and math.isfinite(value)
+        )
+    if annotation is str:
+        return isinstance(value, str)
+    if annotation is type(None):
+        return value is None
+    if origin is tuple:
+        return (
+            isinstance(value, (tuple, list))
+            and len(value) == len(args)
+            and all(_fits(v, a) for v, a in zip(value, args, strict=True))
+        )
+    if origin in (typing.Union, types.UnionType):
+        return any(_fits(value, a) for a in args)
+    raise TypeError(f"build() annotation {annotation!r} is not supported by problems.build")
+
+
+def _expected(annotation: Any) -> str:
+    """The type in words, for error messages."""
+    words = {int: "an integer", float: "a finite number", str: "a string", bool: "True or False"}
+    if annotation in words:
+        return words[annotation]
+    if annotation is type(None):
+        return "None"
+    if typing.get_origin(annotation) is tuple:
+        args = typing.get_args(annotation)
+        return f"a tuple of {len(args)} ({', '.join(_expected(a) for a in args)})"
+    return " or ".join(_expected(a) for a in typing.get_args(annotation))
+
+
+def _type_name(annotation: Any) -> str:
+    return annotation.__name__ if isinstance(annotation, type) else str(annotation)

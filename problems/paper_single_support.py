@@ -34,24 +34,28 @@ cone breaks at once (k = 1.02), and so does the true cone between the points
 
 Parameters
 ----------
-knots:
+knots : -
     Collocation intervals in total, shared equally by the ten segments
     (rounded up to a multiple of ten).
-cwc_scale, mu:
-    Planning margins: factor on the sole half sizes and friction coefficient.
-true_mu:
+cwc_scale : -
+    Planning margin: factor on the sole half sizes.
+mu : -
+    Planning friction coefficient.
+true_mu : -
     Friction coefficient of the robot's soles on the ground (the solution's
     ``true_cones``: full-size soles with this mu).
-ellipse:
-    Half axes (m) of the CoM ellipse, forward and vertical.
-lift:
-    Height of the lifted right sole above the ground (m).
-regularization:
+ellipse : m
+    Half axes of the CoM ellipse, forward and vertical.
+lift : m
+    Height of the lifted right sole above the ground.
+regularization : -
     Factor on :data:`planner.problem.DEFAULT_WEIGHTS` (the time weight is 1).
-jerk:
-    Weight of the jerk cost, (rad/s^3)^2 s (not scaled by ``regularization``); see above.
-scheme, contact_model:
-    See :class:`planner.Problem`.
+jerk : (rad/s^3)^2 s
+    Weight of the jerk cost (not scaled by ``regularization``); see above.
+scheme : -
+    Collocation scheme: ``trapezoidal`` or ``hermite-simpson``.
+contact_model : -
+    ``wrench`` (the closed-form CWC), ``corner_forces`` or ``corner_forces_naive``.
 """
 
 from __future__ import annotations
@@ -65,6 +69,7 @@ import robots
 from planner.keyframes import solve_ik
 from planner.problem import DEFAULT_WEIGHTS, Keyframe, Problem
 
+ROBOT = "talos"
 SUPPORT = "left_foot"
 SEGMENTS = 10
 SEGMENT_BOUNDS = (0.05, 3.0)  # s, bounds of each segment's duration
@@ -123,7 +128,7 @@ def build(
     scheme: str = "hermite-simpson",
     contact_model: str = "wrench",
 ) -> Problem:
-    catalogued = robots.load("talos")
+    catalogued = robots.load(ROBOT)
     contacts = {
         name: dataclasses.replace(surface, mu=true_mu) for name, surface in catalogued.contacts.items()
     }

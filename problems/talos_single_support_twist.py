@@ -7,20 +7,28 @@ sideways: pitch and roll torques), the torso yaws while the arms swing out
 
 Parameters
 ----------
-lean:
-    Forward CoM excursion over the support foot (m).
-side:
-    Lateral CoM excursion over the support foot (m).
-yaw:
-    Torso yaw angle at the twist keyframe (rad).
-shift, balance:
-    Durations of the double- and single-support phases (s).
-knots:
-    Collocation intervals per phase.
-scheme, dynamics, contact_model:
-    See :class:`planner.Problem`.
-mu, cwc_scale:
-    Planning friction coefficient and safety scale on the sole half sizes.
+lean : m
+    Forward CoM excursion over the support foot.
+side : m
+    Lateral CoM excursion over the support foot.
+yaw : rad
+    Torso yaw angle at the twist keyframe.
+shift, balance : s
+    Durations of the double- and single-support phases.
+knots : -
+    Collocation intervals of the double-support phase, any positive integer; the
+    single-support phase has twice as many, rounded up to a multiple of four, so that
+    its keyframes (at a quarter and at half of ``balance``) are grid points.
+scheme : -
+    Collocation scheme: ``trapezoidal`` or ``hermite-simpson``.
+dynamics : -
+    ``centroidal`` (centroidal dynamics, full kinematics) or ``full`` (rigid-body dynamics, torque limits).
+contact_model : -
+    ``wrench`` (the closed-form CWC), ``corner_forces`` or ``corner_forces_naive``.
+mu : -
+    Planning friction coefficient.
+cwc_scale : -
+    Safety scale on the sole half sizes (planning cone).
 """
 
 from __future__ import annotations
@@ -28,7 +36,9 @@ from __future__ import annotations
 import numpy as np
 
 from planner.problem import Problem
-from problems._talos import talos_problem
+from problems._talos import ROBOT, talos_problem
+
+__all__ = ["ROBOT", "build"]
 
 
 def build(
@@ -53,7 +63,7 @@ def build(
         cwc_scale=cwc_scale,
     )
     double = p.phase(["left_foot", "right_foot"], shift)
-    single = p.phase(["left_foot"], balance, knots=2 * knots)
+    single = p.phase(["left_foot"], balance, knots=4 * -(-knots // 2))
     p.keyframe(at=double.end, com=[None, left[1], None], tolerance=0.01)
     quarter = balance / 4
     p.keyframe(

@@ -6,18 +6,25 @@ support (CoM back between the feet).
 
 Parameters
 ----------
-step:
-    Step length of the right foot along x (m).
-clearance:
-    Height of the right sole at mid-swing (m).
-shift, swing, settle:
-    Durations of the three phases (s).
-knots:
-    Collocation intervals per phase.
-scheme, dynamics, contact_model:
-    See :class:`planner.Problem`.
-mu, cwc_scale:
-    Planning friction coefficient and safety scale on the sole half sizes.
+step : m
+    Step length of the right foot along x.
+clearance : m
+    Height of the right sole at mid-swing.
+shift, swing, settle : s
+    Durations of the three phases (double, single, double support).
+knots : -
+    Collocation intervals per phase, any positive integer; the swing phase gets
+    ``knots`` rounded up to an even number, so that the mid-swing keyframe is a grid point.
+scheme : -
+    Collocation scheme: ``trapezoidal`` or ``hermite-simpson``.
+dynamics : -
+    ``centroidal`` (centroidal dynamics, full kinematics) or ``full`` (rigid-body dynamics, torque limits).
+contact_model : -
+    ``wrench`` (the closed-form CWC), ``corner_forces`` or ``corner_forces_naive``.
+mu : -
+    Planning friction coefficient.
+cwc_scale : -
+    Safety scale on the sole half sizes (planning cone).
 """
 
 from __future__ import annotations
@@ -25,7 +32,9 @@ from __future__ import annotations
 import numpy as np
 
 from planner.problem import Problem
-from problems._talos import talos_problem
+from problems._talos import ROBOT, talos_problem
+
+__all__ = ["ROBOT", "build"]
 
 
 def build(
@@ -50,7 +59,7 @@ def build(
         cwc_scale=cwc_scale,
     )
     double = p.phase(["left_foot", "right_foot"], shift)
-    single = p.phase(["left_foot"], swing)
+    single = p.phase(["left_foot"], swing, knots=knots + knots % 2)
     p.phase(["left_foot", "right_foot"], settle)
     p.keyframe(at=double.end, com=[None, left[1], None], tolerance=0.01)
     landing = right + np.array([step, 0.0, 0.0])

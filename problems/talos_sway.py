@@ -2,22 +2,30 @@
 
 Parameters
 ----------
-sway:
-    Lateral CoM excursion from the middle (m).
-duration:
-    Duration of each of the three phases (s): to the left, to the right, back.
-knots:
-    Collocation intervals per phase.
-scheme, dynamics, contact_model:
-    See :class:`planner.Problem`.
-mu, cwc_scale:
-    Planning friction coefficient and safety scale on the sole half sizes.
+sway : m
+    Lateral CoM excursion from the middle.
+duration : s
+    Duration of each of the three phases: to the left, to the right, back.
+knots : -
+    Collocation intervals per phase (any positive integer).
+scheme : -
+    Collocation scheme: ``trapezoidal`` or ``hermite-simpson``.
+dynamics : -
+    ``centroidal`` (centroidal dynamics, full kinematics) or ``full`` (rigid-body dynamics, torque limits).
+contact_model : -
+    ``wrench`` (the closed-form CWC), ``corner_forces`` or ``corner_forces_naive``.
+mu : -
+    Planning friction coefficient.
+cwc_scale : -
+    Safety scale on the sole half sizes (planning cone).
 """
 
 from __future__ import annotations
 
 from planner.problem import Problem
-from problems._talos import talos_problem
+from problems._talos import ROBOT, talos_problem
+
+__all__ = ["ROBOT", "build"]
 
 FEET = ["left_foot", "right_foot"]
 

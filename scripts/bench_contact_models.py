@@ -35,7 +35,6 @@ from __future__ import annotations
 import argparse
 import os
 import statistics
-import time
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
@@ -49,11 +48,9 @@ PHASES = 3  # talos_sway has three phases of equal knots
 
 def measure(dynamics: str, intervals: int, model: str, repeat: int, **ipopt) -> dict:
     """Transcribe and solve ``talos_sway`` with about ``intervals`` intervals ``repeat`` times."""
-    start = time.perf_counter()
     nlp = problems.build(
         "talos_sway", knots=max(1, round(intervals / PHASES)), dynamics=dynamics, contact_model=model
     ).transcribe()
-    transcribe = time.perf_counter() - start
     stats = [solve(nlp, verbose=False, **ipopt).stats for _ in range(repeat)]
     return {
         "N": nlp.grid.n_intervals,
@@ -63,7 +60,7 @@ def measure(dynamics: str, intervals: int, model: str, repeat: int, **ipopt) -> 
         "iters": stats[0]["iterations"],
         "status": stats[0]["status"],
         "solve": statistics.median(s["solve_time"] for s in stats),
-        "build": transcribe + stats[0]["build_time"],
+        "build": stats[0]["build_time"],  # transcription + solver creation
         "objective": stats[0]["objective"],
     }
 
