@@ -21,6 +21,7 @@ builds the NLP (:mod:`planner.nlp`) and :meth:`Problem.solve` solves it.
 from __future__ import annotations
 
 import math
+import numbers
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
@@ -29,6 +30,8 @@ import numpy as np
 import pinocchio as pin
 
 from planner.dynamics import check_contact_model, check_dynamics
+from planner.errors import PlannerError, ProblemError, RobotError
+from planner.trajectory import QUATERNION_TOLERANCE, unit_norm_blocks
 from planner.transcription import check_scheme
 
 if TYPE_CHECKING:
@@ -137,18 +140,83 @@ class ContactOptions:
     mu: float
 
 
-def _finite(name: str, value: Any) -> np.ndarray:
-    array = np.asarray(value, dtype=float)
-    if not np.all(np.isfinite(array)):
-        raise ValueError(f"{name} must be finite, got {value!r}")
-    return array
+def _number(name: str, value: Any) -> float:
+    """A finite real number: not a bool, ``None``, a string, NaN or an infinity."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+        raise ProblemError(f"{name} must be a finite number, got {value!r}", name=name, value=value)
+    number = float(value)
+    if not math.isfinite(number):
+        raise ProblemError(f"{name} must be a finite number, got {value!r}", name=name, value=value)
+    return number
 
 
 def _positive(name: str, value: Any) -> float:
-    value = float(value)
-    if not math.isfinite(value) or value <= 0:
-        raise ValueError(f"{name} must be a positive number, got {value!r}")
+    number = _number(name, value)
+    if number <= 0:
+        raise ProblemError(f"{name} must be a positive number, got {value!r}", name=name, value=value)
+    return number
+
+
+def _nonnegative(name: str, value: Any) -> float:
+    number = _number(name, value)
+    if number < 0:
+        raise ProblemError(f"{name} must be >= 0, got {value!r}", name=name, value=value)
+    return number
+
+
+def _scale(name: str, value: Any) -> float:
+    """A planning scale of the sole's half sizes, in (0, 1]: the planning sole is never larger."""
+    number = _number(name, value)
+    if not 0 < number <= 1:
+        raise ProblemError(
+            f"{name} must be in (0, 1] (the planning sole within the real one), got {value!r}",
+            name=name,
+            value=value,
+        )
+    return number
+
+
+def _flag(name: str, value: Any) -> bool:
+    if not isinstance(value, (bool, np.bool_)):
+        raise ProblemError(f"{name} must be True or False, got {value!r}", name=name, value=value)
+    return bool(value)
+
+
+def _name(kind: str, value: Any) -> str:
+    if not isinstance(value, str):
+        raise ProblemError(f"{kind} must be a name (a string), got {value!r}", name=kind, value=value)
     return value
+
+
+def _choice(name: str, value: Any, check: Callable[[str], str]) -> str:
+    """``value`` checked by one of the planner's ``check_*`` functions, as a named error."""
+    _name(name, value)
+    try:
+        return check(value)
+    except PlannerError:
+        raise
+    except ValueError as exc:
+        raise ProblemError(str(exc), name=name, value=value) from exc
+
+
+def _array(name: str, value: Any, free: bool = False) -> np.ndarray:
+    """A flat float array of finite numbers; with ``free``, ``None`` entries become NaN (free axes).
+
+    NaN and infinities are refused even where ``None`` is allowed: only ``None`` means free.
+    """
+    if isinstance(value, np.ndarray) and value.dtype.kind in "iuf":
+        items = value.ravel().tolist()
+    elif isinstance(value, (list, tuple)):
+        items = list(value)
+    else:
+        raise ProblemError(f"{name} must be a sequence of numbers, got {value!r}", name=name, value=value)
+    for x in items:
+        if free and x is None:
+            continue
+        if isinstance(x, (bool, np.bool_)) or not isinstance(x, numbers.Real) or not math.isfinite(x):
+            what = "finite numbers or None (free)" if free else "finite numbers"
+            raise ProblemError(f"{name} must hold {what}, got {value!r}", name=name, value=value)
+    return np.array([np.nan if x is None else float(x) for x in items], dtype=float)
 
 
 class Problem:
@@ -200,31 +268,43 @@ class Problem:
         end_at_rest: bool = True,
         name: str = "",
     ) -> None:
-        if isinstance(robot, str):
-            import robots
+        import robots
 
+        if isinstance(robot, str):
             robot = robots.load(robot)
+        elif not isinstance(robot, robots.Robot):
+            raise RobotError(
+                f"robot must be a robots.Robot or a catalogue name, got {robot!r}", name="robot", value=robot
+            )
         self.robot = robot
-        self.dynamics = check_dynamics(dynamics)
-        self.scheme = check_scheme(scheme)
+        self.dynamics = _choice("dynamics", dynamics, check_dynamics)
+        self.scheme = _choice("scheme", scheme, check_scheme)
         self.knots_per_phase = self._intervals("knots_per_phase", knots_per_phase)
-        self.contact_model = check_contact_model(contact_model)
+        self.contact_model = _choice("contact_model", contact_model, check_contact_model)
         if friction not in ("pyramid", "inscribed"):
-            raise ValueError(f"friction must be 'pyramid' or 'inscribed', got {friction!r}")
+            raise ProblemError(
+                f"friction must be 'pyramid' or 'inscribed', got {friction!r}",
+                name="friction",
+                value=friction,
+            )
         self.friction = friction
         self._default_contact = (
-            _positive("cwc_scale", cwc_scale),
+            _scale("cwc_scale", cwc_scale),
             None if mu is None else _positive("mu", mu),
         )
         self._contact_overrides: dict[str, ContactOptions] = {}
         self.q0 = self._configuration("q0", robot.q0 if q0 is None else q0)
         self.weights = dict(DEFAULT_WEIGHTS)
+        if weights is not None and not isinstance(weights, Mapping):
+            raise ProblemError(
+                f"weights must be a mapping {{name: weight}}, got {weights!r}", name="weights", value=weights
+            )
         for key, value in (weights or {}).items():
             self.set_weight(key, value)
-        self.start_posture = start_posture
-        self.start_at_rest = start_at_rest
-        self.end_at_rest = end_at_rest
-        self.name = name
+        self.start_posture = _flag("start_posture", start_posture)
+        self.start_at_rest = _flag("start_at_rest", start_at_rest)
+        self.end_at_rest = _flag("end_at_rest", end_at_rest)
+        self.name = _name("name", name)
         self.parameters: dict[str, Any] = {}
         self.phases: list[Phase] = []
         self.keyframes: list[Keyframe] = []
@@ -236,8 +316,8 @@ class Problem:
         surface = self._surface(name)
         scale, default_mu = self._default_contact
         self._contact_overrides[name] = ContactOptions(
-            _positive("cwc_scale", scale if cwc_scale is None else cwc_scale),
-            _positive("mu", (default_mu or surface.mu) if mu is None else mu),
+            _scale(f"cwc_scale of {name}", scale if cwc_scale is None else cwc_scale),
+            _positive(f"mu of {name}", (default_mu or surface.mu) if mu is None else mu),
         )
 
     def contact_options(self, name: str) -> ContactOptions:
@@ -261,23 +341,47 @@ class Problem:
         """
         if isinstance(contacts, str):
             contacts = [contacts]
+        if not isinstance(contacts, (list, tuple)):
+            raise ProblemError(
+                f"contacts must be a list of contact names, got {contacts!r}", name="contacts", value=contacts
+            )
         for contact in contacts:
             self._surface(contact)
         if len(set(contacts)) != len(contacts):
-            raise ValueError(f"phase {len(self.phases)} lists a contact twice: {list(contacts)}")
+            raise ProblemError(
+                f"phase {len(self.phases)} lists a contact twice: {list(contacts)}",
+                name="contacts",
+                value=list(contacts),
+            )
         if isinstance(duration, (tuple, list)):
             if len(duration) != 2:
-                raise ValueError(f"a free duration is (T_min, T_max), got {duration!r}")
+                raise ProblemError(
+                    f"a free duration is (T_min, T_max), got {duration!r}", name="duration", value=duration
+                )
             lo, hi = (_positive("duration bound", d) for d in duration)
             if lo > hi:
-                raise ValueError(f"duration bounds must satisfy T_min <= T_max, got {duration!r}")
+                raise ProblemError(
+                    f"duration bounds must satisfy T_min <= T_max, got {duration!r}",
+                    name="duration",
+                    value=duration,
+                )
             duration = (lo, hi)
             guess = (lo + hi) / 2 if duration_guess is None else duration_guess
             guess = _positive("duration_guess", guess)
             if not lo <= guess <= hi:
-                raise ValueError(f"duration_guess {guess} outside the bounds {duration}")
+                raise ProblemError(
+                    f"duration_guess {guess} outside the bounds {duration}",
+                    name="duration_guess",
+                    value=guess,
+                )
         else:
             duration = guess = _positive("duration", duration)
+            if duration_guess is not None and _positive("duration_guess", duration_guess) != duration:
+                raise ProblemError(
+                    f"duration_guess {duration_guess!r} given for a fixed duration {duration}",
+                    name="duration_guess",
+                    value=duration_guess,
+                )
         intervals = self._intervals("knots", self.knots_per_phase if knots is None else knots)
         phase = Phase(len(self.phases), tuple(contacts), duration, intervals, guess)
         self.phases.append(phase)
@@ -298,17 +402,20 @@ class Problem:
         position in the world (m), ``None`` entries free. ``frames`` maps frame
         names to a position (3,) (``None`` entries free) or a ``pin.SE3``.
         """
-        if not isinstance(at, (str, Boundary)):
-            at = float(_finite("keyframe time", at))
-            if at < 0:
-                raise ValueError(f"keyframe time must be >= 0, got {at}")
-        elif isinstance(at, str) and at not in ("start", "end"):
-            raise ValueError(
-                f"keyframe 'at' must be a time, 'start', 'end' or a phase boundary, got {at!r}"
+        if isinstance(at, str):
+            if at not in ("start", "end"):
+                raise ProblemError(
+                    f"keyframe 'at' must be a time, 'start', 'end' or a phase boundary, got {at!r}",
+                    name="at",
+                    value=at,
+                )
+        elif not isinstance(at, Boundary):
+            at = _nonnegative("keyframe time 'at'", at)
+        tolerance = _nonnegative("tolerance", tolerance)
+        if frames is not None and not isinstance(frames, Mapping):
+            raise ProblemError(
+                f"frames must be a mapping {{frame: target}}, got {frames!r}", name="frames", value=frames
             )
-        tolerance = float(_finite("tolerance", tolerance))
-        if tolerance < 0:
-            raise ValueError(f"tolerance must be >= 0, got {tolerance}")
         keyframe = Keyframe(
             at,
             self._posture(posture),
@@ -322,20 +429,20 @@ class Problem:
     def cost(self, fn: Callable[[Any], Any], weight: float = 1.0, name: str = "user") -> None:
         """Add ``weight * integral of fn(knot) dt``; ``fn`` gets a :class:`planner.nlp.Knot`."""
         if not callable(fn):
-            raise ValueError("cost fn must be callable (knot -> CasADi scalar)")
-        self.costs.append(UserCost(fn, float(_finite("weight", weight)), name))
+            raise ProblemError("cost fn must be callable (knot -> CasADi scalar)", name="fn", value=fn)
+        self.costs.append(UserCost(fn, _number(f"weight of cost {name!r}", weight), _name("cost name", name)))
 
     def minimize_time(self, weight: float = 1.0) -> None:
         """Add ``weight * total duration`` to the objective (give phases free durations)."""
         self.set_weight("time", weight)
 
     def set_weight(self, key: str, value: float) -> None:
-        if key not in DEFAULT_WEIGHTS:
-            raise ValueError(f"unknown cost weight {key!r}; known: {', '.join(DEFAULT_WEIGHTS)}")
-        value = float(_finite(f"weight {key}", value))
-        if value < 0:
-            raise ValueError(f"weight {key} must be >= 0, got {value}")
-        self.weights[key] = value
+        """Set a default cost's weight (:data:`DEFAULT_WEIGHTS` gives each one's units)."""
+        if not isinstance(key, str) or key not in DEFAULT_WEIGHTS:
+            raise ProblemError(
+                f"unknown cost weight {key!r}; known: {', '.join(DEFAULT_WEIGHTS)}", name="weights", value=key
+            )
+        self.weights[key] = _nonnegative(f"weight {key}", value)
 
     # ------------------------------------------------------------ stages
     def transcribe(self) -> NLP:
@@ -367,31 +474,49 @@ class Problem:
         return [c for c in self.robot.contacts if c in used]
 
     def _surface(self, name: str):
-        if name not in self.robot.contacts:
-            raise ValueError(
+        if not isinstance(name, str) or name not in self.robot.contacts:
+            raise RobotError(
                 f"unknown contact {name!r} for robot {self.robot.name!r}; "
-                f"contacts: {', '.join(self.robot.contacts)}"
+                f"contacts: {', '.join(self.robot.contacts)}",
+                name="contacts",
+                value=name,
             )
         return self.robot.contacts[name]
 
     @staticmethod
-    def _intervals(name: str, value: int) -> int:
-        if int(value) != value or value < 1:
-            raise ValueError(f"{name} must be a positive integer, got {value!r}")
-        return int(value)
+    def _intervals(name: str, value: Any) -> int:
+        number = _number(name, value)
+        if not number.is_integer() or number < 1:
+            raise ProblemError(f"{name} must be a positive integer, got {value!r}", name=name, value=value)
+        return int(number)
 
-    def _configuration(self, name: str, q: Sequence[float]) -> np.ndarray:
-        q = _finite(name, q).ravel()
+    def _configuration(self, name: str, q: Any) -> np.ndarray:
+        """A configuration (nq,): finite, its quaternions of unit norm within 1e-6 (then normalised)."""
+        q = _array(name, q)
         if q.shape != (self.robot.nq,):
-            raise ValueError(f"{name} must have nq = {self.robot.nq} entries, got {q.shape[0]}")
+            raise ProblemError(
+                f"{name} must have nq = {self.robot.nq} entries, got {q.shape[0]}",
+                name=name,
+                value=q.shape[0],
+            )
+        for block in unit_norm_blocks(self.robot.model):
+            norm = float(np.linalg.norm(q[block]))
+            if abs(norm - 1) > QUATERNION_TOLERANCE:
+                raise ProblemError(
+                    f"{name}[{block.start}:{block.stop}] must be a unit quaternion (norm 1 within "
+                    f"{QUATERNION_TOLERANCE:g}), got norm {norm:.9g}",
+                    name=name,
+                    value=q[block].tolist(),
+                )
         return pin.normalize(self.robot.model, q)
 
-    def _vector(self, name: str, value: Sequence[float | None]) -> np.ndarray:
-        array = np.array([np.nan if x is None else x for x in value], dtype=float)
+    def _vector(self, name: str, value: Any) -> np.ndarray:
+        """A point (3,) in m, ``None`` entries free (stored as NaN)."""
+        array = _array(name, value, free=True)
         if array.shape != (3,):
-            raise ValueError(f"{name} must have 3 entries (None for free), got {list(value)!r}")
-        if np.any(np.isinf(array)):
-            raise ValueError(f"{name} must be finite, got {list(value)!r}")
+            raise ProblemError(
+                f"{name} must have 3 entries (None for free), got {value!r}", name=name, value=value
+            )
         return array
 
     def _posture(self, posture: Sequence[float] | Mapping[str, float] | None) -> dict[str, float]:
@@ -401,10 +526,16 @@ class Problem:
         if isinstance(posture, Mapping):
             out = {}
             for joint, value in posture.items():
+                if not isinstance(joint, str):
+                    raise RobotError(
+                        f"posture joint must be a joint name, got {joint!r}", name="posture", value=joint
+                    )
                 self.robot.joint_index(joint)  # raises with the list of joints
                 if model.nqs[model.getJointId(joint)] != 1:
-                    raise ValueError(f"posture keyframes need 1-DoF joints; {joint!r} is not")
-                out[joint] = float(_finite(f"posture[{joint}]", value))
+                    raise ProblemError(
+                        f"posture keyframes need 1-DoF joints; {joint!r} is not", name="posture", value=joint
+                    )
+                out[joint] = _number(f"posture[{joint}]", value)
             return out
         q = self._configuration("posture", posture)
         return {
@@ -414,9 +545,16 @@ class Problem:
         }
 
     def _frame_target(self, name: str, target: Any) -> FrameTarget:
+        if not isinstance(name, str):
+            raise RobotError(f"frames keys must be frame names, got {name!r}", name="frames", value=name)
         self.robot.frame_id(name)
         if isinstance(target, pin.SE3):
-            return FrameTarget(
-                _finite(f"frames[{name}]", target.translation), target.rotation.copy()
-            )
+            rotation = _array(f"frames[{name}].rotation", target.rotation).reshape(3, 3)
+            if not np.allclose(rotation.T @ rotation, np.eye(3), atol=1e-9) or np.linalg.det(rotation) <= 0:
+                raise ProblemError(
+                    f"frames[{name}].rotation must be a rotation matrix (orthonormal, det +1)",
+                    name=f"frames[{name}]",
+                    value=rotation.tolist(),
+                )
+            return FrameTarget(_array(f"frames[{name}]", target.translation), rotation)
         return FrameTarget(self._vector(f"frames[{name}]", target))

@@ -476,7 +476,7 @@ class _ResultFile:
                 "t", "must have an odd number of knots with hermite-simpson (intervals + midpoints)", K
             )
         norms = np.concatenate(
-            [np.linalg.norm(arrays["q"][:, s], axis=1)[:, None] for s in _unit_blocks(model)], 1
+            [np.linalg.norm(arrays["q"][:, s], axis=1)[:, None] for s in unit_norm_blocks(model)], 1
         )
         if norms.size and np.any(np.abs(norms - 1) > QUATERNION_TOLERANCE):
             k = int(np.argwhere(np.abs(norms - 1) > QUATERNION_TOLERANCE)[0, 0])
@@ -621,7 +621,7 @@ def _finite_list(value: Any, size: int, free: bool = False) -> bool:
     )
 
 
-def _unit_blocks(model: Any) -> list[slice]:
+def unit_norm_blocks(model: Any) -> list[slice]:
     """Slices of ``q`` that hold unit quaternions (free flyer, spherical) or unit complexes."""
     blocks = []
     for j in range(1, model.njoints):

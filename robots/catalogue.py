@@ -24,6 +24,7 @@ import numpy as np
 import pinocchio as pin
 
 from planner.contact import ContactSurface
+from planner.errors import RobotError
 from planner.keyframes import foothold_of, foothold_placement, solve_ik
 
 FOOT_NAMES = ("left_foot", "right_foot")
@@ -167,15 +168,17 @@ class Robot:
 
     def frame_id(self, frame: str) -> int:
         """Index of a frame, with an error that names it when it does not exist."""
-        if not self.model.existFrame(frame):
-            raise ValueError(f"robot {self.name!r} has no frame {frame!r}")
+        if not isinstance(frame, str) or not self.model.existFrame(frame):
+            raise RobotError(f"robot {self.name!r} has no frame {frame!r}", name="frame", value=frame)
         return self.model.getFrameId(frame)
 
     def joint_index(self, joint: str) -> int:
         """Index of an actuated joint in ``q`` (its first coordinate)."""
-        if not self.model.existJointName(joint) or joint == "root_joint":
-            raise ValueError(
-                f"robot {self.name!r} has no joint {joint!r}; joints: {', '.join(self.joint_names)}"
+        if not isinstance(joint, str) or not self.model.existJointName(joint) or joint == "root_joint":
+            raise RobotError(
+                f"robot {self.name!r} has no joint {joint!r}; joints: {', '.join(self.joint_names)}",
+                name="joint",
+                value=joint,
             )
         return self.model.idx_qs[self.model.getJointId(joint)]
 
@@ -185,17 +188,23 @@ def available() -> list[str]:
     return list(SPECS)
 
 
-@functools.cache
 def load(name: str = DEFAULT) -> Robot:
     """Load a catalogued robot (cached: treat the returned object as read-only).
 
     Raises
     ------
-    ValueError
+    RobotError
         If ``name`` is not in the catalogue; the message lists the available robots.
     """
-    if name not in SPECS:
-        raise ValueError(f"unknown robot {name!r}; available: {', '.join(available())}")
+    if not isinstance(name, str) or name not in SPECS:
+        raise RobotError(
+            f"unknown robot {name!r}; available: {', '.join(available())}", name="robot", value=name
+        )
+    return _load(name)
+
+
+@functools.cache
+def _load(name: str) -> Robot:
     spec = SPECS[name]
     share = share_dir()
     robots_dir = share / "example-robot-data" / "robots"
@@ -245,7 +254,7 @@ def _measure_sole(
         if points:
             break
     if not points:
-        raise ValueError(f"no geometry under sole frame {sole_frame!r}")
+        raise RobotError(f"no geometry under sole frame {sole_frame!r}", name="sole_frame", value=sole_frame)
     pts = np.vstack(points)
     bottom = pts[pts[:, 2] < pts[:, 2].min() + 3e-3]
     lo, hi = bottom.min(axis=0), bottom.max(axis=0)
