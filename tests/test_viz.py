@@ -11,6 +11,7 @@ what the figures and the HTML scene hold.
 from __future__ import annotations
 
 import base64
+import math
 import re
 import urllib.request
 from pathlib import Path
@@ -24,8 +25,9 @@ import problems
 import robots
 from planner import viz
 from planner.cli import main
+from planner.errors import ViewerError
 from planner.trajectory import Solution
-from planner.viz import geometry, meshcat_viewer, plots, wrench_metrics
+from planner.viz import geometry, meshcat_viewer, plots, server, wrench_metrics
 
 DURATION = 2.0
 KNOTS = 41
@@ -189,6 +191,16 @@ def test_animation_has_one_clip_per_moving_link(robot, solution, clips):
         quat = np.array(track_value(tracks[".quaternion"], solution.t[k]))
         expected = pin.Quaternion(M.rotation).coeffs()  # (x, y, z, w), as three.js
         assert abs(quat @ expected) == pytest.approx(1.0, abs=1e-9)
+
+
+def test_the_animation_loops_and_every_clip_spans_the_motion(commands, clips):
+    """Repeating clips stay in step only if each one ends where the motion ends."""
+    (animation,) = [c for c in commands if c["type"] == "set_animation"]
+    assert animation["options"] == {"play": True, "repetitions": math.inf}
+    for path, tracks in clips.items():
+        for name, track in tracks.items():
+            times = [key["time"] / meshcat_viewer.FPS for key in track["keys"]]
+            assert times[0] == 0.0 and times[-1] == pytest.approx(DURATION), f"{path} {name}"
 
 
 def test_keyframe_ghosts_are_translucent_copies(robot, solution, commands):
@@ -445,13 +457,26 @@ def scene_paths(server_html: str) -> list[str]:
     return [umsgpack.unpackb(base64.b64decode(b))["path"] for b in blobs]
 
 
-def test_a_server_that_cannot_start_is_reported_clearly(monkeypatch):
-    def refuse(*args, **kwargs):
-        raise RuntimeError("the meshcat server process exited prematurely with exit code 1")
-
-    monkeypatch.setattr(meshcat_viewer.meshcat, "Visualizer", refuse)
-    with pytest.raises(RuntimeError, match="could not start a meshcat server on 127.0.0.1"):
+@pytest.mark.parametrize(
+    ("script", "reason"),
+    [
+        ("echo 'error=OSError: no free port'; exit 1", "OSError: no free port"),
+        ("exit 3", "it exited with code 3"),
+        ("echo zmq_url=tcp://127.0.0.1:6000; exec sleep 60", "it printed no URL within 2 s"),
+    ],
+)
+def test_a_server_that_cannot_start_is_reported_clearly(script, reason, monkeypatch, tmp_path):
+    """A stand-in server process (the interpreter replaced by a shell script) that
+    reports an error, dies, or hangs half-way; none is left running."""
+    fake, pid_file = tmp_path / "python", tmp_path / "pid"
+    fake.write_text(f"#!/bin/sh\necho $$ > {pid_file}\n{script}\n")
+    fake.chmod(0o755)
+    monkeypatch.setattr(server.sys, "executable", str(fake))
+    monkeypatch.setattr(server, "START_TIMEOUT_S", 2.0)
+    with pytest.raises(ViewerError, match="could not start a meshcat server on 127.0.0.1") as error:
         viz.start_server()
+    assert error.value.name == "server" and error.value.value == reason
+    assert not Path(f"/proc/{pid_file.read_text().strip()}").exists(), "the server process was left"
 
 
 # --------------------------------------------------------------------------- CLI

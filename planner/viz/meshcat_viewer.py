@@ -22,15 +22,18 @@ quaternion tracks. Scene nodes, under meshcat's root ``/meshcat``:
 ``overlays/com``, ``overlays/com_ground``
     the centre of mass (red ball) and its projection on the ground (red disk).
 
-World frame z up, metres, seconds. A live view runs meshcat's server on 127.0.0.1
-(it takes the first free ports from 7000 for HTTP and 6000 for ZeroMQ); a static
-view is one HTML file with the viewer bundled (see :mod:`planner.viz.static_html`).
+The animation starts at once and loops (:data:`REPETITIONS`); every page says where
+its controls are. World frame z up, metres, seconds. A live view runs meshcat's
+bridge on 127.0.0.1 only (:mod:`planner.viz.server`: the first free ports from 7000
+for HTTP and 6000 for ZeroMQ); a static view is one HTML file with the viewer bundled
+(see :mod:`planner.viz.static_html`).
 """
 
 from __future__ import annotations
 
 import contextlib
 import io
+import math
 import os
 import webbrowser
 from collections.abc import Sequence
@@ -46,7 +49,7 @@ from numpy.typing import ArrayLike, NDArray
 from pinocchio.visualize import MeshcatVisualizer
 
 from planner.files import atomic_open
-from planner.viz import geometry
+from planner.viz import geometry, server
 from planner.viz.static_html import recording_visualizer
 from planner.viz.wrench_metrics import smallest_margin, solution_cone
 
@@ -56,6 +59,9 @@ OVERLAYS_NODE = "overlays"
 
 FPS = 30
 """Rate (Hz) at which the robot's motion is sampled between knots for the animation."""
+
+REPETITIONS = math.inf
+"""How many times the animation plays (three.js ``LoopRepeat``): it loops until paused."""
 
 GHOST_RGBA = (0.35, 0.55, 0.95, 0.25)
 
@@ -274,7 +280,7 @@ def draw_solution(
     for contact in solution.contacts:
         _add_contact(vis, tracks, robot, solution, contact, scale)
     _add_com(vis, tracks, robot, solution.t, solution.q)
-    vis.set_animation(tracks.animation, play=True)
+    vis.set_animation(tracks.animation, play=True, repetitions=REPETITIONS)
     return vis
 
 
@@ -297,31 +303,27 @@ def draw_preview(
     _add_robot(vis, robot, t, q, tracks)
     _add_ghosts(vis, robot, [posture for _, posture in keyframes])
     _add_com(vis, tracks, robot, t, q)
-    vis.set_animation(tracks.animation, play=True)
+    vis.set_animation(tracks.animation, play=True, repetitions=REPETITIONS)
     return vis
 
 
 def start_server() -> meshcat.Visualizer:
-    """Start a meshcat server on 127.0.0.1 and connect to it.
+    """Start a meshcat server on 127.0.0.1 only (:mod:`planner.viz.server`) and connect to it.
 
-    meshcat's server takes the first free ports from 7000 (HTTP) and 6000 (ZeroMQ), so a
-    busy port moves it to the next one; the URL is ``vis.url()``. The server process
-    ends with this Python process.
+    The server takes the first free ports from 7000 (HTTP) and 6000 (ZeroMQ), so a
+    busy port moves it to the next one; the URL is ``vis.url()``, and
+    ``vis.window.server_proc`` its process, which ends with this Python process.
 
     Raises
     ------
-    RuntimeError
+    ViewerError
         If the server cannot start; the message says why.
     """
-    quiet = io.StringIO()
-    try:
-        with contextlib.redirect_stdout(quiet):  # meshcat prints its URL itself
-            return meshcat.Visualizer()
-    except Exception as exc:
-        raise RuntimeError(
-            f"could not start a meshcat server on 127.0.0.1 (ports 7000+ and 6000+): {exc}\n"
-            f"{quiet.getvalue()}"
-        ) from exc
+    served = server.spawn()
+    with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints the URL itself
+        vis = meshcat.Visualizer(zmq_url=served.zmq_url)
+    vis.window.server_proc = served.process
+    return vis
 
 
 def show(solution: Any, open_browser: bool = False, robot: Any = None) -> str:

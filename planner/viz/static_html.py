@@ -8,11 +8,14 @@ properties, the latest transform wins). ``Visualizer.static_html()`` then return
 with meshcat's viewer JavaScript (bundled in the meshcat package, so it works offline)
 and every command, decoded synchronously in scene-tree order with the animation last
 (meshcat's own ``static_html`` needs a running server and emits the animation first).
+Every page, static or served live (:mod:`planner.viz.server`), is :func:`viewer_page`:
+it says at the bottom left where the animation controls are (:data:`CONTROLS_HINT`).
 """
 
 from __future__ import annotations
 
 import base64
+import html
 from pathlib import Path
 from typing import Any
 
@@ -22,20 +25,37 @@ from meshcat.servers.tree import SceneTree, find_node, walk
 
 VIEWER_JS = Path(meshcat.__file__).parent / "viewer" / "dist" / "main.min.js"
 
+CONTROLS_HINT = "Animation: Open Controls \u25b8 Animations \u25b8 default \u2014 play / pause / time"
+"""Where meshcat's animation controls are, shown at the bottom left of every viewer page."""
+
+HINT_ID = "cwc-controls-hint"
+
 _PAGE = """<!DOCTYPE html>
 <html>
 <head><meta charset="utf-8"><title>{title}</title>
 <style>
 body {{ margin: 0; }}
 #meshcat-pane {{ width: 100vw; height: 100vh; overflow: hidden; }}
+#{hint_id} {{
+  position: fixed; left: 8px; bottom: 8px; z-index: 10; pointer-events: none;
+  padding: 4px 8px; border-radius: 4px; background: rgba(0, 0, 0, 0.6); color: #fff;
+  font: 13px sans-serif;
+}}
 </style>
 </head>
 <body>
 <div id="meshcat-pane"></div>
-<script>{viewer_js}</script>
+<div id="{hint_id}">{hint}</div>
+{viewer_script}
 <script>
 var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
-(function () {{
+{scene_script}
+</script>
+</body>
+</html>
+"""
+
+_REPLAY = """(function () {{
   var commands = [{commands}];
   for (var c = 0; c < commands.length; c++) {{
     var text = atob(commands[c]);
@@ -43,11 +63,23 @@ var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
     for (var i = 0; i < text.length; i++) bytes[i] = text.charCodeAt(i);
     viewer.handle_command_bytearray(bytes);
   }}
-}})();
-</script>
-</body>
-</html>
-"""
+}})();"""
+
+
+def viewer_page(title: str, viewer_script: str, scene_script: str) -> str:
+    """A meshcat viewer page with the :data:`CONTROLS_HINT` overlay.
+
+    ``viewer_script`` loads meshcat's viewer (an inline ``<script>`` or one with a
+    ``src``); ``scene_script`` is JavaScript run once ``viewer`` exists (replaying
+    recorded commands, or connecting to a live server).
+    """
+    return _PAGE.format(
+        title=html.escape(title),
+        hint_id=HINT_ID,
+        hint=html.escape(CONTROLS_HINT),
+        viewer_script=viewer_script,
+        scene_script=scene_script,
+    )
 
 
 class SceneRecorder:
@@ -98,7 +130,8 @@ class SceneRecorder:
     def get_scene(self) -> str:
         """The scene as a self-contained HTML page (what ``Visualizer.static_html()`` returns)."""
         encoded = ",\n".join(f'"{base64.b64encode(c).decode()}"' for c in self.commands())
-        return _PAGE.format(title=self.title, viewer_js=VIEWER_JS.read_text(), commands=encoded)
+        viewer_js = f"<script>{VIEWER_JS.read_text()}</script>"
+        return viewer_page(self.title, viewer_js, _REPLAY.format(commands=encoded))
 
 
 def recording_visualizer(title: str = "cwc-planner") -> meshcat.Visualizer:

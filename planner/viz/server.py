@@ -1,0 +1,215 @@
+"""meshcat's server, listening on the loopback interface only, in a child process.
+
+meshcat 0.3.2's ``meshcat-server`` binds its ZeroMQ port to 127.0.0.1 but its tornado
+web server to every interface (``Application.listen(port)`` without an address). Here
+the same bridge (:class:`meshcat.servers.zmqserver.ZMQWebSocketBridge`) listens on
+:data:`HOST` only, serves the viewer page of :mod:`planner.viz.static_html` (with the
+note on where the animation controls are), and is run as
+``python -m planner.viz.server``, which prints the lines meshcat's own server prints::
+
+    zmq_url=tcp://127.0.0.1:6000
+    web_url=http://127.0.0.1:7000/static/
+
+(the first free ports from 6000 and 7000), or ``error=<why>`` if it cannot start.
+
+The server ends with its parent: :func:`spawn` keeps the write end of the child's
+stdin, and the child stops when that pipe reaches end of file, which the kernel makes
+happen when the parent exits, however it exits (even SIGKILL, when no exit handler
+runs). A normal exit also closes the pipe and reaps the child (:func:`atexit`).
+"""
+
+from __future__ import annotations
+
+import atexit
+import contextlib
+import io
+import logging
+import os
+import re
+import select
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import tornado.ioloop
+import tornado.web
+from meshcat.servers.zmqserver import (
+    VIEWER_ROOT,
+    StaticFileHandlerNoCache,
+    WebSocketHandler,
+    ZMQWebSocketBridge,
+)
+
+from planner.errors import ViewerError
+from planner.viz.static_html import viewer_page
+
+HOST = "127.0.0.1"
+"""The only address the viewer's servers listen on (HTTP and ZeroMQ)."""
+
+START_TIMEOUT_S = 60.0
+
+_LIVE_SCENE = """try {
+  viewer.connect();
+} catch (e) {
+  console.info("Not connected to the meshcat websocket server: ", e);
+}"""
+
+
+class _LoopbackApplication(tornado.web.Application):
+    """A tornado application that listens on :data:`HOST` whatever address it is given."""
+
+    def listen(self, port: int, address: str | None = None, **kwargs: Any) -> Any:
+        return super().listen(port, address=HOST, **kwargs)
+
+
+class _QuietWebSocketHandler(WebSocketHandler):
+    """meshcat's websocket handler without its line on stderr per opened/closed browser tab."""
+
+    def open(self) -> None:
+        self.bridge.websocket_pool.add(self)
+        self.bridge.send_scene(self)
+
+    def on_close(self) -> None:
+        self.bridge.websocket_pool.discard(self)
+
+
+class _PageHandler(tornado.web.RequestHandler):
+    """The live viewer page: meshcat's ``index.html`` with the controls note."""
+
+    def get(self) -> None:
+        self.set_header("Content-Type", "text/html; charset=utf-8")
+        self.set_header("Cache-Control", "no-store, no-cache, must-revalidate, max-age=0")
+        self.write(viewer_page("cwc-planner", '<script src="main.min.js"></script>', _LIVE_SCENE))
+
+
+class LoopbackBridge(ZMQWebSocketBridge):
+    """meshcat's ZeroMQ-to-websocket bridge with both servers on :data:`HOST`.
+
+    ``web_url`` is ``http://127.0.0.1:<port>/static/``; the page at that URL is
+    :func:`planner.viz.static_html.viewer_page` connected to this server.
+    """
+
+    def __init__(self) -> None:
+        super().__init__(host=HOST)
+
+    def make_app(self) -> tornado.web.Application:
+        return _LoopbackApplication(
+            [
+                (r"/static/(?:index\.html)?", _PageHandler),
+                (r"/static/(.*)", StaticFileHandlerNoCache, {"path": VIEWER_ROOT}),
+                (r"/", _QuietWebSocketHandler, {"bridge": self}),
+            ]
+        )
+
+
+def serve(stdin_fd: int = 0) -> None:
+    """Run a :class:`LoopbackBridge` until ``stdin_fd`` reaches end of file.
+
+    Prints ``zmq_url=...`` and ``web_url=...`` on stdout once both servers listen,
+    or ``error=...`` (and exits with status 1) if they cannot.
+    """
+    logging.getLogger("tornado.access").setLevel(logging.ERROR)  # no line per 404
+    busy = io.StringIO()  # meshcat reports each busy port it skips on stderr
+    try:
+        with contextlib.redirect_stderr(busy):
+            bridge = LoopbackBridge()
+    except Exception as exc:  # noqa: BLE001 - reported to the parent, which raises
+        reason = f"{type(exc).__name__}: {exc} {busy.getvalue()}".replace("\n", " ")
+        print(f"error={reason}", flush=True)
+        sys.exit(1)
+    print(f"zmq_url={bridge.zmq_url}", flush=True)
+    print(f"web_url={bridge.web_url}", flush=True)
+
+    def parent_gone(fd: int, events: int) -> None:
+        if not os.read(fd, 4096):
+            bridge.ioloop.stop()
+
+    bridge.ioloop.add_handler(stdin_fd, parent_gone, tornado.ioloop.IOLoop.READ)
+    bridge.run()
+
+
+@dataclass
+class ServerProcess:
+    """A running ``python -m planner.viz.server``: its process and the URLs it printed."""
+
+    process: subprocess.Popen
+    zmq_url: str
+    web_url: str
+
+    def close(self, timeout_s: float = 5.0) -> None:
+        """End the server (close its stdin; kill it if it lingers) and reap it."""
+        if self.process.stdin is not None and not self.process.stdin.closed:
+            self.process.stdin.close()
+        try:
+            self.process.wait(timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            self.process.kill()
+            self.process.wait()
+
+
+def _announcement(process: subprocess.Popen, timeout_s: float) -> str:
+    """What the server prints until its ``web_url`` or ``error`` line is complete, it
+    closes stdout, or ``timeout_s`` pass."""
+    out = b""
+    deadline = time.monotonic() + timeout_s
+    while not re.search(rb"^(web_url|error)=.*\n", out, flags=re.MULTILINE):
+        remaining = deadline - time.monotonic()
+        if remaining <= 0 or not select.select([process.stdout], [], [], remaining)[0]:
+            break
+        chunk = os.read(process.stdout.fileno(), 4096)
+        if not chunk:
+            break
+        out += chunk
+    return out.decode(errors="replace")
+
+
+def spawn(timeout_s: float | None = None) -> ServerProcess:
+    """Start ``python -m planner.viz.server`` and wait for its URLs (at most ``timeout_s``,
+    default :data:`START_TIMEOUT_S`).
+
+    The child is in its own session (a Ctrl-C in the terminal reaches only the parent,
+    whose exit handlers end it) and ends when this process ends.
+
+    Raises
+    ------
+    ViewerError
+        If the server reports an error, exits, or prints no URL within ``timeout_s``.
+    """
+    process = subprocess.Popen(
+        [sys.executable, "-u", "-m", "planner.viz.server"],
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        start_new_session=True,
+    )
+    timeout_s = START_TIMEOUT_S if timeout_s is None else timeout_s
+    text = _announcement(process, timeout_s)
+    urls = dict(re.findall(r"^(zmq_url|web_url)=(\S+)$", text, flags=re.MULTILINE))
+    if len(urls) < 2:
+        try:  # a server that closed its stdout is exiting: give it a moment for its code
+            code = process.wait(timeout=1.0)
+        except subprocess.TimeoutExpired:
+            code = None
+        process.kill()
+        process.wait()
+        error = re.search(r"^error=(.*)$", text, flags=re.MULTILINE)
+        if error:
+            why = error.group(1)
+        elif code is None:
+            why = f"it printed no URL within {timeout_s:g} s"
+        else:
+            why = f"it exited with code {code}"
+        raise ViewerError(
+            f"could not start a meshcat server on {HOST} (ports 7000+ and 6000+): {why}",
+            name="server",
+            value=why,
+        )
+    process.stdout.close()  # the server prints nothing more
+    server = ServerProcess(process, urls["zmq_url"], urls["web_url"])
+    atexit.register(server.close)
+    return server
+
+
+if __name__ == "__main__":
+    serve()
