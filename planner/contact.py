@@ -11,17 +11,10 @@ foot, expressed in this frame and taken at its origin.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
-from planner.cwc import ContactWrenchCone
-
-
-def _check_positive(name: str, value: float) -> float:
-    value = float(value)
-    if not math.isfinite(value) or value <= 0.0:
-        raise ValueError(f"{name} must be a positive finite number, got {value!r}")
-    return value
+from planner.cwc import ContactWrenchCone, check_positive
+from planner.errors import ContactError
 
 
 @dataclass(frozen=True)
@@ -46,9 +39,13 @@ class ContactSurface:
     mu: float
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "half_length", _check_positive("half_length", self.half_length))
-        object.__setattr__(self, "half_width", _check_positive("half_width", self.half_width))
-        object.__setattr__(self, "mu", _check_positive("mu", self.mu))
+        if not isinstance(self.frame, str):
+            raise ContactError(
+                f"frame must be a frame name, got {self.frame!r}", name="frame", value=self.frame
+            )
+        object.__setattr__(self, "half_length", check_positive("half_length", self.half_length))
+        object.__setattr__(self, "half_width", check_positive("half_width", self.half_width))
+        object.__setattr__(self, "mu", check_positive("mu", self.mu))
 
     def cone(
         self, scale: float = 1.0, mu: float | None = None, friction: str = "pyramid"
@@ -58,17 +55,22 @@ class ContactSurface:
         Parameters
         ----------
         scale:
-            Factor on both half sizes (the paper planned with 0.7).
+            Factor on both half sizes, in (0, 1] (the paper planned with 0.7): a planning
+            sole larger than the real one would plan wrenches the foot cannot take.
         mu:
             Planning friction coefficient; defaults to the surface's own ``mu``.
         friction:
             ``"pyramid"`` or ``"inscribed"``, see :class:`ContactWrenchCone`.
         """
-        scale = _check_positive("cwc_scale", scale)
-        mu = self.mu if mu is None else _check_positive("mu", mu)
-        return ContactWrenchCone(
-            scale * self.half_length, scale * self.half_width, mu, friction=friction
-        )
+        scale = check_positive("cwc_scale", scale)
+        if scale > 1.0:
+            raise ContactError(
+                f"cwc_scale must be in (0, 1] (the planning sole within the real one), got {scale!r}",
+                name="cwc_scale",
+                value=scale,
+            )
+        mu = self.mu if mu is None else check_positive("mu", mu)
+        return ContactWrenchCone(scale * self.half_length, scale * self.half_width, mu, friction=friction)
 
     def corners(self, scale: float = 1.0) -> list[tuple[float, float]]:
         """Corners C1..C4 = (X, Y), (X, -Y), (-X, -Y), (-X, Y) in the sole frame, in m."""

@@ -40,6 +40,8 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from planner.errors import ContactError
+
 FRICTION_MODELS: tuple[str, ...] = ("pyramid", "inscribed")
 
 ROW_NAMES: tuple[str, ...] = (
@@ -130,21 +132,64 @@ def wrench_transform(rotation: ArrayLike, translation: ArrayLike) -> NDArray[np.
     return ad
 
 
-def _check_positive(name: str, value: float) -> float:
+ROTATION_TOLERANCE = 1e-9
+"""Largest entry of :math:`R^T R - I` and of :math:`\\det R - 1` accepted for a rotation matrix."""
+
+
+def check_positive(name: str, value: float) -> float:
+    """A finite positive number; booleans are refused (``True`` is not a size)."""
+    invalid = ContactError(f"{name} must be a finite positive number, got {value!r}", name=name, value=value)
+    if isinstance(value, (bool, np.bool_)):
+        raise invalid
     try:
-        value = float(value)
+        number = float(value)
     except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be a finite positive number, got {value!r}") from exc
-    if not math.isfinite(value) or value <= 0.0:
-        raise ValueError(f"{name} must be a finite positive number, got {value!r}")
-    return value
+        raise invalid from exc
+    if not math.isfinite(number) or number <= 0.0:
+        raise invalid
+    return number
 
 
 def _as_wrenches(w: ArrayLike) -> NDArray[np.float64]:
-    w = np.asarray(w, dtype=float)
+    try:
+        w = np.asarray(w, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ContactError(f"w must be numbers of shape (..., 6), got {w!r}", name="w", value=w) from exc
     if w.ndim == 0 or w.shape[-1] != 6:
-        raise ValueError(f"w must have shape (..., 6), got {w.shape}")
+        raise ContactError(f"w must have shape (..., 6), got {w.shape}", name="w", value=w.shape)
     return w
+
+
+def _as_placement(
+    rotation: ArrayLike, translation: ArrayLike
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """``(R, p)`` checked: R a rotation matrix (orthonormal, det +1 within 1e-9), p a finite 3-vector (m)."""
+    try:
+        R = np.array(rotation, dtype=float)
+        p = np.array(translation, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ContactError(
+            f"a placement is a rotation (3, 3) and a translation (3,), got {rotation!r}, {translation!r}",
+            name="rotation",
+            value=rotation,
+        ) from exc
+    if R.shape != (3, 3) or not np.all(np.isfinite(R)):
+        raise ContactError(
+            f"rotation must be a finite (3, 3) matrix, got {R.tolist()}", name="rotation", value=R
+        )
+    error = max(np.abs(R.T @ R - np.eye(3)).max(), abs(np.linalg.det(R) - 1.0))
+    if not error <= ROTATION_TOLERANCE:
+        raise ContactError(
+            f"rotation must be a rotation matrix (orthonormal, det +1 within {ROTATION_TOLERANCE:g}; "
+            f"off by {error:.3g}), got {R.tolist()}",
+            name="rotation",
+            value=R,
+        )
+    if p.shape != (3,) or not np.all(np.isfinite(p)):
+        raise ContactError(
+            f"translation must be a finite 3-vector (m), got {p.tolist()}", name="translation", value=p
+        )
+    return R, p
 
 
 class ContactWrenchCone:
@@ -178,10 +223,10 @@ class ContactWrenchCone:
 
     Raises
     ------
-    ValueError
-        If a half size or ``mu`` is not a finite positive number, ``friction``
-        is unknown, or ``center`` is not two finite numbers; the message names
-        the parameter.
+    ContactError
+        If a half size or ``mu`` is not a finite positive number (booleans
+        included), ``friction`` is unknown, or ``center`` is not two finite
+        numbers; the message and ``name`` name the parameter.
     """
 
     ROW_NAMES = ROW_NAMES
@@ -194,18 +239,24 @@ class ContactWrenchCone:
         friction: Literal["pyramid", "inscribed"] = "pyramid",
         center: ArrayLike = (0.0, 0.0),
     ) -> None:
-        self._half_length = _check_positive("half_length", half_length)
-        self._half_width = _check_positive("half_width", half_width)
-        self._mu = _check_positive("mu", mu)
-        if friction not in FRICTION_MODELS:
-            raise ValueError(f"friction must be one of {FRICTION_MODELS}, got {friction!r}")
+        self._half_length = check_positive("half_length", half_length)
+        self._half_width = check_positive("half_width", half_width)
+        self._mu = check_positive("mu", mu)
+        if not isinstance(friction, str) or friction not in FRICTION_MODELS:
+            raise ContactError(
+                f"friction must be one of {FRICTION_MODELS}, got {friction!r}",
+                name="friction",
+                value=friction,
+            )
         self._friction = friction
         try:
             c = np.array(center, dtype=float).reshape(2)
         except (TypeError, ValueError) as exc:
-            raise ValueError(f"center must be two numbers (x, y), got {center!r}") from exc
+            raise ContactError(
+                f"center must be two numbers (x, y), got {center!r}", name="center", value=center
+            ) from exc
         if not np.all(np.isfinite(c)):
-            raise ValueError(f"center must be finite, got {center!r}")
+            raise ContactError(f"center must be finite, got {center!r}", name="center", value=center)
         c.flags.writeable = False
         self._center = c
         c3 = np.array([c[0], c[1], 0.0])
@@ -361,9 +412,14 @@ class ContactWrenchCone:
             :math:`w_C = \mathrm{Ad}^*_{{}^C M_A} w_A` is
             ``pin.SE3(R, p).actInv(pin.Force(w_A))``: :math:`f_C = R^T f_A`,
             :math:`\tau_C = R^T (\tau_A - p \times f_A)`.
+
+        Raises
+        ------
+        ContactError
+            If ``rotation`` is not a rotation matrix (orthonormal with determinant +1
+            within :data:`ROTATION_TOLERANCE`) or ``translation`` not a finite 3-vector.
         """
-        R = np.asarray(rotation, dtype=float).reshape(3, 3)
-        p = np.asarray(translation, dtype=float).reshape(3)
+        R, p = _as_placement(rotation, translation)
         return self._U @ wrench_transform(R.T, -R.T @ p)
 
     def span_matrix_in(self, rotation: ArrayLike, translation: ArrayLike) -> NDArray[np.float64]:
@@ -382,8 +438,13 @@ class ContactWrenchCone:
         :
             Matrix :math:`\mathrm{Ad}^*_{{}^A M_C} V` of shape (6, 16), see
             :func:`wrench_transform`.
+
+        Raises
+        ------
+        ContactError
+            As :meth:`face_matrix_in`.
         """
-        return wrench_transform(rotation, translation) @ self._V
+        return wrench_transform(*_as_placement(rotation, translation)) @ self._V
 
     def rows(self, w: ca.SX | ca.MX | ca.DM | ArrayLike) -> ca.SX | ca.MX | ca.DM | NDArray:
         r"""Left-hand sides :math:`U w` of the face inequalities :math:`U w \leq 0`.
@@ -399,8 +460,15 @@ class ContactWrenchCone:
         :
             ``casadi.mtimes(U, w)`` (16 x 1, same CasADi type) for a CasADi
             input, otherwise the numpy array ``w @ U.T`` of shape (..., 16).
+
+        Raises
+        ------
+        ContactError
+            If a CasADi ``w`` is not 6 x n, or a numpy one not of shape (..., 6).
         """
         if isinstance(w, (ca.SX, ca.MX, ca.DM)):
+            if w.size1() != 6 or w.size2() < 1:
+                raise ContactError(f"w must be a 6 x 1 CasADi column, got {w.shape}", name="w", value=w.shape)
             return ca.mtimes(ca.DM(self._U), w)
         # an explicit sum, not a matrix product, so that a wrench gets bit-identical
         # rows whatever the batch it comes in (BLAS kernels sum in varying orders)
@@ -437,9 +505,13 @@ class ContactWrenchCone:
         Returns
         -------
         :
-            Boolean array of shape (...).
+            Boolean array of shape (...): False for a wrench with a NaN or infinite
+            component (an infinite normal force would satisfy every row).
         """
-        return np.all(self.margins(w) >= -tol, axis=-1)
+        if isinstance(tol, (bool, np.bool_)) or not (isinstance(tol, (int, float)) and tol >= 0):
+            raise ContactError(f"tol must be a number >= 0 (N, N m), got {tol!r}", name="tol", value=tol)
+        w = _as_wrenches(w)
+        return np.all(self.margins(w) >= -tol, axis=-1) & np.all(np.isfinite(w), axis=-1)
 
     def yaw_bounds(self, w: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         r"""Bounds :math:`(\tau_z^{\min}, \tau_z^{\max})` on the yaw torque.
@@ -565,7 +637,7 @@ class ContactWrenchCone:
         :
             New cone with the same friction model and centre.
         """
-        scale = _check_positive("scale", scale)
+        scale = check_positive("scale", scale)
         return ContactWrenchCone(
             scale * self.half_length,
             scale * self.half_width,

@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
+from planner.errors import ProblemError
 from planner.problem import Boundary, Keyframe, Problem
 from planner.transcription import TimeGrid
 
@@ -33,7 +34,7 @@ def resolve_point(problem: Problem, grid: TimeGrid, at: float | str | Boundary) 
 
     Raises
     ------
-    ValueError
+    ProblemError
         If the time is outside the horizon, not on a grid point, or after a phase
         of free duration (use a phase boundary there).
     """
@@ -43,24 +44,30 @@ def resolve_point(problem: Problem, grid: TimeGrid, at: float | str | Boundary) 
         return grid.n_points - 1
     if isinstance(at, Boundary):
         if not 0 <= at.phase < grid.n_phases:
-            raise ValueError(f"keyframe at the {at}: the problem has {grid.n_phases} phases")
+            raise ProblemError(
+                f"keyframe at the {at}: the problem has {grid.n_phases} phases", name="at", value=at
+            )
         return grid.phase_start_point(at.phase + (at.side == "end"))
     durations = np.array([ph.duration_guess for ph in problem.phases])
     times = grid.times(durations)
     if at > times[-1] + 1e-9:
-        raise ValueError(
-            f"keyframe at t = {at} s is after the end of the horizon ({times[-1]:.3f} s)"
+        raise ProblemError(
+            f"keyframe at t = {at} s is after the end of the horizon ({times[-1]:.3f} s)", name="at", value=at
         )
     k = int(np.argmin(np.abs(times - at)))
     if abs(times[k] - at) > 1e-9:
-        raise ValueError(
+        raise ProblemError(
             f"keyframe at t = {at} s is not on a grid point (nearest {times[k]:.4f} s); "
-            "use a phase boundary or change the knots"
+            "use a phase boundary or change the knots",
+            name="at",
+            value=at,
         )
     phases_before = [p for p in range(grid.n_phases) if grid.phase_start_point(p) < k]
     if any(problem.phases[p].free for p in phases_before):
-        raise ValueError(
-            f"keyframe at t = {at} s lies after a phase of free duration; give it as a phase boundary"
+        raise ProblemError(
+            f"keyframe at t = {at} s lies after a phase of free duration; give it as a phase boundary",
+            name="at",
+            value=at,
         )
     return k
 
@@ -92,9 +99,7 @@ def foothold_of(placement: pin.SE3) -> np.ndarray:
 
 def foothold_placement(foothold: np.ndarray) -> pin.SE3:
     """Sole placement on the ground of ``(x, y, yaw)``: the inverse of :func:`foothold_of`."""
-    return pin.SE3(
-        pin.rpy.rpyToMatrix(0.0, 0.0, foothold[2]), np.array([foothold[0], foothold[1], 0.0])
-    )
+    return pin.SE3(pin.rpy.rpyToMatrix(0.0, 0.0, foothold[2]), np.array([foothold[0], foothold[1], 0.0]))
 
 
 def solve_ik(
@@ -126,9 +131,7 @@ def solve_ik(
             fid = model.getFrameId(frame)
             error = target.actInv(data.oMf[fid])
             errors.append(pin.log6(error).vector)
-            jacobians.append(
-                pin.Jlog6(error) @ pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL)
-            )
+            jacobians.append(pin.Jlog6(error) @ pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL))
         if keyframe is not None:
             if keyframe.com is not None:
                 axes = np.isfinite(keyframe.com)
@@ -147,9 +150,7 @@ def solve_ik(
                 if target.rotation is not None:
                     err = pin.log3(target.rotation.T @ oMf.rotation)
                     errors.append(err)
-                    jacobians.append(
-                        pin.Jlog3(target.rotation.T @ oMf.rotation) @ oMf.rotation.T @ jac[3:]
-                    )
+                    jacobians.append(pin.Jlog3(target.rotation.T @ oMf.rotation) @ oMf.rotation.T @ jac[3:])
         e = np.concatenate(errors) if errors else np.zeros(0)
         if e.size == 0 or np.linalg.norm(e) < 1e-10:
             break
@@ -232,7 +233,5 @@ def initial_guess(nlp: NLP) -> InitialGuess:
                         pin.Force(np.array([0, 0, fz]), np.zeros(3))
                     )
             tau[k] = pin.rnea(model, data, q[k], v[k], a[k], fext)[6:]
-    footholds_array = np.array([f if f is not None else np.zeros(3) for f in footholds]).reshape(
-        -1, 3
-    )
+    footholds_array = np.array([f if f is not None else np.zeros(3) for f in footholds]).reshape(-1, 3)
     return InitialGuess(q, v, a, z, tau, durations, footholds_array)

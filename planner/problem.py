@@ -142,12 +142,9 @@ class ContactOptions:
 
 def _number(name: str, value: Any) -> float:
     """A finite real number: not a bool, ``None``, a string, NaN or an infinity."""
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
-        raise ProblemError(f"{name} must be a finite number, got {value!r}", name=name, value=value)
-    number = float(value)
-    if not math.isfinite(number):
-        raise ProblemError(f"{name} must be a finite number, got {value!r}", name=name, value=value)
-    return number
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real) or not math.isfinite(value):
+        raise ProblemError(f"{name} must be finite: a real number, got {value!r}", name=name, value=value)
+    return float(value)
 
 
 def _positive(name: str, value: Any) -> float:
@@ -316,8 +313,8 @@ class Problem:
         surface = self._surface(name)
         scale, default_mu = self._default_contact
         self._contact_overrides[name] = ContactOptions(
-            _scale(f"cwc_scale of {name}", scale if cwc_scale is None else cwc_scale),
-            _positive(f"mu of {name}", (default_mu or surface.mu) if mu is None else mu),
+            _scale("cwc_scale", scale if cwc_scale is None else cwc_scale),
+            _positive("mu", (default_mu or surface.mu) if mu is None else mu),
         )
 
     def contact_options(self, name: str) -> ContactOptions:
@@ -410,7 +407,7 @@ class Problem:
                     value=at,
                 )
         elif not isinstance(at, Boundary):
-            at = _nonnegative("keyframe time 'at'", at)
+            at = _nonnegative("keyframe time", at)
         tolerance = _nonnegative("tolerance", tolerance)
         if frames is not None and not isinstance(frames, Mapping):
             raise ProblemError(
