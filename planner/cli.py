@@ -2,18 +2,72 @@
 
 Each subcommand is registered by a ``_add_<name>`` function that declares its
 arguments and points ``func`` at the code that runs it; heavy imports happen
-inside the commands so that ``planner --help`` stays fast.
+inside the commands so that ``planner --help`` stays fast. Help texts show every
+default. Output paths are checked before any work (:func:`planner.files.check_writable`).
+
+Errors: :class:`planner.errors.PlannerError` (a user's mistake, named), :class:`UserError`
+(a malformed command-line value) and the OS's refusals on the user's paths (missing file,
+permission, directory) print ``planner CMD: error: ...`` and exit with status 2; anything
+else is a bug and shows its traceback. A failed solve or check exits with status 1.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
-from collections.abc import Callable, Sequence
+import time
+from collections.abc import Callable, Iterator, Sequence
+from pathlib import Path
+from typing import IO, TYPE_CHECKING
+
+from planner.errors import OutputError, PlannerError, ProblemError
+from planner.files import check_writable
+
+if TYPE_CHECKING:
+    from planner.solver import Iteration
+    from planner.trajectory import Solution
+
+IPOPT_PREFIX = "ipopt."
 
 
 class UserError(Exception):
     """An error in what the user asked for; printed without a traceback."""
+
+
+class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """Appends ``(default: ...)`` to every help text whose default says something
+    (not ``None``, ``False`` or an empty list, which mean "not given")."""
+
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        if action.default is None or action.default is False or action.default == []:
+            return action.help
+        return super()._get_help_string(action)
+
+
+class _Parser(argparse.ArgumentParser):
+    """The planner's parsers (the main one and every subcommand's) show their defaults."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        kwargs.setdefault("formatter_class", _HelpFormatter)
+        super().__init__(*args, **kwargs)
+
+
+def _positive(kind: type) -> Callable[[str], int | float]:
+    """An argparse ``type`` that accepts a positive finite ``kind`` (int or float)."""
+
+    def parse(text: str) -> int | float:
+        try:
+            value = kind(text)
+        except ValueError:
+            value = None
+        if value is None or not 0 < value < float("inf"):
+            what = "integer" if kind is int else "number"
+            raise argparse.ArgumentTypeError(f"expected a positive {what}, got {text!r}")
+        return value
+
+    parse.__name__ = f"positive {kind.__name__}"
+    return parse
 
 
 def _cmd_robots(args: argparse.Namespace) -> int:
@@ -42,6 +96,8 @@ def _add_robots(sub: argparse._SubParsersAction) -> None:
 
 
 def _cmd_view(args: argparse.Namespace) -> int:
+    if args.html:
+        check_writable(args.html, "file", option="--html")
     from planner import viz
     from planner.trajectory import Solution
 
@@ -69,14 +125,14 @@ def _add_view(sub: argparse._SubParsersAction) -> None:
 
 
 def _cmd_plot(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
+    result = Path(args.result)
+    out = check_writable(
+        args.out if args.out else result.with_name(f"{result.stem}_plots"), "dir", option="--out"
+    )
     from planner.trajectory import Solution
     from planner.viz import save_plots
 
     solution = Solution.load(args.result)
-    result = Path(args.result)
-    out = Path(args.out) if args.out else result.with_name(f"{result.stem}_plots")
     for path in save_plots(solution, out):
         print(path)
     return 0
@@ -150,30 +206,53 @@ def _add_simulate(sub: argparse._SubParsersAction) -> None:
 
 
 def _parse_params(pairs: list[str]) -> dict[str, object]:
-    """``key=value`` pairs; values parsed as Python literals when they are, else strings."""
+    """``key=value`` pairs; values parsed as Python literals when they are (``3``, ``0.5``,
+    ``(0.03, 0.03)``, ``True``), as floats when Python reads them so (``nan``, ``inf``),
+    else strings. Whether a value fits its parameter is checked by ``problems.build``."""
     import ast
 
     params: dict[str, object] = {}
     for pair in pairs:
-        if "=" not in pair:
+        key, sep, text = pair.partition("=")
+        if not sep or not key.strip():
             raise UserError(f"parameter {pair!r} is not key=value")
-        key, text = pair.split("=", 1)
         try:
-            params[key] = ast.literal_eval(text)
-        except (ValueError, SyntaxError):
-            params[key] = text
+            params[key.strip()] = ast.literal_eval(text)
+        except (ValueError, SyntaxError, TypeError, MemoryError, RecursionError):
+            try:
+                params[key.strip()] = float(text)
+            except ValueError:
+                params[key.strip()] = text
     return params
 
 
 def _cmd_problems(args: argparse.Namespace) -> int:
+    import re
+    import shutil
+    import textwrap
+
     import problems
 
+    width = max(80, shutil.get_terminal_size((110, 24)).columns)
     for name in problems.available():
         doc = (problems.get(name).__doc__ or "").strip().splitlines()[0]
-        marker = " (default)" if name == problems.DEFAULT else ""
-        print(f"{name}{marker}: {doc}")
-        for key, value in problems.parameters(name).items():
-            print(f"    {key} = {value!r}")
+        marker = ", the default" if name == problems.DEFAULT else ""
+        print(f"{name} (robot {problems.robot(name)}{marker}): {doc}")
+        described = problems.describe(name)
+        rows = [(p.name, repr(p.default), p.unit, p.meaning) for p in described]
+        widths = [max(len(row[i]) for row in [("parameter", "default", "unit", "")] + rows) for i in range(3)]
+        indent = 4 + sum(widths) + 6
+        print("    " + "  ".join(h.ljust(w) for h, w in zip(("parameter", "default", "unit"), widths,
+                                                         strict=True)) + "  meaning")
+        for row in rows:
+            meaning = re.sub(r":\w+:`~?([^`]+)`", r"\1", row[3]).replace("``", "")
+            lines = textwrap.wrap(meaning, max(30, width - indent)) or [""]
+            cells = "  ".join(cell.ljust(w) for cell, w in zip(row[:3], widths, strict=True))
+            print(f"    {cells}  {lines[0]}")
+            for line in lines[1:]:
+                print(" " * indent + line)
+    print("units: - for numbers without one, counts and names; set a parameter with "
+          "`planner solve PROBLEM -p NAME=VALUE`")
     return 0
 
 
@@ -182,20 +261,180 @@ def _add_problems(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_cmd_problems)
 
 
-def _cmd_solve(args: argparse.Namespace) -> int:
-    import problems
+def _isatty(stream: IO[str]) -> bool:
+    try:
+        return stream.isatty()
+    except (AttributeError, ValueError):
+        return False
 
+
+class _Stages:
+    """One line per stage of a solve, with its time, flushed at once.
+
+    On a terminal the stage under way shows as ``doing ...`` until its line replaces it.
+    """
+
+    def __init__(self, stream: IO[str]) -> None:
+        self.stream = stream
+        self.tty = _isatty(stream)
+
+    def say(self, text: str) -> None:
+        self.stream.write(text + "\n")
+        self.stream.flush()
+
+    @contextlib.contextmanager
+    def running(self, doing: str) -> Iterator[None]:
+        if self.tty:
+            self.stream.write(f"  {doing} ...")
+            self.stream.flush()
+        try:
+            yield
+        except BaseException:
+            if self.tty:
+                self.stream.write("\n")
+            raise
+
+    def done(self, what: str, seconds: float, detail: str) -> None:
+        self.stream.write(("\r\033[K" if self.tty else "") + f"  {what:<16} {seconds:7.2f} s  {detail}\n")
+        self.stream.flush()
+
+
+class _Progress:
+    """Ipopt's progress (``planner solve -q``): iteration, objective, primal and dual
+    infeasibility and elapsed time on one line, redrawn in place on a terminal; elsewhere
+    a plain line at most every ``interval`` seconds, and the last iteration's at the end."""
+
+    def __init__(self, stream: IO[str], interval: float = 1.0) -> None:
+        self.stream = stream
+        self.tty = _isatty(stream)
+        self.interval = interval
+        self.start = time.perf_counter()
+        self.printed = -float("inf")
+        self.pending: str | None = None
+
+    def __call__(self, iteration: Iteration) -> None:
+        now = time.perf_counter()
+        text = (
+            f"  iteration {iteration.number:>4}{'r' if iteration.restoration else ' '}"
+            f" objective {iteration.objective:.6e}  inf_pr {iteration.primal_infeasibility:.2e}"
+            f"  inf_du {iteration.dual_infeasibility:.2e}  {now - self.start:6.1f} s"
+        )
+        if self.tty:
+            self.stream.write("\r\033[K" + text)
+            self.stream.flush()
+            self.pending = ""
+        elif now - self.printed >= self.interval:
+            self.say(text)
+            self.printed = now
+        else:
+            self.pending = text
+
+    def say(self, text: str) -> None:
+        self.stream.write(text + "\n")
+        self.stream.flush()
+        self.pending = None
+
+    def close(self) -> None:
+        if self.pending is not None:
+            self.say(self.pending)
+
+
+def _ipopt_options(args: argparse.Namespace, params: dict[str, object]) -> dict[str, object]:
+    """Ipopt options of ``planner solve``: ``-p ipopt.NAME=V`` (taken out of ``params``),
+    ``--max-iter`` (``max_iter``) and ``--time-limit`` (``max_wall_time``, s)."""
+    ipopt = {key[len(IPOPT_PREFIX):]: params.pop(key) for key in list(params) if key.startswith(IPOPT_PREFIX)}
+    for flag, option, value in (("--max-iter", "max_iter", args.max_iter),
+                                ("--time-limit", "max_wall_time", args.time_limit)):
+        if value is None:
+            continue
+        if option in ipopt:
+            raise ProblemError(f"{flag} and -p {IPOPT_PREFIX}{option} both given", name=flag, value=value)
+        ipopt[option] = value
+    if "" in ipopt:
+        raise ProblemError(f"-p {IPOPT_PREFIX}=...: no Ipopt option name after '{IPOPT_PREFIX}'",
+                           name=IPOPT_PREFIX)
+    return ipopt
+
+
+def _save_result(solution: Solution, out: Path) -> tuple[Path, OSError | None]:
+    """Save to ``out``; if that fails (the path changed during the solve, a full disk), save
+    to the temporary directory or, failing that, the working directory: a solve is never lost.
+    Returns the path written and the error that prevented writing ``out`` (``None``)."""
+    try:
+        return solution.save(out), None
+    except OSError as exc:
+        error = exc
+    name = f"planner-{solution.problem or 'solution'}-{time.strftime('%Y%m%d-%H%M%S')}.npz"
+    import tempfile
+
+    for directory in (Path(tempfile.gettempdir()), Path.cwd()):
+        with contextlib.suppress(OSError):
+            return solution.save(directory / name), error
+    raise OutputError(f"cannot write the result to --out {out} ({error}) nor to a fallback {name} in "
+                      f"{tempfile.gettempdir()} or {Path.cwd()}", name="--out", value=str(out)) from error
+
+
+def _cmd_solve(args: argparse.Namespace) -> int:
+    out = Path(args.out if args.out is not None else f"results/{args.problem}.npz")
+    if out.suffix != ".npz":
+        raise OutputError(f"--out {out}: a result file name ends in .npz", name="--out", value=str(out))
+    check_writable(out, "file", option="--out")
     params = _parse_params(args.param)
+    ipopt = _ipopt_options(args, params)
     if args.scheme:
         params["scheme"] = args.scheme
     if args.dynamics:
         params["dynamics"] = args.dynamics
-    problem = problems.build(args.problem, **params)
-    solution = problem.solve(verbose=not args.quiet)
+    given = "".join(f" -p {key}={value!r}" for key, value in {**params, **{
+        IPOPT_PREFIX + key: value for key, value in ipopt.items()}}.items())
+    stages = _Stages(sys.stdout)
+    stages.say(f"planner solve {args.problem}{given} -> {out}")
+
+    with stages.running("loading the robot"):
+        import problems
+        import robots
+        from planner.solver import IpoptSolver, check_options
+
+        check_options(ipopt)
+        name = problems.robot(args.problem)
+        start = time.perf_counter()
+        robot = robots.load(name)
+        robot_time = time.perf_counter() - start
+    stages.done("robot loaded", robot_time, f"{name}: nq {robot.nq}, nv {robot.nv}, {robot.mass:.2f} kg")
+
+    with stages.running("building the problem"):
+        start = time.perf_counter()
+        problem = problems.build(args.problem, **params)
+        problem_time = time.perf_counter() - start
+    intervals = sum(phase.intervals for phase in problem.phases)
+    stages.done("problem built", problem_time,
+                f"{len(problem.phases)} phases, {intervals} intervals, {len(problem.keyframes)} keyframes, "
+                f"{problem.dynamics} dynamics, {problem.scheme}")
+
+    with stages.running("transcribing the NLP"):
+        nlp = problem.transcribe()
+    from planner.solver import free_variables
+
+    stages.done("NLP transcribed", nlp.transcription_time,
+                f"variables: {nlp.x.shape[0]} ({free_variables(nlp)} free), constraints: {nlp.g.shape[0]}")
+
+    progress = _Progress(sys.stdout) if args.quiet else None
+    with stages.running("creating the solver"):
+        solver = IpoptSolver(nlp, verbose=not args.quiet, on_iteration=progress, **ipopt)
+    bounds = [f"{key} {ipopt[key]}" for key in ("max_iter", "max_wall_time") if key in ipopt]
+    stages.done("solver created", solver.creation_time, ", ".join(["Ipopt", *bounds]))
+
+    solution = solver.solve(timings={"robot_time": robot_time, "problem_time": problem_time})
+    if progress:
+        progress.close()
     stats = solution.stats
     print(f"status: {stats['status']} ({'success' if solution.success else 'FAILED'})")
-    print(f"iterations: {stats['iterations']}  solve time: {stats['solve_time']:.2f} s  "
-          f"build time: {stats['build_time']:.2f} s  objective: {stats['objective']:.6g}")
+    print(f"iterations: {stats['iterations']}  objective: {stats['objective']:.6g}  "
+          f"variables: {stats['n_variables']} ({stats['n_free_variables']} free)  "
+          f"constraints: {stats['n_constraints']}")
+    print(f"robot time: {stats['robot_time']:.2f} s (apart)  build time: {stats['build_time']:.2f} s "
+          f"(transcription {stats['transcription_time']:.2f} s + solver creation "
+          f"{stats['solver_creation_time']:.2f} s)  solve time: {stats['solve_time']:.2f} s")
     print(f"duration: {solution.duration:.3f} s  phases: "
           + ", ".join(f"{d:.3f}" for d in solution.phase_durations))
     if not solution.success:
@@ -207,7 +446,11 @@ def _cmd_solve(args: argparse.Namespace) -> int:
         print(f"smallest CWC margin of {contact}: {margins.min():.4g} (N or N m)")
     report = solution.verify()
     print(report)
-    path = solution.save(args.out)
+    path, error = _save_result(solution, out)
+    if error is not None:
+        print(f"planner solve: error: cannot write --out {out} ({error}); the result is saved in {path}",
+              file=sys.stderr)
+        return 2
     print(f"saved {path}")
     if args.view:
         from planner.viz.meshcat_viewer import show
@@ -232,6 +475,8 @@ def _wait_for_interrupt() -> None:
 
 
 def _cmd_preview(args: argparse.Namespace) -> int:
+    if args.html:
+        check_writable(args.html, "file", option="--html")
     import problems
     from planner.viz import draw_preview, preview, recording_visualizer, save_html
 
@@ -249,22 +494,37 @@ def _cmd_preview(args: argparse.Namespace) -> int:
 
 def _add_preview(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("preview", help="show a problem's keyframes and initial guess before solving")
-    p.add_argument("problem", nargs="?", default="talos_step")
-    p.add_argument("-p", "--param", action="append", default=[], metavar="KEY=VALUE")
-    p.add_argument("--html", help="write a self-contained HTML file instead of serving")
+    p.add_argument("problem", nargs="?", default="talos_step",
+                   help="catalogued problem (see `planner problems`)")
+    p.add_argument("-p", "--param", action="append", default=[], metavar="KEY=VALUE",
+                   help="a build() parameter, e.g. knots=4 (repeatable; see `planner problems`)")
+    p.add_argument("--html", metavar="OUT", help="write a self-contained HTML file instead of serving")
     p.set_defaults(func=_cmd_preview)
 
 
 def _add_solve(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("solve", help="solve a catalogued problem and save the result")
-    p.add_argument("problem", nargs="?", default="talos_step")
+    p = sub.add_parser(
+        "solve", help="solve a catalogued problem and save the result",
+        description="Prints one line per stage with its time (robot loaded, problem built, NLP "
+        "transcribed, solver created), Ipopt's iterations, then a summary; build time = transcription "
+        "+ solver creation, robot loading apart. Exit status: 0 solved and verified, 1 not, 2 error.",
+    )
+    p.add_argument("problem", nargs="?", default="talos_step",
+                   help="catalogued problem (see `planner problems`)")
     p.add_argument("-p", "--param", action="append", default=[], metavar="KEY=VALUE",
-                   help="a build() parameter (repeatable)")
-    p.add_argument("--scheme", choices=["trapezoidal", "hermite-simpson"])
-    p.add_argument("--dynamics", choices=["centroidal", "full"])
-    p.add_argument("--out", default="results/solution.npz", help="result file (.npz)")
+                   help="a build() parameter, e.g. knots=4 (see `planner problems`), or an Ipopt option "
+                   "written ipopt.NAME=VALUE, e.g. ipopt.tol=1e-8 (repeatable)")
+    p.add_argument("--scheme", choices=["trapezoidal", "hermite-simpson"],
+                   help="collocation scheme (default: the problem's)")
+    p.add_argument("--dynamics", choices=["centroidal", "full"], help="dynamics (default: the problem's)")
+    p.add_argument("--max-iter", type=_positive(int), metavar="N",
+                   help="stop Ipopt after N iterations (Ipopt's max_iter; default: 500)")
+    p.add_argument("--time-limit", type=_positive(float), metavar="SECONDS",
+                   help="stop Ipopt after SECONDS of wall time (Ipopt's max_wall_time; default: none)")
+    p.add_argument("--out", metavar="FILE.npz", help="result file (default: results/PROBLEM.npz)")
     p.add_argument("--view", action="store_true", help="play the result in meshcat")
-    p.add_argument("-q", "--quiet", action="store_true", help="no Ipopt iteration table")
+    p.add_argument("-q", "--quiet", action="store_true",
+                   help="one progress line (iteration, infeasibilities) instead of Ipopt's iteration table")
     p.set_defaults(func=_cmd_solve)
 
 
@@ -352,10 +612,8 @@ COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="planner", description="Whole-body motion planning with the Contact Wrench Cone"
-    )
-    sub = parser.add_subparsers(dest="command", required=True)
+    parser = _Parser(prog="planner", description="Whole-body motion planning with the Contact Wrench Cone")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     for add in COMMANDS:
         add(sub)
     return parser
@@ -365,8 +623,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return int(args.func(args) or 0)
-    except (UserError, ValueError, FileNotFoundError) as exc:
+    except (PlannerError, UserError) as exc:
         print(f"planner {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except (FileNotFoundError, PermissionError, IsADirectoryError, NotADirectoryError) as exc:
+        where = f": {exc.filename}" if exc.filename else ""
+        print(f"planner {args.command}: error: {exc.strerror or exc}{where}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"planner {args.command}: interrupted", file=sys.stderr)

@@ -13,8 +13,10 @@ side : m
     Lateral CoM excursion over the support foot.
 yaw : rad
     Torso yaw angle at the twist keyframe.
-shift, balance : s
-    Durations of the double- and single-support phases.
+shift : s
+    Duration of the double-support phase (the CoM moves over the left foot).
+balance : s
+    Duration of the single-support phase (lean, side shift, twist, back).
 knots : -
     Collocation intervals of the double-support phase, any positive integer; the
     single-support phase has twice as many, rounded up to a multiple of four, so that

@@ -10,8 +10,12 @@ step : m
     Step length of the right foot along x.
 clearance : m
     Height of the right sole at mid-swing.
-shift, swing, settle : s
-    Durations of the three phases (double, single, double support).
+shift : s
+    Duration of the first double-support phase (the CoM moves over the left foot).
+swing : s
+    Duration of the single-support phase (the right foot swings).
+settle : s
+    Duration of the last double-support phase (the CoM moves between the feet).
 knots : -
     Collocation intervals per phase, any positive integer; the swing phase gets
     ``knots`` rounded up to an even number, so that the mid-swing keyframe is a grid point.
