@@ -543,7 +543,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     out = args.out or f"results/sweep-{args.problem}"
     report = run_sweep(
         spec, out, workers=args.workers, scheduler=args.scheduler, timeout=args.timeout,
-        retry_failed=args.retry_failed,
+        retry_failed=args.retry_failed, repair=args.repair, wait=args.wait,
     )
     print(report.summary())
     print(f"results: {report.directory / 'results.csv'}")
@@ -555,7 +555,8 @@ def _add_sweep(sub: argparse._SubParsersAction) -> None:
         "sweep", help="solve a problem over a grid / random samples of parameters (resumable)",
         description="Grid: NAME=v1,v2,... or NAME=start:stop:count; random: NAME=low:high. NAME is a "
         "build() parameter (see `planner problems`) or an Ipopt option written ipopt.NAME. Finished "
-        "cases in --out are skipped; Ctrl-C keeps every finished case.",
+        "cases in --out are skipped; Ctrl-C keeps every finished case. One sweep at a time per --out "
+        "(a lock); a corrupt store is refused, naming the file and row (see --repair).",
     )
     p.add_argument("problem", help="catalogued problem (see `planner problems`)")
     p.add_argument("--grid", action="append", default=[], metavar="NAME=VALUES",
@@ -574,6 +575,11 @@ def _add_sweep(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--timeout", type=float, metavar="SECONDS", help="wall-time limit of one case")
     p.add_argument("--out", metavar="DIR", help="sweep directory (default: results/sweep-PROBLEM)")
     p.add_argument("--retry-failed", action="store_true", help="run again the cases that failed")
+    p.add_argument("--repair", action="store_true",
+                   help="drop the corrupt rows of --out's results.csv (named; their cases run again) "
+                   "and rebuild a corrupt manifest, instead of refusing")
+    p.add_argument("--wait", action="store_true",
+                   help="if another sweep runs in --out, wait for it to end instead of refusing")
     p.set_defaults(func=_cmd_sweep)
 
 

@@ -3,8 +3,9 @@
 A case function is a top-level (picklable) function ``fn(problem, params, ipopt) -> dict``
 that builds and solves one case and returns its results as plain data: ``success`` and
 ``status`` (required), optionally ``iterations``, ``objective``, ``solve_time``,
-``build_time``, ``cpu_time`` (CPU seconds of build + solve: less than their wall time when
-the case waited for a core), ``max_violation``, ``total_duration``, ``phase_durations``,
+``build_time`` (the solution's ``stats["build_time"]``, s), ``cpu_time`` (CPU seconds of
+build + solve: less than their wall time when the case waited for a core),
+``max_violation``, ``total_duration``, ``phase_durations``,
 ``margin_<contact>``, and ``solution`` (the bytes of the saved
 :class:`~planner.trajectory.Solution` file, which the sweep writes to its store, so workers
 need no shared file system). Exceptions it raises are recorded as the case's error.
@@ -30,9 +31,9 @@ from planner.verify import cone_of
 
 def run_case(problem: str, params: dict[str, Any], ipopt: dict[str, Any]) -> dict[str, Any]:
     """Build ``problem`` with ``params``, solve it with the Ipopt options ``ipopt``, summarize."""
-    start, cpu = time.perf_counter(), time.process_time()
+    cpu = time.process_time()
     solution = problems.build(problem, **params).solve(verbose=False, **ipopt)
-    elapsed, cpu = time.perf_counter() - start, time.process_time() - cpu
+    cpu = time.process_time() - cpu
     stats = solution.stats
     margins = {}
     for contact, spec in solution.cones.items():
@@ -49,7 +50,7 @@ def run_case(problem: str, params: dict[str, Any], ipopt: dict[str, Any]) -> dic
         "iterations": stats["iterations"],
         "objective": stats["objective"],
         "solve_time": stats["solve_time"],
-        "build_time": elapsed - stats["solve_time"],
+        "build_time": stats["build_time"],
         "cpu_time": cpu,
         "max_violation": stats["max_violation"],
         "total_duration": solution.duration,

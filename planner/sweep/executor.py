@@ -1,13 +1,13 @@
-"""Where cases run: a worker pool that supervises one child process per case.
+"""Where cases run: one supervised child process per case, started by a local pool or Dask.
 
 Two layers, one code path:
 
-1. **Executors.** :func:`open_executor` gives a ``concurrent.futures.Executor``: by default a
-   local ``ProcessPoolExecutor`` (``spawn`` context), or Dask distributed through
+1. **Executors.** :func:`open_executor` gives a ``concurrent.futures.Executor`` and its number
+   of slots: by default a local pool of ``workers`` threads in the sweep's own process, each
+   supervising one case process at a time, or Dask distributed through
    ``Client.get_executor()`` (``tcp://host:port`` of a running scheduler, or ``local:N`` for a
-   ``LocalCluster`` of N one-thread worker processes). Both return ``concurrent.futures``
-   futures, so the sweep loop does not know which one it has. Dask does the scheduling; there
-   is no scheduler here.
+   ``LocalCluster`` of N one-thread worker processes on 127.0.0.1, without a dashboard). Both
+   return ``concurrent.futures`` futures, so the sweep loop does not know which one it has.
 2. **Supervision.** Each submitted task is :func:`supervise`, which starts the case in a
    child process, waits for its result, its exit or the timeout, and always *returns* a plain
    dict with an ``outcome``:
@@ -16,27 +16,29 @@ Two layers, one code path:
    - ``error``: it raised (``reason`` is ``"ValueError: ..."``);
    - ``timeout``: it ran longer than ``timeout`` seconds and was killed (SIGKILL);
    - ``crashed``: the child ended without a result (``"crashed (signal 9)"``,
-     ``"crashed (exit code 3)"``: a segfault, ``os._exit``, the OOM killer).
+     ``"crashed (exit code 3)"``: a segfault, ``os._exit``, the OOM killer, a ``kill -9``).
 
-   A case can only kill or hang its own child; the worker goes on with the next case.
+   A case can only kill or hang its own child; the pool goes on with the next case.
 
-Children come from a ``forkserver`` (one per worker) that preloads :mod:`planner.sweep.case`
-and the case function's module, so CasADi, pinocchio and the catalogue are imported once per
-worker instead of once per case (a fresh interpreter would add about a second per case).
+Children come from a ``forkserver`` that preloads :mod:`planner.sweep.case` and the case
+function's module, so CasADi, pinocchio and the catalogue are imported once (per process
+that supervises: the sweep's own, or each Dask worker) instead of once per case.
 
 Threads: the BLAS/OpenMP thread counts are set to 1 in the environment before that fork
 server starts, hence before NumPy or CasADi load in any process that solves: one Ipopt per
 process, no oversubscription. The environment is what reaches CasADi's bundled OpenBLAS
 (``libcasadi-tp-openblas``, which MUMPS uses and threadpoolctl does not recognise); its
 thread count changes MUMPS's arithmetic and so Ipopt's path, so a case matches a direct
-solve run with one thread there too (``OPENBLAS_NUM_THREADS=1 planner solve ...``).
+solve run with one thread there too (``OPENBLAS_NUM_THREADS=1 planner solve ...``). The
+local pool restores the sweep process's own environment when it closes.
 
-Interrupts: workers and children ignore SIGINT, so Ctrl-C reaches only the sweep's own
-loop, which stops the executor: a pool worker turns SIGTERM into ``SystemExit`` and kills
-its child on the way out; on Dask, whose running tasks cannot be cancelled, every worker is
-told to kill its case processes (:func:`stop_running_cases`). Every child also asks the
-kernel (``PR_SET_PDEATHSIG``) to be killed when its fork server exits, which happens when
-its worker dies.
+Ending: case processes ignore SIGINT, so Ctrl-C reaches only the sweep's loop. On leaving
+:func:`open_executor` by any exception (Ctrl-C, SIGTERM turned into ``SystemExit`` by the
+loop) queued cases are cancelled and running ones killed, with further Ctrl-C ignored until
+that is done; on Dask, whose running tasks cannot be cancelled, every worker is told to kill
+its case processes (:func:`stop_running_cases`). If the sweep's process is killed outright
+(SIGKILL), its fork server sees its end (a pipe closes) and exits, and every case process
+asked the kernel (``PR_SET_PDEATHSIG``, Linux) to be killed when its fork server exits.
 
 Dask workers start as daemon processes, which ``multiprocessing`` forbids to have children:
 ``local:N`` starts them with ``distributed.worker.daemon = False``; the workers of an
@@ -55,6 +57,7 @@ import logging
 import multiprocessing
 import os
 import signal
+import threading
 import time
 from collections.abc import Callable, Iterator
 from multiprocessing.connection import wait
@@ -71,7 +74,10 @@ THREAD_VARIABLES = (
 PRELOAD = ["planner.sweep.case"]
 EXIT_GRACE = 10.0  # s a case process may take to exit after sending its result
 _PR_SET_PDEATHSIG = 1
-_RUNNING: set[multiprocessing.process.BaseProcess] = set()  # case processes of this worker
+LOCALHOST = "127.0.0.1"
+_RUNNING: set[multiprocessing.process.BaseProcess] = set()  # case processes of this process
+_RUNNING_LOCK = threading.Lock()  # guards _RUNNING and the starts of case processes
+_STOPPING = threading.Event()  # set while the local pool stops: no new case process starts
 
 
 def check_scheduler(scheduler: str | None) -> None:
@@ -87,28 +93,29 @@ def check_scheduler(scheduler: str | None) -> None:
 
 
 @contextlib.contextmanager
-def open_executor(workers: int, scheduler: str | None = None) -> Iterator[cf.Executor]:
-    """A local process pool of ``workers`` processes, or a Dask executor for ``scheduler``.
+def open_executor(workers: int, scheduler: str | None = None) -> Iterator[tuple[cf.Executor, int]]:
+    """A local pool of ``workers`` supervising threads, or a Dask executor for ``scheduler``.
 
-    On leaving (normally or by an exception such as ``KeyboardInterrupt``), queued cases are
-    cancelled and running ones stopped.
+    Yields the executor and its number of slots (cases it runs at once). On leaving by an
+    exception (such as ``KeyboardInterrupt``), queued cases are cancelled and running ones
+    killed before the exception goes on.
     """
     check_scheduler(scheduler)
     if scheduler is None:
-        pool = cf.ProcessPoolExecutor(
-            workers, mp_context=multiprocessing.get_context("spawn"), initializer=_init_pool_worker
-        )
-        try:
-            yield pool
-        except BaseException:
-            # No public way to stop running tasks before Python 3.14 (terminate_workers()).
-            processes = list((getattr(pool, "_processes", None) or {}).values())
-            pool.shutdown(wait=False, cancel_futures=True)
-            for process in processes:
-                process.terminate()
-            raise
-        finally:
-            pool.shutdown(wait=True, cancel_futures=True)
+        with _thread_environment():
+            _STOPPING.clear()
+            pool = cf.ThreadPoolExecutor(workers, thread_name_prefix="sweep-supervisor")
+            try:
+                yield pool, workers
+            except BaseException:
+                with _uninterrupted():
+                    _STOPPING.set()
+                    pool.shutdown(wait=False, cancel_futures=True)
+                    stop_running_cases()
+                    pool.shutdown(wait=True)
+                raise
+            finally:
+                pool.shutdown(wait=True)
         return
     import dask
     from distributed import Client, LocalCluster
@@ -122,7 +129,9 @@ def open_executor(workers: int, scheduler: str | None = None) -> Iterator[cf.Exe
                     n_workers=int(scheduler.split(":")[1]),
                     threads_per_worker=1,
                     processes=True,
-                    dashboard_address=":0",
+                    host=LOCALHOST,
+                    dashboard_address=None,
+                    worker_dashboard_address=None,
                     silence_logs=logging.ERROR,
                 )
             )
@@ -142,11 +151,12 @@ def open_executor(workers: int, scheduler: str | None = None) -> Iterator[cf.Exe
             )
         executor = client.get_executor(pure=False)
         try:
-            yield executor
+            yield executor, max(sum(client.nthreads().values()), 1)
         except BaseException:
-            executor.shutdown(wait=False)  # cancels the futures, but cannot stop a running task:
-            with contextlib.suppress(Exception):
-                client.run(stop_running_cases)  # so kill its case process
+            with _uninterrupted():
+                executor.shutdown(wait=False)  # cancels the futures, but cannot stop a running task:
+                with contextlib.suppress(Exception):
+                    client.run(stop_running_cases)  # so kill its case process
             raise
 
 
@@ -165,10 +175,15 @@ def supervise(
     context = _case_context(case_fn)
     receiver, sender = context.Pipe(duplex=False)
     child = context.Process(target=_child_main, args=(sender, case_fn, problem, params, ipopt))
-    child.start()
+    with _RUNNING_LOCK:
+        if _STOPPING.is_set():
+            receiver.close()
+            sender.close()
+            return {"outcome": "crashed", "reason": "crashed (not started: the sweep is stopping)"}
+        child.start()
+        _RUNNING.add(child)
     sender.close()
     start = time.perf_counter()
-    _RUNNING.add(child)
     try:
         ready = wait([receiver, child.sentinel], timeout)
         wall_time = time.perf_counter() - start
@@ -190,7 +205,8 @@ def supervise(
             result["reason"] = "" if solved else str(result.get("status", ""))
         return result
     finally:
-        _RUNNING.discard(child)
+        with _RUNNING_LOCK:
+            _RUNNING.discard(child)
         if child.is_alive():
             child.kill()
             child.join()
@@ -203,9 +219,11 @@ def stop_running_cases() -> int:
     What an interrupted sweep runs on every Dask worker (``client.run``), whose running
     tasks would otherwise go on to their end.
     """
-    running = list(_RUNNING)
-    for child in running:
-        child.kill()
+    with _RUNNING_LOCK:
+        running = list(_RUNNING)
+        for child in running:
+            with contextlib.suppress(OSError, ValueError):  # already reaped
+                child.kill()
     return len(running)
 
 
@@ -213,6 +231,52 @@ def limit_threads() -> None:
     """One BLAS/OpenMP thread in this process's environment (inherited by its children)."""
     for name in THREAD_VARIABLES:
         os.environ[name] = "1"
+
+
+@contextlib.contextmanager
+def sigterm_as_exit() -> Iterator[None]:
+    """In the main thread, turn SIGTERM into ``SystemExit(143)`` for the block, so a
+    terminated sweep stops its cases on the way out as on Ctrl-C."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGTERM, _exit_on_signal)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _exit_on_signal(signum: int, frame: Any) -> None:
+    raise SystemExit(128 + signum)
+
+
+@contextlib.contextmanager
+def _thread_environment() -> Iterator[None]:
+    """:func:`limit_threads` for the block, then this process's own variables again."""
+    saved = {name: os.environ.get(name) for name in THREAD_VARIABLES}
+    limit_threads()
+    try:
+        yield
+    finally:
+        for name, value in saved.items():
+            if value is None:
+                os.environ.pop(name, None)
+            else:
+                os.environ[name] = value
+
+
+@contextlib.contextmanager
+def _uninterrupted() -> Iterator[None]:
+    """Ignore SIGINT during the block (stopping a sweep) when in the main thread."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def _case_context(case_fn: Callable) -> multiprocessing.context.BaseContext:
@@ -239,19 +303,8 @@ def _child_main(sender, case_fn, problem: str, params: dict, ipopt: dict) -> Non
     sender.close()
 
 
-def _init_pool_worker() -> None:
-    """Pool worker start: ignore Ctrl-C (the sweep loop handles it), exit cleanly on SIGTERM."""
-    _ignore_interrupts()
-    signal.signal(signal.SIGTERM, _exit_on_signal)
-    limit_threads()
-
-
 def _ignore_interrupts() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
-def _exit_on_signal(signum: int, frame: Any) -> None:
-    raise SystemExit(128 + signum)
 
 
 def _is_daemon() -> bool:

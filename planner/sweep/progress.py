@@ -15,23 +15,35 @@ def clock(seconds: float) -> str:
 
 
 class Progress:
-    """``[#####-----] 12/50  24%  solved 10/12 (83%)  elapsed 1:02  ETA 3:16``.
+    """``[#####-----] 12/50  24%  running 2  solved 10/12 (83%)  elapsed 1:02  ETA 3:16``.
 
-    On a terminal the line is redrawn in place; otherwise (a log file) one line per case.
+    Drawn at once. On a terminal the line is redrawn in place on every :meth:`tick` (so the
+    elapsed time and the cases running move while a case runs) and every finished case;
+    otherwise (a log file) one line at the start, one per finished case, and one every
+    :attr:`HEARTBEAT` seconds without any.
     """
+
+    HEARTBEAT = 60.0  # s between lines in a log file while no case finishes
 
     def __init__(self, total: int, stream: TextIO, width: int = 30) -> None:
         self.total, self.stream, self.width = total, stream, width
-        self.done = self.solved = 0
-        self.start = time.perf_counter()
+        self.done = self.solved = self.running = 0
+        self.start = self.written = time.perf_counter()
         self.tty = stream.isatty()
         if total:
             self._draw()
 
-    def update(self, row: dict[str, Any]) -> None:
-        """Count one finished case."""
+    def tick(self, running: int) -> None:
+        """Redraw with ``running`` cases in progress (on a terminal; in a log, now and then)."""
+        self.running = running
+        if self.tty or time.perf_counter() - self.written >= self.HEARTBEAT:
+            self._draw()
+
+    def update(self, row: dict[str, Any], running: int) -> None:
+        """Count one finished case; ``running`` cases are still in progress."""
         self.done += 1
         self.solved += bool(row.get("success"))
+        self.running = running
         self._draw()
 
     def close(self) -> None:
@@ -44,18 +56,18 @@ class Progress:
         filled = self.width * self.done // max(self.total, 1)
         bar = "#" * filled + "-" * (self.width - filled)
         text = f"[{bar}] {self.done}/{self.total} {100 * self.done // max(self.total, 1):3d}%"
+        if self.done < self.total:
+            text += f"  running {self.running}"
         if self.done:
-            rate = 100 * self.solved / self.done
-            eta = elapsed / self.done * (self.total - self.done)
-            text += f"  solved {self.solved}/{self.done} ({rate:.0f}%)"
-            text += f"  elapsed {clock(elapsed)}  ETA {clock(eta)}"
+            text += f"  solved {self.solved}/{self.done} ({100 * self.solved / self.done:.0f}%)"
+        text += f"  elapsed {clock(elapsed)}"
+        if self.done:
+            text += f"  ETA {clock(elapsed / self.done * (self.total - self.done))}"
         return text
 
     def _draw(self) -> None:
-        if self.tty:
-            self.stream.write("\r" + self.line())
-        elif self.done:
-            self.stream.write(self.line() + "\n")
+        self.written = time.perf_counter()
+        self.stream.write(("\r\x1b[K" if self.tty else "") + self.line() + ("" if self.tty else "\n"))
         self.stream.flush()
 
 

@@ -12,11 +12,14 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TextIO
 
+from planner.errors import SweepError
 from planner.sweep.case import run_case
-from planner.sweep.executor import check_scheduler, open_executor, supervise
+from planner.sweep.executor import check_scheduler, open_executor, sigterm_as_exit, supervise
 from planner.sweep.progress import Progress, summarize
 from planner.sweep.spec import SweepSpec
-from planner.sweep.store import Store
+from planner.sweep.store import Store, check_out, locked
+
+TICK = 0.5  # s between redraws of the progress bar while cases run
 
 
 @dataclass
@@ -28,6 +31,7 @@ class SweepReport:
     ran: int
     elapsed: float
     varied: list[str]
+    repaired: list[str]
 
     @property
     def ok(self) -> bool:
@@ -48,6 +52,8 @@ def run_sweep(
     case_fn: Callable[[str, dict, dict], dict[str, Any]] = run_case,
     progress: bool = True,
     stream: TextIO | None = None,
+    repair: bool = False,
+    wait: bool = False,
 ) -> SweepReport:
     """Run the cases of ``spec`` not yet finished in ``out`` and return the report.
 
@@ -63,68 +69,93 @@ def run_sweep(
     case_fn:
         The top-level function that runs a case (see :mod:`planner.sweep.case`).
     progress, stream:
-        Whether to show the progress bar, and where (default: ``sys.stderr``).
+        Whether to show the progress bar, and where (default: ``sys.stderr``). It is drawn at
+        once and redrawn every :data:`TICK` seconds on a terminal (elapsed time, cases
+        running), else one line per finished case.
+    repair:
+        Drop the bad rows of a corrupt ``results.csv`` (their cases run again) and rebuild a
+        corrupt manifest, instead of raising ``SweepError``; the report lists what was done.
+    wait:
+        If another sweep holds ``out``, wait for it to end instead of raising ``SweepError``.
 
-    A ``KeyboardInterrupt`` stops the workers and propagates; every case finished before it
-    is in the store, and running the same sweep again resumes. The local pool spawns its
-    workers, so a script calling this needs the ``if __name__ == "__main__":`` guard.
+    ``out`` is checked (a writable directory, not locked by another sweep, a valid store)
+    before any case runs, and locked until the end. A ``KeyboardInterrupt`` or a SIGTERM
+    (``SystemExit(143)``) stops the cases and propagates; every case finished before it is
+    in the store, and running the same sweep again resumes. The case processes' fork server
+    imports the calling script, so a script calling this needs the ``if __name__ ==
+    "__main__":`` guard.
     """
     check_scheduler(scheduler)
     if timeout is not None and not timeout > 0:
-        raise ValueError(f"--timeout must be a positive number of seconds, got {timeout!r}")
+        raise SweepError(f"--timeout must be a positive number of seconds, got {timeout!r}",
+                         name="timeout", value=timeout)  # fmt: skip
     if workers is not None and workers < 1:
-        raise ValueError(f"--workers must be >= 1, got {workers}")
+        raise SweepError(f"--workers must be >= 1, got {workers}", name="workers", value=workers)
     try:
         pickle.dumps(case_fn)
     except (pickle.PicklingError, AttributeError, TypeError) as exc:
         raise ValueError(f"the case function must be a top-level function: {exc}") from None
     cases = spec.cases()
     executor_name = scheduler or f"local pool ({workers or 'cpu count'} workers)"
-    store = Store.open(out, spec, {"last_run": {"executor": executor_name, "timeout": timeout}})
-    todo = [case for case in cases if not store.finished(case.id, retry_failed)]
-    start = time.perf_counter()
     stream = stream or sys.stderr
+    directory = check_out(out)
+    with locked(directory, wait), sigterm_as_exit():
+        store = Store.open(
+            directory, spec, {"last_run": {"executor": executor_name, "timeout": timeout}}, repair=repair
+        )
+        for line in store.repaired:
+            print(f"repaired {directory}: {line}", file=stream)
+        todo = [case for case in cases if not store.finished(case.id, retry_failed)]
+        start = time.perf_counter()
+        done = _run(store, todo, spec, workers, scheduler, timeout, case_fn, progress, stream)
+    rows = [store.rows[case.id] for case in cases]
+    return SweepReport(directory, rows, done, time.perf_counter() - start, spec.varied, store.repaired)
+
+
+def _run(
+    store: Store, todo: list, spec: SweepSpec, workers: int | None, scheduler: str | None,
+    timeout: float | None, case_fn: Callable, progress: bool, stream: TextIO,
+) -> int:  # fmt: skip
+    """Run the cases ``todo``, storing each result as it arrives; returns how many finished."""
     bar = Progress(len(todo), stream) if progress else None
     done = 0
-    if todo:
-        size = min(workers or os.cpu_count() or 1, len(todo))
-        try:
-            with open_executor(size, scheduler) as executor:
-                futures = {
+    try:
+        if todo:
+            size = min(workers or os.cpu_count() or 1, len(todo))
+            with open_executor(size, scheduler) as (executor, slots):
+                pending = {
                     executor.submit(supervise, case_fn, spec.problem, case.params, case.ipopt, timeout): case
                     for case in todo
                 }
-                for future in cf.as_completed(futures):
-                    row = store.record(futures[future], _result(future))
-                    done += 1
-                    if bar:
-                        bar.update(row)
-        except KeyboardInterrupt:
-            if bar:
-                bar.close()
-                print(
-                    f"interrupted: {done} of {len(todo)} cases finished and stored in {out}; "
-                    "run the same command again to resume",
-                    file=stream,
-                )
-            raise
+                cases = dict(pending)
+                if bar:
+                    bar.tick(min(len(pending), slots))
+                while pending:
+                    finished, pending = cf.wait(pending, timeout=TICK, return_when=cf.FIRST_COMPLETED)
+                    for future in finished:
+                        row = store.record(cases[future], _result(future))
+                        done += 1
+                        if bar:
+                            bar.update(row, min(len(pending), slots))
+                    if bar and not finished:
+                        bar.tick(min(len(pending), slots))
+    except (KeyboardInterrupt, SystemExit):
+        if bar:
+            bar.close()
+            print(
+                f"interrupted: {done} of {len(todo)} cases finished and stored in {store.directory}; "
+                "run the same command again to resume",
+                file=stream,
+            )
+        raise
     if bar:
         bar.close()
-    rows = [store.rows[case.id] for case in cases]
-    return SweepReport(Path(out), rows, done, time.perf_counter() - start, spec.varied)
+    return done
 
 
 def _result(future: cf.Future) -> dict[str, Any]:
-    """The supervisor's dict, or a crash record if the worker running the case was lost.
-
-    A broken local pool (its processes could not start or were killed from outside) is no
-    case's fault: it stops the sweep rather than marking every remaining case as crashed.
-    """
+    """The supervisor's dict, or a crash record if the worker running the case was lost (Dask)."""
     try:
         return future.result()
-    except cf.BrokenExecutor as exc:
-        raise RuntimeError(
-            f"the worker pool broke ({exc}); finished cases are stored, rerun to resume"
-        ) from exc
     except Exception as exc:
         return {"outcome": "crashed", "reason": f"crashed (worker lost: {type(exc).__name__}: {exc})"}
