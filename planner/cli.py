@@ -177,17 +177,32 @@ def _add_verify(sub: argparse._SubParsersAction) -> None:
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from planner.sim.report import report_table
-    from planner.simulate import save_results, simulate
+    from planner.simulate import check_speed, robustness, robustness_table, save_results, simulate
     from planner.trajectory import Solution
 
     try:
         speeds = [float(s) for s in args.speed.split(",") if s.strip()]
     except ValueError as exc:
         raise UserError(f"--speed takes comma-separated numbers, got {args.speed!r}") from exc
-    if not speeds or min(speeds) <= 0:
-        raise UserError(f"--speed needs positive factors, got {args.speed!r}")
+    if not speeds:
+        raise UserError(f"--speed needs at least one factor, got {args.speed!r}")
+    for speed in speeds:
+        check_speed(speed)
+    if args.out:
+        check_writable(args.out, "dir", option="--out")
     solution = Solution.load(args.result)
-    results = simulate(solution, speeds)
+    if args.robustness:
+        controllers = ["qp", "pd"]
+        print(f"robustness of {args.result}: speed bisection over [1, {args.max_speed:g}],")
+        print(f"push bisection over [0, {args.max_push:g}] N (0.1 s on the pelvis at mid-motion, 1.0x)")
+        rows = robustness(solution, controllers, speeds=(1.0, args.max_speed), pushes=(0.0, args.max_push),
+                          steps=args.steps, push_direction=args.push_direction)  # fmt: skip
+        print(robustness_table(rows))
+        return 0
+    results = simulate(
+        solution, speeds, controller=args.controller, push=args.push, push_direction=args.push_direction
+    )
+    print(f"controller: {args.controller}" + (f", push {args.push:g} N" if args.push else ""))
     print(report_table([result.report for result in results]))
     if args.out:
         for path in save_results(results, solution, args.out):
@@ -201,6 +216,21 @@ def _add_simulate(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("result", help="solution file (.npz) written by `planner solve`")
     p.add_argument("--speed", default="1.0", help="comma-separated factors, e.g. 1,1.1,1.15")
+    p.add_argument(
+        "--controller", choices=["qp", "pd"], default="qp",
+        help="whole-body QP (momentum, soles, posture under the dynamics, CWC, torque limits) or joint PD",
+    )  # fmt: skip
+    p.add_argument(
+        "--push", type=float, default=0.0, help="horizontal push on the pelvis, N, for 0.1 s at mid-motion"
+    )
+    p.add_argument("--push-direction", type=float, default=0.0, help="push heading, deg (0 = world +x)")
+    p.add_argument(
+        "--robustness", action="store_true",
+        help="bisect the largest flat speed and the largest survived push, QP and PD side by side",
+    )  # fmt: skip
+    p.add_argument("--max-speed", type=float, default=2.0, help="upper end of the speed bisection")
+    p.add_argument("--max-push", type=float, default=800.0, help="upper end of the push bisection, N")
+    p.add_argument("--steps", type=int, default=3, help="halvings per bisection (after both ends)")
     p.add_argument("--out", metavar="DIR", help="also write report.txt/.json, cop.png, tilt.png")
     p.set_defaults(func=_cmd_simulate)
 

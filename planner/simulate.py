@@ -3,41 +3,100 @@
 ``simulate(solution, speeds)`` replays a :class:`~planner.trajectory.Solution` at each
 speed factor ``k`` (``q_k(t) = q(k t)``) on a MuJoCo model of the robot with the **true**
 soles (``solution.true_cones`` when present, else the robot's catalogue soles), tracking it
-with feedforward torques plus joint PD, and reports what the soles did: measured contact
-wrench, CoP, tilt, slip, yaw, and the events "tilts onto an edge", "slips", "falls".
+with a controller, and reports what the soles did: measured contact wrench, CoP, tilt,
+slip, yaw, the events "tilts onto an edge", "slips", "falls", and which joints reached
+their torque limits for how long. Controllers (``controller=``): ``"qp"`` (default), the
+whole-body QP of :mod:`planner.sim.qp_controller` (momentum, sole and posture tasks under
+the floating-base dynamics, the true CWC of each active sole and the torque limits), or
+``"pd"``, inverse-dynamics feedforward plus joint PD (:mod:`planner.sim.tracking`).
+
+:func:`robustness` measures, per controller, the largest speed factor at which the soles
+stay flat and the largest horizontal push on the pelvis (0.1 s at mid-motion) the replay
+at 1.0x survives, by coarse bisections.
 
 The pieces live in :mod:`planner.sim`: ``mjcf`` (model building), ``mapping``
 (pinocchio <-> MuJoCo states), ``reference`` (time scaling, inverse dynamics),
-``tracking`` (controller and run loop), ``measure`` (contact data), ``report`` (events,
-tables, plots).
+``tracking`` (run loop, joint PD), ``qp_controller`` (whole-body QP), ``measure``
+(contact data), ``report`` (events, tables, plots).
 """
 
 from __future__ import annotations
 
 import json
-from collections.abc import Sequence
+import math
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
+import numpy as np
+
 import robots
 from planner.contact import ContactSurface
+from planner.errors import SimulationError
+from planner.files import atomic_open, atomic_write
 from planner.sim.measure import Recording
 from planner.sim.mjcf import SimModel, SimOptions, build_model
+from planner.sim.qp_controller import QPGains, WholeBodyQP
 from planner.sim.reference import Reference, from_solution
 from planner.sim.report import SimReport, Thresholds, plot_cop, plot_tilt, report_table, summarize
-from planner.sim.tracking import Gains, track
+from planner.sim.tracking import Gains, JointPD, Push, track
 from planner.trajectory import Solution
 from robots.catalogue import Robot
 
 
 @dataclass(frozen=True)
 class SimResult:
-    """One replay: the speed factor, what was tracked, what was measured, the report."""
+    """One replay: the speed factor, the controller's name, the push (if any), what was
+    tracked, what was measured, the report."""
 
     speed: float
+    controller: str
+    push: Push | None
     reference: Reference
     recording: Recording
     report: SimReport
+
+
+#: Controllers by name: ``(sim, reference, gains) -> controller`` (see :mod:`planner.sim.tracking`).
+CONTROLLERS: dict[str, Callable] = {"qp": WholeBodyQP, "pd": JointPD}
+
+#: Duration of a push on the pelvis, s (applied from mid-motion minus half of it).
+PUSH_DURATION = 0.1
+
+
+def check_speed(speed: float) -> float:
+    """``speed`` as a float, or a :class:`SimulationError` unless it is finite and > 0."""
+    value = float(speed)
+    if not math.isfinite(value) or value <= 0:
+        raise SimulationError(
+            f"speed factor must be finite and > 0, got {speed!r}", name="speed", value=speed
+        )
+    return value
+
+
+def check_controller(controller: str) -> str:
+    """``controller`` if it names one of :data:`CONTROLLERS`, else a :class:`SimulationError`."""
+    if controller not in CONTROLLERS:
+        raise SimulationError(
+            f"unknown controller {controller!r}; choose from {', '.join(CONTROLLERS)}",
+            name="controller",
+            value=controller,
+        )
+    return controller
+
+
+def pelvis_push(magnitude: float, duration: float, direction_deg: float = 0.0) -> Push:
+    """A horizontal push of ``magnitude`` N on the pelvis for :data:`PUSH_DURATION` s,
+    centred on the middle of a motion of ``duration`` s; ``direction_deg`` is its heading
+    in the world's xy plane (0 = +x, 90 = +y)."""
+    value = float(magnitude)
+    if not math.isfinite(value) or value < 0:
+        raise SimulationError(
+            f"push must be finite and >= 0 N, got {magnitude!r}", name="push", value=magnitude
+        )
+    heading = math.radians(float(direction_deg))
+    force = value * np.array([math.cos(heading), math.sin(heading), 0.0])
+    return Push(force, max(0.0, duration / 2 - PUSH_DURATION / 2), PUSH_DURATION)
 
 
 def true_soles(solution: Solution, robot: Robot) -> dict[str, ContactSurface]:
@@ -59,9 +118,12 @@ def simulate(
     solution: Solution,
     speeds: Sequence[float] = (1.0,),
     *,
+    controller: str = "qp",
+    push: float = 0.0,
+    push_direction: float = 0.0,
     robot: Robot | None = None,
     options: SimOptions | None = None,
-    gains: Gains | None = None,
+    gains: Gains | QPGains | None = None,
     thresholds: Thresholds | None = None,
     settle: float = 0.5,
     hold: float = 1.0,
@@ -76,28 +138,160 @@ def simulate(
         interpolant; the feedforward torques are the inverse dynamics of the sampled,
         time-scaled motion, see :mod:`planner.sim.reference`.
     speeds:
-        Speed factors ``k`` (1.0 = as planned).
+        Speed factors ``k`` (1.0 = as planned), finite and > 0.
+    controller:
+        ``"qp"`` or ``"pd"`` (see the module docstring).
+    push, push_direction:
+        A horizontal push on the pelvis, N, for 0.1 s at mid-motion (0: none), and its
+        heading in degrees (0 = world +x), see :func:`pelvis_push`.
     robot:
         Defaults to ``robots.load(solution.robot)``.
     options, gains, thresholds:
-        Simulator settings, PD gains, event thresholds (defaults documented in
-        :mod:`planner.sim.mjcf`, :mod:`planner.sim.tracking`, :mod:`planner.sim.report`).
+        Simulator settings, controller gains (:class:`~planner.sim.tracking.Gains` for
+        ``"pd"``, :class:`~planner.sim.qp_controller.QPGains` for ``"qp"``), event
+        thresholds (defaults documented in :mod:`planner.sim.mjcf`,
+        :mod:`planner.sim.tracking`, :mod:`planner.sim.qp_controller`,
+        :mod:`planner.sim.report`).
     settle, hold:
         Seconds spent holding the first knot before the motion and the last one after it.
     sim:
         A model built beforehand with :func:`planner.sim.mjcf.build_model` (else built
         here with the solution's true soles).
+
+    Raises
+    ------
+    SimulationError
+        For a speed factor that is not finite and positive, a negative or non-finite
+        push, or an unknown controller (before any simulation).
     """
+    speeds = [check_speed(speed) for speed in speeds]
+    make = CONTROLLERS[check_controller(controller)]
+    pelvis_push(push, 1.0, push_direction)  # validates before any simulation
     robot = robot or robots.load(solution.robot)
     thresholds = thresholds or Thresholds()
     sim = sim or build_model(robot, options, true_soles(solution, robot))
     results = []
     for speed in speeds:
         reference = from_solution(solution, robot, speed)
-        recording = track(sim, reference, gains, settle, hold, thresholds.fall_fraction)
+        kick = pelvis_push(push, reference.duration, push_direction) if push > 0 else None
+        recording = track(
+            sim, reference, make(sim, reference, gains), settle, hold, thresholds.fall_fraction, kick
+        )
         report = summarize(recording, sim.soles, speed, robot.mass, thresholds)
-        results.append(SimResult(speed, reference, recording, report))
+        results.append(SimResult(speed, controller, kick, reference, recording, report))
     return results
+
+
+@dataclass(frozen=True)
+class Robustness:
+    """How much a plan tolerates with one controller.
+
+    ``flat``: the soles stay flat at 1.0x (no push); ``max_speed``: the largest speed
+    factor found flat (``None``: not flat at the lowest one tried) and ``failed_speed``
+    the smallest found not flat (``None``: flat at the highest tried); ``max_push`` and
+    ``failed_push`` the same for the push magnitude (N, 0.1 s on the pelvis at mid-motion,
+    at 1.0x); ``saturation_time``: s with a joint at its torque limit at 1.0x.
+    """
+
+    controller: str
+    flat: bool
+    max_speed: float | None
+    failed_speed: float | None
+    max_push: float | None
+    failed_push: float | None
+    saturation_time: float
+
+
+def robustness(
+    solution: Solution,
+    controllers: Sequence[str] = ("qp", "pd"),
+    *,
+    speeds: tuple[float, float] = (1.0, 2.0),
+    pushes: tuple[float, float] = (0.0, 800.0),
+    steps: int = 3,
+    push_direction: float = 0.0,
+    robot: Robot | None = None,
+    sim: SimModel | None = None,
+) -> list[Robustness]:
+    """Per controller, bisections over the speed factor in ``speeds`` and over the push in
+    ``pushes`` (N, at 1.0x), ``steps`` halvings each after testing both ends."""
+    for controller in controllers:
+        check_controller(controller)
+    for value in speeds:
+        check_speed(value)
+    robot = robot or robots.load(solution.robot)
+    sim = sim or build_model(robot, None, true_soles(solution, robot))
+    return [
+        _robustness_of(solution, controller, speeds, pushes, steps, push_direction, robot, sim)
+        for controller in controllers
+    ]
+
+
+def _robustness_of(
+    solution: Solution,
+    controller: str,
+    speeds: tuple[float, float],
+    pushes: tuple[float, float],
+    steps: int,
+    push_direction: float,
+    robot: Robot,
+    sim: SimModel,
+) -> Robustness:
+    """:func:`robustness` for one controller (each distinct replay simulated once)."""
+    reports: dict[tuple[float, float], SimReport] = {}
+
+    def flat(speed: float, push: float) -> bool:
+        if (speed, push) not in reports:
+            result = simulate(
+                solution, [speed], controller=controller, push=push, push_direction=push_direction,
+                robot=robot, sim=sim,
+            )  # fmt: skip
+            reports[speed, push] = result[0].report
+        return reports[speed, push].flat
+
+    nominal = flat(1.0, 0.0)
+    max_speed, failed_speed = bisect(lambda speed: flat(speed, 0.0), *speeds, steps)
+    max_push, failed_push = bisect(lambda push: flat(1.0, push), *pushes, steps)
+    saturation = reports[1.0, 0.0].saturation_time
+    return Robustness(controller, nominal, max_speed, failed_speed, max_push, failed_push, saturation)
+
+
+def bisect(
+    passes: Callable[[float], bool], low: float, high: float, steps: int
+) -> tuple[float | None, float | None]:
+    """Largest value found to pass and smallest found to fail, assuming ``passes`` is
+    monotone (true below a threshold): ``(None, low)`` if ``low`` fails, ``(high, None)``
+    if ``high`` passes, else ``steps`` halvings of ``[low, high]``."""
+    if not passes(low):
+        return None, low
+    if passes(high):
+        return high, None
+    for _ in range(steps):
+        middle = (low + high) / 2
+        low, high = (middle, high) if passes(middle) else (low, middle)
+    return low, high
+
+
+def robustness_table(rows: list[Robustness]) -> str:
+    """Text table, one row per controller: flat at 1.0x, k*, push*, saturation time."""
+    header = f"{'controller':<10} {'flat 1.0x':>9} {'k* (flat)':>14} {'push* N':>14} {'saturation s':>12}"
+
+    def bracket(passed: float | None, failed: float | None, digits: int) -> str:
+        if passed is None:
+            return f"< {failed:.{digits}f}"
+        if failed is None:
+            return f">= {passed:.{digits}f}"
+        return f"{passed:.{digits}f}-{failed:.{digits}f}"
+
+    lines = [header, "-" * len(header)]
+    for row in rows:
+        lines.append(
+            f"{row.controller:<10} {'yes' if row.flat else 'NO':>9}"
+            f" {bracket(row.max_speed, row.failed_speed, 3):>14}"
+            f" {bracket(row.max_push, row.failed_push, 0):>14}"
+            f" {row.saturation_time:>12.3f}"
+        )
+    return "\n".join(lines)
 
 
 def save_results(results: list[SimResult], solution: Solution, out: str | Path) -> list[Path]:
@@ -110,9 +304,15 @@ def save_results(results: list[SimResult], solution: Solution, out: str | Path) 
     soles = true_soles(solution, robots.load(solution.robot))
     planning = {c: (cone["half_length"], cone["half_width"]) for c, cone in solution.cones.items()}
     paths = [out / "report.txt", out / "report.json", out / "cop.png", out / "tilt.png"]
-    paths[0].write_text(report_table(reports) + "\n")
-    records = [{**asdict(r), "flat": r.flat, "summary": r.summary()} for r in reports]
-    paths[1].write_text(json.dumps(records, indent=2) + "\n")
-    plot_cop(recordings, soles, planning).savefig(paths[2], dpi=120)
-    plot_tilt(recordings).savefig(paths[3], dpi=120)
+    atomic_write(paths[0], (report_table(reports) + "\n").encode())
+    records = [
+        {**asdict(r), "controller": result.controller, "flat": r.flat, "summary": r.summary()}
+        for result, r in zip(results, reports, strict=True)
+    ]
+    atomic_write(paths[1], (json.dumps(records, indent=2) + "\n").encode())
+    for path, figure in zip(
+        paths[2:], (plot_cop(recordings, soles, planning), plot_tilt(recordings)), strict=True
+    ):
+        with atomic_open(path) as stream:
+            figure.savefig(stream, dpi=120, format="png")
     return paths

@@ -14,6 +14,7 @@ import pytest
 import problems
 import robots
 from planner.cli import main
+from planner.errors import SimulationError
 from planner.sim.measure import Recording
 from planner.sim.mjcf import build_model, inertia_errors, urdf_for_mujoco
 from planner.sim.reference import from_solution, inverse_dynamics, static_reference
@@ -226,6 +227,8 @@ def sway():
         a=a,
         wrenches=wrenches,
         active=active,
+        phase_durations=[duration],
+        phase_knots=[0],
         cones={"left_foot": planning},
         true_cones={"left_foot": cone},
     )
@@ -233,7 +236,7 @@ def sway():
 
 @pytest.fixture(scope="module")
 def sway_results(sway, talos_sim):
-    return simulate(sway, [1.0, 2.0], sim=talos_sim, hold=0.5)
+    return simulate(sway, [1.0, 2.0], controller="pd", sim=talos_sim, hold=0.5)
 
 
 def test_reference_time_scaling(sway):
@@ -325,7 +328,7 @@ def test_solved_centroidal_step_keeps_the_soles_flat() -> None:
     solution = problems.build("talos_step").solve(verbose=False)
     assert solution.success, solution.stats
     robot = robots.load("talos")
-    result = simulate(solution, [1.0], robot=robot)[0]
+    result = simulate(solution, [1.0], controller="pd", robot=robot)[0]
     report, weight = result.report, robot.mass * G
     print("\n" + report_table([report]))
     assert report.flat, report.summary()
@@ -368,7 +371,8 @@ def test_line_contact_breaks_flatness_only_on_a_loaded_sole(
         com=np.zeros((n, 3)),
         net_wrench=np.zeros((n, 6)),
         joint_error=np.zeros(n),
-        torque_ratio=np.zeros(n),
+        torque_ratio=np.zeros((n, 1)),
+        joints=["torso_1_joint"],
         expected={"left_foot": expected},
         active={"left_foot": np.ones(n, bool)},
         duration=0.2,
@@ -387,10 +391,30 @@ def test_line_contact_breaks_flatness_only_on_a_loaded_sole(
 # ------------------------------------------------------------------------------ CLI
 def test_cli_simulate(sway, tmp_path, capsys):
     path = sway.save(tmp_path / "sway.npz")
-    assert main(["simulate", str(path), "--speed", "2", "--out", str(tmp_path / "sim")]) == 0
+    out_dir = str(tmp_path / "sim")
+    assert main(["simulate", str(path), "--speed", "2", "--controller", "pd", "--out", out_dir]) == 0
     out = capsys.readouterr().out
     assert "x2: left_foot tilts onto an edge" in out
     records = json.loads((tmp_path / "sim" / "report.json").read_text())
     assert records[0]["speed"] == 2.0 and not records[0]["flat"]
     assert (tmp_path / "sim" / "cop.png").stat().st_size > 0
     assert main(["simulate", str(path), "--speed", "fast"]) == 2
+    capsys.readouterr()
+    for bad in ("inf", "nan", "0", "-1"):
+        assert main(["simulate", str(path), "--speed", bad]) == 2
+        assert "speed" in capsys.readouterr().err
+    assert main(["simulate", str(path), "--push", "-5"]) == 2
+    assert "push" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("speed", [float("inf"), float("nan"), 0.0, -1.0])
+def test_speed_must_be_finite_and_positive(sway, speed) -> None:
+    with pytest.raises(SimulationError) as error:
+        simulate(sway, [speed])
+    assert error.value.name == "speed"
+
+
+def test_unknown_controller_is_named(sway) -> None:
+    with pytest.raises(SimulationError) as error:
+        simulate(sway, [1.0], controller="lqr")
+    assert error.value.name == "controller" and "qp, pd" in str(error.value)

@@ -50,7 +50,10 @@ class Recording:
     joint_error:
         (n,) largest ``|q_ref - q|`` over the joints, rad or m.
     torque_ratio:
-        (n,) largest ``|requested torque| / limit`` (above 1: saturated).
+        (n, nj) ``|requested torque| / limit`` per actuated joint (pinocchio's ``v[6:]``
+        order; above 1: MuJoCo clamped it to the limit).
+    joints:
+        Names of the actuated joints (columns of ``torque_ratio``).
     expected, active:
         ``{contact: (n, 6) | (n,) bool}`` the reference's wrench and contact activity at
         the same times (filled in by the tracking run).
@@ -69,6 +72,7 @@ class Recording:
     net_wrench: np.ndarray
     joint_error: np.ndarray
     torque_ratio: np.ndarray
+    joints: list[str] = field(default_factory=list)
     expected: dict[str, np.ndarray] = field(default_factory=dict)
     active: dict[str, np.ndarray] = field(default_factory=dict)
     duration: float = 0.0
@@ -83,8 +87,9 @@ class Recorder:
         self._rows: list[tuple] = []
         self._geom_sole = {geom: name for name, geom in sim.sole_geoms.items()}
 
-    def record(self, time: float, data: mujoco.MjData, joint_error: float, torque_ratio: float) -> None:
-        """Measure the current state of ``data`` (after ``mj_step``/``mj_forward``)."""
+    def record(self, time: float, data: mujoco.MjData, joint_error: float, torque_ratio: np.ndarray) -> None:
+        """Measure the current state of ``data`` (after ``mj_step``/``mj_forward``);
+        ``torque_ratio`` (nj,) is each joint's requested torque over its limit."""
         sim, n = self.sim, data.ncon
         forces = np.zeros((n, 6))
         for i in range(n):
@@ -145,7 +150,8 @@ class Recorder:
             com=np.array([row[6] for row in rows]),
             net_wrench=np.array([row[7] for row in rows]),
             joint_error=np.array([row[8] for row in rows]),
-            torque_ratio=np.array([row[9] for row in rows]),
+            torque_ratio=np.array([row[9] for row in rows]).reshape(len(rows), -1),
+            joints=self.sim.robot.joint_names,
         )
 
 

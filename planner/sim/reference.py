@@ -37,6 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from planner.errors import SimulationError
 from planner.trajectory import Solution
 from robots.catalogue import Robot
 
@@ -119,10 +120,10 @@ def from_solution(solution: Solution, robot: Robot, speed: float = 1.0, step: fl
     the sampled, time-scaled motion (see the module docstring); at the knots of a
     consistent full-dynamics plan at ``speed == 1`` they are the planned ones.
     """
-    if speed <= 0:
-        raise ValueError(f"speed factor must be positive, got {speed}")
-    if step <= 0:
-        raise ValueError(f"sampling step must be positive, got {step}")
+    if not np.isfinite(speed) or speed <= 0:
+        raise SimulationError(f"speed factor must be finite and > 0, got {speed}", name="speed", value=speed)
+    if not np.isfinite(step) or step <= 0:
+        raise SimulationError(f"sampling step must be finite and > 0, got {step}", name="step", value=step)
     times = _sample_times(solution.t, step)
     planned = solution.sample(times)
     active = {c: _active_at(times, solution.t, on) for c, on in solution.active.items()}

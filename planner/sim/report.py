@@ -20,6 +20,11 @@ the reference has it active (between two active knots):
 * **fall**: the base height drops below ``fall_fraction`` of its initial value
   (the simulation stops there).
 
+* **torque saturation**: a joint whose requested torque is at its limit (within
+  ``SATURATION`` of it) or above, from the start of the motion on: MuJoCo applied the
+  clamped torque, so what was simulated is the motion *with clamped torques*. Reported
+  per joint (seconds) and as the time any joint saturates.
+
 Wrench tracking errors compare the measured sole wrench with the reference's expected one
 (``Recording.expected``) over the motion, as RMS of the force
 and torque error norms (N, N m).
@@ -35,6 +40,9 @@ from matplotlib.patches import Rectangle
 
 from planner.contact import ContactSurface
 from planner.sim.measure import Recording
+
+#: A torque counts as saturated from this fraction of its limit on (QP controllers sit on it).
+SATURATION = 1.0 - 1e-3
 
 
 @dataclass(frozen=True)
@@ -80,7 +88,9 @@ class SimReport:
     ``duration`` is the replayed motion's length (s); ``simulated`` how long the simulation
     ran after its start (s; shorter than ``duration + hold`` when the robot fell);
     ``max_joint_error_deg`` the largest joint tracking error; ``max_torque_ratio`` the
-    largest requested torque over its limit (above 1: saturated).
+    largest requested torque over its limit (above 1: saturated); ``saturation``
+    ``{joint: seconds}`` how long each joint that reached its limit was at it, and
+    ``saturation_time`` how long any joint was (s, from the start of the motion).
     """
 
     speed: float
@@ -90,6 +100,8 @@ class SimReport:
     contacts: dict[str, ContactReport]
     max_joint_error_deg: float
     max_torque_ratio: float
+    saturation: dict[str, float]
+    saturation_time: float
 
     @property
     def flat(self) -> bool:
@@ -118,6 +130,14 @@ class SimReport:
             for c in self.contacts.values()
             if c.light_edge_time is not None
         )
+        if self.saturation:
+            worst = sorted(self.saturation.items(), key=lambda item: -item[1])
+            named = ", ".join(f"{joint} {seconds:.3f} s" for joint, seconds in worst[:5])
+            more = f" and {len(worst) - 5} more" if len(worst) > 5 else ""
+            notes += (
+                f"; torque limits reached for {self.saturation_time:.3f} s ({named}{more}):"
+                " simulated with clamped torques"
+            )
         if not events:
             return f"x{self.speed:g}: soles stay flat and in place{notes}"
         return f"x{self.speed:g}: " + "; ".join(text for _, text in sorted(events)) + notes
@@ -170,6 +190,7 @@ def summarize(
             force_error=_rms(error[:, :3]),
             torque_error=_rms(error[:, 3:]),
         )
+    saturated = (recording.torque_ratio >= SATURATION) & motion[:, None]
     fell = recording.base_height[-1] < thresholds.fall_fraction * recording.base_height[0]
     return SimReport(
         speed=speed,
@@ -179,6 +200,12 @@ def summarize(
         contacts=contacts,
         max_joint_error_deg=float(np.degrees(recording.joint_error[motion].max())),
         max_torque_ratio=float(recording.torque_ratio[motion].max()),
+        saturation={
+            joint: float(dt * count)
+            for joint, count in zip(recording.joints, saturated.sum(axis=0), strict=True)
+            if count
+        },
+        saturation_time=float(dt * saturated.any(axis=1).sum()),
     )
 
 
@@ -187,7 +214,7 @@ def report_table(reports: list[SimReport]) -> str:
     header = (
         f"{'speed':>5} {'flat':>4} {'contact':<11} {'tilt deg':>8} {'edge at':>8} {'slip mm':>7}"
         f" {'yaw deg':>7} {'CoP margin mm':>13} {'|df| N':>7} {'|dtau| Nm':>9}"
-        f" {'joint err deg':>13} {'torque use':>10} {'fall at':>7}"
+        f" {'joint err deg':>13} {'torque use':>10} {'sat s':>6} {'fall at':>7}"
     )
     lines = [header, "-" * len(header)]
     for report in reports:
@@ -197,7 +224,8 @@ def report_table(reports: list[SimReport]) -> str:
                 f" {c.max_tilt_deg:>8.2f} {_time(c.edge_time):>8} {1e3 * c.max_slip:>7.2f}"
                 f" {c.max_yaw_deg:>7.2f} {1e3 * c.cop_margin:>13.1f} {c.force_error:>7.1f}"
                 f" {c.torque_error:>9.2f} {report.max_joint_error_deg:>13.2f}"
-                f" {report.max_torque_ratio:>10.2f} {_time(report.fall_time):>7}"
+                f" {report.max_torque_ratio:>10.2f} {report.saturation_time:>6.3f}"
+                f" {_time(report.fall_time):>7}"
             )
     lines.append("")
     lines.extend(report.summary() for report in reports)
