@@ -325,9 +325,14 @@ def check_options(options: dict[str, Any]) -> None:
 
 
 def _rejected(options: dict[str, Any], exc: RuntimeError) -> ProblemError:
+    """The error for options Ipopt refused, written as the command line takes them (ipopt.NAME=V)."""
     reason = str(exc).strip().splitlines()[-1].split(": ", 1)[-1]
-    names = ", ".join(f"ipopt.{key}" for key in options)
-    return ProblemError(f"Ipopt rejects the options {options}: {reason}", name=names, value=options)
+    given = ", ".join(f"ipopt.{key}={value!r}" for key, value in options.items())
+    return ProblemError(
+        f"Ipopt rejects the options {given}: {reason}",
+        name=", ".join(f"ipopt.{key}" for key in options),
+        value=options,
+    )
 
 
 def solve(

@@ -1,0 +1,403 @@
+"""``planner`` command line, run in-process: stages before Ipopt, true times, bounded solves,
+named errors, early output checks, results never lost.
+
+Real solves are few and tiny (talos_sway with 3 knots per phase): one full solve shared by
+the module, one stopped by ``--max-iter 2 -q``, one whose output directory disappears during
+the solve, and one one-case sweep.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import inspect
+import io
+import math
+import re
+import tempfile
+import time
+from pathlib import Path
+
+import pytest
+
+import problems
+from planner import Solution
+from planner.cli import build_parser, main
+from planner.errors import OutputError, ProblemError
+from planner.files import check_writable
+from planner.solver import IpoptSolver
+
+PROBLEM = ["talos_sway", "-p", "knots=3"]
+STAGES = ("robot loaded", "problem built", "NLP transcribed", "solver created")
+
+
+def run(argv: list[str]) -> tuple[int, str, str, float]:
+    """``main(argv)`` with stdout and stderr captured (CasADi writes Ipopt's output to
+    Python's ``sys.stdout``); returns the exit status, both texts and the wall time (s)."""
+    out, err = io.StringIO(), io.StringIO()
+    start = time.perf_counter()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = main(argv)
+    return code, out.getvalue(), err.getvalue(), time.perf_counter() - start
+
+
+@pytest.fixture(scope="module")
+def solved(tmp_path_factory) -> dict:
+    path = tmp_path_factory.mktemp("cli") / "sway.npz"
+    code, out, err, wall = run(["solve", *PROBLEM, "--out", str(path)])
+    return {"code": code, "out": out, "err": err, "wall": wall, "path": path}
+
+
+@pytest.fixture(scope="module")
+def bounded(tmp_path_factory) -> dict:
+    path = tmp_path_factory.mktemp("cli") / "bounded.npz"
+    code, out, err, wall = run(["solve", *PROBLEM, "--max-iter", "2", "-q", "--out", str(path)])
+    return {"code": code, "out": out, "err": err, "path": path}
+
+
+def line_index(lines: list[str], start: str) -> int:
+    return next(i for i, line in enumerate(lines) if line.strip().startswith(start))
+
+
+# ---------------------------------------------------------------- stages and times
+def test_stage_lines_come_in_order_before_ipopt(solved) -> None:
+    assert solved["code"] == 0, solved["err"]
+    lines = solved["out"].splitlines()
+    assert lines[0].startswith("planner solve talos_sway -p knots=3")
+    stages = [line_index(lines, stage) for stage in STAGES]
+    assert stages == sorted(stages)
+    banner = line_index(lines, "This is Ipopt version")
+    table = line_index(lines, "iter    objective")
+    assert stages[-1] < banner < table
+    for i in stages:  # "  NAME   1.23 s  detail"
+        assert re.search(r"\s\d+\.\d\d s\s", lines[i]), lines[i]
+
+
+def test_free_variable_count_is_ipopts(solved) -> None:
+    out = solved["out"]
+    stated = re.search(r"NLP transcribed .* variables: (\d+) \((\d+) free\), constraints: (\d+)", out)
+    ipopt_total = int(re.search(r"Total number of variables\.*:\s+(\d+)", out).group(1))
+    stats = Solution.load(solved["path"]).stats
+    assert int(stated.group(2)) == ipopt_total == stats["n_free_variables"]
+    assert int(stated.group(1)) == stats["n_variables"] > ipopt_total  # the fixed ones are counted too
+    assert int(stated.group(3)) == stats["n_constraints"]
+
+
+def test_summary_times_are_the_saved_stats(solved) -> None:
+    stats = Solution.load(solved["path"]).stats
+    out = solved["out"]
+    summary = re.search(
+        r"robot time: (\S+) s \(apart\)  build time: (\S+) s \(transcription (\S+) s \+ solver creation "
+        r"(\S+) s\)  solve time: (\S+) s",
+        out,
+    )
+    keys = ("robot_time", "build_time", "transcription_time", "solver_creation_time", "solve_time")
+    for key, printed in zip(keys, summary.groups(), strict=True):
+        assert printed == f"{stats[key]:.2f}", key
+    for stage, key in zip(STAGES, ("robot_time", "problem_time", "transcription_time",
+                                   "solver_creation_time"), strict=True):
+        assert re.search(rf"{stage}\s+{stats[key]:.2f} s", out), stage
+    assert stats["build_time"] == pytest.approx(
+        stats["transcription_time"] + stats["solver_creation_time"], rel=1e-12
+    )
+    # the stages are disjoint intervals of the command's own wall time
+    spent = stats["robot_time"] + stats["problem_time"] + stats["build_time"] + stats["solve_time"]
+    assert spent <= solved["wall"]
+    assert stats["transcription_time"] > stats["problem_time"] > 0
+
+
+def test_sweep_build_time_is_the_solutions(tmp_path) -> None:
+    from planner.sweep import make_spec, read_results, run_sweep
+
+    spec = make_spec("talos_sway", grid=["mu=0.8"], fixed={"knots": 3})
+    report = run_sweep(spec, tmp_path / "sweep", workers=1, progress=False)
+    assert report.ok
+    (row,) = read_results(tmp_path / "sweep")
+    stats = Solution.load(tmp_path / "sweep" / row["solution"]).stats
+    assert row["build_time"] == pytest.approx(stats["build_time"], rel=1e-9)
+    assert row["build_time"] == pytest.approx(
+        stats["transcription_time"] + stats["solver_creation_time"], rel=1e-9
+    )
+
+
+# ---------------------------------------------------------------- bounded solves, progress
+def test_max_iter_gives_a_failed_result_naming_the_status(bounded) -> None:
+    assert bounded["code"] == 1, bounded["err"]
+    assert "status: Maximum_Iterations_Exceeded (FAILED)" in bounded["out"]
+    assert "solver created" in bounded["out"] and "max_iter 2" in bounded["out"]
+    stats = Solution.load(bounded["path"]).stats
+    assert stats["status"] == "Maximum_Iterations_Exceeded" and stats["iterations"] == 2
+    assert "worst violated constraint: " in bounded["out"]
+
+
+def test_quiet_progress_replaces_the_table(bounded) -> None:
+    out = bounded["out"]
+    assert "This is Ipopt version" not in out and "iter    objective" not in out
+    # not a terminal: plain lines, the first iteration and (at the end) the last one
+    iterations = [int(m) for m in re.findall(r"^  iteration\s+(\d+)", out, flags=re.M)]
+    assert iterations[0] == 0 and iterations[-1] == 2
+    assert "\r" not in out
+    assert line_index(out.splitlines(), "solver created") < line_index(out.splitlines(), "iteration")
+
+
+def test_time_limit_and_ipopt_options_reach_ipopt(tmp_path, monkeypatch) -> None:
+    seen = {}
+
+    def spy(nlp, **kwargs):
+        seen.update(kwargs)
+        raise KeyboardInterrupt  # stop here: the options are what this test is about
+
+    monkeypatch.setattr("planner.solver.IpoptSolver", spy)
+    code, out, err, _ = run(["solve", *PROBLEM, "--time-limit", "30", "-p", "ipopt.tol=1e-7",
+                             "--out", str(tmp_path / "x.npz")])
+    assert code == 130
+    assert seen["max_wall_time"] == 30.0 and seen["tol"] == 1e-7
+    assert "solver created" not in out and "NLP transcribed" in out
+
+
+def test_bad_ipopt_option_fails_before_any_stage(tmp_path) -> None:
+    code, out, err, _ = run(["solve", *PROBLEM, "-p", "ipopt.no_such_option=3",
+                             "--out", str(tmp_path / "x.npz")])
+    assert code == 2
+    assert err.startswith("planner solve: error: ") and "ipopt.no_such_option" in err
+    assert not any(stage in out for stage in STAGES)
+
+
+@pytest.mark.parametrize("argv", [["--max-iter", "0"], ["--max-iter", "2.5"], ["--time-limit", "-1"],
+                                  ["--time-limit", "inf"]])
+def test_bounds_must_be_positive(argv, capsys) -> None:
+    with pytest.raises(SystemExit) as exit_:
+        main(["solve", *PROBLEM, *argv])
+    assert exit_.value.code == 2
+    assert argv[0] in capsys.readouterr().err
+
+
+# ---------------------------------------------------------------- help and catalogue
+def subparsers() -> dict[str, argparse.ArgumentParser]:
+    action = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    return dict(action.choices)
+
+
+def test_every_argument_has_help_and_shows_its_default() -> None:
+    for name, parser in subparsers().items():
+        text = " ".join(parser.format_help().split())
+        for action in parser._actions:
+            if isinstance(action, argparse._HelpAction):
+                continue
+            assert action.help, (name, action.dest)
+            shown = action.option_strings or action.nargs in ("?", "*")
+            if shown and not (action.default is None or action.default is False or action.default == []):
+                assert f"(default: {action.default})" in text, (name, action.dest)
+
+
+def test_solve_help_names_its_defaults(capsys) -> None:
+    with pytest.raises(SystemExit):
+        main(["solve", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert "(default: talos_step)" in text
+    assert "default: results/PROBLEM.npz" in text
+    assert "default: 500" in text  # Ipopt's max_iter in planner.solver.DEFAULT_OPTIONS
+    from planner.solver import DEFAULT_OPTIONS
+
+    assert DEFAULT_OPTIONS["max_iter"] == 500
+
+
+def test_problems_lists_default_unit_and_meaning(capsys) -> None:
+    assert main(["problems"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    for name in problems.available():
+        module = problems.get(name)
+        header = line_index(lines, f"{name} (robot ")
+        documented = problems.parse_parameters(module.__doc__)
+        signature = inspect.signature(module.build).parameters
+        assert set(documented) == set(signature), name  # every parameter documented, nothing else
+        for key, parameter in signature.items():
+            unit, meaning = documented[key]
+            assert unit and meaning, (name, key)
+            row = next(line.split() for line in lines[header + 1 :] if line.split()[:1] == [key])
+            rest = " ".join(row[1:])
+            assert rest.startswith(repr(parameter.default)), (name, key)
+            assert rest[len(repr(parameter.default)) :].split()[0] == unit.split()[0], (name, key)
+
+
+def test_parameter_docstrings_parse() -> None:
+    doc = """Title.
+
+    Parameters
+    ----------
+    a, b : m
+        First line
+        second line.
+    c
+        No unit.
+
+    Notes
+    -----
+    d : s
+        Not a parameter.
+    """
+    assert problems.parse_parameters(doc) == {
+        "a": ("m", "First line second line."),
+        "b": ("m", "First line second line."),
+        "c": ("", "No unit."),
+    }
+
+
+# ---------------------------------------------------------------- -p values
+@pytest.mark.parametrize(
+    ("problem", "spec", "name", "expected"),
+    [
+        ("talos_sway", "knots=abc", "knots", "an integer"),
+        ("talos_sway", "knots=1e999", "knots", "an integer"),
+        ("talos_sway", "knots=[1,2]", "knots", "an integer"),
+        ("talos_sway", "knots=None", "knots", "an integer"),
+        ("talos_sway", "knots=True", "knots", "an integer"),
+        ("talos_sway", "mu=(1,2)", "mu", "a finite number"),
+        ("talos_step", "step=abc", "step", "a finite number"),
+        ("talos_sway", "sway=nan", "sway", "a finite number"),
+        ("talos_sway", "scheme=3", "scheme", "a string"),
+        ("paper_single_support", "ellipse=0.1", "ellipse", "a tuple of 2"),
+    ],
+)
+def test_bad_parameter_values_are_named(tmp_path, problem, spec, name, expected) -> None:
+    code, out, err, _ = run(["solve", problem, "-p", spec, "--out", str(tmp_path / "x.npz")])
+    assert code == 2
+    assert err.startswith(f"planner solve: error: parameter {name} of problem '{problem}' must be {expected}")
+    assert "NLP transcribed" not in out
+
+
+def test_bad_parameter_values_are_named_from_python() -> None:
+    with pytest.raises(ProblemError) as error:
+        problems.build("talos_sway", sway=math.nan)
+    assert error.value.name == "sway" and "finite" in str(error.value)
+    with pytest.raises(ProblemError) as error:
+        problems.build("talos_sway", knots=3.0)
+    assert error.value.name == "knots"
+    problems.build("talos_sway", knots=3, mu=1)  # an int is a fine float
+
+
+def test_unknown_problem_and_parameter_are_named(tmp_path) -> None:
+    code, _, err, _ = run(["solve", "no_such_problem", "--out", str(tmp_path / "x.npz")])
+    assert code == 2 and "unknown problem 'no_such_problem'" in err
+    code, _, err, _ = run(["solve", "talos_sway", "-p", "nots=3", "--out", str(tmp_path / "x.npz")])
+    assert code == 2 and "unknown parameter(s) nots" in err
+
+
+@pytest.mark.parametrize("knots", [1, 2, 3, 5])
+@pytest.mark.parametrize("name", ["talos_single_support_twist", "talos_step"])
+def test_every_knots_value_is_accepted(name, knots) -> None:
+    defaults = problems.parameters(name)
+    times, _, keyframes = problems.build(name, knots=knots).initial_guess()
+    at = [t for t, _ in keyframes]
+    if name == "talos_step":  # mid-swing, as documented
+        expected = defaults["shift"] + defaults["swing"] / 2
+    else:  # a quarter and half of the single-support phase, as documented
+        expected = defaults["shift"] + defaults["balance"] / 4
+        assert min(abs(t - defaults["shift"] - defaults["balance"] / 2) for t in at) < 1e-9
+    assert min(abs(t - expected) for t in at) < 1e-9
+    assert len(times) > 2 * knots
+
+
+# ---------------------------------------------------------------- outputs checked early, never lost
+def unwritable_directory(tmp_path: Path) -> Path:
+    """A directory in which this process cannot create a file (for root too: /proc)."""
+    directory = tmp_path / "read-only"
+    directory.mkdir()
+    directory.chmod(0o500)
+    with contextlib.suppress(OSError):
+        probe = directory / "probe"
+        probe.write_text("")
+        probe.unlink()
+        return Path("/proc")  # root: permission bits do not stop it, procfs does
+    return directory
+
+
+def bad_outputs(tmp_path: Path) -> dict[str, Path]:
+    (tmp_path / "a-file").write_text("")
+    (tmp_path / "a-dir.npz").mkdir()
+    return {
+        "existing directory": tmp_path / "a-dir.npz",
+        "under a file": tmp_path / "a-file" / "deeper" / "x.npz",
+        "unwritable": unwritable_directory(tmp_path) / "x.npz",
+    }
+
+
+@pytest.mark.parametrize("case", ["existing directory", "under a file", "unwritable"])
+def test_solve_out_is_checked_before_anything(tmp_path, case) -> None:
+    path = bad_outputs(tmp_path)[case]
+    code, out, err, _ = run(["solve", *PROBLEM, "--out", str(path)])
+    assert code == 2
+    assert err.startswith(f"planner solve: error: cannot write --out {path}: ")
+    assert out == ""  # not even the first line: no stage ran
+
+
+def test_solve_out_needs_the_npz_suffix(tmp_path) -> None:
+    code, out, err, _ = run(["solve", *PROBLEM, "--out", str(tmp_path / "result.txt")])
+    assert code == 2 and "--out" in err and ".npz" in err and out == ""
+
+
+@pytest.mark.parametrize("case", ["existing directory", "under a file", "unwritable"])
+def test_other_outputs_are_checked_before_anything(tmp_path, case, monkeypatch) -> None:
+    path = bad_outputs(tmp_path)[case]
+    result = tmp_path / "result.npz"  # never read: the output is checked first
+    monkeypatch.setattr(Solution, "load", lambda *a: pytest.fail("loaded the result before checking"))
+    for argv, option in (
+        (["view", str(result), "--html", str(path)], "--html"),
+        (["preview", *PROBLEM, "--html", str(path)], "--html"),
+    ):
+        code, out, err, _ = run(argv)
+        assert code == 2 and f"cannot write {option} {path}: " in err, (argv, err)
+    directory = path if case == "unwritable" else path.parent if case == "under a file" else None
+    if directory is not None:
+        code, out, err, _ = run(["plot", str(result), "--out", str(directory)])
+        assert code == 2 and f"cannot write --out {directory}: " in err
+    file_instead = tmp_path / "a-file"
+    code, out, err, _ = run(["plot", str(result), "--out", str(file_instead)])
+    assert code == 2 and "is an existing file" in err
+
+
+def test_check_writable_accepts_what_can_be_written(tmp_path) -> None:
+    assert check_writable(tmp_path / "new" / "deeper" / "x.npz") == tmp_path / "new" / "deeper" / "x.npz"
+    assert check_writable(tmp_path, "dir") == tmp_path
+    assert check_writable(tmp_path / "new-dir", "dir") == tmp_path / "new-dir"
+    assert list(tmp_path.iterdir()) == []  # nothing created, the probe removed
+    with pytest.raises(OutputError) as error:
+        check_writable(tmp_path, "file", option="--out")
+    assert error.value.name == "--out" and error.value.value == str(tmp_path)
+
+
+def test_a_failed_write_after_the_solve_saves_a_fallback(tmp_path, monkeypatch) -> None:
+    out_dir = tmp_path / "out"
+    out_dir.mkdir()
+    fallback = tmp_path / "fallback"
+    fallback.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(fallback))
+    solve = IpoptSolver.solve
+
+    def solve_then_break_the_output(self, *args, **kwargs):
+        solution = solve(self, *args, **kwargs)
+        out_dir.rmdir()
+        out_dir.write_text("the output directory became a file during the solve")
+        return solution
+
+    monkeypatch.setattr(IpoptSolver, "solve", solve_then_break_the_output)
+    code, out, err, _ = run(["solve", *PROBLEM, "--max-iter", "1", "-q", "--out", str(out_dir / "x.npz")])
+    assert code == 2
+    (saved,) = fallback.glob("planner-talos_sway-*.npz")
+    assert f"cannot write --out {out_dir / 'x.npz'}" in err and f"the result is saved in {saved}" in err
+    assert Solution.load(saved).stats["status"] == "Maximum_Iterations_Exceeded"
+
+
+# ---------------------------------------------------------------- what main() catches
+def test_main_does_not_hide_bugs(monkeypatch) -> None:
+    def buggy(args):
+        raise ValueError("a bug")
+
+    monkeypatch.setattr("planner.cli._cmd_robots", buggy)
+    with pytest.raises(ValueError, match="a bug"):
+        main(["robots"])
+
+
+def test_main_names_a_missing_file(tmp_path) -> None:
+    code, _, err, _ = run(["verify", str(tmp_path / "missing.npz")])
+    assert code == 2 and err.startswith("planner verify: error: ") and "missing.npz" in err
