@@ -18,6 +18,7 @@ from test_viz import DURATION, synthetic_solution
 import robots
 from planner import viz
 from planner.viz import browser
+from planner.viz.static_html import CONTROLS_HINT, HINT_ID
 
 SIZE = (800, 600)
 
@@ -67,3 +68,36 @@ def test_seeking_the_animation_moves_the_robot(page):
     changed = _differs(shots[0], shots[1])
     assert moved.sum() > 0.002 * pixels, "the robot did not move between the two times"
     assert (changed & moved).sum() > 0.8 * moved.sum(), "the frames do not differ where it moved"
+
+
+def test_the_page_says_where_the_animation_controls_are(page):
+    hint = page.page.locator(f"#{HINT_ID}")
+    assert hint.is_visible() and hint.inner_text() == CONTROLS_HINT
+    box = hint.bounding_box()
+    assert 0 <= box["x"] and box["x"] + box["width"] <= SIZE[0], "the note is off the screen"
+    assert 0 <= box["y"] and box["y"] + box["height"] <= SIZE[1], "the note is off the screen"
+    shown, hidden = page.element_pixels(f"#{HINT_ID}")
+    assert _differs(shown, hidden).mean() > 0.2, "the note is not drawn over the scene"
+    # the path it names is meshcat's: Open Controls, then the Animations folder's "default"
+    controls = page.page
+    controls.get_by_text("Open Controls", exact=True).click()
+    try:
+        folder = "ul:has(> li.title:text-is('{}'))"
+        default = controls.locator(f"{folder.format('Animations')} {folder.format('default')}")
+        assert default.is_visible(), "no Animations > default folder in the open controls"
+        for name in ("play", "pause", "time"):
+            assert default.locator(f"span.property-name:text-is('{name}')").is_visible(), name
+    finally:
+        controls.get_by_text("Close Controls", exact=True).click()
+
+
+def test_the_animation_loops_past_its_end(page):
+    state = page.play_for(1.5 * DURATION)
+    assert state["duration"] == pytest.approx(DURATION)
+    assert state["played"] >= 1.5 * DURATION and state["playing"], (
+        f"the animation stopped at its end instead of looping ({state['played']:.2f} s played,"
+        f" playing: {state['playing']})"
+    )
+    assert not any(state["paused"])
+    # every clip wrapped around: its time is the time played modulo the clip's duration
+    np.testing.assert_allclose(state["times"], state["played"] % DURATION, atol=1e-6)

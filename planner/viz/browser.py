@@ -49,6 +49,25 @@ _SEEK = """([t, node, visible]) => {
 
 _TWO_FRAMES = "() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r)))"
 
+_RESTART = "() => { viewer.animator.reset(); viewer.animator.play(); return viewer.animator.mixer.time; }"
+
+_PLAYED = "([start, seconds]) => viewer.animator.mixer.time - start >= seconds"
+
+_ANIMATOR = """(start) => {
+  const a = viewer.animator;
+  return {
+    played: a.mixer.time - start,
+    duration: a.duration,
+    playing: a.playing,
+    times: a.actions.map((action) => action.time),
+    paused: a.actions.map((action) => action.paused),
+  };
+}"""
+
+_HIDE = """([selector, hidden]) => {
+  document.querySelector(selector).style.visibility = hidden ? "hidden" : "";
+}"""
+
 
 @dataclass
 class StaticPage:
@@ -69,11 +88,43 @@ class StaticPage:
     def frame(self, time_s: float, robot_visible: bool = True) -> np.ndarray:
         """RGB screenshot (H, W, 3) of the animation paused at ``time_s`` (s from the start),
         optionally with the robot hidden, taken after two rendered frames."""
-        from PIL import Image
-
         self.page.evaluate(_SEEK, [time_s, ROBOT_NODE, robot_visible])
         self.page.evaluate(_TWO_FRAMES)
-        return np.asarray(Image.open(io.BytesIO(self.page.screenshot())).convert("RGB"))
+        return _rgb(self.page.screenshot())
+
+    def play_for(self, seconds: float, timeout_s: float = 60.0) -> dict[str, Any]:
+        """Restart the animation from its start and let it play ``seconds`` (s, by the
+        clock of its three.js ``AnimationMixer``); returns the animator's state then:
+        ``played`` (s since the restart), ``duration`` (s, the longest clip),
+        ``playing``, and per clip action ``times`` (s into the clip) and ``paused``.
+
+        An animation that stops earlier is reported as it is after ``timeout_s``.
+        """
+        from playwright.sync_api import TimeoutError as PlaywrightTimeout
+
+        start = self.page.evaluate(_RESTART)
+        with contextlib.suppress(PlaywrightTimeout):
+            self.page.wait_for_function(_PLAYED, arg=[start, seconds], timeout=timeout_s * 1e3)
+        return dict(self.page.evaluate(_ANIMATOR, start))
+
+    def element_pixels(self, selector: str) -> tuple[np.ndarray, np.ndarray]:
+        """RGB screenshots (H, W, 3) of the element's box, with the element shown and
+        hidden (CSS visibility), the animation paused in between."""
+        box = self.page.locator(selector).bounding_box()
+        self.page.evaluate("() => viewer.animator.pause()")
+        shots = []
+        for hidden in (False, True):
+            self.page.evaluate(_HIDE, [selector, hidden])
+            self.page.evaluate(_TWO_FRAMES)
+            shots.append(_rgb(self.page.screenshot(clip=box)))
+        self.page.evaluate(_HIDE, [selector, False])
+        return shots[0], shots[1]
+
+
+def _rgb(png: bytes) -> np.ndarray:
+    from PIL import Image
+
+    return np.asarray(Image.open(io.BytesIO(png)).convert("RGB"))
 
 
 @contextlib.contextmanager
