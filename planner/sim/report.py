@@ -20,6 +20,11 @@ the reference has it active (between two active knots):
 * **fall**: the base height drops below ``fall_fraction`` of its initial value
   (the simulation stops there).
 
+* **plan outside the cone**: the reference's expected wrench of an active sole leaves the
+  sole's true CWC by more than ``plan_tolerance`` of the weight (N, or N m per m of sole
+  half size: the margins of :meth:`~planner.cwc.ContactWrenchCone.margins` divided by
+  ``m g``): no controller can realise such a plan without the sole tipping or slipping;
+  reported with the first time and the row (e.g. ``cop +x``);
 * **torque saturation**: a joint whose requested torque is at its limit (within
   ``SATURATION`` of it) or above, from the start of the motion on: MuJoCo applied the
   clamped torque, so what was simulated is the motion *with clamped torques*. Reported
@@ -55,6 +60,7 @@ class Thresholds:
     edge_duration: float = 0.02
     edge_load: float = 0.25
     fall_fraction: float = 0.6
+    plan_tolerance: float = 1e-3
 
 
 @dataclass(frozen=True)
@@ -66,6 +72,10 @@ class ContactReport:
     ``edge_load`` of the weight (reported, not an event).
     ``cop_margin`` (m) is the smallest distance of the measured CoP from the edge of the
     true sole rectangle while the sole carries more than 1% of the weight.
+    ``plan_outside_time`` is when the expected (planned) wrench first leaves the true CWC
+    (``None``: never), ``plan_outside_row`` the most violated row then, and
+    ``plan_cone_margin`` the smallest margin of the expected wrench over the motion
+    (over ``m g``; negative: outside).
     """
 
     contact: str
@@ -79,6 +89,9 @@ class ContactReport:
     light_edge_time: float | None
     force_error: float
     torque_error: float
+    plan_outside_time: float | None = None
+    plan_outside_row: str = ""
+    plan_cone_margin: float = float("nan")
 
 
 @dataclass(frozen=True)
@@ -123,6 +136,12 @@ class SimReport:
             )
             if time is not None
         ]
+        events += [
+            (c.plan_outside_time, f"{c.contact}: the plan's wrench leaves the true CWC ({c.plan_outside_row})"
+             f" at {c.plan_outside_time:.3f} s")
+            for c in self.contacts.values()
+            if c.plan_outside_time is not None
+        ]  # fmt: skip
         if self.fall_time is not None:
             events.append((self.fall_time, f"the robot falls at {self.fall_time:.3f} s"))
         notes = "".join(
@@ -177,6 +196,11 @@ def summarize(
         heavy = recording.expected[name][:, 2] >= thresholds.edge_load * mass * 9.81
         line = active & recording.line[name]
         slipped = (slip > thresholds.slip) | (np.abs(yaw) > thresholds.yaw_deg)
+        cone = sole.cone()
+        plan_margins = cone.margins(recording.expected[name]) / (mass * 9.81)
+        planned = in_motion & active
+        outside = planned & (plan_margins.min(axis=1) < -thresholds.plan_tolerance)
+        first = int(np.argmax(outside))
         contacts[name] = ContactReport(
             contact=name,
             max_tilt_deg=float(tilt[active].max()),
@@ -189,6 +213,9 @@ def summarize(
             light_edge_time=_first(t, _persistent(line & ~heavy, edge_steps)),
             force_error=_rms(error[:, :3]),
             torque_error=_rms(error[:, 3:]),
+            plan_outside_time=_first(t, outside),
+            plan_outside_row=cone.row_names()[int(np.argmin(plan_margins[first]))] if outside.any() else "",
+            plan_cone_margin=float(plan_margins[planned].min()) if planned.any() else float("nan"),
         )
     saturated = (recording.torque_ratio >= SATURATION) & motion[:, None]
     fell = recording.base_height[-1] < thresholds.fall_fraction * recording.base_height[0]
