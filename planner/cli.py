@@ -269,16 +269,16 @@ def _cmd_problems(args: argparse.Namespace) -> int:
         marker = ", the default" if name == problems.DEFAULT else ""
         print(f"{name} (robot {problems.robot(name)}{marker}): {doc}")
         described = problems.describe(name)
-        rows = [(p.name, repr(p.default), p.unit, p.meaning) for p in described]
-        widths = [max(len(row[i]) for row in [("parameter", "default", "unit", "")] + rows) for i in range(3)]
-        indent = 4 + sum(widths) + 6
-        print("    " + "  ".join(h.ljust(w) for h, w in zip(("parameter", "default", "unit"), widths,
-                                                         strict=True)) + "  meaning")
-        for row in rows:
-            meaning = re.sub(r":\w+:`~?([^`]+)`", r"\1", row[3]).replace("``", "")
+        header = ("parameter", "type", "default", "unit")
+        rows = [(p.name, p.type, repr(p.default), p.unit, p.meaning) for p in described]
+        widths = [max(len(row[i]) for row in [header, *rows]) for i in range(len(header))]
+        indent = 4 + sum(widths) + 2 * len(header)
+        print("    " + "  ".join(h.ljust(w) for h, w in zip(header, widths, strict=True)) + "  meaning")
+        for *cells, meaning in rows:
+            meaning = re.sub(r":\w+:`~?([^`]+)`", r"\1", meaning).replace("``", "")
             lines = textwrap.wrap(meaning, max(30, width - indent)) or [""]
-            cells = "  ".join(cell.ljust(w) for cell, w in zip(row[:3], widths, strict=True))
-            print(f"    {cells}  {lines[0]}")
+            row = "  ".join(cell.ljust(w) for cell, w in zip(cells, widths, strict=True))
+            print(f"    {row}  {lines[0]}")
             for line in lines[1:]:
                 print(" " * indent + line)
     print("units: - for numbers without one, counts and names; set a parameter with "

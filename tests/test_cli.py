@@ -16,6 +16,7 @@ import math
 import re
 import tempfile
 import time
+import typing
 from pathlib import Path
 
 import pytest
@@ -215,9 +216,10 @@ def test_problems_lists_default_unit_and_meaning(capsys) -> None:
             unit, meaning = documented[key]
             assert unit and meaning, (name, key)
             row = next(line.split() for line in lines[header + 1 :] if line.split()[:1] == [key])
-            rest = " ".join(row[1:])
-            assert rest.startswith(repr(parameter.default)), (name, key)
-            assert rest[len(repr(parameter.default)) :].split()[0] == unit.split()[0], (name, key)
+            annotation = typing.get_type_hints(module.build)[key]
+            typed = annotation.__name__ if isinstance(annotation, type) else str(annotation)
+            expected = f"{typed} {parameter.default!r} {unit} "
+            assert " ".join(row[1:]).startswith(expected), (name, key, row)
 
 
 def test_parameter_docstrings_parse() -> None:
