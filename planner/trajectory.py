@@ -17,7 +17,9 @@ from __future__ import annotations
 import json
 import math
 import os
+import struct
 import zipfile
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -260,6 +262,18 @@ _META_KEYS = (
     "footholds",
 )
 _CONE_KEYS = ("half_length", "half_width", "mu")
+_READ_ERRORS = (
+    zipfile.BadZipFile,  # a damaged directory or a CRC mismatch
+    zlib.error,  # damaged compressed data
+    struct.error,  # a damaged local header
+    OSError,
+    EOFError,
+    ValueError,  # numpy's header parser, zipfile's own checks
+    OverflowError,
+    NotImplementedError,  # an unsupported compression method
+    RuntimeError,  # an encrypted member
+)
+"""What reading a damaged or foreign archive may raise (the file is then not a result)."""
 _KEYFRAME_KEYS = ("t", "point", "q", "com", "frames", "posture", "tolerance")
 
 
@@ -305,7 +319,7 @@ class _ResultFile:
     def read(self) -> Solution:
         try:
             archive = zipfile.ZipFile(self.path)
-        except (zipfile.BadZipFile, OSError, EOFError, ValueError) as exc:
+        except _READ_ERRORS as exc:
             raise self.foreign(f"not a readable zip/npz archive ({exc})") from exc
         with archive:
             members = self.directory(archive)
@@ -345,7 +359,7 @@ class _ResultFile:
                     raise ValueError(f"unknown .npy version {version}")
                 shape, fortran, dtype = read(f)
                 offset = f.tell()
-        except (zipfile.BadZipFile, OSError, EOFError, ValueError, NotImplementedError, RuntimeError) as exc:
+        except _READ_ERRORS as exc:
             raise self.foreign(f"member {key!r} is not a readable array ({exc})", name=key) from exc
         if dtype.hasobject or dtype.fields is not None or dtype.subdtype is not None:
             raise self.bad(key, "must be a plain numeric array (no objects or records)", str(dtype))
@@ -366,7 +380,7 @@ class _ResultFile:
                 raw = bytearray(f.read(header.info.file_size - header.offset))
                 if f.read(1):
                     raise ValueError("data past the declared size")
-        except (zipfile.BadZipFile, OSError, EOFError, ValueError, NotImplementedError, RuntimeError) as exc:
+        except _READ_ERRORS as exc:
             raise self.foreign(f"member {key!r} is corrupt ({exc})", name=key) from exc
         if len(raw) != header.info.file_size - header.offset:
             raise self.foreign(f"member {key!r} is truncated", name=key)
@@ -444,17 +458,16 @@ class _ResultFile:
             shape = (K, widths[key]) if key in widths else (K,)
             if header.shape != shape:
                 raise self.bad(key, f"must have shape {shape} (K = {K} knots, robot {name})", header.shape)
-            kinds = "biu" if key.startswith("active/") else "fiu"
-            if header.dtype.kind not in kinds:
-                raise self.bad(
-                    key, "must be numeric" + (" or boolean" if "b" in kinds else ""), str(header.dtype)
-                )
+            active = key.startswith("active/")
+            if header.dtype.kind not in ("biu" if active else "fiu"):
+                requirement = "must be boolean (or integers 0 and 1)" if active else "must be numeric"
+                raise self.bad(key, requirement, str(header.dtype))
 
         arrays = {key: self.data(archive, key, header) for key, header in headers.items()}
         for key, array in arrays.items():
             if key.startswith("active/"):
                 if array.dtype.kind != "b" and not np.all((array == 0) | (array == 1)):
-                    raise self.bad(key, "must hold booleans (0 or 1)", array.dtype)
+                    raise self.bad(key, "must be boolean (or integers 0 and 1)", str(array.dtype))
                 arrays[key] = array.astype(bool)
             else:
                 if not np.all(np.isfinite(array)):
