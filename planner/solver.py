@@ -233,6 +233,7 @@ class IpoptSolver:
             )
         self.nlp = nlp
         self.on_iteration = on_iteration
+        self.printing = verbose or on_iteration is not None
         start = time.perf_counter()
         try:
             self._solver = ca.nlpsol(
@@ -241,7 +242,7 @@ class IpoptSolver:
                 {"x": nlp.x, "f": nlp.f, "g": nlp.g},
                 {
                     **(nlp.block_nlp.functions() if derivatives == "assembled" else {}),
-                    "ipopt": ipopt_options(verbose or on_iteration is not None, options),
+                    "ipopt": ipopt_options(self.printing, options),
                     "print_time": False,
                     "error_on_fail": False,
                 },
@@ -263,9 +264,10 @@ class IpoptSolver:
         """
         nlp = self.nlp
         start = nlp.x0 if x0 is None else np.asarray(x0, float)
-        output = _IpoptOutput(sys.stdout, self.on_iteration)
+        # CasADi writes Ipopt's output to sys.stdout (process-wide: one printing solve at a time)
+        printing = contextlib.redirect_stdout(_IpoptOutput(sys.stdout, self.on_iteration))
         solve_start = time.perf_counter()
-        with blas_threads(threads), contextlib.redirect_stdout(output):
+        with blas_threads(threads), printing if self.printing else contextlib.nullcontext():
             result = self._solver(x0=start, lbx=nlp.lbx, ubx=nlp.ubx, lbg=nlp.lbg, ubg=nlp.ubg)
         solve_time = time.perf_counter() - solve_start
         stats = self._solver.stats()

@@ -141,19 +141,13 @@ def test_quiet_progress_replaces_the_table(bounded) -> None:
     assert line_index(out.splitlines(), "solver created") < line_index(out.splitlines(), "iteration")
 
 
-def test_time_limit_and_ipopt_options_reach_ipopt(tmp_path, monkeypatch) -> None:
-    seen = {}
-
-    def spy(nlp, **kwargs):
-        seen.update(kwargs)
-        raise KeyboardInterrupt  # stop here: the options are what this test is about
-
-    monkeypatch.setattr("planner.solver.IpoptSolver", spy)
-    code, out, err, _ = run(["solve", *PROBLEM, "--time-limit", "30", "-p", "ipopt.tol=1e-7",
-                             "--out", str(tmp_path / "x.npz")])
-    assert code == 130
-    assert seen["max_wall_time"] == 30.0 and seen["tol"] == 1e-7
-    assert "solver created" not in out and "NLP transcribed" in out
+def test_time_limit_stops_ipopt(tmp_path) -> None:
+    path = tmp_path / "limited.npz"
+    code, out, err, _ = run(["solve", *PROBLEM, "--time-limit", "0.001", "-q", "--out", str(path)])
+    assert code == 1, err
+    assert "max_wall_time 0.001" in out
+    assert "status: Maximum_WallTime_Exceeded (FAILED)" in out
+    assert Solution.load(path).stats["status"] == "Maximum_WallTime_Exceeded"
 
 
 def test_bad_ipopt_option_fails_before_any_stage(tmp_path) -> None:
@@ -383,11 +377,14 @@ def test_a_failed_write_after_the_solve_saves_a_fallback(tmp_path, monkeypatch) 
         return solution
 
     monkeypatch.setattr(IpoptSolver, "solve", solve_then_break_the_output)
-    code, out, err, _ = run(["solve", *PROBLEM, "--max-iter", "1", "-q", "--out", str(out_dir / "x.npz")])
+    # an Ipopt option given as -p ipopt.NAME=V reaches Ipopt: one iteration
+    argv = ["solve", *PROBLEM, "-p", "ipopt.max_iter=1", "-q", "--out", str(out_dir / "x.npz")]
+    code, out, err, _ = run(argv)
     assert code == 2
     (saved,) = fallback.glob("planner-talos_sway-*.npz")
     assert f"cannot write --out {out_dir / 'x.npz'}" in err and f"the result is saved in {saved}" in err
-    assert Solution.load(saved).stats["status"] == "Maximum_Iterations_Exceeded"
+    stats = Solution.load(saved).stats
+    assert stats["status"] == "Maximum_Iterations_Exceeded" and stats["iterations"] == 1
 
 
 # ---------------------------------------------------------------- what main() catches
