@@ -66,7 +66,6 @@ def _positive(kind: type) -> Callable[[str], int | float]:
             raise argparse.ArgumentTypeError(f"expected a positive {what}, got {text!r}")
         return value
 
-    parse.__name__ = f"positive {kind.__name__}"
     return parse
 
 
