@@ -36,10 +36,14 @@ def robot() -> robots.Robot:
     return robots.load("talos")
 
 
-@pytest.fixture(scope="module")
-def page(robot, tmp_path_factory):
+def require_browser() -> None:
     _require(str(browser.CHROMIUM), browser.CHROMIUM.is_file())
     _require("playwright (Python)", importlib.util.find_spec("playwright") is not None)
+
+
+@pytest.fixture(scope="module")
+def page(robot, tmp_path_factory):
+    require_browser()
     html = viz.write_html(synthetic_solution(robot), tmp_path_factory.mktemp("html") / "view.html")
     with browser.open_static_page(html, len(robot.visual_model.geometryObjects), SIZE) as page:
         yield page
@@ -70,7 +74,7 @@ def test_seeking_the_animation_moves_the_robot(page):
     assert (changed & moved).sum() > 0.8 * moved.sum(), "the frames do not differ where it moved"
 
 
-def test_the_page_says_where_the_animation_controls_are(page):
+def assert_controls_note_visible(page: browser.ViewerPage) -> None:
     hint = page.page.locator(f"#{HINT_ID}")
     assert hint.is_visible() and hint.inner_text() == CONTROLS_HINT
     box = hint.bounding_box()
@@ -78,6 +82,22 @@ def test_the_page_says_where_the_animation_controls_are(page):
     assert 0 <= box["y"] and box["y"] + box["height"] <= SIZE[1], "the note is off the screen"
     shown, hidden = page.element_pixels(f"#{HINT_ID}")
     assert _differs(shown, hidden).mean() > 0.2, "the note is not drawn over the scene"
+
+
+def assert_loops(page: browser.ViewerPage) -> None:
+    state = page.play_for(1.5 * DURATION)
+    assert state["duration"] == pytest.approx(DURATION)
+    assert state["played"] >= 1.5 * DURATION and state["playing"], (
+        f"the animation stopped at its end instead of looping ({state['played']:.2f} s played,"
+        f" playing: {state['playing']})"
+    )
+    assert not any(state["paused"])
+    # every clip wrapped around: its time is the time played modulo the clip's duration
+    np.testing.assert_allclose(state["times"], state["played"] % DURATION, atol=1e-6)
+
+
+def test_the_page_says_where_the_animation_controls_are(page):
+    assert_controls_note_visible(page)
     # the path it names is meshcat's: Open Controls, then the Animations folder's "default"
     controls = page.page
     controls.get_by_text("Open Controls", exact=True).click()
@@ -92,12 +112,19 @@ def test_the_page_says_where_the_animation_controls_are(page):
 
 
 def test_the_animation_loops_past_its_end(page):
-    state = page.play_for(1.5 * DURATION)
-    assert state["duration"] == pytest.approx(DURATION)
-    assert state["played"] >= 1.5 * DURATION and state["playing"], (
-        f"the animation stopped at its end instead of looping ({state['played']:.2f} s played,"
-        f" playing: {state['playing']})"
-    )
-    assert not any(state["paused"])
-    # every clip wrapped around: its time is the time played modulo the clip's duration
-    np.testing.assert_allclose(state["times"], state["played"] % DURATION, atol=1e-6)
+    assert_loops(page)
+
+
+def test_the_served_page_shows_the_note_and_loops(robot):
+    """The same on the live page of the viewer server (scene streamed over its websocket)."""
+    require_browser()
+    vis = viz.draw_solution(viz.start_server(), synthetic_solution(robot), robot)
+    try:
+        meshes = len(robot.visual_model.geometryObjects)
+        with browser.open_live_page(vis.url(), meshes, SIZE, timeout_s=300.0) as live:
+            assert_controls_note_visible(live)
+            assert_loops(live)
+            assert live.errors == []
+    finally:
+        vis.window.server_proc.kill()
+        vis.window.server_proc.wait()

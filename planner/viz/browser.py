@@ -1,8 +1,9 @@
-"""Render a static viewer page in headless chromium (Playwright), for tests and images.
+"""Render a viewer page in headless chromium (Playwright), for tests and images.
 
 Playwright cannot download its own browser here, so it drives Debian's chromium at
-:data:`CHROMIUM` with software GL (SwiftShader) and a fresh profile. Only file:// URLs
-are opened. Playwright is a test dependency (``cwc-planner[test]``), imported on use.
+:data:`CHROMIUM` with software GL (SwiftShader) and a fresh profile. Only static pages
+(file:// URLs) and live pages served on 127.0.0.1 are opened. Playwright is a test
+dependency (``cwc-planner[test]``), imported on use.
 """
 
 from __future__ import annotations
@@ -11,6 +12,7 @@ import contextlib
 import io
 import tempfile
 import time
+import urllib.parse
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -70,10 +72,10 @@ _HIDE = """([selector, hidden]) => {
 
 
 @dataclass
-class StaticPage:
-    """An open viewer page whose robot meshes have all arrived.
+class ViewerPage:
+    """An open viewer page (static or live) whose robot meshes have all arrived.
 
-    ``render_seconds`` is the time from opening the file to the last robot mesh in the
+    ``render_seconds`` is the time from opening the page to the last robot mesh in the
     scene; ``errors`` collects uncaught JavaScript errors.
     """
 
@@ -130,7 +132,7 @@ def _rgb(png: bytes) -> np.ndarray:
 @contextlib.contextmanager
 def open_static_page(
     html: str | Path, robot_meshes: int, size: tuple[int, int] = (800, 600), timeout_s: float = 60.0
-) -> Iterator[StaticPage]:
+) -> Iterator[ViewerPage]:
     """Open a static viewer page (see :func:`planner.viz.write_html`) in headless chromium
     and wait until its robot holds ``robot_meshes`` meshes (not a fixed sleep).
 
@@ -139,11 +141,39 @@ def open_static_page(
     FileNotFoundError
         If chromium is not at :data:`CHROMIUM`.
     """
+    with _open_viewer(Path(html).resolve().as_uri(), robot_meshes, size, timeout_s) as page:
+        yield page
+
+
+@contextlib.contextmanager
+def open_live_page(
+    url: str, robot_meshes: int, size: tuple[int, int] = (800, 600), timeout_s: float = 120.0
+) -> Iterator[ViewerPage]:
+    """Open the page of a live viewer server on 127.0.0.1 (``vis.url()`` of
+    :func:`planner.viz.start_server`) and wait until its robot holds ``robot_meshes``
+    meshes, streamed over the server's websocket.
+
+    Raises
+    ------
+    ValueError
+        If ``url`` is not an http URL on 127.0.0.1.
+    FileNotFoundError
+        If chromium is not at :data:`CHROMIUM`.
+    """
+    if urllib.parse.urlsplit(url).hostname != "127.0.0.1" or not url.startswith("http://"):
+        raise ValueError(f"only a viewer served on http://127.0.0.1 is opened, not {url!r}")
+    with _open_viewer(url, robot_meshes, size, timeout_s) as page:
+        yield page
+
+
+@contextlib.contextmanager
+def _open_viewer(
+    url: str, robot_meshes: int, size: tuple[int, int], timeout_s: float
+) -> Iterator[ViewerPage]:
     from playwright.sync_api import sync_playwright
 
     if not CHROMIUM.is_file():
         raise FileNotFoundError(f"no chromium at {CHROMIUM} (Debian package `chromium`)")
-    url = Path(html).resolve().as_uri()
     with sync_playwright() as p, tempfile.TemporaryDirectory(prefix="chromium-") as profile:
         context = p.chromium.launch_persistent_context(
             profile,
@@ -159,6 +189,6 @@ def open_static_page(
             start = time.perf_counter()
             page.goto(url)
             page.wait_for_function(_COUNT_MESHES, arg=[ROBOT_NODE, robot_meshes], timeout=timeout_s * 1e3)
-            yield StaticPage(page, time.perf_counter() - start, errors)
+            yield ViewerPage(page, time.perf_counter() - start, errors)
         finally:
             context.close()

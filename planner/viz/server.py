@@ -4,8 +4,9 @@ meshcat 0.3.2's ``meshcat-server`` binds its ZeroMQ port to 127.0.0.1 but its to
 web server to every interface (``Application.listen(port)`` without an address). Here
 the same bridge (:class:`meshcat.servers.zmqserver.ZMQWebSocketBridge`) listens on
 :data:`HOST` only, serves the viewer page of :mod:`planner.viz.static_html` (with the
-note on where the animation controls are), and is run as
-``python -m planner.viz.server``, which prints the lines meshcat's own server prints::
+note on where the animation controls are), and runs in a child
+process (:func:`spawn`; by hand: ``python -m planner.viz.server``), which prints the
+lines meshcat's own server prints::
 
     zmq_url=tcp://127.0.0.1:6000
     web_url=http://127.0.0.1:7000/static/
@@ -132,7 +133,7 @@ def serve(stdin_fd: int = 0) -> None:
 
 @dataclass
 class ServerProcess:
-    """A running ``python -m planner.viz.server``: its process and the URLs it printed."""
+    """A running :func:`serve`: its process and the URLs it printed."""
 
     process: subprocess.Popen
     zmq_url: str
@@ -166,7 +167,7 @@ def _announcement(process: subprocess.Popen, timeout_s: float) -> str:
 
 
 def spawn(timeout_s: float | None = None) -> ServerProcess:
-    """Start ``python -m planner.viz.server`` and wait for its URLs (at most ``timeout_s``,
+    """Start :func:`serve` in a child Python and wait for its URLs (at most ``timeout_s``,
     default :data:`START_TIMEOUT_S`).
 
     The child is in its own session (a Ctrl-C in the terminal reaches only the parent,
@@ -178,7 +179,7 @@ def spawn(timeout_s: float | None = None) -> ServerProcess:
         If the server reports an error, exits, or prints no URL within ``timeout_s``.
     """
     process = subprocess.Popen(
-        [sys.executable, "-u", "-m", "planner.viz.server"],
+        [sys.executable, "-u", "-c", "from planner.viz.server import serve; serve()"],
         stdin=subprocess.PIPE,
         stdout=subprocess.PIPE,
         start_new_session=True,
