@@ -166,12 +166,15 @@ def _as_placement(
     """``(R, p)`` checked: R a rotation matrix (orthonormal, det +1 within 1e-9), p a finite 3-vector (m)."""
     try:
         R = np.array(rotation, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ContactError(
+            f"rotation must be a (3, 3) matrix, got {rotation!r}", name="rotation", value=rotation
+        ) from exc
+    try:
         p = np.array(translation, dtype=float)
     except (TypeError, ValueError) as exc:
         raise ContactError(
-            f"a placement is a rotation (3, 3) and a translation (3,), got {rotation!r}, {translation!r}",
-            name="rotation",
-            value=rotation,
+            f"translation must be a 3-vector (m), got {translation!r}", name="translation", value=translation
         ) from exc
     if R.shape != (3, 3) or not np.all(np.isfinite(R)):
         raise ContactError(
@@ -511,7 +514,9 @@ class ContactWrenchCone:
         if isinstance(tol, (bool, np.bool_)) or not (isinstance(tol, (int, float)) and tol >= 0):
             raise ContactError(f"tol must be a number >= 0 (N, N m), got {tol!r}", name="tol", value=tol)
         w = _as_wrenches(w)
-        return np.all(self.margins(w) >= -tol, axis=-1) & np.all(np.isfinite(w), axis=-1)
+        with np.errstate(invalid="ignore"):  # inf * 0 in the rows of a non-finite wrench
+            inside = np.all(self.margins(w) >= -tol, axis=-1)
+        return inside & np.all(np.isfinite(w), axis=-1)
 
     def yaw_bounds(self, w: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         r"""Bounds :math:`(\tau_z^{\min}, \tau_z^{\max})` on the yaw torque.

@@ -346,7 +346,7 @@ class Problem:
             self._surface(contact)
         if len(set(contacts)) != len(contacts):
             raise ProblemError(
-                f"phase {len(self.phases)} lists a contact twice: {list(contacts)}",
+                f"phase {len(self.phases)} lists a contact twice in contacts: {list(contacts)}",
                 name="contacts",
                 value=list(contacts),
             )
@@ -437,7 +437,9 @@ class Problem:
         """Set a default cost's weight (:data:`DEFAULT_WEIGHTS` gives each one's units)."""
         if not isinstance(key, str) or key not in DEFAULT_WEIGHTS:
             raise ProblemError(
-                f"unknown cost weight {key!r}; known: {', '.join(DEFAULT_WEIGHTS)}", name="weights", value=key
+                f"unknown cost weight {key!r} (weights: {', '.join(DEFAULT_WEIGHTS)})",
+                name="weights",
+                value=key,
             )
         self.weights[key] = _nonnegative(f"weight {key}", value)
 
