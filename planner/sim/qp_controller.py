@@ -130,6 +130,10 @@ class WholeBodyQP:
         Wall time of each QP solve, s (the ProxQP call only).
     relaxed_steps:
         Number of steps solved without the torque-limit rows.
+    problems:
+        ``None``, or a list to which every QP solved is appended as ``(active contacts,
+        H, g, A, b, C, l, u, x)`` (ProxQP's form: ``min x^T H x / 2 + g^T x``, ``A x = b``,
+        ``l <= C x <= u``), for benchmarks of other solvers.
     """
 
     name = "qp"
@@ -165,6 +169,7 @@ class WholeBodyQP:
         self._qps: dict[tuple[str, ...], proxsuite.proxqp.dense.QP] = {}
         self.solve_times: list[float] = []
         self.relaxed_steps = 0
+        self.problems: list[tuple] | None = None
 
     def _centroidal_reference(self) -> tuple[np.ndarray, np.ndarray]:
         """(K, 3, 3) CoM position, velocity, acceleration and (K, 2, 3) angular momentum
@@ -315,4 +320,8 @@ class WholeBodyQP:
             qp.update(hessian, gradient, eq_a, eq_b, in_a, lower, upper)
             qp.solve()
         self.solve_times.append(perf_counter() - start)
+        if self.problems is not None:
+            self.problems.append(
+                (active, hessian, gradient, eq_a, eq_b, in_a, lower, upper, qp.results.x.copy())
+            )
         return qp.results.x
