@@ -443,18 +443,15 @@ def test_live_server_listens_on_loopback_and_avoids_busy_ports(robot, solution):
             assert urls[0] != urls[1], "the second server must take another port"
             with urllib.request.urlopen(urls[1], timeout=10) as page:
                 assert b"meshcat" in page.read().lower()
-            html = second.static_html()  # the server's own copy of the scene
-            assert f"/meshcat/{meshcat_viewer.ROBOT_NODE}/visuals/" in str(scene_paths(html))
+            # the server's own copy of the scene is the page write_html writes
+            served = scene_commands(second.static_html())
+            recorded = scene_commands(viz.static_html(solution, robot))
+            assert sorted(c["path"] for c in served) == sorted(c["path"] for c in recorded)
+            assert served[-1]["type"] == "set_animation" and served[-1] == recorded[-1]
         finally:
             second.window.server_proc.kill()
     finally:
         first.window.server_proc.kill()
-
-
-def scene_paths(server_html: str) -> list[str]:
-    """Node paths in meshcat's own static page (base64 data URLs)."""
-    blobs = re.findall(r"octet-binary;base64,([A-Za-z0-9+/=]+)", server_html)
-    return [umsgpack.unpackb(base64.b64decode(b))["path"] for b in blobs]
 
 
 @pytest.mark.parametrize(

@@ -44,7 +44,7 @@ from meshcat.servers.zmqserver import (
 )
 
 from planner.errors import ViewerError
-from planner.viz.static_html import viewer_page
+from planner.viz.static_html import scene_page, viewer_page
 
 HOST = "127.0.0.1"
 """The only address the viewer's servers listen on (HTTP and ZeroMQ)."""
@@ -94,6 +94,14 @@ class LoopbackBridge(ZMQWebSocketBridge):
 
     def __init__(self) -> None:
         super().__init__(host=HOST)
+
+    def handle_zmq(self, frames: list[bytes]) -> None:
+        """meshcat's commands; ``get_scene`` answers with :func:`scene_page` (the page
+        :func:`planner.viz.write_html` writes) instead of meshcat's own."""
+        if frames[0] == b"get_scene":
+            self.zmq_socket.send(scene_page("cwc-planner", self.tree).encode())
+        else:
+            super().handle_zmq(frames)
 
     def make_app(self) -> tornado.web.Application:
         return _LoopbackApplication(

@@ -7,8 +7,9 @@ of sending them to a meshcat server, keeps the scene tree the server would keep
 properties, the latest transform wins). ``Visualizer.static_html()`` then returns a page
 with meshcat's viewer JavaScript (bundled in the meshcat package, so it works offline)
 and every command, decoded synchronously in scene-tree order with the animation last
-(meshcat's own ``static_html`` needs a running server and emits the animation first).
-Every page, static or served live (:mod:`planner.viz.server`), is :func:`viewer_page`:
+(meshcat's own ``static_html`` needs a running server and emits the animation first;
+the planner's server, :mod:`planner.viz.server`, answers with this page too).
+Every page, static or served live, is :func:`viewer_page`:
 it says at the bottom left where the animation controls are (:data:`CONTROLS_HINT`).
 """
 
@@ -88,7 +89,6 @@ class SceneRecorder:
     def __init__(self, title: str = "cwc-planner") -> None:
         self.title = title
         self.tree = SceneTree()
-        self.animation: bytes | None = None
 
     def send(self, command: Any) -> None:
         """Apply one meshcat command (``SetObject``, ``SetTransform``, ...) to the scene."""
@@ -96,42 +96,51 @@ class SceneRecorder:
         kind = data["type"]
         path = [part for part in data["path"].split("/") if part]
         packed = umsgpack.packb(data)
-        if kind == "set_animation":
-            self.animation = packed
-        elif kind == "delete":
+        if kind == "delete":
             if path:
                 find_node(self.tree, path[:-1]).pop(path[-1], None)
             else:
-                self.tree, self.animation = SceneTree(), None
+                self.tree = SceneTree()
+            return
+        node = find_node(self.tree, path)
+        if kind == "set_object":
+            node.object, node.properties = packed, []
+        elif kind == "set_transform":
+            node.transform = packed
+        elif kind == "set_property":
+            node.properties.append(packed)
+        elif kind == "set_animation":
+            node.animation = packed
         else:
-            node = find_node(self.tree, path)
-            if kind == "set_object":
-                node.object, node.properties = packed, []
-            elif kind == "set_transform":
-                node.transform = packed
-            elif kind == "set_property":
-                node.properties.append(packed)
-            else:
-                raise ValueError(f"meshcat command {kind!r} cannot be recorded")
-
-    def commands(self) -> list[bytes]:
-        """The msgpack-encoded commands that rebuild the scene, in replay order."""
-        out: list[bytes] = []
-        for node in walk(self.tree):
-            if node.object is not None:
-                out.append(node.object)
-            out.extend(node.properties)
-            if node.transform is not None:
-                out.append(node.transform)
-        if self.animation is not None:
-            out.append(self.animation)
-        return out
+            raise ValueError(f"meshcat command {kind!r} cannot be recorded")
 
     def get_scene(self) -> str:
         """The scene as a self-contained HTML page (what ``Visualizer.static_html()`` returns)."""
-        encoded = ",\n".join(f'"{base64.b64encode(c).decode()}"' for c in self.commands())
-        viewer_js = f"<script>{VIEWER_JS.read_text()}</script>"
-        return viewer_page(self.title, viewer_js, _REPLAY.format(commands=encoded))
+        return scene_page(self.title, self.tree)
+
+
+def scene_commands(tree: SceneTree) -> list[bytes]:
+    """The msgpack-encoded commands that rebuild a meshcat scene tree, in replay order:
+    each node's object, properties and transform, depth first, then the animations
+    (their clips target nodes that exist by then)."""
+    out: list[bytes] = []
+    animations: list[bytes] = []
+    for node in walk(tree):
+        if node.object is not None:
+            out.append(node.object)
+        out.extend(node.properties)
+        if node.transform is not None:
+            out.append(node.transform)
+        if node.animation is not None:
+            animations.append(node.animation)
+    return out + animations
+
+
+def scene_page(title: str, tree: SceneTree) -> str:
+    """A meshcat scene tree as one self-contained :func:`viewer_page` (viewer bundled)."""
+    encoded = ",\n".join(f'"{base64.b64encode(c).decode()}"' for c in scene_commands(tree))
+    viewer_js = f"<script>{VIEWER_JS.read_text()}</script>"
+    return viewer_page(title, viewer_js, _REPLAY.format(commands=encoded))
 
 
 def recording_visualizer(title: str = "cwc-planner") -> meshcat.Visualizer:
