@@ -30,9 +30,17 @@ from planner.sim.mjcf import SimModel
 
 LINE_TOLERANCE = 1e-3  # m, RMS distance of contact points from a line that counts as "on it"
 
-_LEVI_CIVITA = np.zeros((3, 3, 3))
-_LEVI_CIVITA[0, 1, 2] = _LEVI_CIVITA[1, 2, 0] = _LEVI_CIVITA[2, 0, 1] = 1.0
-_LEVI_CIVITA[0, 2, 1] = _LEVI_CIVITA[2, 1, 0] = _LEVI_CIVITA[1, 0, 2] = -1.0
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Cross product over the last axis (faster than ``np.cross`` on a few vectors)."""
+    return np.stack(
+        [
+            a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
+            a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
+            a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0],
+        ],
+        axis=-1,
+    )
 
 
 @dataclass
@@ -94,28 +102,30 @@ class Recorder:
         forces = np.zeros((n, 6))
         for i in range(n):
             mujoco.mj_contactForce(sim.model, data, i, forces[i])
-        frames = data.contact.frame[:n].reshape(n, 3, 3)
+        contact = data.contact
+        frames = contact.frame[:n].reshape(n, 3, 3)
         world_force = np.einsum("nji,nj->ni", frames, forces[:, :3])
         world_torque = np.einsum("nji,nj->ni", frames, forces[:, 3:])
-        geoms = data.contact.geom[:n]
-        threshold = 1e-3 * sim.robot.mass * 9.81
+        geoms, positions = contact.geom[:n], contact.pos[:n]
+        pressed = forces[:, 0] > 1e-3 * sim.robot.mass * 9.81
         poses, wrench, points, line = {}, {}, {}, {}
         net = np.zeros(6)
+        site_xpos, site_xmat = data.site_xpos, data.site_xmat
         for name, site in sim.sole_sites.items():
-            centre = data.site_xpos[site].copy()
-            rotation = data.site_xmat[site].reshape(3, 3).copy()
+            centre = site_xpos[site].copy()
+            rotation = site_xmat[site].reshape(3, 3).copy()
             geom = sim.sole_geoms[name]
             sign = (geoms[:, 1] == geom).astype(float) - (geoms[:, 0] == geom)
             force = sign[:, None] * world_force
-            arm = data.contact.pos[:n] - centre
+            arm = positions - centre
             total_force = force.sum(axis=0)
-            total_torque = np.einsum("ijk,nj,nk->i", _LEVI_CIVITA, arm, force) + sign @ world_torque
+            total_torque = _cross(arm, force).sum(axis=0) + sign @ world_torque
             wrench[name] = np.concatenate([rotation.T @ total_force, rotation.T @ total_torque])
-            loaded = arm[(sign != 0) & (forces[:, 0] > threshold)] @ rotation
+            loaded = arm[(sign != 0) & pressed] @ rotation
             points[name], line[name] = len(loaded), _on_a_line(loaded[:, :2])
             poses[name] = (centre, rotation)
-            moment = np.einsum("ijk,j,k->i", _LEVI_CIVITA, centre, total_force)
-            net += np.concatenate([total_force, total_torque + moment])
+            net[:3] += total_force
+            net[3:] += total_torque + _cross(centre, total_force)
         self._rows.append(
             (
                 time,
