@@ -59,6 +59,12 @@ def test_qp_keeps_the_soles_flat_under_a_push_that_tips_them_with_pd(pushed) -> 
     recording = pushed["qp"][0]
     forward = recording.com[:, 0] - recording.com[0, 0]
     assert forward.max() > 5e-3 and abs(forward[-1]) < forward.max() / 2
+    # The CoM error of the report is the distance to the standing posture's own CoM.
+    robot = robots.load("talos")
+    planned = pin.centerOfMass(robot.model, robot.model.createData(), robot.q0)
+    np.testing.assert_allclose(
+        qp.max_com_error, np.linalg.norm(recording.com - planned, axis=1).max(), rtol=1e-9
+    )
 
 
 @pytest.mark.parametrize("controller", ["qp", "pd"])

@@ -67,6 +67,8 @@ class Recording:
         the same times (filled in by the tracking run).
     duration:
         Length of the tracked motion, s (the samples after it hold its last knot).
+    expected_com:
+        (n, 3) the reference's centre of mass at the same times (m, world), or ``None``.
     """
 
     t: np.ndarray
@@ -84,6 +86,7 @@ class Recording:
     expected: dict[str, np.ndarray] = field(default_factory=dict)
     active: dict[str, np.ndarray] = field(default_factory=dict)
     duration: float = 0.0
+    expected_com: np.ndarray | None = None
 
 
 class Recorder:

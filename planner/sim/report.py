@@ -103,7 +103,9 @@ class SimReport:
     ``max_joint_error_deg`` the largest joint tracking error; ``max_torque_ratio`` the
     largest requested torque over its limit (above 1: saturated); ``saturation``
     ``{joint: seconds}`` how long each joint that reached its limit was at it, and
-    ``saturation_time`` how long any joint was (s, from the start of the motion).
+    ``saturation_time`` how long any joint was (s, from the start of the motion);
+    ``max_com_error`` the largest distance between the simulated and the planned centre of
+    mass from the start of the motion (m; NaN when the recording has no planned CoM).
     """
 
     speed: float
@@ -115,6 +117,7 @@ class SimReport:
     max_torque_ratio: float
     saturation: dict[str, float]
     saturation_time: float
+    max_com_error: float = float("nan")
 
     @property
     def flat(self) -> bool:
@@ -233,6 +236,11 @@ def summarize(
             if count
         },
         saturation_time=float(dt * saturated.any(axis=1).sum()),
+        max_com_error=(
+            float("nan")
+            if recording.expected_com is None
+            else float(np.linalg.norm(recording.com - recording.expected_com, axis=1)[motion].max())
+        ),
     )
 
 
@@ -241,7 +249,7 @@ def report_table(reports: list[SimReport]) -> str:
     header = (
         f"{'speed':>5} {'flat':>4} {'contact':<11} {'tilt deg':>8} {'edge at':>8} {'slip mm':>7}"
         f" {'yaw deg':>7} {'CoP margin mm':>13} {'|df| N':>7} {'|dtau| Nm':>9}"
-        f" {'joint err deg':>13} {'torque use':>10} {'sat s':>6} {'fall at':>7}"
+        f" {'joint err deg':>13} {'CoM err mm':>10} {'torque use':>10} {'sat s':>6} {'fall at':>7}"
     )
     lines = [header, "-" * len(header)]
     for report in reports:
@@ -251,6 +259,7 @@ def report_table(reports: list[SimReport]) -> str:
                 f" {c.max_tilt_deg:>8.2f} {_time(c.edge_time):>8} {1e3 * c.max_slip:>7.2f}"
                 f" {c.max_yaw_deg:>7.2f} {1e3 * c.cop_margin:>13.1f} {c.force_error:>7.1f}"
                 f" {c.torque_error:>9.2f} {report.max_joint_error_deg:>13.2f}"
+                f" {1e3 * report.max_com_error:>10.1f}"
                 f" {report.max_torque_ratio:>10.2f} {report.saturation_time:>6.3f}"
                 f" {_time(report.fall_time):>7}"
             )

@@ -145,4 +145,8 @@ def track(
     recording.expected = {c: reference.wrench(c, start + recording.t) for c in sim.soles}
     recording.active = {c: reference.is_active(c, start + recording.t) for c in sim.soles}
     recording.duration = reference.duration
+    model, com_data = robot.model, robot.model.createData()
+    planned_com = np.array([pin.centerOfMass(model, com_data, q) for q in reference.q])
+    times = np.clip(start + recording.t, reference.t[0], reference.t[-1])
+    recording.expected_com = np.stack([np.interp(times, reference.t, planned_com[:, i]) for i in range(3)], 1)
     return recording
