@@ -394,7 +394,7 @@ def test_cli_simulate(sway, tmp_path, capsys):
     out_dir = str(tmp_path / "sim")
     assert main(["simulate", str(path), "--speed", "2", "--controller", "pd", "--out", out_dir]) == 0
     out = capsys.readouterr().out
-    assert "x2: left_foot tilts onto an edge" in out
+    assert "x2: " in out and "left_foot tilts onto an edge at" in out
     records = json.loads((tmp_path / "sim" / "report.json").read_text())
     assert records[0]["speed"] == 2.0 and not records[0]["flat"]
     assert (tmp_path / "sim" / "cop.png").stat().st_size > 0
