@@ -8,14 +8,17 @@ centre: ``(fx, fy, fz, tx, ty, tz)``, N and N m)::
     minimise    sum_k  weight_k |A_k x - b_k|^2                    x = (a, w_1, ..., w_n)
     subject to  M[:6] a + b[:6] = sum_i J_i[:, :6]^T w_i         (6 unactuated base rows)
                 J_i a + Jdot_i v = -kd_contact J_i v              (each active sole, 6 rows)
-                U_i w_i <= 0                                      (true CWC, 16 rows each)
+                U_i w_i <= 0                                      (CWC, 16 rows each)
                 -tau_max <= M[6:] a + b[6:] - sum_i J_i[:, 6:]^T w_i <= tau_max
 
 Torques are eliminated: they follow from ``(a, w)`` through the actuated rows of the
 dynamics (``tau = M[6:] a + b[6:] - sum J_i[:, 6:]^T w_i``). ``J_i`` is the sole frame's
 Jacobian in its LOCAL frame, ``Jdot_i v`` its classical drift acceleration; ``U_i`` is
-the face matrix of :class:`~planner.cwc.ContactWrenchCone` at the simulated (true) sole
-size and friction.
+the face matrix of :class:`~planner.cwc.ContactWrenchCone` of the simulated (true) sole,
+its friction and its half sizes times ``QPGains.cwc_scale`` (0.9): a wrench on the true
+cone's CoP boundary puts MuJoCo's soft sole on a line contact (two corners carry it), which
+the report counts as tipping; measured standing under a forward push of the pelvis, the
+true cone (1.0) gave line contacts from 150 N on, 0.95 none at 300 N, 0.85 none at 400 N.
 
 Tasks (costs), each a desired acceleration from the reference plus PD feedback:
 
@@ -31,7 +34,10 @@ Tasks (costs), each a desired acceleration from the reference plus PD feedback:
   cost), so that the split between the feet follows the plan.
 
 The QP is dense and small (Talos: 38 + 6 n variables, 6 + 6 n equalities, 16 n + 32
-inequalities) and solved by ProxQP (``proxsuite``), warm-started from the previous step.
+inequalities) and solved by ProxQP (``proxsuite``, dense), warm-started from the previous
+solution of the same contact set, every 2 ms (the torques are held over two 1 ms MuJoCo
+steps). ``scripts/bench_controller.py`` compares it with DAQP, OSQP and qpOASES on the
+same QPs.
 When it is infeasible (a push asking for more than the torque limits), it is solved again
 without the torque rows; MuJoCo then clamps the torques (counted in ``relaxed_steps``).
 """
