@@ -313,6 +313,22 @@ def test_sway_twice_as_fast_tips_onto_an_edge(sway_results):
     assert " 1.00  yes left_foot" in table and " 2.00   NO left_foot" in table
 
 
+def test_sway_tracked_by_the_qp_controller(sway, talos_sim):
+    """The whole-body QP follows the single-support motion with the sole flat, its wrench
+    close to the planned one, and its torques within the limits."""
+    report = simulate(sway, [1.0], controller="qp", sim=talos_sim, hold=0.5)[0].report
+    weight = talos_sim.robot.mass * G
+    contact = report.contacts["left_foot"]
+    print("\n" + report_table([report]))
+    assert report.flat, report.summary()
+    assert contact.max_tilt_deg < 0.2 and contact.max_slip < 1e-3
+    assert contact.force_error < 3e-3 * weight  # PD: about 1 % (test above)
+    assert report.max_joint_error_deg < 0.5
+    assert contact.plan_outside_time is None and contact.plan_cone_margin > 0
+    assert report.max_torque_ratio <= 1.0 + 1e-6 and not report.saturation
+    assert report.max_com_error < 0.01
+
+
 def test_plots(sway_results, talos_sim):
     recordings = {r.speed: r.recording for r in sway_results}
     fig = plot_cop(recordings, talos_sim.soles, {"left_foot": (0.07, 0.04)})
