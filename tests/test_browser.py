@@ -42,11 +42,18 @@ def require_browser() -> None:
 
 
 @pytest.fixture(scope="module")
-def page(robot, tmp_path_factory):
+def chromium():
     require_browser()
+    with browser.Chromium(SIZE) as chromium:
+        yield chromium
+
+
+@pytest.fixture(scope="module")
+def page(chromium, robot, tmp_path_factory):
     html = viz.write_html(synthetic_solution(robot), tmp_path_factory.mktemp("html") / "view.html")
-    with browser.open_static_page(html, len(robot.visual_model.geometryObjects), SIZE) as page:
-        yield page
+    page = chromium.open_static(html, len(robot.visual_model.geometryObjects))
+    yield page
+    page.page.close()
 
 
 def _differs(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -115,16 +122,17 @@ def test_the_animation_loops_past_its_end(page):
     assert_loops(page)
 
 
-def test_the_served_page_shows_the_note_and_loops(robot):
+def test_the_served_page_shows_the_note_and_loops(chromium, robot):
     """The same on the live page of the viewer server (scene streamed over its websocket)."""
-    require_browser()
     vis = viz.draw_solution(viz.start_server(), synthetic_solution(robot), robot)
     try:
-        meshes = len(robot.visual_model.geometryObjects)
-        with browser.open_live_page(vis.url(), meshes, SIZE, timeout_s=300.0) as live:
+        live = chromium.open_live(vis.url(), len(robot.visual_model.geometryObjects), timeout_s=300.0)
+        try:
             assert_controls_note_visible(live)
             assert_loops(live)
             assert live.errors == []
+        finally:
+            live.page.close()
     finally:
         vis.window.server_proc.kill()
         vis.window.server_proc.wait()

@@ -129,66 +129,79 @@ def _rgb(png: bytes) -> np.ndarray:
     return np.asarray(Image.open(io.BytesIO(png)).convert("RGB"))
 
 
+class Chromium:
+    """Headless chromium (Playwright) with a fresh profile, for opening viewer pages.
+
+    Use as a context manager; Playwright's synchronous API allows one such browser
+    per thread, so open several pages in the same one.
+    """
+
+    def __init__(self, size: tuple[int, int] = (800, 600)) -> None:
+        self.size = size
+        self._stack = contextlib.ExitStack()
+        self._context: Any = None
+
+    def __enter__(self) -> Chromium:
+        from playwright.sync_api import sync_playwright
+
+        if not CHROMIUM.is_file():
+            raise FileNotFoundError(f"no chromium at {CHROMIUM} (Debian package `chromium`)")
+        with contextlib.ExitStack() as stack:
+            playwright = stack.enter_context(sync_playwright())
+            profile = stack.enter_context(tempfile.TemporaryDirectory(prefix="chromium-"))
+            self._context = playwright.chromium.launch_persistent_context(
+                profile,
+                executable_path=str(CHROMIUM),
+                headless=True,
+                args=list(CHROMIUM_ARGS),
+                viewport={"width": self.size[0], "height": self.size[1]},
+            )
+            stack.callback(self._context.close)
+            self._stack = stack.pop_all()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._stack.close()
+
+    def open_static(self, html: str | Path, robot_meshes: int, timeout_s: float = 60.0) -> ViewerPage:
+        """Open a static viewer page (see :func:`planner.viz.write_html`) and wait until
+        its robot holds ``robot_meshes`` meshes (not a fixed sleep)."""
+        return self._open(Path(html).resolve().as_uri(), robot_meshes, timeout_s)
+
+    def open_live(self, url: str, robot_meshes: int, timeout_s: float = 120.0) -> ViewerPage:
+        """Open the page of a live viewer server (``vis.url()`` of
+        :func:`planner.viz.start_server`) and wait until its robot holds ``robot_meshes``
+        meshes, streamed over the server's websocket.
+
+        Raises
+        ------
+        ValueError
+            If ``url`` is not an http URL on 127.0.0.1.
+        """
+        if not url.startswith("http://") or urllib.parse.urlsplit(url).hostname != "127.0.0.1":
+            raise ValueError(f"only a viewer served on http://127.0.0.1 is opened, not {url!r}")
+        return self._open(url, robot_meshes, timeout_s)
+
+    def _open(self, url: str, robot_meshes: int, timeout_s: float) -> ViewerPage:
+        page = self._context.new_page()
+        errors: list[str] = []
+        page.on("pageerror", lambda exc: errors.append(str(exc)))
+        start = time.perf_counter()
+        page.goto(url)
+        page.wait_for_function(_COUNT_MESHES, arg=[ROBOT_NODE, robot_meshes], timeout=timeout_s * 1e3)
+        return ViewerPage(page, time.perf_counter() - start, errors)
+
+
 @contextlib.contextmanager
 def open_static_page(
     html: str | Path, robot_meshes: int, size: tuple[int, int] = (800, 600), timeout_s: float = 60.0
 ) -> Iterator[ViewerPage]:
-    """Open a static viewer page (see :func:`planner.viz.write_html`) in headless chromium
-    and wait until its robot holds ``robot_meshes`` meshes (not a fixed sleep).
+    """Open a static viewer page in a new :class:`Chromium` (see :meth:`Chromium.open_static`).
 
     Raises
     ------
     FileNotFoundError
         If chromium is not at :data:`CHROMIUM`.
     """
-    with _open_viewer(Path(html).resolve().as_uri(), robot_meshes, size, timeout_s) as page:
-        yield page
-
-
-@contextlib.contextmanager
-def open_live_page(
-    url: str, robot_meshes: int, size: tuple[int, int] = (800, 600), timeout_s: float = 120.0
-) -> Iterator[ViewerPage]:
-    """Open the page of a live viewer server on 127.0.0.1 (``vis.url()`` of
-    :func:`planner.viz.start_server`) and wait until its robot holds ``robot_meshes``
-    meshes, streamed over the server's websocket.
-
-    Raises
-    ------
-    ValueError
-        If ``url`` is not an http URL on 127.0.0.1.
-    FileNotFoundError
-        If chromium is not at :data:`CHROMIUM`.
-    """
-    if urllib.parse.urlsplit(url).hostname != "127.0.0.1" or not url.startswith("http://"):
-        raise ValueError(f"only a viewer served on http://127.0.0.1 is opened, not {url!r}")
-    with _open_viewer(url, robot_meshes, size, timeout_s) as page:
-        yield page
-
-
-@contextlib.contextmanager
-def _open_viewer(
-    url: str, robot_meshes: int, size: tuple[int, int], timeout_s: float
-) -> Iterator[ViewerPage]:
-    from playwright.sync_api import sync_playwright
-
-    if not CHROMIUM.is_file():
-        raise FileNotFoundError(f"no chromium at {CHROMIUM} (Debian package `chromium`)")
-    with sync_playwright() as p, tempfile.TemporaryDirectory(prefix="chromium-") as profile:
-        context = p.chromium.launch_persistent_context(
-            profile,
-            executable_path=str(CHROMIUM),
-            headless=True,
-            args=list(CHROMIUM_ARGS),
-            viewport={"width": size[0], "height": size[1]},
-        )
-        try:
-            page = context.new_page()
-            errors: list[str] = []
-            page.on("pageerror", lambda exc: errors.append(str(exc)))
-            start = time.perf_counter()
-            page.goto(url)
-            page.wait_for_function(_COUNT_MESHES, arg=[ROBOT_NODE, robot_meshes], timeout=timeout_s * 1e3)
-            yield ViewerPage(page, time.perf_counter() - start, errors)
-        finally:
-            context.close()
+    with Chromium(size) as chromium:
+        yield chromium.open_static(html, robot_meshes, timeout_s)
