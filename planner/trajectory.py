@@ -341,10 +341,18 @@ class _ResultFile:
             raise self.foreign("no 'meta' entry (an .npz file, but not one written by Solution.save)", "meta")
         total = sum(info.file_size for info in members.values())
         if total > MAX_FILE_BYTES:
-            raise self.bad("file", f"inflates to {total} bytes, over the {MAX_FILE_BYTES}-byte limit", total)
+            raise self.bad(
+                "file",
+                f"must inflate to at most {MAX_FILE_BYTES} bytes in all (its zip directory declares more)",
+                total,
+            )
         if members["meta"].file_size > MAX_META_BYTES:
             size = members["meta"].file_size
-            raise self.bad("meta", f"inflates to {size} bytes, over the {MAX_META_BYTES}-byte limit", size)
+            raise self.bad(
+                "meta",
+                f"must inflate to at most {MAX_META_BYTES} bytes (its zip directory declares more)",
+                size,
+            )
         return members
 
     def header(self, archive: zipfile.ZipFile, key: str, info: zipfile.ZipInfo) -> _Header:

@@ -435,7 +435,7 @@ def _bomb(
 @pytest.mark.parametrize(
     ("header_shape", "size", "name", "match"),
     [
-        ((KNOTS, 6), 300 * 2**20, "file", "over the"),  # more than MAX_FILE_BYTES in all
+        ((KNOTS, 6), 300 * 2**20, "file", "at most 268435456 bytes"),  # more than MAX_FILE_BYTES in all
         (
             (KNOTS, 6),
             40 * 2**20,
