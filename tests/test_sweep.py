@@ -9,8 +9,10 @@ direct, one that stops at max_iter); the other cases run injected case functions
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import functools
+import io
 import os
 import shutil
 import signal
@@ -27,7 +29,9 @@ import pytest
 import problems
 from planner import Solution
 from planner.cli import main
+from planner.errors import SweepError
 from planner.sweep import make_spec, noop_case, parse_grid, read_manifest, read_results, run_case, run_sweep
+from planner.sweep.executor import open_executor, supervise
 from planner.sweep.plots import plot_sweep
 
 PROBLEM = "talos_sway"
@@ -41,6 +45,13 @@ def counting_case(counter: str, problem: str, params: dict, ipopt: dict) -> dict
     """A successful no-op that appends a line to ``counter`` (bind it with functools.partial)."""
     with open(counter, "a") as f:
         f.write(f"{params}\n")
+    return noop_case(problem, params, ipopt)
+
+
+def marked_case(marks: str, problem: str, params: dict, ipopt: dict) -> dict:
+    """Sleep ``params["duration"]`` s after creating ``marks/<pid>`` (bind with a partial)."""
+    Path(marks, str(os.getpid())).touch()
+    time.sleep(params["duration"])
     return noop_case(problem, params, ipopt)
 
 
@@ -132,6 +143,7 @@ def test_grid_sweep_gives_the_values_of_direct_solves(pool_dir: Path, direct) ->
         saved = Solution.load(pool_dir / row["solution"])
         assert row["solution"] == f"cases/{row['case_id']}.npz"
         assert saved.parameters["mu"] == mu and saved.stats["objective"] == row["objective"]
+        assert row["build_time"] == saved.stats["build_time"] > 0  # the solver's own, not recomputed
     manifest = read_manifest(pool_dir)
     assert manifest["problem"] == PROBLEM
     assert manifest["specs"][0]["grid"] == {"mu": [0.6, 0.8]} and manifest["specs"][0]["fixed"] == FIXED
@@ -186,7 +198,7 @@ def test_crashes_errors_and_non_convergence_are_recorded_and_the_rest_succeed(is
     assert rows["exit"]["outcome"] == "crashed" and rows["exit"]["reason"] == "crashed (exit code 3)"
     error = rows["build_error"]
     assert error["outcome"] == "error"
-    assert error["reason"].startswith("ValueError: knots_per_phase must be a positive integer")
+    assert error["reason"].startswith("ProblemError: knots_per_phase must be a positive integer")
     stopped = rows["not_converged"]
     assert stopped["outcome"] == "not_converged" and stopped["success"] is False
     assert stopped["status"] == stopped["reason"] == "Maximum_Iterations_Exceeded"
@@ -198,7 +210,7 @@ def test_crashes_errors_and_non_convergence_are_recorded_and_the_rest_succeed(is
     )
     summary = report.summary()
     assert "5 cases (0 run now" in summary and "1 solved, 4 failed" in summary
-    for kind in ("crashed (signal 9)", "crashed (exit code 3)", "error (ValueError)", "not converged"):
+    for kind in ("crashed (signal 9)", "crashed (exit code 3)", "error (ProblemError)", "not converged"):
         assert kind in summary
 
 
@@ -259,6 +271,184 @@ def test_ctrl_c_keeps_finished_cases_and_the_store_consistent(tmp_path: Path) ->
     count = functools.partial(counting_case, str(counter))
     report = run_sweep(make_spec(PROBLEM, grid=grid), out, workers=2, case_fn=count, progress=False)
     assert calls(counter) == 8 - len(rows) and report.ok and len(read_results(out)) == 8
+
+
+# ---------------------------------------------------------------- process lifecycle
+def session_processes(session: int) -> list[int]:
+    """Live (not zombie) processes of a session, from /proc: everything a sweep started in its
+    own session, including processes whose parent died (their session stays)."""
+    found = []
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit():
+            continue
+        try:
+            stat = Path("/proc", entry, "stat").read_text()
+        except OSError:
+            continue
+        state, _ppid, _group, sid = stat[stat.rindex(")") + 2 :].split()[:4]
+        if int(sid) == session and state != "Z":
+            found.append(int(entry))
+    return found
+
+
+def parent_of(pid: int) -> int:
+    stat = Path("/proc", str(pid), "stat").read_text()
+    return int(stat[stat.rindex(")") + 2 :].split()[1])
+
+
+def wait_until(predicate, timeout: float, what: str) -> None:
+    deadline = time.monotonic() + timeout
+    while not predicate():
+        if time.monotonic() > deadline:
+            pytest.fail(f"after {timeout} s: {what}")
+        time.sleep(0.05)
+
+
+def start_sweep(out: Path, marks: Path, durations: str, workers: int = 2) -> subprocess.Popen:
+    """A sweep of :func:`marked_case` cases in its own session (exit 130 on Ctrl-C)."""
+    marks.mkdir(exist_ok=True)
+    script = textwrap.dedent(f"""
+        import functools, sys
+        sys.path.insert(0, {str(TESTS)!r})
+        from test_sweep import marked_case
+        from planner.sweep import make_spec, run_sweep
+        spec = make_spec({PROBLEM!r}, grid=["duration={durations}"])
+        try:
+            report = run_sweep(spec, {str(out)!r}, workers={workers}, progress=False,
+                               case_fn=functools.partial(marked_case, {str(marks)!r}))
+        except KeyboardInterrupt:
+            sys.exit(130)
+        sys.exit(0 if report.ok else 1)
+    """)
+    process = subprocess.Popen([sys.executable, "-c", script], start_new_session=True)
+    wait_until(lambda: len(list(marks.iterdir())) >= workers or process.poll() is not None, 120,
+               "the sweep's cases did not start")  # fmt: skip
+    assert process.poll() is None
+    return process
+
+
+def assert_no_process_left(process: subprocess.Popen, timeout: float = 15) -> None:
+    wait_until(lambda: not session_processes(process.pid), timeout,
+               f"processes of the sweep still run: {session_processes(process.pid)}")  # fmt: skip
+
+
+@pytest.mark.parametrize("how", ["SIGTERM", "SIGKILL", "two Ctrl-C"])
+def test_no_process_outlives_a_stopped_sweep(tmp_path: Path, how: str) -> None:
+    out, marks = tmp_path / "sweep", tmp_path / "marks"
+    process = start_sweep(out, marks, "60,60.1,60.2,60.3")  # would run two minutes
+    if how == "two Ctrl-C":
+        os.killpg(process.pid, signal.SIGINT)  # like Ctrl-C in a terminal: the whole group
+        time.sleep(0.3)
+        os.killpg(process.pid, signal.SIGINT)
+    else:
+        os.kill(process.pid, getattr(signal, how))
+    code = process.wait(timeout=30)
+    assert code == {"SIGTERM": 128 + signal.SIGTERM, "SIGKILL": -signal.SIGKILL}.get(how, code)
+    assert_no_process_left(process)
+    assert read_results(out) == [] and not [p for p in out.rglob("*") if p.name.endswith(".tmp")]
+
+
+def test_killing_the_process_that_runs_a_case_loses_only_its_cases(tmp_path: Path) -> None:
+    """SIGKILL of the process between the sweep and a case (a pool worker, or the fork server):
+    its cases are recorded as crashed, and the rest of the sweep goes on."""
+    out, marks = tmp_path / "sweep", tmp_path / "marks"
+    process = start_sweep(out, marks, "4,4.1,4.2,4.3")
+    case = int(next(marks.iterdir()).name)
+    below = case
+    while parent_of(below) != process.pid:
+        below = parent_of(below)
+    assert below != case  # a case runs in a process of its own, never in the sweep's
+    os.kill(below, signal.SIGKILL)
+    assert process.wait(timeout=120) == 1  # not every case solved, but the sweep ended normally
+    rows = read_results(out)
+    assert len(rows) == 4 and {r["outcome"] for r in rows} == {"crashed", "solved"}
+    assert all(r["reason"].startswith("crashed (") for r in rows if r["outcome"] == "crashed")
+    assert sum(r["outcome"] == "solved" for r in rows) >= 2  # the cases not yet started
+    assert_no_process_left(process)
+
+
+def test_a_second_sweep_on_the_same_out_is_refused_or_waits_and_no_row_is_lost(
+    tmp_path: Path, capsys
+) -> None:
+    out, marks = tmp_path / "sweep", tmp_path / "marks"
+    process = start_sweep(out, marks, "3,3.1")
+    other = make_spec(PROBLEM, grid=["duration=0.1,0.2"])
+    sleeper = functools.partial(marked_case, str(marks))
+    with pytest.raises(SweepError, match=f"{out} is in use by another sweep \\(PID {process.pid},"):
+        run_sweep(other, out, case_fn=sleeper, progress=False)
+    assert main(["sweep", PROBLEM, "--grid", "mu=0.5", "--out", str(out)]) == 2
+    assert f"PID {process.pid}" in capsys.readouterr().err
+    report = run_sweep(other, out, case_fn=sleeper, progress=False, wait=True)  # after the first
+    assert process.wait(timeout=60) == 0 and report.ran == 2
+    rows = read_results(out)
+    assert sorted(r["duration"] for r in rows) == [0.1, 0.2, 3, 3.1]
+
+
+# ---------------------------------------------------------------- progress
+class Terminal(io.StringIO):
+    def isatty(self) -> bool:
+        return True
+
+
+def test_the_progress_bar_is_drawn_at_once_and_redrawn_while_cases_run(tmp_path: Path) -> None:
+    stream = Terminal()
+    spec = make_spec(PROBLEM, grid=["duration=2.0,2.1"])
+    run_sweep(spec, tmp_path / "sweep", workers=2, case_fn=functools.partial(marked_case, str(tmp_path)),
+              stream=stream)  # fmt: skip
+    frames = stream.getvalue().split("\r")
+    waiting = [f for f in frames if " 0/2 " in f]
+    assert len(waiting) >= 3 and "running 0" in waiting[0]  # drawn before the executor starts
+    assert any("running 2" in f and "elapsed 0:01" in f for f in waiting)
+    assert "2/2 100%" in frames[-1] and "solved 2/2" in frames[-1]
+    log = io.StringIO()  # not a terminal: a line at once, then one per case
+    run_sweep(make_spec(PROBLEM, grid=["duration=0.1"]), tmp_path / "log", stream=log,
+              case_fn=functools.partial(marked_case, str(tmp_path)))  # fmt: skip
+    lines = log.getvalue().splitlines()
+    assert len(lines) == 2 and " 0/1 " in lines[0] and " 1/1 100%" in lines[1]
+
+
+# ---------------------------------------------------------------- Dask's sockets
+def listeners() -> list[tuple[str, int]]:
+    """(local address in hex, inode) of the listening TCP sockets (state 0A), IPv4 and IPv6."""
+    found = []
+    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
+        for line in Path(table).read_text().splitlines()[1:]:
+            fields = line.split()
+            if fields[3] == "0A":
+                found.append((fields[1].split(":")[0], int(fields[9])))
+    return found
+
+
+def socket_inodes_of_this_process_tree() -> set[int]:
+    me, parents = os.getpid(), {}
+    for entry in filter(str.isdigit, os.listdir("/proc")):
+        with contextlib.suppress(OSError):
+            parents[int(entry)] = parent_of(int(entry))
+    tree = {me}
+    while True:
+        more = {pid for pid, parent in parents.items() if parent in tree} - tree
+        if not more:
+            break
+        tree |= more
+    inodes = set()
+    for pid in tree:
+        with contextlib.suppress(OSError):
+            for fd in os.listdir(f"/proc/{pid}/fd"):
+                with contextlib.suppress(OSError):
+                    target = os.readlink(f"/proc/{pid}/fd/{fd}")
+                    if target.startswith("socket:["):
+                        inodes.add(int(target[8:-1]))
+    return inodes
+
+
+def test_dask_local_cluster_listens_on_localhost_only() -> None:
+    loopback = {"0100007F", "00000000000000000000000001000000", "0000000000000000FFFF00000100007F"}
+    with open_executor(1, "local:1") as (executor, slots):
+        assert executor.submit(supervise, noop_case, PROBLEM, {}, {}).result()["outcome"] == "solved"
+        ours = socket_inodes_of_this_process_tree()
+        addresses = [address for address, inode in listeners() if inode in ours]
+    assert slots == 1 and addresses  # the scheduler, the worker and its nanny listen
+    assert set(addresses) <= loopback, f"listeners beyond 127.0.0.1: {sorted(set(addresses) - loopback)}"
 
 
 # ---------------------------------------------------------------- bad input

@@ -55,13 +55,18 @@ import contextlib
 import ctypes
 import logging
 import multiprocessing
+import multiprocessing.connection
+import multiprocessing.forkserver
 import os
 import signal
+import sys
 import threading
 import time
 from collections.abc import Callable, Iterator
 from multiprocessing.connection import wait
 from typing import Any
+
+from planner.errors import SweepError
 
 THREAD_VARIABLES = (
     "OMP_NUM_THREADS",
@@ -73,6 +78,7 @@ THREAD_VARIABLES = (
 )
 PRELOAD = ["planner.sweep.case"]
 EXIT_GRACE = 10.0  # s a case process may take to exit after sending its result
+START_ATTEMPTS = 5  # starts of a case process tried before its case is recorded as crashed
 _PR_SET_PDEATHSIG = 1
 LOCALHOST = "127.0.0.1"
 _RUNNING: set[multiprocessing.process.BaseProcess] = set()  # case processes of this process
@@ -81,15 +87,16 @@ _STOPPING = threading.Event()  # set while the local pool stops: no new case pro
 
 
 def check_scheduler(scheduler: str | None) -> None:
-    """Raise ``ValueError`` unless ``scheduler`` is None, ``local:N`` or a Dask address."""
+    """Raise ``SweepError`` unless ``scheduler`` is None, ``local:N`` or a Dask address."""
     if scheduler is None or "://" in scheduler:
         return
     kind, _, count = scheduler.partition(":")
     if kind != "local" or not count.isdigit() or int(count) < 1:
-        raise ValueError(
+        raise SweepError(
             f"--scheduler {scheduler!r}: expected local:N (N >= 1 workers) or a Dask scheduler "
-            "address such as tcp://host:8786"
-        )
+            "address such as tcp://host:8786",
+            name="scheduler", value=scheduler,
+        )  # fmt: skip
 
 
 @contextlib.contextmanager
@@ -116,6 +123,7 @@ def open_executor(workers: int, scheduler: str | None = None) -> Iterator[tuple[
                 raise
             finally:
                 pool.shutdown(wait=True)
+                _stop_fork_server()
         return
     import dask
     from distributed import Client, LocalCluster
@@ -140,15 +148,17 @@ def open_executor(workers: int, scheduler: str | None = None) -> Iterator[tuple[
         try:
             client = stack.enter_context(Client(address))
         except OSError as exc:
-            raise ValueError(f"cannot reach the Dask scheduler at {scheduler}: {exc}") from None
+            raise SweepError(f"cannot reach the Dask scheduler at {scheduler}: {exc}", name="scheduler",
+                             value=scheduler) from None  # fmt: skip
         if scheduler.startswith("local:"):
             client.run(_ignore_interrupts)  # our cluster: Ctrl-C is the sweep loop's to handle
         daemons = [w for w, daemon in client.run(_is_daemon).items() if daemon]
         if daemons:
-            raise ValueError(
+            raise SweepError(
                 f"Dask workers {', '.join(daemons)} are daemon processes, which cannot start a "
-                "process per case: start them with DASK_DISTRIBUTED__WORKER__DAEMON=False"
-            )
+                "process per case: start them with DASK_DISTRIBUTED__WORKER__DAEMON=False",
+                name="scheduler", value=scheduler,
+            )  # fmt: skip
         executor = client.get_executor(pure=False)
         try:
             yield executor, max(sum(client.nthreads().values()), 1)
@@ -174,15 +184,21 @@ def supervise(
     """
     context = _case_context(case_fn)
     receiver, sender = context.Pipe(duplex=False)
-    child = context.Process(target=_child_main, args=(sender, case_fn, problem, params, ipopt))
+    watch, alive = context.Pipe(duplex=False)  # the child ends when ``alive`` closes (see _child_main)
+    child = None
     with _RUNNING_LOCK:
-        if _STOPPING.is_set():
-            receiver.close()
-            sender.close()
-            return {"outcome": "crashed", "reason": "crashed (not started: the sweep is stopping)"}
-        child.start()
-        _RUNNING.add(child)
+        try:
+            if not _STOPPING.is_set():
+                child = _start(context, (sender, watch, case_fn, problem, params, ipopt))
+                _RUNNING.add(child)
+        finally:
+            if child is None:  # not started (stopping) or could not start
+                for end in (receiver, sender, watch, alive):
+                    end.close()
+    if child is None:
+        return {"outcome": "crashed", "reason": "crashed (not started: the sweep is stopping)"}
     sender.close()
+    watch.close()
     start = time.perf_counter()
     try:
         ready = wait([receiver, child.sentinel], timeout)
@@ -211,6 +227,26 @@ def supervise(
             child.kill()
             child.join()
         receiver.close()
+        alive.close()
+
+
+def _start(context: multiprocessing.context.BaseContext, args: tuple) -> multiprocessing.process.BaseProcess:
+    """Start a case process; retried while a fork server that was killed is being replaced.
+
+    (Until the dead server is reaped, ``multiprocessing`` takes it for alive and the start
+    fails with ``ConnectionRefusedError`` or ``EOFError``; the next start launches a new one.)
+    """
+    attempt = 1
+    while True:
+        child = context.Process(target=_child_main, args=args)
+        try:
+            child.start()
+            return child
+        except (OSError, EOFError):
+            if attempt == START_ATTEMPTS:
+                raise
+            time.sleep(0.2 * attempt)
+            attempt += 1
 
 
 def stop_running_cases() -> int:
@@ -253,8 +289,9 @@ def _exit_on_signal(signum: int, frame: Any) -> None:
 
 @contextlib.contextmanager
 def _thread_environment() -> Iterator[None]:
-    """:func:`limit_threads` for the block, then this process's own variables again."""
-    saved = {name: os.environ.get(name) for name in THREAD_VARIABLES}
+    """:func:`limit_threads` for the block, then this process's own variables again (and its
+    ``PYTHONPATH``, which :func:`_case_context` sets)."""
+    saved = {name: os.environ.get(name) for name in (*THREAD_VARIABLES, "PYTHONPATH")}
     limit_threads()
     try:
         yield
@@ -264,6 +301,15 @@ def _thread_environment() -> Iterator[None]:
                 os.environ.pop(name, None)
             else:
                 os.environ[name] = value
+
+
+def _stop_fork_server() -> None:
+    """End this process's fork server (once its case processes are gone), so none outlives
+    the sweep and the next sweep's server preloads that sweep's case function."""
+    server = getattr(multiprocessing.forkserver, "_forkserver", None)
+    stop = getattr(server, "_stop", None)  # CPython's own (3.8+), for its tests; absent: keep it
+    if stop is not None:
+        stop()
 
 
 @contextlib.contextmanager
@@ -285,15 +331,25 @@ def _case_context(case_fn: Callable) -> multiprocessing.context.BaseContext:
     limit_threads()
     module = getattr(getattr(case_fn, "func", case_fn), "__module__", "")  # func: a partial's
     preload = PRELOAD + ([module] if module not in PRELOAD and not module.startswith("__") else [])
+    # The fork server preloads by name but ignores the sys.path it is given (CPython 3.11):
+    # hand this process's path over in the environment, so a case function's module is found.
+    os.environ["PYTHONPATH"] = os.pathsep.join(path for path in sys.path if path)
     context.set_forkserver_preload(preload)  # has effect until the fork server starts
     return context
 
 
-def _child_main(sender, case_fn, problem: str, params: dict, ipopt: dict) -> None:
-    """Body of a case process: run the case, send its result or its error, exit."""
+def _child_main(sender, watch, case_fn, problem: str, params: dict, ipopt: dict) -> None:
+    """Body of a case process: run the case, send its result or its error, exit.
+
+    It dies with whoever started it: a thread waits on ``watch``, a pipe whose other end only
+    the supervisor holds, and kills this process when it reads EOF (the supervisor closed it
+    or died, even by SIGKILL); and the kernel kills it if its fork server dies
+    (``PR_SET_PDEATHSIG``, Linux).
+    """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     with contextlib.suppress(OSError, AttributeError):
         ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
+    threading.Thread(target=_die_with_supervisor, args=(watch,), daemon=True).start()
     try:
         result = case_fn(problem, params, ipopt)
     except Exception as exc:
@@ -301,6 +357,12 @@ def _child_main(sender, case_fn, problem: str, params: dict, ipopt: dict) -> Non
     with contextlib.suppress(BrokenPipeError):  # the supervisor is gone: nobody to tell
         sender.send(result)
     sender.close()
+
+
+def _die_with_supervisor(watch: multiprocessing.connection.Connection) -> None:
+    with contextlib.suppress(EOFError, OSError):
+        watch.recv_bytes()  # nothing is ever sent: returns at EOF
+    os.kill(os.getpid(), signal.SIGKILL)
 
 
 def _ignore_interrupts() -> None:

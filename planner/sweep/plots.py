@@ -17,6 +17,7 @@ from collections import defaultdict
 from pathlib import Path
 from typing import Any
 
+from planner.errors import SweepError
 from planner.files import atomic_write
 from planner.sweep.store import read_manifest, read_results
 
@@ -55,15 +56,16 @@ def plot_sweep(
     names, grid = swept(manifest)
     rows = read_results(directory)
     if not rows:
-        raise ValueError(f"no results in {directory} yet")
+        raise SweepError(f"no results in {directory} yet", name=str(directory))
     if x is None:
         if len(names) > 2:
-            raise ValueError(f"the sweep varies {', '.join(names)}: choose --x (and --y)")
+            raise SweepError(f"the sweep varies {', '.join(names)}: choose --x (and --y)", name="x")
         x, y = (names + [None])[:2]
     for name in (x, y, metric):
         if name is not None and name not in rows[0]:
-            raise ValueError(
-                f"no column {name!r} in {directory / 'results.csv'}; columns: {', '.join(rows[0])}"
+            raise SweepError(
+                f"no column {name!r} in {directory / 'results.csv'}; columns: {', '.join(rows[0])}",
+                name=name,
             )
     others = [n for n in names if n not in (x, y)]
     fig, ax = plt.subplots(figsize=(6.4, 4.4), layout="constrained")

@@ -94,7 +94,7 @@ def run_sweep(
     try:
         pickle.dumps(case_fn)
     except (pickle.PicklingError, AttributeError, TypeError) as exc:
-        raise ValueError(f"the case function must be a top-level function: {exc}") from None
+        raise SweepError(f"the case function must be a top-level function: {exc}", name="case_fn") from None
     cases = spec.cases()
     executor_name = scheduler or f"local pool ({workers or 'cpu count'} workers)"
     stream = stream or sys.stderr

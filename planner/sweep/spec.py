@@ -35,6 +35,8 @@ from typing import Any
 
 import numpy as np
 
+from planner.errors import SweepError
+
 IPOPT_PREFIX = "ipopt."
 
 
@@ -137,7 +139,7 @@ def parse_value(text: str) -> Any:
 
 
 def parse_grid(text: str, integer: bool | None = None) -> GridAxis:
-    """``NAME=v1,v2,...`` or ``NAME=start:stop:n`` (raises ``ValueError`` naming the problem).
+    """``NAME=v1,v2,...`` or ``NAME=start:stop:n`` (raises ``SweepError`` naming the problem).
 
     ``integer`` says whether a range gives integers (``None``: when its ends are integers).
     """
@@ -145,43 +147,60 @@ def parse_grid(text: str, integer: bool | None = None) -> GridAxis:
     if ":" in body:
         parts = body.split(":")
         if len(parts) != 3 or not all(p.strip() for p in parts):
-            raise ValueError(f"malformed grid range {text!r}: expected {name}=start:stop:count")
+            raise SweepError(
+                f"malformed grid range {text!r}: expected {name}=start:stop:count", name=name, value=text
+            )
         start, stop = (_number(text, what, p) for what, p in zip(("start", "stop"), parts[:2], strict=True))
         count = parse_value(parts[2])
         if not isinstance(count, int) or isinstance(count, bool) or count < 1:
-            raise ValueError(f"malformed grid range {text!r}: count {parts[2]!r} is not a positive integer")
+            raise SweepError(
+                f"malformed grid range {text!r}: count {parts[2]!r} is not a positive integer",
+                name=name,
+                value=text,
+            )
         values = np.linspace(start, stop, count)
         if integer is None:
             integer = isinstance(start, int) and isinstance(stop, int)
         if not integer:
             return GridAxis(name, tuple(_tidy(float(v)) for v in values))
         if not np.allclose(values, np.round(values)):
-            raise ValueError(f"grid range {text!r} must give integers: {name} is an integer parameter")
+            raise SweepError(
+                f"grid range {text!r} must give integers: {name} is an integer parameter",
+                name=name,
+                value=text,
+            )
         return GridAxis(name, tuple(int(round(v)) for v in values))
     items = [item.strip() for item in body.split(",")]
     if not any(items):
-        raise ValueError(f"empty grid {text!r}: give {name}=v1,v2,... or {name}=start:stop:count")
+        raise SweepError(f"empty grid {text!r}: give {name}=v1,v2,... or {name}=start:stop:count",
+                         name=name, value=text)  # fmt: skip
     if not all(items):
-        raise ValueError(f"malformed grid {text!r}: an empty value between commas")
+        raise SweepError(f"malformed grid {text!r}: an empty value between commas", name=name, value=text)
     return GridAxis(name, tuple(parse_value(item) for item in items))
 
 
 def parse_random(text: str, integer: bool | None = None) -> RandomAxis:
-    """``NAME=low:high`` (raises ``ValueError`` naming the problem).
+    """``NAME=low:high`` (raises ``SweepError`` naming the problem).
 
     ``integer`` says whether to draw integers (``None``: when both bounds are integers).
     """
     name, body = _split(text, "--random")
     parts = body.split(":")
     if len(parts) != 2 or not all(p.strip() for p in parts):
-        raise ValueError(f"malformed random range {text!r}: expected {name}=low:high")
+        raise SweepError(f"malformed random range {text!r}: expected {name}=low:high", name=name, value=text)
     low, high = (_number(text, what, p) for what, p in zip(("low", "high"), parts, strict=True))
     if not low < high:
-        raise ValueError(f"malformed random range {text!r}: low must be smaller than high")
+        raise SweepError(
+            f"malformed random range {text!r}: low must be smaller than high", name=name, value=text
+        )
     if integer is None:
         integer = isinstance(low, int) and isinstance(high, int)
     if integer and not (float(low).is_integer() and float(high).is_integer()):
-        raise ValueError(f"random range {text!r} needs integer bounds: {name} is an integer parameter")
+        raise SweepError(
+            f"random range {text!r} needs integer bounds: {name} is an integer parameter",
+            name=name,
+            value=text,
+        )
     return RandomAxis(name, low, high, integer)
 
 
@@ -194,7 +213,7 @@ def make_spec(
     fixed: dict[str, Any] | None = None,
     ipopt: dict[str, Any] | None = None,
 ) -> SweepSpec:
-    """Parse and check a sweep; every mistake is a ``ValueError`` raised before any solve."""
+    """Parse and check a sweep; every mistake is a ``SweepError`` raised before any solve."""
     import problems
 
     known = problems.parameters(problem)  # raises for an unknown problem
@@ -206,27 +225,30 @@ def make_spec(
     for key in [k for k in fixed if _is_ipopt(k)]:  # -p ipopt.tol=... means --ipopt tol=...
         ipopt[key[len(IPOPT_PREFIX) :]] = fixed.pop(key)
     if not grid_axes and not random_axes:
-        raise ValueError("nothing to sweep: give at least one --grid or --random parameter")
+        raise SweepError("nothing to sweep: give at least one --grid or --random parameter", name="grid")
     if random_axes and samples < 1:
-        raise ValueError("--random needs --samples N (N >= 1)")
+        raise SweepError("--random needs --samples N (N >= 1)", name="samples", value=samples)
     if samples and not random_axes:
-        raise ValueError("--samples given without any --random parameter")
+        raise SweepError("--samples given without any --random parameter", name="samples", value=samples)
     names = [a.name for a in grid_axes + random_axes]
     seen = names + list(fixed) + [IPOPT_PREFIX + k for k in ipopt]
     twice = sorted({n for n in seen if seen.count(n) > 1})
     if twice:
-        raise ValueError(f"parameter(s) given more than once: {', '.join(twice)}")
+        raise SweepError(f"parameter(s) given more than once: {', '.join(twice)}", name=twice[0])
     unknown = [n for n in names + list(fixed) if not _is_ipopt(n) and n not in known]
     if unknown:
-        raise ValueError(
+        raise SweepError(
             f"unknown parameter(s) {', '.join(unknown)} for problem {problem!r}; parameters: "
-            f"{', '.join(known)} (Ipopt options are written ipopt.NAME, e.g. ipopt.tol)"
+            f"{', '.join(known)} (Ipopt options are written ipopt.NAME, e.g. ipopt.tol)",
+            name=unknown[0],
         )
     from planner.sweep.store import RESULT_COLUMNS
 
     clash = [n for n in names + list(fixed) if n in RESULT_COLUMNS]
     if clash:
-        raise ValueError(f"parameter(s) {', '.join(clash)} clash with result columns of the table")
+        raise SweepError(
+            f"parameter(s) {', '.join(clash)} clash with result columns of the table", name=clash[0]
+        )
     _check_ipopt(ipopt, [a for a in grid_axes + random_axes if _is_ipopt(a.name)])
     return SweepSpec(problem, grid_axes, random_axes, samples, seed, fixed, ipopt)
 
@@ -249,7 +271,9 @@ def _check_ipopt(fixed: dict[str, Any], axes: list[GridAxis | RandomAxis]) -> No
             ca.nlpsol("check", "ipopt", {"x": x, "f": x**2}, {"ipopt": ipopt_options(False, options)})
         except RuntimeError as exc:
             reason = str(exc).strip().splitlines()[-1].split(": ", 1)[-1]
-            raise ValueError(f"Ipopt rejects the options {options}: {reason}") from None
+            raise SweepError(
+                f"Ipopt rejects the options {options}: {reason}", name="ipopt", value=options
+            ) from None
 
 
 def _integer(text: str, known: dict[str, Any]) -> bool | None:
@@ -265,16 +289,20 @@ def _split(text: str, flag: str) -> tuple[str, str]:
     name, sep, body = text.partition("=")
     name = name.strip()
     if not sep or not name:
-        raise ValueError(f"{flag} {text!r} is not NAME=VALUES")
+        raise SweepError(f"{flag} {text!r} is not NAME=VALUES", name=flag, value=text)
     if name == IPOPT_PREFIX:
-        raise ValueError(f"{flag} {text!r}: no Ipopt option name after 'ipopt.'")
+        raise SweepError(f"{flag} {text!r}: no Ipopt option name after 'ipopt.'", name=flag, value=text)
     return name, body
 
 
 def _number(text: str, what: str, part: str) -> int | float:
     value = parse_value(part)
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ValueError(f"malformed range {text!r}: {what} {part.strip()!r} is not a number")
+        raise SweepError(
+            f"malformed range {text!r}: {what} {part.strip()!r} is not a number",
+            name=text.partition("=")[0].strip(),
+            value=part,
+        )
     return value
 
 
