@@ -14,6 +14,7 @@ atomically (temporary file + rename) and load without CasADi or Ipopt.
 
 from __future__ import annotations
 
+import io
 import json
 import math
 import os
@@ -27,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from planner.errors import ResultFileError
-from planner.files import atomic_open
+from planner.files import atomic_write
 
 FORMAT = "cwc-planner-solution"
 FORMAT_VERSION = 1
@@ -175,7 +176,17 @@ class Solution:
 
     # ------------------------------------------------------------------ files
     def save(self, path: str | os.PathLike) -> Path:
-        """Write the solution to ``path`` (``.npz``) atomically; returns the path."""
+        """Write the solution to ``path`` (``.npz``) atomically; returns the path.
+
+        The archive is built in memory and checked as :meth:`load` checks it before anything
+        is written, so every file ``save`` writes loads.
+
+        Raises
+        ------
+        ResultFileError
+            If the solution would not load back (a NaN, a shape that does not fit the robot,
+            metadata that JSON cannot hold, ...); the file is then not written.
+        """
         path = Path(path)
         if path.suffix != ".npz":
             path = path.with_suffix(path.suffix + ".npz") if path.suffix else path.with_suffix(".npz")
@@ -203,9 +214,15 @@ class Solution:
             "keyframes": self.keyframes,
             "footholds": self.footholds,
         }
-        arrays["meta"] = np.frombuffer(json.dumps(meta, default=_json_default).encode(), np.uint8)
-        with atomic_open(path, "wb") as f:
-            np.savez_compressed(f, **arrays)
+        try:
+            text = json.dumps(meta, default=_json_default)
+        except (TypeError, ValueError) as exc:  # an object JSON cannot hold, a circular reference
+            raise ResultFileError(f"cannot write {path}: {exc}", name="meta", value=None) from exc
+        arrays["meta"] = np.frombuffer(text.encode(), np.uint8)
+        buffer = io.BytesIO()
+        np.savez_compressed(buffer, **arrays)
+        _ResultFile(f"cannot write {path}", buffer).read()  # raises naming the field
+        atomic_write(path, buffer.getvalue())
         return path
 
     @classmethod
@@ -304,8 +321,9 @@ class _Header:
 class _ResultFile:
     """One pass over a result file: the zip directory, the metadata, the headers, the data."""
 
-    def __init__(self, path: Path) -> None:
-        self.path = path
+    def __init__(self, path: Path | str, source: io.BytesIO | None = None) -> None:
+        self.path = path  # how messages name the file
+        self.source = path if source is None else source  # what is read
 
     # ------------------------------------------------------------ errors
     def foreign(self, reason: str, name: str = "file") -> ResultFileError:
@@ -318,7 +336,7 @@ class _ResultFile:
     # ------------------------------------------------------------ reading
     def read(self) -> Solution:
         try:
-            archive = zipfile.ZipFile(self.path)
+            archive = zipfile.ZipFile(self.source)
         except _READ_ERRORS as exc:
             raise self.foreign(f"not a readable zip/npz archive ({exc})") from exc
         with archive:

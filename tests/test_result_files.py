@@ -202,6 +202,30 @@ def test_integer_and_boolean_like_arrays_load_as_floats_and_booleans(stored, tmp
     assert loaded.active["left_foot"].dtype == bool and loaded.active["left_foot"].all()
 
 
+def test_save_refuses_what_load_would_refuse(base, tmp_path):
+    """Nothing is written (an older file stays as it was): a saved file always loads."""
+    path = base.save(tmp_path / "kept.npz")
+    before = path.read_bytes()
+    q = base.q.copy()
+    q[2, 12] = np.nan
+    cases = [
+        (Solution(**{**base.__dict__, "q": q}), "q", "must be finite"),
+        (Solution(**{**base.__dict__, "robot": "romeo"}), "q", "must have shape"),
+        (Solution(**{**base.__dict__, "parameters": {"gain": object()}}), "meta", "cannot store object"),
+        (
+            Solution(**{**base.__dict__, "footholds": {"left_foot@0": [np.nan, 0.0, 0.0]}}),
+            "footholds[left_foot@0]",
+            "finite",
+        ),
+    ]
+    for solution, name, match in cases:
+        with pytest.raises(ResultFileError, match=match) as info:
+            solution.save(path)
+        assert info.value.name == name and "cannot write" in str(info.value)
+        assert path.read_bytes() == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["kept.npz"]  # no temporary file left
+
+
 # --------------------------------------------------------------------------- not ours
 def test_files_that_are_not_results(base, tmp_path):
     text = tmp_path / "notes.npz"
@@ -397,8 +421,8 @@ def test_unit_quaternions_and_hermite_simpson_grids(stored, tmp_path):
     q = arrays["q"].copy()
     q[4, 3:7] *= 1.001
     rejected(write(tmp_path / "quat.npz", {**arrays, "q": q}, meta), "q", r"unit quaternions \(knot 4\)")
-    even = synthetic("hermite-simpson", knots=20)
-    even_arrays, even_meta = archive(even, tmp_path)
+    even_arrays, even_meta = archive(synthetic("trapezoidal", knots=20), tmp_path)
+    even_meta["scheme"] = "hermite-simpson"
     rejected(write(tmp_path / "even.npz", even_arrays, even_meta), "t", "odd number of knots")
     odd = synthetic("hermite-simpson", knots=21)
     odd_arrays, odd_meta = archive(odd, tmp_path)
