@@ -59,9 +59,9 @@ _LIVE_SCENE = """try {
 
 
 class _LoopbackApplication(tornado.web.Application):
-    """A tornado application that listens on :data:`HOST` whatever address it is given."""
+    """A tornado application that listens on :data:`HOST` (meshcat gives no address)."""
 
-    def listen(self, port: int, address: str | None = None, **kwargs: Any) -> Any:
+    def listen(self, port: int, **kwargs: Any) -> Any:
         return super().listen(port, address=HOST, **kwargs)
 
 
@@ -125,7 +125,8 @@ def serve(stdin_fd: int = 0) -> None:
         with contextlib.redirect_stderr(busy):
             bridge = LoopbackBridge()
     except Exception as exc:  # noqa: BLE001 - reported to the parent, which raises
-        reason = f"{type(exc).__name__}: {exc} {busy.getvalue()}".replace("\n", " ")
+        skipped = busy.getvalue().count("in use")
+        reason = f"{type(exc).__name__}: {exc} ({skipped} busy ports skipped)".replace("\n", " ")
         print(f"error={reason}", flush=True)
         sys.exit(1)
     print(f"zmq_url={bridge.zmq_url}", flush=True)
@@ -136,7 +137,8 @@ def serve(stdin_fd: int = 0) -> None:
             bridge.ioloop.stop()
 
     bridge.ioloop.add_handler(stdin_fd, parent_gone, tornado.ioloop.IOLoop.READ)
-    bridge.run()
+    with contextlib.suppress(KeyboardInterrupt):  # Ctrl-C when run by hand
+        bridge.run()
 
 
 @dataclass
