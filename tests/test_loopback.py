@@ -97,11 +97,17 @@ def listening_of(pids: list[int]) -> list[tuple[str, int]]:
     return sorted({table[i] for pid in pids for i in socket_inodes(pid) if i in table})
 
 
+def is_loopback(address: str) -> bool:
+    """127.0.0.0/8 or ::1, also as an IPv4-mapped IPv6 address (::ffff:127.0.0.1)."""
+    ip = ipaddress.ip_address(address)
+    return (getattr(ip, "ipv4_mapped", None) or ip).is_loopback
+
+
 def assert_loopback_server(pids: list[int], url: str) -> None:
     """Every socket ``pids`` listen on is on 127.0.0.1 or ::1, one of them serves ``url``."""
     listening = listening_of(pids)
     assert len(listening) >= 2, f"expected the HTTP and ZeroMQ ports, found {listening}"
-    public = [(a, p) for a, p in listening if not ipaddress.ip_address(a).is_loopback]
+    public = [(a, p) for a, p in listening if not is_loopback(a)]
     assert public == [], f"the viewer server listens beyond the loopback interface: {public}"
     port = int(re.fullmatch(r"http://127\.0\.0\.1:(\d+)/static/", url).group(1))
     assert ("127.0.0.1", port) in listening, f"{url} is not a port the server listens on: {listening}"
@@ -124,6 +130,7 @@ def test_the_proc_net_decoder_reads_the_kernels_table():
             port = s.getsockname()[1]
             assert (host, port) in listening_of([os.getpid()])
     assert decode_address("00000000", socket.AF_INET) == "0.0.0.0"
+    assert not is_loopback("0.0.0.0") and not is_loopback("::") and is_loopback("::ffff:127.0.0.1")
 
 
 @pytest.fixture(scope="module")

@@ -4,6 +4,8 @@
 and returns its URL; ``write_html(solution, path)`` writes the same view as one offline
 HTML file; ``preview(robot, keyframes, t, q)`` shows keyframe postures and an initial
 guess before solving; ``save_plots(solution, out_dir)`` writes the plots as PNG and PDF.
+Live servers listen on 127.0.0.1 only (:mod:`planner.viz.server`); every page says where
+the animation controls are, and the animation loops.
 """
 
 from planner.viz.meshcat_viewer import (
