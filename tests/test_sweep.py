@@ -379,6 +379,7 @@ def test_a_second_sweep_on_the_same_out_is_refused_or_waits_and_no_row_is_lost(
     assert main(["sweep", PROBLEM, "--grid", "mu=0.5", "--out", str(out)]) == 2
     assert f"PID {process.pid}" in capsys.readouterr().err
     report = run_sweep(other, out, case_fn=sleeper, progress=False, wait=True)  # after the first
+    assert f"waiting for the sweep of PID {process.pid} to release {out}" in capsys.readouterr().err
     assert process.wait(timeout=60) == 0 and report.ran == 2
     rows = read_results(out)
     assert sorted(r["duration"] for r in rows) == [0.1, 0.2, 3, 3.1]

@@ -99,7 +99,7 @@ def run_sweep(
     executor_name = scheduler or f"local pool ({workers or 'cpu count'} workers)"
     stream = stream or sys.stderr
     directory = check_out(out)
-    with locked(directory, wait), sigterm_as_exit():
+    with locked(directory, wait, stream), sigterm_as_exit():
         store = Store.open(
             directory, spec, {"last_run": {"executor": executor_name, "timeout": timeout}}, repair=repair
         )

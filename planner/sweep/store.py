@@ -45,7 +45,7 @@ from collections import defaultdict
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, TextIO
 
 from planner.errors import SweepError
 from planner.files import atomic_write
@@ -115,11 +115,11 @@ def check_out(directory: str | os.PathLike) -> Path:
 
 
 @contextlib.contextmanager
-def locked(directory: str | os.PathLike, wait: bool = False) -> Iterator[None]:
+def locked(directory: str | os.PathLike, wait: bool = False, stream: TextIO | None = None) -> Iterator[None]:
     """Hold the exclusive lock of the sweep directory ``directory`` (see the module text).
 
     Raises ``SweepError`` naming the directory and the holder's PID if another process holds
-    it, unless ``wait``, which blocks until it is free.
+    it, unless ``wait``, which says so on ``stream`` and blocks until it is free.
     """
     directory = Path(directory)
     path = directory / LOCK
@@ -132,14 +132,19 @@ def locked(directory: str | os.PathLike, wait: bool = False) -> Iterator[None]:
         ) from None  # fmt: skip
     try:
         try:
-            fcntl.flock(fd, fcntl.LOCK_EX | (0 if wait else fcntl.LOCK_NB))
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             holder = os.pread(fd, 32, 0).decode(errors="replace").strip() or "unknown"
-            raise SweepError(
-                f"{directory} is in use by another sweep (PID {holder}, lock {path}): let it end, "
-                "pass --wait to queue behind it, or choose another --out",
-                name="out", value=str(directory),
-            ) from None  # fmt: skip
+            if not wait:
+                raise SweepError(
+                    f"{directory} is in use by another sweep (PID {holder}, lock {path}): let it end, "
+                    "pass --wait to queue behind it, or choose another --out",
+                    name="out", value=str(directory),
+                ) from None  # fmt: skip
+            if stream is not None:
+                print(f"waiting for the sweep of PID {holder} to release {directory} ...", file=stream,
+                      flush=True)  # fmt: skip
+            fcntl.flock(fd, fcntl.LOCK_EX)
         os.ftruncate(fd, 0)
         os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
         try:
