@@ -82,35 +82,53 @@ class QPGains:
     cwc_scale: float = 0.9
 
 
-class _FrameReference:
-    """A frame's planned pose, velocity and classical acceleration (world-aligned) at the
-    reference samples, and at rest before the first and after the last one."""
+def _frame_motion(robot, reference: Reference, frame: int) -> tuple[np.ndarray, np.ndarray]:
+    """A frame's planned rotation (K, 3, 3) and, packed as (K, 15), its position, velocity
+    and classical acceleration (world-aligned: linear then angular) at the reference samples."""
+    model, data = robot.model, robot.model.createData()
+    n = len(reference.t)
+    rotation, packed = np.zeros((n, 3, 3)), np.zeros((n, 15))
+    aligned = pin.LOCAL_WORLD_ALIGNED
+    for k in range(n):
+        pin.forwardKinematics(model, data, reference.q[k], reference.v[k], reference.a[k])
+        placement = pin.updateFramePlacement(model, data, frame)
+        rotation[k] = placement.rotation
+        packed[k, :3] = placement.translation
+        packed[k, 3:9] = pin.getFrameVelocity(model, data, frame, aligned).vector
+        packed[k, 9:] = pin.getFrameClassicalAcceleration(model, data, frame, aligned).vector
+    return rotation, packed
 
-    def __init__(self, robot, reference: Reference, frame: int) -> None:
-        model, data = robot.model, robot.model.createData()
-        n = len(reference.t)
-        self.position, self.rotation = np.zeros((n, 3)), np.zeros((n, 3, 3))
-        self.velocity, self.acceleration = np.zeros((n, 6)), np.zeros((n, 6))
-        frame_type = pin.LOCAL_WORLD_ALIGNED
-        for k in range(n):
-            pin.forwardKinematics(model, data, reference.q[k], reference.v[k], reference.a[k])
-            placement = pin.updateFramePlacement(model, data, frame)
-            self.position[k], self.rotation[k] = placement.translation, placement.rotation
-            self.velocity[k] = pin.getFrameVelocity(model, data, frame, frame_type).vector
-            self.acceleration[k] = pin.getFrameClassicalAcceleration(model, data, frame, frame_type).vector
 
-    def at(self, k: int, s: float, rest: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Pose and motion between samples ``k`` and ``k + 1`` (fraction ``s``)."""
-        if rest:
-            return self.position[k], self.rotation[k], np.zeros(6), np.zeros(6)
-        j = min(k + 1, len(self.position) - 1)
-        turn = pin.exp3(s * pin.log3(self.rotation[k].T @ self.rotation[j]))
-        return (
-            (1 - s) * self.position[k] + s * self.position[j],
-            self.rotation[k] @ turn,
-            (1 - s) * self.velocity[k] + s * self.velocity[j],
-            (1 - s) * self.acceleration[k] + s * self.acceleration[j],
-        )
+class _Workspace:
+    """The QP of one set of active contacts: ProxQP object and preallocated matrices whose
+    constant parts (cone rows, wrench costs, bounds of the cone rows) are filled once."""
+
+    def __init__(self, controller: WholeBodyQP, active: tuple[str, ...]) -> None:
+        nv, nj, nc = controller.nv, controller.nj, len(active)
+        self.n = n = nv + 6 * nc
+        self.cols = [slice(nv + 6 * i, nv + 6 * i + 6) for i in range(nc)]
+        self.hessian_base = np.zeros((n, n))
+        self.hessian_base[:nv, :nv] = controller.posture_hessian
+        self.wrench_weights = []
+        for c, cols in zip(active, self.cols, strict=True):
+            weights = controller.gains.w_wrench * controller.wrench_scale[c] ** 2
+            self.hessian_base[cols, cols] = np.diag(weights)
+            self.wrench_weights.append(weights)
+        self.hessian_base[np.diag_indices(n)] += controller.gains.w_regularization
+        self.hessian, self.gradient = np.zeros((n, n)), np.zeros(n)
+        self.eq_a, self.eq_b = np.zeros((6 + 6 * nc, n)), np.zeros(6 + 6 * nc)
+        self.in_a = np.zeros((16 * nc + nj, n))
+        for i, c in enumerate(active):
+            self.in_a[16 * i : 16 * i + 16, self.cols[i]] = controller.faces[c]
+        self.torque_a = self.in_a[16 * nc :]
+        self.lower = np.concatenate([np.full(16 * nc, -1e20), np.zeros(nj)])
+        self.upper = np.zeros(16 * nc + nj)
+        self.torque_rows = slice(16 * nc, 16 * nc + nj)
+        self.qp = proxsuite.proxqp.dense.QP(n, len(self.eq_b), len(self.lower))
+        self.qp.settings.eps_abs = 1e-6
+        self.qp.settings.verbose = False
+        self.qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+        self.started = False
 
 
 class WholeBodyQP:
@@ -149,7 +167,7 @@ class WholeBodyQP:
     ) -> None:
         self.robot, self.reference, self.period = sim.robot, reference, period
         self._last: tuple[float, np.ndarray] | None = None
-        self.gains = gains or QPGains()
+        self.gains = gains = gains or QPGains()
         model = self.robot.model
         self.data = model.createData()
         self.nv, self.nj = model.nv, model.nv - 6
@@ -157,37 +175,58 @@ class WholeBodyQP:
         self.tau_max = self.robot.tau_max
         self.contacts = list(sim.soles)
         self.frames = {c: self.robot.frame_id(sim.soles[c].frame) for c in self.contacts}
-        self.faces = {c: sim.soles[c].cone(self.gains.cwc_scale).face_matrix() for c in self.contacts}
+        self.faces = {c: sim.soles[c].cone(gains.cwc_scale).face_matrix() for c in self.contacts}
         weight = self.robot.mass * G
         self.wrench_scale = {
             c: 1.0 / (weight * np.array([1, 1, 1, s.half_width, s.half_length, s.half_length + s.half_width]))
             for c, s in sim.soles.items()
         }
         self.base_frame = model.getFrameId("root_joint")
-        self.frame_refs = {c: _FrameReference(self.robot, reference, f) for c, f in self.frames.items()}
-        self.base_ref = _FrameReference(self.robot, reference, self.base_frame)
-        self.com_ref, self.momentum_ref = self._centroidal_reference()
-        self.active = {c: reference.is_active(c, reference.t) for c in self.contacts}
-        self.expected = {c: reference.wrench(c, reference.t) for c in self.contacts}
+        self.posture_hessian = np.diag(np.r_[np.zeros(6), np.full(self.nj, gains.w_posture)])
+        self._momentum_weights = np.repeat([gains.w_com, gains.w_momentum], 3)
         self._zero_v = np.zeros(self.nv)
-        self._momentum_weights = np.repeat([self.gains.w_com, self.gains.w_momentum], 3)
-        self._posture_hessian = np.diag(np.r_[np.zeros(6), np.full(self.nj, self.gains.w_posture)])
-        self._qps: dict[tuple[str, ...], proxsuite.proxqp.dense.QP] = {}
+        self._pack_reference()
+        self._workspaces: dict[tuple[str, ...], _Workspace] = {}
         self.solve_times: list[float] = []
         self.relaxed_steps = 0
         self.problems: list[tuple] | None = None
 
-    def _centroidal_reference(self) -> tuple[np.ndarray, np.ndarray]:
-        """(K, 3, 3) CoM position, velocity, acceleration and (K, 2, 3) angular momentum
-        about the CoM and its rate (world axes) at the reference samples."""
-        model, data, ref = self.robot.model, self.robot.model.createData(), self.reference
-        com, momentum = np.zeros((len(ref.t), 3, 3)), np.zeros((len(ref.t), 2, 3))
-        mass = self.robot.mass
-        for k in range(len(ref.t)):
+    def _pack_reference(self) -> None:
+        """Everything the tasks interpolate, packed per reference sample in one (K, D)
+        table (one interpolation per step), its two rest rows (velocities, accelerations
+        and rates zeroed, the rest wrenches), and the frames' rotations (K, 3, 3)."""
+        ref, robot, nj = self.reference, self.robot, self.nj
+        model, data = robot.model, robot.model.createData()
+        mass, n = robot.mass, len(ref.t)
+        centroidal = np.zeros((n, 15))  # c, cdot, cddot, L, Ldot
+        for k in range(n):
             rate = pin.computeCentroidalMomentumTimeVariation(model, data, ref.q[k], ref.v[k], ref.a[k])
-            com[k] = [data.com[0], data.hg.linear / mass, rate.linear / mass]
-            momentum[k] = [data.hg.angular, rate.angular]
-        return com, momentum
+            centroidal[k] = np.r_[
+                data.com[0], data.hg.linear / mass, rate.linear / mass, data.hg.angular, rate.angular
+            ]
+        frames = {"base": self.base_frame, **self.frames}
+        motions = {name: _frame_motion(robot, ref, frame) for name, frame in frames.items()}
+        self.rotations = {name: motion[0] for name, motion in motions.items()}
+        columns = [centroidal, ref.q[:, 7:], ref.v[:, 6:], ref.a[:, 6:]]
+        columns += [motions[name][1] for name in frames]
+        columns += [ref.wrench(c, ref.t) for c in self.contacts]
+        table = np.hstack(columns)
+        widths = [15, nj, nj, nj, *[15] * len(frames), *[6] * len(self.contacts)]
+        names = ["centroidal", "q", "v", "a", *frames, *[f"wrench {c}" for c in self.contacts]]
+        offsets = np.cumsum([0, *widths])
+        self.slices = {name: slice(offsets[i], offsets[i + 1]) for i, name in enumerate(names)}
+        rest = table[[0, -1]].copy()
+        for name in ("v", "a"):
+            rest[:, self.slices[name]] = 0.0
+        rest[:, 3:9] = 0.0  # cdot, cddot
+        rest[:, 12:15] = 0.0  # Ldot
+        rest[:, 9:12] = 0.0  # L
+        for name in frames:
+            rest[:, self.slices[name].start + 3 : self.slices[name].stop] = 0.0
+        for c in self.contacts:
+            rest[:, self.slices[f"wrench {c}"]] = ref.rest_wrenches[c]
+        self.table, self.rest = table, rest
+        self.active = {c: ref.is_active(c, ref.t) for c in self.contacts}
 
     def _locate(self, time: float) -> tuple[int, float, bool]:
         """Sample index, fraction to the next one, and whether the reference is at rest."""
@@ -210,124 +249,107 @@ class WholeBodyQP:
 
     def _torques(self, time: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Solve the QP at ``(q, v)``, reference time ``time``; joint torques (nj,)."""
-        gains, model, data, ref = self.gains, self.robot.model, self.data, self.reference
+        gains, model, data, sl = self.gains, self.robot.model, self.data, self.slices
         k, s, rest = self._locate(time)
-
-        def lerp(x: np.ndarray) -> np.ndarray:
-            return x[k] if rest else (1 - s) * x[k] + s * x[k + 1]
-
-        active = tuple(c for c in self.contacts if self.active[c][k] and (rest or self.active[c][k + 1]))
+        if rest:
+            row = self.rest[int(k > 0)]
+            active = tuple(c for c in self.contacts if self.active[c][k])
+        else:
+            row = (1 - s) * self.table[k] + s * self.table[k + 1]
+            active = tuple(c for c in self.contacts if self.active[c][k] and self.active[c][k + 1])
+        work = self._workspaces.get(active) or self._workspaces.setdefault(active, _Workspace(self, active))
         pin.computeAllTerms(model, data, q, v)
         pin.forwardKinematics(model, data, q, v, self._zero_v)
         pin.updateFramePlacements(model, data)
-        nv, nj, nc, mass = self.nv, self.nj, len(active), self.robot.mass
-        rows, targets, weights = [], [], []
+        nv, mass = self.nv, self.robot.mass
         # Centroidal momentum (rows / m: m/s^2).
-        c_ref, cd_ref, cdd_ref = lerp(self.com_ref)
-        l_ref, ld_ref = lerp(self.momentum_ref)
-        if rest:
-            cd_ref, cdd_ref, l_ref, ld_ref = (np.zeros(3),) * 4
-        hg, drift = data.hg, data.dAg @ v
+        c_ref, cd_ref, cdd_ref, l_ref, ld_ref = row[0:3], row[3:6], row[6:9], row[9:12], row[12:15]
+        hg = data.hg
         linear = cdd_ref + gains.kp_com * (c_ref - data.com[0]) + gains.kd_com * (cd_ref - hg.linear / mass)
         angular = ld_ref + gains.kd_momentum * (l_ref - hg.angular)
-        rows.append(data.Ag / mass)
-        targets.append(np.concatenate([linear, angular]) - drift / mass)
-        weights.append(self._momentum_weights)
+        rows = [data.Ag / mass]
+        targets = [np.r_[linear, angular / mass] - (data.dAg @ v) / mass]
+        weights = [self._momentum_weights]
         # Base orientation and swing soles (world-aligned frame tasks).
-        self._frame_task(
-            rows, targets, weights, self.base_frame, self.base_ref.at(k, s, rest), gains.w_base, True
-        )
+        self._frame_task(rows, targets, weights, "base", self.base_frame, row, k, s, rest, gains.w_base)
         for c in self.contacts:
             if c not in active:
-                self._frame_task(
-                    rows, targets, weights, self.frames[c], self.frame_refs[c].at(k, s, rest), gains.w_swing
-                )
-        matrix, target, weight = np.vstack(rows), np.concatenate(targets), np.concatenate(weights)
-        # Posture: a diagonal task on the joint accelerations.
-        q_ref, v_ref = lerp(ref.q[:, 7:]), (np.zeros(nj) if rest else lerp(ref.v[:, 6:]))
-        a_ref = np.zeros(nj) if rest else lerp(ref.a[:, 6:])
-        posture = a_ref + gains.kp_posture * (q_ref - q[7:]) + gains.kd_posture * (v_ref - v[6:])
-        n = nv + 6 * nc
-        hessian = np.zeros((n, n))
-        gradient = np.zeros(n)
-        weighted = matrix.T * weight
-        hessian[:nv, :nv] = weighted @ matrix + self._posture_hessian
+                self._frame_task(rows, targets, weights, c, self.frames[c], row, k, s, rest, gains.w_swing)
+        matrix, target = np.vstack(rows), np.concatenate(targets)
+        weighted = matrix.T * np.concatenate(weights)
+        hessian, gradient = work.hessian, work.gradient
+        np.copyto(hessian, work.hessian_base)
+        hessian[:nv, :nv] += weighted @ matrix
         gradient[:nv] = -weighted @ target
+        # Posture: a diagonal task on the joint accelerations.
+        posture = (
+            row[sl["a"]]
+            + gains.kp_posture * (row[sl["q"]] - q[7:])
+            + gains.kd_posture * (row[sl["v"]] - v[6:])
+        )
         gradient[6:nv] -= gains.w_posture * posture
-        # Wrenches (diagonal costs), equalities, inequalities.
-        eq_a, eq_b = np.zeros((6 + 6 * nc, n)), np.zeros(6 + 6 * nc)
+        # Dynamics, contacts, torque rows; wrench costs.
+        eq_a, eq_b, torque_a = work.eq_a, work.eq_b, work.torque_a
         eq_a[:6, :nv], eq_b[:6] = data.M[:6], -data.nle[:6]
-        torque_a = np.zeros((nj, n))
         torque_a[:, :nv] = data.M[6:]
-        cone_a = np.zeros((16 * nc, n))
         for i, c in enumerate(active):
-            cols = slice(nv + 6 * i, nv + 6 * i + 6)
+            cols = work.cols[i]
             jacobian = pin.getFrameJacobian(model, data, self.frames[c], pin.LOCAL)
             classical = pin.getFrameClassicalAcceleration(model, data, self.frames[c], pin.LOCAL).vector
             eq_a[:6, cols] = -jacobian[:, :6].T
             eq_a[6 + 6 * i : 12 + 6 * i, :nv] = jacobian
             eq_b[6 + 6 * i : 12 + 6 * i] = -classical - gains.kd_contact * (jacobian @ v)
             torque_a[:, cols] = -jacobian[:, 6:].T
-            cone_a[16 * i : 16 * i + 16, cols] = self.faces[c]
-            scale2 = gains.w_wrench * self.wrench_scale[c] ** 2
-            hessian[cols, cols] = np.diag(scale2)
-            expected = self.reference.rest_wrenches[c][int(k > 0)] if rest else lerp(self.expected[c])
-            gradient[cols] = -scale2 * expected
-        hessian[np.diag_indices(n)] += gains.w_regularization
+            gradient[cols] = -work.wrench_weights[i] * row[sl[f"wrench {c}"]]
         bias = data.nle[6:]
-        in_a = np.vstack([cone_a, torque_a])
-        lower = np.concatenate([np.full(16 * nc, -1e20), -self.tau_max - bias])
-        upper = np.concatenate([np.zeros(16 * nc), self.tau_max - bias])
-        x = self._solve(active, hessian, gradient, eq_a, eq_b, in_a, lower, upper)
+        work.lower[work.torque_rows] = -self.tau_max - bias
+        work.upper[work.torque_rows] = self.tau_max - bias
+        x = self._solve(active, work)
         return torque_a @ x + bias
 
     def _frame_task(
-        self,
-        rows: list,
-        targets: list,
-        weights: list,
-        frame: int,
-        reference,
-        weight: float,
-        angular_only=False,
+        self, rows: list, targets: list, weights: list, name: str, frame: int, row, k, s, rest, weight: float
     ) -> None:
-        """Add a world-aligned pose task of ``frame`` tracking ``(p, R, v, a)`` = ``reference``."""
+        """Add the world-aligned pose task of ``frame`` (all six rows; the base: its three
+        angular rows) tracking the packed reference ``row``."""
         gains, model, data = self.gains, self.robot.model, self.data
-        position, rotation, velocity, acceleration = reference
+        packed = row[self.slices[name]]
+        rotations = self.rotations[name]
+        rotation = (
+            rotations[k] if rest else rotations[k] @ pin.exp3(s * pin.log3(rotations[k].T @ rotations[k + 1]))
+        )
         placement = data.oMf[frame]
         jacobian = pin.getFrameJacobian(model, data, frame, pin.LOCAL_WORLD_ALIGNED)
         current = pin.getFrameVelocity(model, data, frame, pin.LOCAL_WORLD_ALIGNED).vector
         drift = pin.getFrameClassicalAcceleration(model, data, frame, pin.LOCAL_WORLD_ALIGNED).vector
-        error = np.concatenate([position - placement.translation, pin.log3(rotation @ placement.rotation.T)])
-        desired = acceleration + gains.kp_frame * error + gains.kd_frame * (velocity - current)
-        picked = slice(3, 6) if angular_only else slice(0, 6)
-        rows.append(jacobian[picked])
-        targets.append(desired[picked] - drift[picked])
-        weights.append(np.full(3 if angular_only else 6, weight))
-
-    def _solve(self, active, hessian, gradient, eq_a, eq_b, in_a, lower, upper) -> np.ndarray:
-        qp = self._qps.get(active)
-        start = perf_counter()
-        if qp is None:
-            qp = proxsuite.proxqp.dense.QP(len(gradient), len(eq_b), len(lower))
-            qp.settings.eps_abs = 1e-6
-            qp.settings.verbose = False
-            qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
-            qp.init(hessian, gradient, eq_a, eq_b, in_a, lower, upper)
-            self._qps[active] = qp
+        error = np.r_[packed[:3] - placement.translation, pin.log3(rotation @ placement.rotation.T)]
+        desired = packed[9:] + gains.kp_frame * error + gains.kd_frame * (packed[3:9] - current) - drift
+        if name == "base":
+            rows.append(jacobian[3:])
+            targets.append(desired[3:])
+            weights.append(np.full(3, weight))
         else:
-            qp.update(hessian, gradient, eq_a, eq_b, in_a, lower, upper)
+            rows.append(jacobian)
+            targets.append(desired)
+            weights.append(np.full(6, weight))
+
+    def _solve(self, active: tuple[str, ...], work: _Workspace) -> np.ndarray:
+        """Solve the workspace's QP (again without torque rows if it is infeasible)."""
+        qp, start = work.qp, perf_counter()
+        problem = (work.hessian, work.gradient, work.eq_a, work.eq_b, work.in_a, work.lower, work.upper)
+        if work.started:
+            qp.update(*problem)
+        else:
+            qp.init(*problem)
+            work.started = True
         qp.solve()
         if qp.results.info.status != proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED:
             self.relaxed_steps += 1
-            torque_rows = slice(len(lower) - self.nj, len(lower))
-            lower, upper = lower.copy(), upper.copy()
-            lower[torque_rows], upper[torque_rows] = -1e20, 1e20
-            qp.update(hessian, gradient, eq_a, eq_b, in_a, lower, upper)
+            lower, upper = work.lower.copy(), work.upper.copy()
+            lower[work.torque_rows], upper[work.torque_rows] = -1e20, 1e20
+            qp.update(work.hessian, work.gradient, work.eq_a, work.eq_b, work.in_a, lower, upper)
             qp.solve()
         self.solve_times.append(perf_counter() - start)
         if self.problems is not None:
-            self.problems.append(
-                (active, hessian, gradient, eq_a, eq_b, in_a, lower, upper, qp.results.x.copy())
-            )
+            self.problems.append((active, *(a.copy() for a in problem), qp.results.x.copy()))
         return qp.results.x
