@@ -150,6 +150,15 @@ def check_positive(name: str, value: float) -> float:
     return number
 
 
+def _is_zero(value: object) -> bool:
+    """A number (not a boolean) equal to zero."""
+    return (
+        isinstance(value, (int, float, np.integer, np.floating))
+        and not isinstance(value, (bool, np.bool_))
+        and value == 0
+    )
+
+
 def _as_wrenches(w: ArrayLike) -> NDArray[np.float64]:
     try:
         w = np.asarray(w, dtype=float)
@@ -204,14 +213,20 @@ class ContactWrenchCone:
     each stays in its linearized friction pyramid :math:`|f^x_i|, |f^y_i| \leq
     \mu' f^z_i`. The friction slope :math:`\mu'` is the same in every row.
 
+    A **point contact** is the rectangle of zero size, ``half_length =
+    half_width = 0`` (or :meth:`point`): a single force in its friction pyramid,
+    applied at ``center``, with no torque about that point.
+
     Parameters
     ----------
     half_length :
         Half length :math:`X` of the rectangle along the contact x axis, in m
-        (half of the sole's length, not the full length).
+        (half of the sole's length, not the full length); 0 together with
+        ``half_width`` for a point contact.
     half_width :
         Half width :math:`Y` of the rectangle along the contact y axis, in m
-        (half of the sole's width, not the full width).
+        (half of the sole's width, not the full width); 0 together with
+        ``half_length`` for a point contact.
     mu :
         Coulomb friction coefficient.
     friction :
@@ -227,8 +242,8 @@ class ContactWrenchCone:
     Raises
     ------
     ContactError
-        If a half size or ``mu`` is not a finite positive number (booleans
-        included), ``friction`` is unknown, or ``center`` is not two finite
+        If a half size (unless both are 0) or ``mu`` is not a finite positive
+        number (booleans included), ``friction`` is unknown, or ``center`` is not two finite
         numbers; the message and ``name`` name the parameter.
     """
 
@@ -242,8 +257,11 @@ class ContactWrenchCone:
         friction: Literal["pyramid", "inscribed"] = "pyramid",
         center: ArrayLike = (0.0, 0.0),
     ) -> None:
-        self._half_length = check_positive("half_length", half_length)
-        self._half_width = check_positive("half_width", half_width)
+        if _is_zero(half_length) and _is_zero(half_width):
+            self._half_length = self._half_width = 0.0
+        else:
+            self._half_length = check_positive("half_length", half_length)
+            self._half_width = check_positive("half_width", half_width)
         self._mu = check_positive("mu", mu)
         if not isinstance(friction, str) or friction not in FRICTION_MODELS:
             raise ContactError(
@@ -268,6 +286,27 @@ class ContactWrenchCone:
         self._V = wrench_transform(np.eye(3), c3) @ self._centered_span_matrix()
         self._U.flags.writeable = False
         self._V.flags.writeable = False
+
+    @classmethod
+    def point(
+        cls,
+        mu: float,
+        friction: Literal["pyramid", "inscribed"] = "pyramid",
+        center: ArrayLike = (0.0, 0.0),
+    ) -> ContactWrenchCone:
+        r"""Cone of a point contact at ``center``: ``ContactWrenchCone(0, 0, mu, friction, center)``.
+
+        The wrenches are those of one force :math:`f` in the friction pyramid
+        :math:`|f_x|, |f_y| \leq \mu' f_z` applied at the point :math:`c`
+        (m, in the contact frame): at the contact frame origin,
+        :math:`\tau = c \times f`, so at the point itself the torque is zero.
+        """
+        return cls(0.0, 0.0, mu, friction=friction, center=center)
+
+    @property
+    def is_point(self) -> bool:
+        """Whether this is a point contact (both half sizes 0)."""
+        return self._half_length == 0.0 and self._half_width == 0.0
 
     def __repr__(self) -> str:
         return (
@@ -331,7 +370,8 @@ class ContactWrenchCone:
     def _centered_span_matrix(self) -> NDArray[np.float64]:
         X, Y, mu = self.half_length, self.half_width, self.friction_slope
         columns = []
-        for x, y in _CORNER_SIGNS * (X, Y):
+        corners = np.zeros((1, 2)) if self.is_point else _CORNER_SIGNS * (X, Y)
+        for x, y in corners:
             for ex, ey in _CORNER_SIGNS * mu:
                 # force (ex, ey, 1) at (x, y, 0): torque = (x, y, 0) x (ex, ey, 1)
                 columns.append([ex, ey, 1.0, y, -x, x * ey - y * ex])
@@ -359,6 +399,11 @@ class ContactWrenchCone:
         :math:`f_z \geq 0` follows from the friction rows. With a ``center``
         offset the matrix is for wrenches taken at the contact frame origin.
 
+        For a point contact (:math:`X = Y = 0`) the same 16 rows hold: the CoP
+        rows are the pairs :math:`\pm \tau_x \leq 0`, :math:`\pm \tau_y
+        \leq 0` (so :math:`\tau_x = \tau_y = 0` at the point), and the yaw
+        rows then reduce to :math:`\pm \tau_z \leq 0` (so :math:`\tau_z = 0`).
+
         Returns
         -------
         :
@@ -384,12 +429,12 @@ class ContactWrenchCone:
         corner order of signs) applied at corner :math:`C_{i+1}` of the
         rectangle, whose half sizes are :math:`X, Y`: :math:`C_1 = c + (X, Y)`,
         :math:`C_2 = c + (X, -Y)`, :math:`C_3 = c + (-X, -Y)`, :math:`C_4 = c +
-        (-X, Y)`.
+        (-X, Y)`. A point contact has the four edges at :math:`c` only.
 
         Returns
         -------
         :
-            Read-only array of shape (6, 16).
+            Read-only array of shape (6, 16), or (6, 4) for a point contact.
         """
         return self._V
 
@@ -439,7 +484,8 @@ class ContactWrenchCone:
         Returns
         -------
         :
-            Matrix :math:`\mathrm{Ad}^*_{{}^A M_C} V` of shape (6, 16), see
+            Matrix :math:`\mathrm{Ad}^*_{{}^A M_C} V` of shape (6, 16) ((6, 4) for a
+            point contact), see
             :func:`wrench_transform`.
 
         Raises
