@@ -304,7 +304,9 @@ def wait_until(predicate, timeout: float, what: str) -> None:
         time.sleep(0.05)
 
 
-def start_sweep(out: Path, marks: Path, durations: str, workers: int = 2) -> subprocess.Popen:
+def start_sweep(
+    out: Path, marks: Path, durations: str, workers: int = 2, scheduler: str | None = None
+) -> subprocess.Popen:
     """A sweep of :func:`marked_case` cases in its own session (exit 130 on Ctrl-C)."""
     marks.mkdir(exist_ok=True)
     script = textwrap.dedent(f"""
@@ -314,8 +316,8 @@ def start_sweep(out: Path, marks: Path, durations: str, workers: int = 2) -> sub
         from planner.sweep import make_spec, run_sweep
         spec = make_spec({PROBLEM!r}, grid=["duration={durations}"])
         try:
-            report = run_sweep(spec, {str(out)!r}, workers={workers}, progress=False,
-                               case_fn=functools.partial(marked_case, {str(marks)!r}))
+            report = run_sweep(spec, {str(out)!r}, workers={workers}, scheduler={scheduler!r},
+                               progress=False, case_fn=functools.partial(marked_case, {str(marks)!r}))
         except KeyboardInterrupt:
             sys.exit(130)
         sys.exit(0 if report.ok else 1)
@@ -332,10 +334,14 @@ def assert_no_process_left(process: subprocess.Popen, timeout: float = 15) -> No
                f"processes of the sweep still run: {session_processes(process.pid)}")  # fmt: skip
 
 
-@pytest.mark.parametrize("how", ["SIGTERM", "SIGKILL", "two Ctrl-C"])
-def test_no_process_outlives_a_stopped_sweep(tmp_path: Path, how: str) -> None:
+@pytest.mark.parametrize(
+    ("how", "scheduler"),
+    [("SIGTERM", None), ("SIGKILL", None), ("two Ctrl-C", None),
+     ("SIGTERM", "local:2"), ("SIGKILL", "local:2")],  # fmt: skip
+)
+def test_no_process_outlives_a_stopped_sweep(tmp_path: Path, how: str, scheduler: str | None) -> None:
     out, marks = tmp_path / "sweep", tmp_path / "marks"
-    process = start_sweep(out, marks, "60,60.1,60.2,60.3")  # would run two minutes
+    process = start_sweep(out, marks, "60,60.1,60.2,60.3", scheduler=scheduler)  # would run two minutes
     if how == "two Ctrl-C":
         os.killpg(process.pid, signal.SIGINT)  # like Ctrl-C in a terminal: the whole group
         time.sleep(0.3)
