@@ -119,11 +119,11 @@ def open_executor(workers: int, scheduler: str | None = None) -> Iterator[tuple[
                     _STOPPING.set()
                     pool.shutdown(wait=False, cancel_futures=True)
                     stop_running_cases()
-                    pool.shutdown(wait=True)
                 raise
             finally:
-                pool.shutdown(wait=True)
-                _stop_fork_server()
+                with _uninterrupted():
+                    pool.shutdown(wait=True)
+                    _stop_fork_server()
         return
     import dask
     from distributed import Client, LocalCluster
