@@ -1,0 +1,550 @@
+r"""Contact surfaces as data: ground, stairs, ramps, stepping stones, tables, walls.
+
+A :class:`Surface` is a rectangle placed anywhere in the world: its frame S has its
+origin at the rectangle's centre, its x and y axes along the rectangle's length and
+width, and its z axis along the **outward normal** (out of the material, towards
+where the robot is). A contact frame (a sole, a palm) on the surface has its z axis
+along the surface normal and its in-plane pose ``(x, y, yaw)`` in S: origin at
+``(x, y, 0)`` in S, axes rotated by ``yaw`` (rad) about S's z axis.
+
+An :class:`Environment` holds named surfaces; by default it holds ``"ground"``, the
+plane z = 0 (a square of half size :data:`GROUND_HALF_SIZE` centred at the world
+origin, normal up) with the robot's friction coefficient.
+
+Conventions: SI units (m, rad unless a parameter says ``_deg``), world z up.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Iterator, Sequence
+from dataclasses import dataclass
+from typing import Literal, Protocol, TypeVar
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from planner.cwc import _CORNER_SIGNS, _as_placement, check_positive
+from planner.errors import ContactError
+
+GROUND = "ground"
+"""Name of the ground surface."""
+
+GROUND_HALF_SIZE = 50.0
+"""Half length and half width of the ground rectangle, m."""
+
+CONTACT_KINDS: tuple[str, ...] = ("foot", "hand")
+
+Expression = TypeVar("Expression")
+
+
+def rotation_rpy(roll: float, pitch: float, yaw: float) -> NDArray[np.float64]:
+    r"""Rotation :math:`R_z(\text{yaw}) R_y(\text{pitch}) R_x(\text{roll})` (angles in rad).
+
+    Returns
+    -------
+    :
+        Matrix (3, 3) whose columns are the rotated frame's axes in the world.
+    """
+    cr, sr, cp, sp, cy, sy = (f(a) for a in (roll, pitch, yaw) for f in (math.cos, math.sin))
+    return np.array(
+        [
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr],
+        ]
+    )
+
+
+@dataclass(frozen=True)
+class CornerRows:
+    r"""Linear rows keeping a sole's four corners inside a surface rectangle.
+
+    For a sole of half sizes :math:`(a, b)` at in-plane pose :math:`(x, y, \psi)` in the
+    surface frame, corner :math:`k` with signs :math:`(s_x, s_y)` (order of
+    :data:`planner.cwc.ROW_NAMES`' corners :math:`C_1..C_4`) is at
+    :math:`(x + s_x a \cos\psi - s_y b \sin\psi,\; y + s_x a \sin\psi + s_y b \cos\psi)`.
+    It is inside the rectangle :math:`[-L, L] \times [-W, W]` iff the four rows
+    (+x, -x, +y, -y) of :math:`A_k (x, y, \cos\psi, \sin\psi) \leq b_k` hold. The rows
+    are linear in :math:`(x, y, \cos\psi, \sin\psi)`, so an optimizer that carries
+    :math:`\cos\psi, \sin\psi` as variables gets linear constraints.
+
+    Attributes
+    ----------
+    A :
+        Array (16, 4): coefficients of :math:`(x, y, \cos\psi, \sin\psi)` (x, y in m).
+    b :
+        Array (16,): right-hand sides, m.
+    """
+
+    A: NDArray[np.float64]
+    b: NDArray[np.float64]
+
+    def values(self, x: Expression, y: Expression, cos_yaw: Expression, sin_yaw: Expression) -> list:
+        r"""The 16 left-hand sides :math:`A (x, y, \cos\psi, \sin\psi) - b` (m), each <= 0 inside.
+
+        Written as sums of products of floats with the arguments, so it takes CasADi
+        SX/MX symbols, floats or numpy arrays (element-wise) alike.
+
+        Parameters
+        ----------
+        x, y :
+            Sole origin in the surface frame, m.
+        cos_yaw, sin_yaw :
+            Cosine and sine of the sole's yaw about the surface normal.
+
+        Returns
+        -------
+        :
+            List of 16 expressions of the arguments' type, in m.
+        """
+        return [
+            float(a0) * x + float(a1) * y + float(a2) * cos_yaw + float(a3) * sin_yaw - float(bi)
+            for (a0, a1, a2, a3), bi in zip(self.A, self.b, strict=True)
+        ]
+
+    def margins(self, x: ArrayLike, y: ArrayLike, yaw: ArrayLike) -> NDArray[np.float64]:
+        """Slacks ``b - A (x, y, cos yaw, sin yaw)`` (m), shape (..., 16); all >= 0 inside.
+
+        Parameters
+        ----------
+        x, y :
+            Sole origin(s) in the surface frame, m (broadcast together with ``yaw``).
+        yaw :
+            Sole yaw(s) about the surface normal, rad.
+        """
+        x, y, yaw = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (x, y, yaw)))
+        z = np.stack([x, y, np.cos(yaw), np.sin(yaw)], axis=-1)
+        return self.b - z @ self.A.T
+
+    def inside(self, x: ArrayLike, y: ArrayLike, yaw: ArrayLike, tol: float = 0.0) -> NDArray[np.bool_]:
+        """Whether all four corners are inside the rectangle (within ``tol``, m)."""
+        return np.all(self.margins(x, y, yaw) >= -tol, axis=-1)
+
+
+class _Sole(Protocol):
+    half_length: float
+    half_width: float
+
+
+@dataclass(frozen=True)
+class Surface:
+    r"""A rectangular contact surface placed in the world.
+
+    Parameters
+    ----------
+    name :
+        Name of the surface, unique in its :class:`Environment`.
+    rotation :
+        Rotation (3, 3) of the surface frame S in the world: columns are S's axes;
+        the third column is the outward normal.
+    translation :
+        Centre of the rectangle (origin of S) in the world, m.
+    half_length :
+        Half size of the rectangle along S's x axis, m.
+    half_width :
+        Half size of the rectangle along S's y axis, m.
+    mu :
+        Coulomb friction coefficient of the surface.
+
+    Raises
+    ------
+    ContactError
+        Naming the surface and the field: an empty name, zero area (a half size that
+        is not positive), a non-finite pose, a rotation that is not one, mu <= 0.
+    """
+
+    name: str
+    rotation: NDArray[np.float64]
+    translation: NDArray[np.float64]
+    half_length: float
+    half_width: float
+    mu: float
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name:
+            raise ContactError(f"surface name must be a non-empty string, got {self.name!r}", name="name")
+        try:
+            R, p = _as_placement(self.rotation, self.translation)
+            sizes = [check_positive(key, getattr(self, key)) for key in ("half_length", "half_width")]
+            mu = check_positive("mu", self.mu)
+        except ContactError as exc:
+            reason = "zero area: " if exc.name in ("half_length", "half_width") else ""
+            raise ContactError(
+                f"surface {self.name!r}: {reason}{exc}", name=f"{self.name}.{exc.name}", value=exc.value
+            ) from exc
+        R.flags.writeable = False
+        p.flags.writeable = False
+        object.__setattr__(self, "rotation", R)
+        object.__setattr__(self, "translation", p)
+        object.__setattr__(self, "half_length", sizes[0])
+        object.__setattr__(self, "half_width", sizes[1])
+        object.__setattr__(self, "mu", mu)
+
+    @property
+    def normal(self) -> NDArray[np.float64]:
+        """Outward unit normal (3,) in the world (S's z axis)."""
+        return self.rotation[:, 2]
+
+    def tilt_deg(self) -> float:
+        """Angle between the outward normal and the world's up axis, degrees (0 flat, 90 a wall)."""
+        return math.degrees(math.acos(min(1.0, max(-1.0, float(self.normal[2])))))
+
+    def placement(self, x: float, y: float, yaw: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        r"""World placement ``(R, p)`` of a contact frame at in-plane pose (x, y, yaw) in S.
+
+        :math:`R = R_S R_z(\text{yaw})`, :math:`p = p_S + R_S (x, y, 0)`: the contact
+        frame's z axis is the surface normal. ``x, y`` in m, ``yaw`` in rad.
+        """
+        c, s = math.cos(yaw), math.sin(yaw)
+        Rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        return self.rotation @ Rz, self.translation + self.rotation @ np.array([x, y, 0.0])
+
+    def corners(self) -> NDArray[np.float64]:
+        """Corners (4, 3) of the rectangle in the world, m, in the order C1..C4 of :mod:`planner.cwc`."""
+        local = np.hstack([_CORNER_SIGNS * (self.half_length, self.half_width), np.zeros((4, 1))])
+        return self.translation + local @ self.rotation.T
+
+
+def _sole_sizes(sole: _Sole | Sequence[float]) -> tuple[float, float]:
+    if hasattr(sole, "half_length") and hasattr(sole, "half_width"):
+        a, b = sole.half_length, sole.half_width
+    else:
+        try:
+            a, b = sole
+        except (TypeError, ValueError) as exc:
+            raise ContactError(
+                f"sole must be (half_length, half_width) in m or have those attributes, got {sole!r}",
+                name="sole",
+                value=sole,
+            ) from exc
+    return check_positive("sole half_length", a), check_positive("sole half_width", b)
+
+
+def corners_rows(surface: Surface, sole_half_length: float, sole_half_width: float) -> CornerRows:
+    """Rows keeping a sole of these half sizes (m) inside ``surface`` (see :class:`CornerRows`).
+
+    Row ``4 k + j`` is corner ``C_{k+1}`` of the sole against the surface edge +x, -x,
+    +y, -y (j = 0..3), in the surface frame.
+    """
+    a = check_positive("sole_half_length", sole_half_length)
+    b = check_positive("sole_half_width", sole_half_width)
+    L, W = surface.half_length, surface.half_width
+    A, rhs = [], []
+    for sx, sy in _CORNER_SIGNS:
+        # corner = (x + sx a c - sy b s, y + sx a s + sy b c)
+        along_x = np.array([1.0, 0.0, sx * a, -sy * b])
+        along_y = np.array([0.0, 1.0, sy * b, sx * a])
+        A += [along_x, -along_x, along_y, -along_y]
+        rhs += [L, L, W, W]
+    return CornerRows(np.array(A), np.array(rhs))
+
+
+def fits(surface: Surface, sole: _Sole | Sequence[float]) -> bool:
+    r"""Check that some in-plane pose puts the whole sole on the surface.
+
+    A :math:`p \times q` rectangle (:math:`p \geq q`, full sizes) fits in an :math:`l
+    \times w` one (:math:`l \geq w`) iff :math:`p \leq l` and :math:`q \leq w`, or
+    :math:`p > l`, :math:`q \leq w` and :math:`w (p^2 + q^2) \geq 2 p q l + (p^2 - q^2)
+    \sqrt{p^2 + q^2 - l^2}` (tilted across the rectangle; Carver 1956).
+
+    Parameters
+    ----------
+    surface :
+        The surface.
+    sole :
+        ``(half_length, half_width)`` in m, or an object with those attributes (e.g. a
+        :class:`~planner.cwc.ContactWrenchCone`).
+
+    Returns
+    -------
+    :
+        True.
+
+    Raises
+    ------
+    ContactError
+        Named after the surface, when the sole cannot fit; ``sole`` for bad sizes.
+    """
+    a, b = _sole_sizes(sole)
+    p, q = 2 * max(a, b), 2 * min(a, b)
+    length = 2 * max(surface.half_length, surface.half_width)
+    width = 2 * min(surface.half_length, surface.half_width)
+    straight = p <= length and q <= width
+    tilted = (
+        p > length
+        and q <= width
+        and width * (p * p + q * q)
+        >= 2 * p * q * length + (p * p - q * q) * math.sqrt(p * p + q * q - length**2)
+    )
+    if not (straight or tilted):
+        raise ContactError(
+            f"a sole of {2 * a:.4g} x {2 * b:.4g} m cannot fit on surface {surface.name!r} "
+            f"({2 * surface.half_length:.4g} x {2 * surface.half_width:.4g} m) in any pose",
+            name=surface.name,
+            value=(a, b),
+        )
+    return True
+
+
+def is_floor(surface: Surface, max_tilt_deg: float | None = None) -> bool:
+    r"""Whether a foot can stand on the surface: its normal is at most ``max_tilt_deg`` from up.
+
+    The default bound is the friction angle :math:`\arctan \mu` of the surface: the
+    steepest slope on which a static foot under gravity alone does not slide (a vertical
+    force is in the Coulomb cone of the surface iff its tilt is at most that angle).
+    """
+    limit = math.degrees(math.atan(surface.mu)) if max_tilt_deg is None else float(max_tilt_deg)
+    return surface.tilt_deg() <= limit
+
+
+def check_support(surface: Surface, contact_kind: Literal["foot", "hand"] = "foot") -> Surface:
+    """The surface, if a contact of this kind may be made on it.
+
+    A ``"hand"`` may push on any surface (walls, tables, ceilings); a ``"foot"`` only on a
+    floor (:func:`is_floor`).
+
+    Raises
+    ------
+    ContactError
+        Named after the surface, for a foot on a surface steeper than its friction angle;
+        ``contact_kind`` if it is neither ``"foot"`` nor ``"hand"``.
+    """
+    if contact_kind not in CONTACT_KINDS:
+        raise ContactError(
+            f"contact_kind must be one of {CONTACT_KINDS}, got {contact_kind!r}",
+            name="contact_kind",
+            value=contact_kind,
+        )
+    if contact_kind == "foot" and not is_floor(surface):
+        raise ContactError(
+            f"surface {surface.name!r} tilts by {surface.tilt_deg():.1f} deg, more than its friction angle "
+            f"atan(mu = {surface.mu:g}) = {math.degrees(math.atan(surface.mu)):.1f} deg: a foot cannot stand "
+            "on it (a hand can)",
+            name=surface.name,
+            value=surface.tilt_deg(),
+        )
+    return surface
+
+
+def ground(mu: float) -> Surface:
+    """The plane z = 0, normal up, of half size :data:`GROUND_HALF_SIZE` m, named :data:`GROUND`."""
+    return Surface(GROUND, np.eye(3), np.zeros(3), GROUND_HALF_SIZE, GROUND_HALF_SIZE, mu)
+
+
+class Environment:
+    """Named contact surfaces.
+
+    Parameters
+    ----------
+    ground_mu :
+        Friction coefficient of the ground (the robot's), or None for no ground (e.g.
+        stepping stones over a gap).
+    surfaces :
+        Further surfaces; names must be unique (and not ``"ground"`` when there is one).
+
+    Raises
+    ------
+    ContactError
+        A duplicate surface name (named), or an item that is not a :class:`Surface`.
+    """
+
+    def __init__(self, ground_mu: float | None, surfaces: Iterable[Surface] = ()) -> None:
+        items = ([] if ground_mu is None else [ground(ground_mu)]) + list(surfaces)
+        self._surfaces: dict[str, Surface] = {}
+        for item in items:
+            if not isinstance(item, Surface):
+                raise ContactError(
+                    f"surfaces must be Surface objects, got {item!r}", name="surfaces", value=item
+                )
+            if item.name in self._surfaces:
+                raise ContactError(f"two surfaces are named {item.name!r}", name=item.name, value=item.name)
+            self._surfaces[item.name] = item
+
+    def __repr__(self) -> str:
+        return f"Environment({list(self._surfaces)})"
+
+    def __iter__(self) -> Iterator[Surface]:
+        return iter(self._surfaces.values())
+
+    def __len__(self) -> int:
+        return len(self._surfaces)
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """Surface names, in insertion order (the ground first when present)."""
+        return tuple(self._surfaces)
+
+    def surface(self, name: str | Surface) -> Surface:
+        """The surface of this name (a :class:`Surface` is returned as is).
+
+        Raises
+        ------
+        ContactError
+            Naming the unknown surface and listing the known ones.
+        """
+        if isinstance(name, Surface):
+            return name
+        try:
+            return self._surfaces[name]
+        except (KeyError, TypeError):
+            raise ContactError(
+                f"unknown surface {name!r}; known surfaces: {', '.join(self._surfaces) or '(none)'}",
+                name=str(name),
+                value=name,
+            ) from None
+
+    def corners_rows(
+        self, surface: str | Surface, sole_half_length: float, sole_half_width: float
+    ) -> CornerRows:
+        """:func:`corners_rows` of the named surface."""
+        return corners_rows(self.surface(surface), sole_half_length, sole_half_width)
+
+    def fits(self, surface: str | Surface, sole: _Sole | Sequence[float]) -> bool:
+        """:func:`fits` on the named surface."""
+        return fits(self.surface(surface), sole)
+
+    def is_floor(self, surface: str | Surface, max_tilt_deg: float | None = None) -> bool:
+        """:func:`is_floor` of the named surface."""
+        return is_floor(self.surface(surface), max_tilt_deg)
+
+    def check_support(
+        self, surface: str | Surface, contact_kind: Literal["foot", "hand"] = "foot"
+    ) -> Surface:
+        """:func:`check_support` of the named surface."""
+        return check_support(self.surface(surface), contact_kind)
+
+    def with_surfaces(self, *surfaces: Surface) -> Environment:
+        """A new environment with these surfaces added (e.g. a wall next to stairs)."""
+        return Environment(None, [*self, *surfaces])
+
+    # ------------------------------------------------------------------ scenes
+
+    @classmethod
+    def flat(cls, mu: float) -> Environment:
+        """The ground alone (z = 0, friction ``mu``)."""
+        return cls(mu)
+
+    @classmethod
+    def stairs(
+        cls,
+        n: int,
+        rise: float,
+        run: float,
+        width: float,
+        mu: float,
+        start_x: float = 0.3,
+        y: float = 0.0,
+    ) -> Environment:
+        """Ground and ``n`` steps going up along world +x.
+
+        Step k (named ``"step_k"``, k = 1..n) is the horizontal tread at z = k ``rise``
+        spanning x in [``start_x`` + (k - 1) ``run``, ``start_x`` + k ``run``], centred
+        at world y = ``y``, ``width`` wide (full sizes, m).
+        """
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+            raise ContactError(f"n (steps) must be an integer >= 1, got {n!r}", name="n", value=n)
+        rise, run, width = (check_positive(k, v) for k, v in (("rise", rise), ("run", run), ("width", width)))
+        steps = [
+            Surface(f"step_{k}", np.eye(3), [start_x + (k - 0.5) * run, y, k * rise], run / 2, width / 2, mu)
+            for k in range(1, n + 1)
+        ]
+        return cls(mu, steps)
+
+    @classmethod
+    def ramp(
+        cls,
+        angle_deg: float,
+        mu: float,
+        length: float = 2.0,
+        width: float = 1.0,
+        start_x: float = 0.3,
+        y: float = 0.0,
+    ) -> Environment:
+        """Ground and a plane ``"ramp"`` rising along world +x by ``angle_deg`` degrees.
+
+        Its lower edge is the line x = ``start_x``, z = 0; ``length`` (along the slope)
+        and ``width`` are full sizes in m. The ramp frame's x axis points up the slope,
+        (cos a, 0, sin a); its normal is (-sin a, 0, cos a).
+        """
+        angle = float(angle_deg)
+        if not -90.0 < angle < 90.0:
+            raise ContactError(
+                f"angle_deg must be in (-90, 90) degrees, got {angle_deg!r}",
+                name="angle_deg",
+                value=angle_deg,
+            )
+        length, width = check_positive("length", length), check_positive("width", width)
+        a = math.radians(angle)
+        R = rotation_rpy(0.0, -a, 0.0)
+        centre = np.array([start_x, y, 0.0]) + 0.5 * length * R[:, 0]
+        return cls(mu, [Surface("ramp", R, centre, length / 2, width / 2, mu)])
+
+    @classmethod
+    def stepping_stones(
+        cls,
+        stones: Sequence[Sequence[float]],
+        mu: float,
+        half_length: float = 0.15,
+        half_width: float = 0.15,
+        ground: bool = False,
+    ) -> Environment:
+        """Stones ``"stone_1"``, ... each ``(x, y, z)`` or ``(x, y, z, roll_deg, pitch_deg[, yaw_deg])``.
+
+        ``(x, y, z)`` is the centre of the stone's top face in the world, m; the angles
+        (degrees) tilt it (:func:`rotation_rpy`). Half sizes in m. No ground unless
+        ``ground`` (the stones cross a gap).
+        """
+        surfaces = []
+        for i, stone in enumerate(stones, start=1):
+            values = np.asarray(stone, dtype=float).ravel()
+            if values.size not in (3, 5, 6):
+                raise ContactError(
+                    f"stone {i} must be (x, y, z[, roll_deg, pitch_deg[, yaw_deg]]), got {stone!r}",
+                    name=f"stone_{i}",
+                    value=stone,
+                )
+            angles = np.radians(np.r_[values[3:], np.zeros(6 - max(values.size, 3))][:3])
+            surfaces.append(
+                Surface(f"stone_{i}", rotation_rpy(*angles), values[:3], half_length, half_width, mu)
+            )
+        if not surfaces:
+            raise ContactError("stones must hold at least one stone", name="stones", value=stones)
+        return cls(mu if ground else None, surfaces)
+
+    @classmethod
+    def table(
+        cls,
+        height: float,
+        mu: float,
+        x: float = 0.5,
+        y: float = 0.0,
+        half_length: float = 0.4,
+        half_width: float = 0.6,
+    ) -> Environment:
+        """Ground and a horizontal ``"table"`` top at z = ``height`` (m), centred at (x, y), normal up."""
+        height = check_positive("height", height)
+        return cls(mu, [Surface("table", np.eye(3), [x, y, height], half_length, half_width, mu)])
+
+    @classmethod
+    def wall(
+        cls,
+        distance: float,
+        mu: float,
+        yaw_deg: float = 0.0,
+        height: float = 1.0,
+        half_length: float = 1.0,
+        half_width: float = 1.0,
+    ) -> Environment:
+        """Ground and a vertical ``"wall"`` at ``distance`` (m) from the world z axis, facing it.
+
+        The wall's centre is ``distance`` (cos yaw, sin yaw, 0) + (0, 0, ``height``) with
+        ``yaw_deg`` in degrees (0: the wall is ahead, along +x); its outward normal is
+        -(cos yaw, sin yaw, 0), its x axis horizontal, (sin yaw, -cos yaw, 0), half size
+        ``half_length``, and its y axis vertical, up, half size ``half_width`` (m).
+        """
+        distance = check_positive("distance", distance)
+        c, s = math.cos(math.radians(yaw_deg)), math.sin(math.radians(yaw_deg))
+        R = np.array([[s, 0.0, -c], [-c, 0.0, -s], [0.0, 1.0, 0.0]])
+        centre = [distance * c, distance * s, height]
+        return cls(mu, [Surface("wall", R, centre, half_length, half_width, mu)])

@@ -1,0 +1,370 @@
+r"""Multi-contact stability: the gravito-inertial wrench cone and the static CoM region.
+
+The closed-form contact wrench cone (:mod:`planner.cwc`) tells whether one contact can
+exert a wrench. With several contacts that are not coplanar (stairs, ramps, a hand on a
+wall) the question is whether they can exert **together** the wrench the motion needs.
+That set is the Minkowski sum of the contact cones moved to a common point: the
+gravito-inertial wrench cone (GIWC) of [Caron2015b]_, computed here by double description
+(pycddlib) from the contacts' span generators.
+
+Conventions: SI units, world z up, gravity :math:`g = (0, 0, -9.81)` m/s². A wrench
+:math:`w = (f, \tau)` is expressed in the world frame and taken at a point :math:`O`
+given in world coordinates (m); contact wrenches are exerted by the environment on the
+robot. Each contact is a tuple ``(cone, R, p)``: its :class:`~planner.cwc.ContactWrenchCone`
+and the placement of its contact frame in the world (rotation :math:`R` whose columns
+are the contact axes, origin :math:`p`).
+
+.. [Caron2015b] S. Caron, Q.-C. Pham, Y. Nakamura, "Leveraging cone double description
+   for multi-contact stability of humanoids with applications to statics and dynamics",
+   RSS 2015.
+.. [BretlLall2008] T. Bretl, S. Lall, "Testing static equilibrium for legged robots",
+   IEEE Transactions on Robotics 24(4), 2008.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import cdd
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from planner.cwc import ContactWrenchCone
+from planner.errors import ContactError
+
+GRAVITY: NDArray[np.float64] = np.array([0.0, 0.0, -9.81])
+"""Gravity vector in the world frame, m/s²."""
+
+Contact = tuple[ContactWrenchCone, ArrayLike, ArrayLike]
+"""``(cone, R, p)``: a contact's wrench cone and its contact frame's placement in the world."""
+
+DUPLICATE_TOLERANCE = 1e-9
+"""Two unit face rows closer than this (Euclidean) are one face."""
+
+
+def _as_point(name: str, value: ArrayLike, size: int = 3) -> NDArray[np.float64]:
+    try:
+        point = np.array(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ContactError(f"{name} must be {size} numbers, got {value!r}", name=name, value=value) from exc
+    if point.shape != (size,) or not np.all(np.isfinite(point)):
+        raise ContactError(f"{name} must be {size} finite numbers, got {value!r}", name=name, value=value)
+    return point
+
+
+class WrenchCone:
+    r"""Polyhedral cone of wrenches in the world frame, at a point :math:`O`, in face form.
+
+    :math:`w \in C \iff F w \leq 0`, where the rows of the face matrix :math:`F` have
+    unit Euclidean norm (torques counted in N m per metre, so the row space is that of
+    forces in N) and none is redundant. A cone that is not full-dimensional (e.g. the
+    cone of one point contact, 3-dimensional) has its equalities :math:`a^T w = 0` as
+    the pairs of rows :math:`\pm a`.
+
+    Build it with :meth:`spanned_by` or :func:`giwc`.
+
+    Parameters
+    ----------
+    faces :
+        Face matrix :math:`F` of shape (K, 6), rows of unit norm.
+    span :
+        Generators (6, N) whose non-negative combinations make the cone.
+    origin :
+        Point :math:`O` (world, m) at which the wrenches are taken.
+    """
+
+    def __init__(self, faces: NDArray[np.float64], span: NDArray[np.float64], origin: ArrayLike) -> None:
+        self._faces = np.array(faces, dtype=float).reshape(-1, 6)
+        self._span = np.array(span, dtype=float).reshape(6, -1)
+        self._origin = _as_point("origin", origin)
+        for array in (self._faces, self._span, self._origin):
+            array.flags.writeable = False
+
+    @classmethod
+    def spanned_by(cls, span: ArrayLike, origin: ArrayLike = (0.0, 0.0, 0.0)) -> WrenchCone:
+        r"""Face form of the cone :math:`\{V \lambda, \lambda \geq 0\}` by double description.
+
+        Parameters
+        ----------
+        span :
+            Generators :math:`V`, shape (6, N): wrenches (N, N m) in the world frame at ``origin``.
+        origin :
+            Point :math:`O` (world, m) at which the generators are taken.
+
+        Returns
+        -------
+        :
+            The cone, with unit face rows, duplicates removed.
+
+        Raises
+        ------
+        ContactError
+            If ``span`` is not a finite (6, N) array with N >= 1.
+        """
+        try:
+            V = np.array(span, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise ContactError(f"span must be a (6, N) array, got {span!r}", name="span", value=span) from exc
+        if V.ndim != 2 or V.shape[0] != 6 or V.shape[1] < 1 or not np.all(np.isfinite(V)):
+            raise ContactError(
+                f"span must be a finite (6, N) array with N >= 1, got shape {V.shape}", name="span", value=V
+            )
+        norms = np.linalg.norm(V, axis=0)
+        V = V[:, norms > 0.0]
+        if V.shape[1] == 0:
+            return cls(np.vstack([np.eye(6), -np.eye(6)]), np.zeros((6, 1)), origin)
+        unit = V / np.linalg.norm(V, axis=0)
+        # cdd's generator rows are (t, x): t = 0 for a ray; its inequality rows (b, a)
+        # mean b + a.x >= 0, with b = 0 for a cone, i.e. (-a).x <= 0.
+        mat = cdd.matrix_from_array(
+            np.hstack([np.zeros((unit.shape[1], 1)), unit.T]), rep_type=cdd.RepType.GENERATOR
+        )
+        # generators in index order: 3-5 times faster than cdd's lexicographic default here
+        H = cdd.copy_inequalities(cdd.polyhedron_from_matrix(mat, cdd.RowOrderType.MIN_INDEX))
+        array = np.array(H.array, dtype=float).reshape(-1, 7)
+        rows = -array[:, 1:]
+        equalities = sorted(H.lin_set)
+        rows = np.vstack([rows, -rows[equalities]])
+        rows = rows[np.linalg.norm(rows, axis=1) > 0.0]
+        rows /= np.linalg.norm(rows, axis=1, keepdims=True)
+        keep: list[int] = []
+        for i, row in enumerate(rows):
+            if all(np.linalg.norm(row - rows[j]) > DUPLICATE_TOLERANCE for j in keep):
+                keep.append(i)
+        return cls(rows[keep], V, origin)
+
+    @property
+    def faces(self) -> NDArray[np.float64]:
+        """Read-only face matrix (K, 6), unit rows: ``w`` is in the cone iff ``faces @ w <= 0``."""
+        return self._faces
+
+    @property
+    def face_count(self) -> int:
+        """Number K of face rows (an equality counts as two)."""
+        return len(self._faces)
+
+    @property
+    def span(self) -> NDArray[np.float64]:
+        """Read-only generators (6, N), wrenches (N, N m) at :attr:`origin`, world frame."""
+        return self._span
+
+    @property
+    def origin(self) -> NDArray[np.float64]:
+        """Read-only point O (world, m) at which the wrenches are taken."""
+        return self._origin
+
+    def margin(self, w: ArrayLike) -> NDArray[np.float64]:
+        r"""Smallest slack :math:`\min_k -F_k w` of the face rows, in N.
+
+        Inside the cone this is the Euclidean distance from :math:`w` to the cone's
+        boundary in the metric :math:`\|(f, \tau / 1\,\mathrm{m})\|` (N); it is zero
+        on the boundary (and for every wrench of a cone that is not full-dimensional)
+        and negative outside, where it is minus the largest face violation.
+
+        Parameters
+        ----------
+        w :
+            Wrenches (f in N, tau in N m), world frame, at :attr:`origin`: shape (6,) or (K, 6).
+
+        Returns
+        -------
+        :
+            Array of shape () or (K,).
+        """
+        w = np.asarray(w, dtype=float)
+        if w.ndim == 0 or w.shape[-1] != 6:
+            raise ContactError(f"w must have shape (6,) or (K, 6), got {w.shape}", name="w", value=w.shape)
+        return -np.max(w @ self._faces.T, axis=-1)
+
+    def contains(self, w: ArrayLike, tol: float = 0.0) -> NDArray[np.bool_]:
+        """Whether wrenches are in the cone: :meth:`margin` ``>= -tol`` (tol in N) and finite.
+
+        Parameters
+        ----------
+        w :
+            Wrenches, world frame, at :attr:`origin`: shape (6,) or (K, 6).
+        tol :
+            Allowed violation of each face row, in N (see :meth:`margin`).
+
+        Returns
+        -------
+        :
+            Boolean array of shape () or (K,).
+        """
+        if isinstance(tol, (bool, np.bool_)) or not (isinstance(tol, (int, float)) and tol >= 0):
+            raise ContactError(f"tol must be a number >= 0 (N), got {tol!r}", name="tol", value=tol)
+        w = np.asarray(w, dtype=float)
+        with np.errstate(invalid="ignore"):
+            inside = self.margin(w) >= -tol
+        return inside & np.all(np.isfinite(w), axis=-1)
+
+
+def _contact_spans(contacts: Sequence[Contact], origin: NDArray[np.float64]) -> NDArray[np.float64]:
+    if len(contacts) == 0:
+        raise ContactError("contacts must hold at least one (cone, R, p)", name="contacts", value=contacts)
+    spans = []
+    for i, contact in enumerate(contacts):
+        try:
+            cone, R, p = contact
+        except (TypeError, ValueError) as exc:
+            raise ContactError(
+                f"contacts[{i}] must be a (cone, R, p) tuple, got {contact!r}",
+                name=f"contacts[{i}]",
+                value=contact,
+            ) from exc
+        if not isinstance(cone, ContactWrenchCone):
+            raise ContactError(
+                f"contacts[{i}][0] must be a ContactWrenchCone, got {cone!r}",
+                name=f"contacts[{i}]",
+                value=cone,
+            )
+        spans.append(cone.span_matrix_in(R, _as_point(f"contacts[{i}] p", p) - origin))
+    return np.hstack(spans)
+
+
+def giwc(contacts: Sequence[Contact], origin: ArrayLike = (0.0, 0.0, 0.0)) -> WrenchCone:
+    r"""Gravito-inertial wrench cone: the sums of contact wrenches the contacts can exert.
+
+    .. math::
+
+        \mathrm{GIWC}_O = \bigoplus_i \mathrm{Ad}^*_{{}^O M_{C_i}} \mathrm{CWC}_i
+        = \{ \textstyle\sum_i \mathrm{Ad}^*_{{}^O M_{C_i}} V_i \lambda_i, \lambda_i \geq 0 \},
+
+    where :math:`{}^O M_{C_i} = (R_i, p_i - O)` places contact frame :math:`C_i` in the
+    frame with the world's axes at :math:`O`, and :math:`V_i` is contact i's span matrix.
+    A motion is contact-stable (some contact wrenches in their cones make it) iff its
+    :func:`gravito_inertial_wrench` at :math:`O` is in this cone.
+
+    Parameters
+    ----------
+    contacts :
+        ``(cone, R, p)`` per contact: its CWC (wrenches in the contact frame at its origin),
+        and the contact frame's rotation (3, 3) and origin (3,) (m) in the world.
+    origin :
+        Point :math:`O` (world, m) at which the wrenches are taken, e.g. the origin or the CoM.
+
+    Returns
+    -------
+    :
+        The cone in face form.
+
+    Raises
+    ------
+    ContactError
+        No contact, a contact that is not ``(ContactWrenchCone, rotation, position)``, a
+        rotation that is not one, or a non-finite position (named ``contacts[i]``).
+    """
+    origin = _as_point("origin", origin)
+    return WrenchCone.spanned_by(_contact_spans(contacts, origin), origin)
+
+
+def gravito_inertial_wrench(
+    mass: float,
+    com: ArrayLike,
+    com_acceleration: ArrayLike = (0.0, 0.0, 0.0),
+    angular_momentum_rate: ArrayLike = (0.0, 0.0, 0.0),
+    origin: ArrayLike = (0.0, 0.0, 0.0),
+    gravity: ArrayLike = GRAVITY,
+) -> NDArray[np.float64]:
+    r"""The total contact wrench a motion needs, at :math:`O`, in the world frame.
+
+    Newton-Euler for the whole robot, with the contact wrenches :math:`w_i` summed at
+    :math:`O`: :math:`\sum_i w_i + (m g, (p_G - O) \times m g) = (m \ddot p_G, \dot L_O)`,
+    hence
+
+    .. math::
+
+        w_{gi} = \sum_i w_i = \begin{bmatrix} m (\ddot p_G - g) \\
+        \dot L_G + (p_G - O) \times m (\ddot p_G - g) \end{bmatrix},
+
+    with :math:`\dot L_O = \dot L_G + (p_G - O) \times m \ddot p_G`. For a static robot
+    with :math:`g = (0, 0, -g_0)` and :math:`O = 0`: :math:`w_{gi} = m g_0 (0, 0, 1, y_G,
+    -x_G, 0)`. (This is minus the wrench of gravity and inertia; [Caron2015b]_ calls
+    that one the gravito-inertial wrench, with the opposite sign convention for its cone.)
+    The motion is contact-stable iff :math:`w_{gi}` is in :func:`giwc` at the same :math:`O`.
+
+    Parameters
+    ----------
+    mass :
+        Robot mass m, kg.
+    com :
+        CoM position :math:`p_G` (world, m).
+    com_acceleration :
+        CoM acceleration :math:`\ddot p_G` (world, m/s²).
+    angular_momentum_rate :
+        Rate :math:`\dot L_G` of the angular momentum about the CoM (world axes, N m).
+    origin :
+        Point :math:`O` (world, m).
+    gravity :
+        Gravity :math:`g` (world, m/s²).
+
+    Returns
+    -------
+    :
+        Wrench (6,): force in N, torque at :math:`O` in N m.
+    """
+    if isinstance(mass, (bool, np.bool_)) or not (
+        isinstance(mass, (int, float)) and np.isfinite(mass) and mass > 0
+    ):
+        raise ContactError(
+            f"mass must be a finite positive number (kg), got {mass!r}", name="mass", value=mass
+        )
+    force = mass * (_as_point("com_acceleration", com_acceleration) - _as_point("gravity", gravity))
+    lever = _as_point("com", com) - _as_point("origin", origin)
+    torque = _as_point("angular_momentum_rate", angular_momentum_rate) + np.cross(lever, force)
+    return np.concatenate([force, torque])
+
+
+def static_com_region(contacts: Sequence[Contact]) -> NDArray[np.float64]:
+    r"""Horizontal CoM positions where the contacts can hold the robot static [BretlLall2008]_.
+
+    The robot is static when its :func:`gravito_inertial_wrench` at the world origin,
+    :math:`m g_0 (0, 0, 1, y, -x, 0)`, is in the :func:`giwc` at the origin: with the GIWC
+    face rows :math:`F_k`, that is :math:`-F_{k,5} x + F_{k,4} y \leq -F_{k,3}` (1-based
+    components) for every k, a convex polygon in (x, y). It depends neither on the CoM
+    height (it is a vertical prism) nor on :math:`m g_0` (the GIWC is a cone).
+
+    Parameters
+    ----------
+    contacts :
+        ``(cone, R, p)`` per contact, as for :func:`giwc`.
+
+    Returns
+    -------
+    :
+        Vertices (N, 2) (world x, y, m) in counter-clockwise order; (0, 2) if no CoM
+        position is statically stable; fewer than 3 vertices for a degenerate region
+        (a segment when all contacts are points on one line, a point).
+
+    Raises
+    ------
+    ContactError
+        As :func:`giwc`; and, naming ``contacts``, when the region is unbounded (contacts
+        that can squeeze, e.g. hands on two facing walls, hold the robot anywhere).
+    """
+    faces = giwc(contacts).faces
+    A = np.stack([-faces[:, 4], faces[:, 3]], axis=1)
+    b = -faces[:, 2]
+    # cdd inequality rows (b, -A): b - A x >= 0
+    mat = cdd.matrix_from_array(np.hstack([b[:, None], -A]), rep_type=cdd.RepType.INEQUALITY)
+    V = cdd.copy_generators(cdd.polyhedron_from_matrix(mat))
+    array = np.array(V.array, dtype=float).reshape(-1, 3)
+    if V.lin_set or np.any(array[:, 0] == 0.0):
+        raise ContactError(
+            "the static CoM region of these contacts is unbounded: they can hold the robot "
+            "with its CoM arbitrarily far",
+            name="contacts",
+            value=len(contacts),
+        )
+    points = array[:, 1:] / array[:, :1]
+    if len(points) == 0:
+        return np.zeros((0, 2))
+    scale = max(1.0, float(np.abs(points).max()))
+    unique: list[NDArray[np.float64]] = []
+    for point in points:
+        if all(np.linalg.norm(point - other) > DUPLICATE_TOLERANCE * scale for other in unique):
+            unique.append(point)
+    points = np.array(unique)
+    centre = points.mean(axis=0)
+    order = np.argsort(np.arctan2(points[:, 1] - centre[1], points[:, 0] - centre[0]))
+    return points[order]
