@@ -116,8 +116,8 @@ def test_a_plan_outside_the_cone_is_reported(talos_sim) -> None:
         q=np.tile(q, (knots, 1)),
         v=zero,
         a=zero,
-        wrenches={"left_foot": wrench, "right_foot": 0 * wrench},
-        active={"left_foot": np.ones(knots, bool), "right_foot": np.zeros(knots, bool)},
+        wrenches={"left_foot": wrench},  # a plan may name only the contacts it uses
+        active={"left_foot": np.ones(knots, bool)},
         phase_durations=[0.3],
         phase_knots=[0],
     )

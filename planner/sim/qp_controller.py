@@ -224,7 +224,7 @@ class WholeBodyQP:
         for name in frames:
             rest[:, self.slices[name].start + 3 : self.slices[name].stop] = 0.0
         for c in self.contacts:
-            rest[:, self.slices[f"wrench {c}"]] = ref.rest_wrenches[c]
+            rest[:, self.slices[f"wrench {c}"]] = ref.rest_wrenches.get(c, 0.0)  # none: never active
         self.table, self.rest = table, rest
         self.active = {c: ref.is_active(c, ref.t) for c in self.contacts}
 

@@ -177,7 +177,8 @@ class Store:
         the rows of other sweeps run in the directory. Raises ``SweepError`` if the directory
         holds a sweep of another problem, or a corrupt manifest or table; with ``repair``, a
         corrupt manifest is rebuilt for ``spec`` and bad rows are dropped (the original table
-        is kept as ``results.csv.bak``), both listed in :attr:`repaired`.
+        is kept as ``results.csv.bak``), both listed in :attr:`repaired`. A ``results.csv``
+        that is no file (a directory) is refused even so: repair deletes nobody's directory.
         """
         import problems
         from planner.solver import versions
@@ -211,9 +212,6 @@ class Store:
             raise _bad_rows_error(directory, bad)
         if bad:
             path = directory / RESULTS
-            if path.is_dir():
-                raise SweepError(f"{path} is a directory: move it away (--repair leaves it alone)",
-                                 name=str(path))  # fmt: skip
             atomic_write(directory / BACKUP, path.read_bytes())
             repaired += [f"dropped {RESULTS} {row}" for row in bad]
             if rows:
