@@ -598,7 +598,8 @@ def _add_sweep(sub: argparse._SubParsersAction) -> None:
                    help="a fixed build() parameter (repeatable)")
     p.add_argument("--ipopt", action="append", default=[], metavar="KEY=VALUE",
                    help="a fixed Ipopt option, e.g. max_iter=200 (repeatable)")
-    p.add_argument("--workers", type=int, help="local worker processes (default: CPU count)")
+    p.add_argument("--workers", type=int,
+                   help="cases run at once here, each in its own process (default: CPU count)")
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="run on Dask: tcp://host:8786, or local:N for a local cluster of N workers")
     p.add_argument("--timeout", type=float, metavar="SECONDS", help="wall-time limit of one case")

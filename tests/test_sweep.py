@@ -377,7 +377,7 @@ def test_a_second_sweep_on_the_same_out_is_refused_or_waits_and_no_row_is_lost(
     tmp_path: Path, capsys
 ) -> None:
     out, marks = tmp_path / "sweep", tmp_path / "marks"
-    process = start_sweep(out, marks, "3,3.1")
+    process = start_sweep(out, marks, "8,8.1")  # long enough for the refusals below, even under load
     other = make_spec(PROBLEM, grid=["duration=0.1,0.2"])
     sleeper = functools.partial(marked_case, str(marks))
     with pytest.raises(SweepError, match=f"{out} is in use by another sweep \\(PID {process.pid},"):
@@ -388,7 +388,7 @@ def test_a_second_sweep_on_the_same_out_is_refused_or_waits_and_no_row_is_lost(
     assert f"waiting for the sweep of PID {process.pid} to release {out}" in capsys.readouterr().err
     assert process.wait(timeout=60) == 0 and report.ran == 2
     rows = read_results(out)
-    assert sorted(r["duration"] for r in rows) == [0.1, 0.2, 3, 3.1]
+    assert sorted(r["duration"] for r in rows) == [0.1, 0.2, 8, 8.1]
 
 
 # ---------------------------------------------------------------- progress
