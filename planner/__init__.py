@@ -1,6 +1,11 @@
 """cwc-planner: whole-body motion planning with the closed-form Contact Wrench Cone.
 
 >>> from planner import Problem, ContactWrenchCone, Solution
+>>> import planner
+>>> planner.solve, planner.verify  # doctest: +SKIP
+
+The package's names are those of its stages (see ``docs/architecture.md``); ``solve``,
+``verify``, ``transcribe`` and ``initial_guess`` come from :mod:`planner.api`, the top.
 """
 
 from __future__ import annotations
@@ -9,6 +14,7 @@ import importlib
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
+    from planner.api import initial_guess, solve, transcribe, verify
     from planner.contact import ContactSurface
     from planner.cwc import ContactWrenchCone
     from planner.problem import Boundary, Keyframe, Phase, Problem
@@ -26,6 +32,10 @@ _HOME = {
     "Phase": "planner.problem",
     "Problem": "planner.problem",
     "Solution": "planner.trajectory",
+    "initial_guess": "planner.api",
+    "solve": "planner.api",
+    "transcribe": "planner.api",
+    "verify": "planner.api",
 }
 
 
@@ -42,4 +52,8 @@ __all__ = [
     "Phase",
     "Problem",
     "Solution",
+    "initial_guess",
+    "solve",
+    "transcribe",
+    "verify",
 ]

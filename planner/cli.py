@@ -145,6 +145,7 @@ def _add_plot(sub: argparse._SubParsersAction) -> None:
 
 
 def _cmd_verify(args: argparse.Namespace) -> int:
+    from planner.api import verify
     from planner.timescaling import saturation, time_scaling
     from planner.trajectory import Solution
 
@@ -154,7 +155,7 @@ def _cmd_verify(args: argparse.Namespace) -> int:
         message = f"--time-scaling takes comma-separated numbers, got {args.time_scaling!r}"
         raise UserError(message) from exc
     solution = Solution.load(args.result)
-    report = solution.verify()
+    report = verify(solution)
     print(report)
     print(saturation(solution))
     if factors:
@@ -441,7 +442,9 @@ def _cmd_solve(args: argparse.Namespace) -> int:
                 f"{problem.dynamics} dynamics, {problem.scheme}")
 
     with stages.running("transcribing the NLP"):
-        nlp = problem.transcribe()
+        from planner.api import transcribe
+
+        nlp = transcribe(problem)
     from planner.solver import free_variables
 
     stages.done("NLP transcribed", nlp.transcription_time,
@@ -468,12 +471,13 @@ def _cmd_solve(args: argparse.Namespace) -> int:
           + ", ".join(f"{d:.3f}" for d in solution.phase_durations))
     if not solution.success:
         print(f"worst violated constraint: {stats['worst_violation']} ({stats['max_violation']:.2e})")
-    from planner.verify import cone_of
+    from planner.api import verify
+    from planner.contact import cone_from_spec
 
     for contact, spec in solution.cones.items():
-        margins = cone_of(spec).margins(solution.wrenches[contact][solution.loaded(contact)])
+        margins = cone_from_spec(spec).margins(solution.wrenches[contact][solution.loaded(contact)])
         print(f"smallest CWC margin of {contact}: {margins.min():.4g} (N or N m)")
-    report = solution.verify()
+    report = verify(solution, robot)
     print(report)
     path, error = _save_result(solution, out)
     if error is not None:
@@ -507,10 +511,11 @@ def _cmd_preview(args: argparse.Namespace) -> int:
     if args.html:
         check_writable(args.html, "file", option="--html")
     import problems
+    from planner.api import initial_guess
     from planner.viz import draw_preview, preview, recording_visualizer, save_html
 
     problem = problems.build(args.problem, **_parse_params(args.param))
-    t, q, keyframes = problem.initial_guess()
+    t, q, keyframes = initial_guess(problem)
     print(f"{args.problem}: {len(keyframes)} keyframe postures, initial guess over {t[-1]:.2f} s")
     if args.html:
         path = save_html(draw_preview(recording_visualizer(), problem.robot, keyframes, t, q), args.html)

@@ -11,7 +11,12 @@ foot, expressed in this frame and taken at its origin.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
 
 from planner.cwc import ContactWrenchCone, check_positive
 from planner.errors import ContactError
@@ -76,3 +81,51 @@ class ContactSurface:
         """Corners C1..C4 = (X, Y), (X, -Y), (-X, -Y), (-X, Y) in the sole frame, in m."""
         x, y = scale * self.half_length, scale * self.half_width
         return [(x, y), (x, -y), (-x, -y), (-x, y)]
+
+
+def cone_spec(cone: ContactWrenchCone) -> dict[str, Any]:
+    """A cone as the ``{"half_length", "half_width", "mu", "friction"}`` mapping (m, m, -, str)
+    stored in ``Solution.cones`` and ``Solution.true_cones``: the inverse of :func:`cone_from_spec`."""
+    return {
+        "half_length": cone.half_length,
+        "half_width": cone.half_width,
+        "mu": cone.mu,
+        "friction": cone.friction,
+    }
+
+
+def cone_from_spec(spec: Mapping[str, Any]) -> ContactWrenchCone:
+    """The cone of a :func:`cone_spec` mapping (``friction`` defaults to ``"pyramid"``)."""
+    return ContactWrenchCone(
+        spec["half_length"], spec["half_width"], spec["mu"], friction=spec.get("friction", "pyramid")
+    )
+
+
+def loaded_points(active: np.ndarray) -> np.ndarray:
+    """Where a contact carries load, from where it is on the ground (bool, same shape, last axis
+    the points in time order): active at the point and at both neighbouring points.
+
+    Where a contact is made or broken (active, but not at a neighbour: a phase boundary) the
+    planner fixes its wrench to zero, so feet lift off and touch down unloaded.
+    """
+    on = np.asarray(active, dtype=bool)
+    edge = np.ones(on.shape[:-1] + (1,), dtype=bool)
+    return on & np.concatenate([edge, on[..., :-1]], axis=-1) & np.concatenate([on[..., 1:], edge], axis=-1)
+
+
+def wrench_unit(half_length: float, half_width: float) -> np.ndarray:
+    """Units (6,) that make a wrench ``(fx, fy, fz, tx, ty, tz)`` in m g comparable across
+    components: 1 for the forces, the sole's ``Y``, ``X`` and ``X + Y`` (m) for ``tx, ty, tz``,
+    so that a torque weighs what the CoP shift it causes weighs (and a CoP at the edge of the
+    sole as much as a tangential force of m g)."""
+    return np.array([1.0, 1.0, 1.0, half_width, half_length, half_length + half_width])
+
+
+def external_forces(model: pin.Model, wrenches: Mapping[str, np.ndarray]) -> list[pin.Force]:
+    """Contact wrenches ``{frame name: (6,)}`` (N, N m in the frame, at its origin) as
+    pinocchio external forces, one per joint, in the joint frames (for ``pin.rnea``)."""
+    fext = [pin.Force.Zero() for _ in range(model.njoints)]
+    for name, wrench in wrenches.items():
+        frame = model.frames[model.getFrameId(name)]
+        fext[frame.parentJoint] += frame.placement.act(pin.Force(np.asarray(wrench, float)))
+    return fext

@@ -24,7 +24,6 @@ does a fixed amount of Python work whatever the number of knots.
 
 from __future__ import annotations
 
-import dataclasses
 import time
 from dataclasses import dataclass
 from typing import Any
@@ -34,13 +33,15 @@ import numpy as np
 import pinocchio as pin
 
 from planner.assembly import Block, BlockNLP
+from planner.constants import GRAVITY
+from planner.contact import wrench_unit
 from planner.dynamics import ContactVariables, centroidal_residual, whole_body_residual
-from planner.keyframes import InitialGuess, foothold_of, initial_guess, resolve_point, yaw_of
-from planner.problem import Keyframe, Problem
+from planner.errors import ProblemError
+from planner.guess import InitialGuess, initial_guess
+from planner.problem import Problem
+from planner.schedule import Schedule, schedule
 from planner.symbolic import SymbolicModel
-from planner.transcription import TimeGrid, collocation_defects
 
-GRAVITY = 9.81
 _SYMBOLIC: dict[int, tuple[pin.Model, SymbolicModel]] = {}
 
 
@@ -49,16 +50,6 @@ def symbolic_model(model: pin.Model) -> SymbolicModel:
     if id(model) not in _SYMBOLIC:
         _SYMBOLIC[id(model)] = (model, SymbolicModel(model))
     return _SYMBOLIC[id(model)][1]
-
-
-@dataclass(frozen=True)
-class Stance:
-    """A contact continuously on the ground from point ``first`` to point ``last``."""
-
-    contact: str
-    first: int
-    last: int
-    placement: np.ndarray | None  # (x, y, yaw) when fixed, None when free
 
 
 @dataclass
@@ -93,19 +84,19 @@ class NLP:
     """The transcribed problem: variables, constraints, objective, bounds, guess."""
 
     def __init__(self, problem: Problem, build: bool = True) -> None:
-        """Validate, compute the initial guess and (unless ``build=False``) build the NLP;
+        """Work out the schedule (:func:`planner.schedule.schedule`), compute the initial guess
+        (:func:`planner.guess.initial_guess`) and (unless ``build=False``) build the NLP;
         ``transcription_time`` is the wall time (s) all this took."""
         start = time.perf_counter()
-        if not problem.phases:
-            raise ValueError("the problem has no phase: add one with Problem.phase()")
         self.problem = problem
+        self.schedule: Schedule = schedule(problem)
         robot = problem.robot
         self.model = robot.model
         self.sym = symbolic_model(self.model)
         self.nq, self.nv = self.model.nq, self.model.nv
-        self.grid = TimeGrid(problem.scheme, tuple(ph.intervals for ph in problem.phases))
+        self.grid = self.schedule.grid
         self.n_points = self.grid.n_points
-        self.contacts = problem.contacts
+        self.contacts = self.schedule.contacts
         self.weight = robot.mass * GRAVITY
         self.cones = {}
         self.contact_vars = {}
@@ -117,43 +108,13 @@ class NLP:
         self.n_tau = self.nv - 6 if self.full else 0
         self.tau_scale = np.maximum(robot.tau_max, 1e-3)
         self._layout()
-        self.active = self._active_matrix()
-        self.loaded = self.active & ~self._unloaded_matrix()
-        self.keyframes = list(problem.keyframes)
-        self.keyframe_points = [resolve_point(problem, self.grid, kf.at) for kf in self.keyframes]
-        if problem.start_posture and not any(
-            kf.posture for kf, k in zip(self.keyframes, self.keyframe_points, strict=True) if k == 0
-        ):
-            self.keyframes.append(Keyframe("start", problem._posture(problem.q0)))
-            self.keyframe_points.append(0)
-        self.keyframes = [
-            dataclasses.replace(kf, posture=self._independent_posture(kf.posture, k))
-            for kf, k in zip(self.keyframes, self.keyframe_points, strict=True)
-        ]
-        self.stances = self._stances()
-        self._check_support()
-        self.guess: InitialGuess = initial_guess(self)
+        self.active, self.loaded = self.schedule.active, self.schedule.loaded
+        self.keyframes, self.keyframe_points = self.schedule.keyframes, self.schedule.keyframe_points
+        self.stances = self.schedule.stances
+        self.guess: InitialGuess = initial_guess(problem, self.schedule, self.contact_vars)
         if build:
             self._build()
         self.transcription_time = time.perf_counter() - start
-
-    def _independent_posture(self, posture: dict[str, float], k: int) -> dict[str, float]:
-        """The joints of a posture keyframe that the supporting soles leave free at point k.
-
-        One support sole and the joints fix the base; with more soles on the ground,
-        the joints of every other support chain are set by the soles, and fixing them
-        too would duplicate rows (6 per extra sole). Those joints are left out.
-        """
-        model = self.model
-        contacts = self.problem.robot.contacts
-        supports = [contacts[c].frame for i, c in enumerate(self.contacts) if self.active[i, k]]
-        chained = {
-            model.names[j]
-            for frame in supports[1:]
-            for j in model.supports[model.frames[model.getFrameId(frame)].parentJoint]
-            if j > 1
-        }
-        return {joint: value for joint, value in posture.items() if joint not in chained}
 
     # ------------------------------------------------------------ layout
     def _layout(self) -> None:
@@ -171,133 +132,47 @@ class NLP:
         self.slices["tau"] = slice(offset, offset + self.n_tau)
         self.n_x = offset + self.n_tau
 
-    def _active_matrix(self) -> np.ndarray:
-        """(n_contacts, n_points) bool: contact on the ground at a point (union at boundaries)."""
-        phases = self.grid.point_phases()
-        return np.array(
-            [
-                [any(c in self.problem.phases[p].contacts for p in phases[k]) for k in range(self.n_points)]
-                for c in self.contacts
-            ],
-            dtype=bool,
-        )
-
-    def _unloaded_matrix(self) -> np.ndarray:
-        """(n_contacts, n_points) bool: the contact is made or broken at this phase boundary.
-
-        There it is on the ground (``active``) but carries no wrench: the foot lifts off
-        unloaded and touches down without an impact, so the planned wrench is continuous
-        in time (a tracking controller cannot drop a load in zero time)."""
-        phases = self.grid.point_phases()
-        return np.array(
-            [
-                [
-                    len({c in self.problem.phases[p].contacts for p in phases[k]}) == 2
-                    for k in range(self.n_points)
-                ]
-                for c in self.contacts
-            ],
-            dtype=bool,
-        )
-
-    def _check_support(self) -> None:
-        """Refuse grids where lift-off and touch-down leave nothing to carry a load."""
-        times = self.grid.times(np.array([ph.duration_guess for ph in self.problem.phases]))
-        for stance in self.stances:
-            i = self.contacts.index(stance.contact)
-            if not self.loaded[i, stance.first : stance.last + 1].any():
-                raise ValueError(
-                    f"{stance.contact} is on the ground only from t = {times[stance.first]:.3f} to"
-                    f" {times[stance.last]:.3f} s, one interval: it lifts off and touches down"
-                    " unloaded, so it never carries load; give that phase more knots"
-                )
-        for k, phases in enumerate(self.grid.point_phases()):
-            with_contacts = all(self.problem.phases[p].contacts for p in phases)
-            if len(phases) == 2 and with_contacts and not self.loaded[:, k].any():
-                raise ValueError(
-                    f"at t = {times[k]:.3f} s (point {k}) every contact is made or broken at once"
-                    " and nothing supports the robot; put a phase with both contacts in between"
-                )
-
-    def _stances(self) -> list[Stance]:
-        stances = []
-        for i, c in enumerate(self.contacts):
-            row = self.active[i]
-            k = 0
-            while k < self.n_points:
-                if not row[k]:
-                    k += 1
-                    continue
-                first = k
-                while k + 1 < self.n_points and row[k + 1]:
-                    k += 1
-                stances.append(Stance(c, first, k, self._foothold_target(c, first)))
-                k += 1
-        return stances
-
-    def _foothold_target(self, contact: str, first: int) -> np.ndarray | None:
-        """(x, y, yaw) fixed by a keyframe at the stance's first point, or by q0 at t = 0."""
-        for kf, k in zip(self.keyframes, self.keyframe_points, strict=True):
-            if contact in kf.frames and k == first:
-                target = kf.frames[contact]
-                if not np.isfinite(target.position[:2]).all():
-                    raise ValueError(f"foothold of {contact} at point {k} needs x and y")
-                if np.isfinite(target.position[2]) and abs(target.position[2]) > 1e-9:
-                    raise ValueError(
-                        f"{contact} lands at z = {target.position[2]:.3f} m; the ground is z = 0"
-                    )
-                yaw = 0.0 if target.rotation is None else yaw_of(target.rotation)
-                return np.array([target.position[0], target.position[1], yaw])
-        if first == 0:
-            data = self.model.createData()
-            pin.framesForwardKinematics(self.model, data, self.problem.q0)
-            placement = data.oMf[self.model.getFrameId(self.problem.robot.contacts[contact].frame)]
-            if abs(placement.translation[2]) > 1e-4:
-                raise ValueError(
-                    f"{contact} is active at t = 0 but its sole is at "
-                    f"z = {placement.translation[2]:.4f} m in q0"
-                )
-            return foothold_of(placement)
-        return None
-
-    def _wrench_unit(self, contact: str) -> ca.DM:
-        """Units of the wrench cost for a scaled wrench ``w / (m g)``: 1 for the forces, the
-        planning sole's ``Y``, ``X`` and ``X + Y`` for ``tx, ty, tz``, so that the cost of
-        a torque is that of moving the CoP by its share of the sole (and a CoP at the
-        edge of the sole costs as much as a tangential force of ``m g``)."""
-        cone = self.cones[contact]
-        X, Y = cone.half_length, cone.half_width
-        return ca.DM([1.0, 1.0, 1.0, Y, X, X + Y])
-
     # ------------------------------------------------------------ blocks
     def _point_function(self) -> ca.Function:
-        sym = self.sym
+        """The per-point SX function: ``(x, qref, footholds) -> (dynamics, contact equalities,
+        contact inequalities, swing clearance, running cost)``, each of all contacts."""
         x = ca.SX.sym("x", self.n_x)
         qref = ca.SX.sym("qref", self.nq)
         target = ca.SX.sym("target", 3 * len(self.contacts))
-        dq, v, a = x[self.slices["dq"]], x[self.slices["v"]], x[self.slices["a"]]
-        q = sym.integrate(qref, dq)
-        tau = x[self.slices["tau"]]
+        v, a, tau = x[self.slices["v"]], x[self.slices["a"]], x[self.slices["tau"]]
+        q = self.sym.integrate(qref, x[self.slices["dq"]])
         z = {c: x[self.slices[c]] for c in self.contacts}
         w = {c: self.contact_vars[c].wrench(z[c]) for c in self.contacts}
+        dynamics = self._dynamics_rows(q, v, a, w, tau)
+        equalities, inequalities, swing = self._contact_rows(q, z, target)
+        running = self._running_cost(q, v, a, w, tau)
+        return ca.Function(
+            "point",
+            [x, qref, target],
+            [dynamics, equalities, inequalities, swing, running],
+            ["x", "qref", "target"],
+            ["dynamics", "contact_eq", "contact_ineq", "swing", "running"],
+            {"cse": True},
+        )
+
+    def _dynamics_rows(
+        self, q: ca.SX, v: ca.SX, a: ca.SX, w: dict[str, ca.SX], tau: ca.SX
+    ) -> ca.SX:
+        """Centroidal (6 rows) or full (nv rows) dynamics residual, in units of m g (and tau_max)."""
         frames = [self.problem.robot.contacts[c].frame for c in self.contacts]
+        wrenches = [w[c] for c in self.contacts]
         if self.full:
-            dynamics = whole_body_residual(
-                sym,
-                frames,
-                q,
-                v,
-                a,
-                [w[c] for c in self.contacts],
-                tau,
-                self.weight,
-                self.tau_scale,
-            )
-        else:
-            dynamics = centroidal_residual(sym, frames, q, v, a, [w[c] for c in self.contacts], self.weight)
+            return whole_body_residual(self.sym, frames, q, v, a, wrenches, tau, self.weight, self.tau_scale)
+        return centroidal_residual(self.sym, frames, q, v, a, wrenches, self.weight)
+
+    def _contact_rows(self, q: ca.SX, z: dict[str, ca.SX], target: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX]:
+        """Per contact: sole pose on its foothold ``target`` (x, y, yaw) plus the contact model's
+        equalities; the contact model's inequalities (CWC rows); the heights (m) of the sole's
+        four corners (swing clearance, kept >= 0 off the ground)."""
         equalities, inequalities, swing = [], [], []
-        for i, (c, frame) in enumerate(zip(self.contacts, frames, strict=True)):
-            position, rotation = sym.frame_placement(frame)(q)
+        for i, c in enumerate(self.contacts):
+            surface = self.problem.robot.contacts[c]
+            position, rotation = self.sym.frame_placement(surface.frame)(q)
             xy_yaw = target[3 * i : 3 * i + 3]
             equalities.append(
                 ca.vertcat(
@@ -307,19 +182,25 @@ class NLP:
                 )
             )
             inequalities.append(self.contact_vars[c].inequalities(z[c]))
-            surface = self.problem.robot.contacts[c]
             swing.append(
                 ca.vertcat(
                     *[position[2] + ca.mtimes(rotation[2, :2], ca.DM(corner)) for corner in surface.corners()]
                 )
             )
+        return ca.vertcat(*equalities), ca.vertcat(*inequalities), ca.vertcat(*swing)
+
+    def _running_cost(self, q: ca.SX, v: ca.SX, a: ca.SX, w: dict[str, ca.SX], tau: ca.SX) -> ca.SX:
+        """The integrand of the default costs (:data:`planner.problem.DEFAULT_WEIGHTS`) and the
+        user's: wrenches ``w`` are in m g, torques in the planning sole's
+        :func:`planner.contact.wrench_unit` (the CoP shift they cause)."""
         weights = self.problem.weights
-        posture = sym.difference(ca.DM(self.problem.q0), q)[6:]
+        posture = self.sym.difference(ca.DM(self.problem.q0), q)[6:]
+        units = {c: ca.DM(wrench_unit(cone.half_length, cone.half_width)) for c, cone in self.cones.items()}
         running = (
             weights["posture"] * ca.sumsqr(posture)
             + weights["velocity"] * ca.sumsqr(v)
             + weights["acceleration"] * ca.sumsqr(a)
-            + weights["wrench"] * sum(ca.sumsqr(w[c] / self._wrench_unit(c)) for c in self.contacts)
+            + weights["wrench"] * sum(ca.sumsqr(w[c] / units[c]) for c in self.contacts)
         )
         if self.full:
             running += weights["torque"] * ca.sumsqr(tau)
@@ -329,27 +210,16 @@ class NLP:
             a,
             tau * ca.DM(self.tau_scale) if self.full else None,
             {c: self.weight * w[c] for c in self.contacts},
-            sym,
+            self.sym,
         )
         for cost in self.problem.costs:
             term = cost.fn(knot)
             if not isinstance(term, (ca.SX, float, int)) or ca.SX(term).numel() != 1:
-                raise ValueError(f"cost {cost.name!r} must return a CasADi scalar")
+                raise ProblemError(
+                    f"cost {cost.name!r} must return a CasADi scalar", name=f"cost {cost.name}", value=term
+                )
             running += cost.weight * term
-        return ca.Function(
-            "point",
-            [x, qref, target],
-            [
-                dynamics,
-                ca.vertcat(*equalities),
-                ca.vertcat(*inequalities),
-                ca.vertcat(*swing),
-                running,
-            ],
-            ["x", "qref", "target"],
-            ["dynamics", "contact_eq", "contact_ineq", "swing", "running"],
-            {"cse": True},
-        )
+        return running
 
     def _interval_function(self) -> ca.Function:
         s = self.grid.points_per_interval
@@ -357,8 +227,7 @@ class NLP:
         qrefs = [ca.SX.sym(f"qref{j}", self.nq) for j in range(s + 1)]
         h = ca.SX.sym("h")
         qs = [self.sym.integrate(qr, x[self.slices["dq"]]) for qr, x in zip(qrefs, xs, strict=True)]
-        defects = collocation_defects(
-            self.problem.scheme,
+        defects = self.problem.scheme.defects(
             self.sym.difference,
             qs,
             [x[self.slices["v"]] for x in xs],
@@ -416,7 +285,7 @@ class NLP:
         index, params = [], []
         for k, phases in enumerate(self.grid.point_phases()):
             pa, pb = phases[0], phases[-1]
-            stance_columns = [self._s_index(self._stance_at(c, k)) for c in self.contacts]
+            stance_columns = [self._s_index(self.schedule.stance_at(c, k)) for c in self.contacts]
             index.append(
                 np.concatenate([self._x_index(k), *stance_columns, [self._t_index(pa), self._t_index(pb)]])
             )
@@ -442,14 +311,6 @@ class NLP:
                         names = names[:6] if part == 1 else []
                     self._select(block, k, offsets[part] + i * per_contact, names, lb, ub, k)
         return block
-
-    def _stance_at(self, contact: str, k: int) -> int:
-        """Stance of a contact at point k (its first stance where it is off the ground)."""
-        own = [j for j, s in enumerate(self.stances) if s.contact == contact]
-        for j in own:
-            if self.stances[j].first <= k <= self.stances[j].last:
-                return j
-        return own[0] if own else 0
 
     @staticmethod
     def _select(
@@ -479,7 +340,7 @@ class NLP:
                 np.concatenate([*(self.guess.q[k] for k in points), [1.0 / self.grid.intervals_per_phase[p]]])
             )
         block = Block(function, np.array(index, int), np.array(params))
-        names = [f"collocation {part} row {r}" for part in self._defect_parts() for r in range(self.nv)]
+        names = self.problem.scheme.row_names(self.nv)
         for i, points in enumerate(self.grid.interval_points()):
             self._select(block, i, 0, names, 0.0, 0.0, int(points[0]))
         return block
@@ -490,11 +351,6 @@ class NLP:
         if self.full:
             base += [f"dynamics joint {name}" for name in self.problem.robot.joint_names]
         return base
-
-    def _defect_parts(self) -> list[str]:
-        if self.problem.scheme == "trapezoidal":
-            return ["q", "v"]
-        return ["q midpoint", "q", "v midpoint", "v"]
 
     def _contact_row_names(self, contact: str, kind: str) -> list[str]:
         if kind == "eq":
@@ -521,9 +377,11 @@ class NLP:
             if frame in self.contacts and self.active[self.contacts.index(frame), k]:
                 if any(s.contact == frame and s.first == k for s in self.stances):
                     continue  # this keyframe sets the foothold itself
-                raise ValueError(
+                raise ProblemError(
                     f"keyframe on {frame} at point {k}: the contact is on the ground there and "
-                    "its placement is set by its stance; target it where the stance begins"
+                    "its placement is set by its stance; target it where the stance begins",
+                    name=f"frames[{frame}]",
+                    value=k,
                 )
             position, rotation = self.sym.frame_placement(frame)(q)
             for a in np.flatnonzero(np.isfinite(target.position)):
@@ -577,9 +435,11 @@ class NLP:
                     value + kf.tolerance - guess.q[k, qi],
                 )
                 if lo > ubx[k, vi] + 1e-12 or hi < lbx[k, vi] - 1e-12:
-                    raise ValueError(
+                    raise ProblemError(
                         f"infeasible keyframe at point {k}: {joint} = {value:.4f} is outside its limits "
-                        f"[{model.lowerPositionLimit[qi]:.4f}, {model.upperPositionLimit[qi]:.4f}]"
+                        f"[{model.lowerPositionLimit[qi]:.4f}, {model.upperPositionLimit[qi]:.4f}]",
+                        name=f"posture[{joint}]",
+                        value=value,
                     )
                 lbx[k, vi], ubx[k, vi] = max(lo, lbx[k, vi]), min(hi, ubx[k, vi])
         for end, flag in ((0, self.problem.start_at_rest), (K - 1, self.problem.end_at_rest)):

@@ -5,7 +5,8 @@
 >>> p = Problem(robots.load("talos"), dynamics="centroidal", scheme="trapezoidal")
 >>> double = p.phase(contacts=["left_foot", "right_foot"], duration=1.0)
 >>> p.keyframe(at=double.end, com=[0.0, 0.05, None], tolerance=0.01)  # doctest: +SKIP
->>> solution = p.solve()  # doctest: +SKIP
+>>> import planner
+>>> solution = planner.solve(p)  # doctest: +SKIP
 
 Contacts and footholds: an active contact keeps its sole fixed in the world,
 flat on the ground plane z = 0, at the placement (x, y, yaw) it has
@@ -14,8 +15,10 @@ flat on the ground plane z = 0, at the placement (x, y, yaw) it has
 2. in the initial posture ``q0`` (``robot.q0`` by default) for stances active at t = 0, or
 3. free on the ground plane: the optimizer chooses x, y and yaw.
 
-Everything here only records and validates the problem; :meth:`Problem.transcribe`
-builds the NLP (:mod:`planner.nlp`) and :meth:`Problem.solve` solves it.
+Everything here only records and validates the problem (a specification: it imports
+no later stage); :func:`planner.solve` works out its schedule (:mod:`planner.schedule`),
+its initial guess (:mod:`planner.guess`), transcribes it (:mod:`planner.nlp`) and solves
+it (:mod:`planner.solver`).
 """
 
 from __future__ import annotations
@@ -24,20 +27,16 @@ import math
 import numbers
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
+import robots
 from planner.dynamics import check_contact_model, check_dynamics
 from planner.errors import PlannerError, ProblemError, RobotError
-from planner.trajectory import QUATERNION_TOLERANCE, unit_norm_blocks
-from planner.transcription import check_scheme
-
-if TYPE_CHECKING:
-    from planner.nlp import NLP
-    from planner.trajectory import Solution
-    from robots import Robot
+from planner.kinematics import QUATERNION_TOLERANCE, unit_norm_blocks
+from planner.schemes import Scheme, scheme_named
 
 DEFAULT_WEIGHTS: dict[str, float] = {
     "posture": 1e-1,  # (rad)^2 s: joints toward the reference posture
@@ -250,7 +249,7 @@ class Problem:
 
     def __init__(
         self,
-        robot: Robot | str,
+        robot: robots.Robot | str,
         dynamics: str = "centroidal",
         scheme: str = "trapezoidal",
         knots_per_phase: int = 20,
@@ -265,8 +264,6 @@ class Problem:
         end_at_rest: bool = True,
         name: str = "",
     ) -> None:
-        import robots
-
         if isinstance(robot, str):
             robot = robots.load(robot)
         elif not isinstance(robot, robots.Robot):
@@ -275,7 +272,7 @@ class Problem:
             )
         self.robot = robot
         self.dynamics = _choice("dynamics", dynamics, check_dynamics)
-        self.scheme = _choice("scheme", scheme, check_scheme)
+        self.scheme: Scheme = scheme_named(_name("scheme", scheme))
         self.knots_per_phase = self._intervals("knots_per_phase", knots_per_phase)
         self.contact_model = _choice("contact_model", contact_model, check_contact_model)
         if friction not in ("pyramid", "inscribed"):
@@ -415,7 +412,7 @@ class Problem:
             )
         keyframe = Keyframe(
             at,
-            self._posture(posture),
+            self.joint_posture(posture),
             None if com is None else self._vector("com", com),
             {name: self._frame_target(name, target) for name, target in (frames or {}).items()},
             tolerance,
@@ -443,29 +440,11 @@ class Problem:
             )
         self.weights[key] = _nonnegative(f"weight {key}", value)
 
-    # ------------------------------------------------------------ stages
-    def transcribe(self) -> NLP:
-        """Build the CasADi NLP (raises ``ValueError`` on an ill-posed problem)."""
-        from planner.nlp import NLP
-
-        return NLP(self)
-
-    def initial_guess(self) -> tuple[np.ndarray, np.ndarray, list[tuple[float, np.ndarray]]]:
-        """Point times (s), guessed configurations (K, nq), and keyframe postures ``(t, q)``."""
-        from planner.nlp import NLP
-
-        nlp = NLP(self, build=False)
-        t = nlp.grid.times(nlp.guess.durations)
-        keyframes = [(float(t[k]), nlp.guess.q[k]) for k in sorted(set(nlp.keyframe_points))]
-        return t, nlp.guess.q, keyframes
-
-    def solve(self, verbose: bool = True, **options: Any) -> Solution:
-        """Transcribe and solve with Ipopt; see :func:`planner.solver.solve` for options."""
-        from planner.solver import solve
-
-        return solve(self.transcribe(), verbose=verbose, **options)
-
     # ------------------------------------------------------------ helpers
+    def duration_guesses(self) -> np.ndarray:
+        """Phase durations (s) of the initial guess: fixed ones, or the guess of free ones."""
+        return np.array([ph.duration_guess for ph in self.phases])
+
     @property
     def contacts(self) -> list[str]:
         """Contacts used by any phase, in the robot's order."""
@@ -518,7 +497,9 @@ class Problem:
             )
         return array
 
-    def _posture(self, posture: Sequence[float] | Mapping[str, float] | None) -> dict[str, float]:
+    def joint_posture(self, posture: Sequence[float] | Mapping[str, float] | None) -> dict[str, float]:
+        """``{joint: position}`` (rad or m) of the 1-DoF joints of a configuration (nq,) or of
+        a ``{joint: position}`` mapping, checked against the robot (named errors)."""
         if posture is None:
             return {}
         model = self.robot.model

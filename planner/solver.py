@@ -40,6 +40,7 @@ import casadi as ca
 import numpy as np
 from threadpoolctl import threadpool_limits
 
+from planner.contact import cone_spec
 from planner.errors import ProblemError
 from planner.trajectory import Solution
 
@@ -367,9 +368,9 @@ def to_solution(nlp: NLP, values: dict[str, Any], stats: dict[str, Any]) -> Solu
         tau=values["tau"],
         phase_durations=[float(d) for d in values["durations"]],
         phase_knots=[nlp.grid.phase_start_point(p) for p in range(nlp.grid.n_phases)],
-        cones={c: _cone_dict(cone) for c, cone in nlp.cones.items()},
-        true_cones={c: _cone_dict(cone) for c, cone in true_cones.items()},
-        scheme=problem.scheme,
+        cones={c: cone_spec(cone) for c, cone in nlp.cones.items()},
+        true_cones={c: cone_spec(cone) for c, cone in true_cones.items()},
+        scheme=problem.scheme.name,
         dynamics=problem.dynamics,
         stats=stats,
         problem=problem.name,
@@ -397,12 +398,3 @@ def to_solution(nlp: NLP, values: dict[str, Any], stats: dict[str, Any]) -> Solu
             for j, s in enumerate(nlp.stances)
         },
     )
-
-
-def _cone_dict(cone: Any) -> dict[str, Any]:
-    return {
-        "half_length": cone.half_length,
-        "half_width": cone.half_width,
-        "mu": cone.mu,
-        "friction": cone.friction,
-    }

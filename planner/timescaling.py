@@ -31,8 +31,11 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+import robots
+from planner.constants import GRAVITY
+from planner.contact import cone_from_spec
+from planner.errors import ProblemError
 from planner.trajectory import Solution
-from planner.verify import GRAVITY, cone_of
 
 
 @dataclass(frozen=True)
@@ -97,14 +100,12 @@ def saturation(solution: Solution, tol: float = 1e-4) -> Saturation:
     touches down, whose zero wrench sits on every row); a torque where
     ``|tau| >= (1 - tol) tau_max``.
     """
-    import robots
-
     robot = robots.load(solution.robot)
     weight = robot.mass * GRAVITY
     K = len(solution.t)
     cwc: list[list[str]] = [[] for _ in range(K)]
     for contact, spec in solution.cones.items():
-        cone = cone_of(spec)
+        cone = cone_from_spec(spec)
         rows = cone.rows(solution.wrenches[contact]) / weight
         for k in np.flatnonzero(solution.loaded(contact)):
             cwc[k] += [f"{cone.row_names()[r]} of {contact}" for r in np.flatnonzero(rows[k] >= -tol)]
@@ -215,13 +216,17 @@ def time_scaling(
     tolerance:
         Violation (``U w / (m g)``) above which a cone counts as broken.
     """
-    import robots
-
     factors = [float(k) for k in factors]
     if not factors or min(factors) <= 0:
-        raise ValueError(f"time-scaling factors must be positive, got {factors!r}")
+        raise ProblemError(
+            f"time-scaling factors must be positive, got {factors!r}", name="factors", value=factors
+        )
     if samples_per_interval < 1:
-        raise ValueError(f"samples_per_interval must be >= 1, got {samples_per_interval}")
+        raise ProblemError(
+            f"samples_per_interval must be >= 1, got {samples_per_interval}",
+            name="samples_per_interval",
+            value=samples_per_interval,
+        )
     robot = robots.load(solution.robot)
     model, data = robot.model, robot.model.createData()
     weight = robot.mass * GRAVITY
@@ -229,17 +234,17 @@ def time_scaling(
     times = np.unique(
         np.concatenate([np.linspace(t[k], t[k + 1], samples_per_interval + 1) for k in range(len(t) - 1)])
     )
-    sampled = solution.sample(times)
-    active = np.array(
-        [np.interp(times, t, solution.active[c].astype(float)) > 0.999 for c in solution.contacts]
-    )
+    sampled = solution.sample(times, model)
+    active = np.array([solution.active_at(c, times) for c in solution.contacts])
     single = np.flatnonzero(active.sum(axis=0) == 1)
     if single.size == 0:
-        raise ValueError("time scaling needs single-support points; the motion has none")
+        raise ProblemError(
+            "time scaling needs single-support points; the motion has none", name="solution", value=None
+        )
     contacts = [solution.contacts[int(np.argmax(active[:, i]))] for i in single]
     frame_ids = {c: model.getFrameId(robot.contacts[c].frame) for c in solution.contacts}
     cones = {
-        name: {c: cone_of(spec) for c, spec in specs.items()}
+        name: {c: cone_from_spec(spec) for c, spec in specs.items()}
         for name, specs in (("planning", solution.cones), ("true", solution.true_cones))
     }
     table = []

@@ -26,9 +26,14 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pinocchio as pin
 
+import robots
+from planner.contact import loaded_points
 from planner.errors import ResultFileError
 from planner.files import atomic_write
+from planner.kinematics import QUATERNION_TOLERANCE, unit_norm_blocks
+from planner.schemes import SCHEMES, scheme_named
 
 FORMAT = "cwc-planner-solution"
 FORMAT_VERSION = 1
@@ -106,31 +111,30 @@ class Solution:
         return list(self.wrenches)
 
     def loaded(self, contact: str) -> np.ndarray:
-        """(K,) bool: ``contact`` carries load at each point: active there and at both
-        neighbouring points. Where it lifts off or touches down (active, but not at a
-        neighbour) the planner fixes its wrench to zero."""
-        on = np.asarray(self.active[contact], dtype=bool)
-        return on & np.concatenate([[True], on[:-1]]) & np.concatenate([on[1:], [True]])
+        """(K,) bool: ``contact`` carries load at each point (:func:`planner.contact.loaded_points`:
+        active there and at both neighbouring points). Where it lifts off or touches down
+        (active, but not at a neighbour) the planner fixes its wrench to zero."""
+        return loaded_points(self.active[contact])
+
+    def active_at(self, contact: str, times: np.ndarray) -> np.ndarray:
+        """(n,) bool: ``contact`` on the ground at ``times`` (s): at a knot where it is active
+        there, between two knots only where it is active at both; held beyond the ends."""
+        return active_between(np.asarray(times, float), self.t, self.active[contact])
 
     # ------------------------------------------------------------------ interpolation
-    def sample(self, times: np.ndarray) -> dict[str, np.ndarray]:
-        """Interpolate ``q, v, a`` and the wrenches at ``times`` (s), consistently with the scheme.
+    def sample(self, times: np.ndarray, model: pin.Model | None = None) -> dict[str, np.ndarray]:
+        """Interpolate ``q, v, a`` and the wrenches at ``times`` (s) with the scheme's interpolant.
 
-        Trapezoidal: ``a`` and the wrenches are linear, ``v`` quadratic (integral of the
-        linear ``a``), ``q = q_k (+) (tau v_k + tau^2/(2h) (v_k+1 - v_k))`` on the Lie group.
-        Hermite–Simpson: ``q`` and ``v`` are cubic Hermite interpolants of the interval
-        ends (in the tangent space at ``q_k``), ``a`` and the wrenches quadratic through
-        the ends and the midpoint. A time on a knot is taken at the start of the interval
-        that begins there (the last knot: at the end of the last interval, reconstructed
-        from the interval's left end; equal to the stored knot when the defects vanish).
+        ``model`` is the robot's pinocchio model (by default ``robots.load(self.robot).model``).
+        See :class:`planner.schemes.Trapezoidal` and :class:`planner.schemes.HermiteSimpson`
+        for the interpolants. A time on a knot is taken at the start of the interval that
+        begins there (the last knot: at the end of the last interval, reconstructed from the
+        interval's left end; equal to the stored knot when the defects vanish).
         """
-        import pinocchio as pin
-
-        import robots
-
-        model = robots.load(self.robot).model
+        model = model or robots.load(self.robot).model
+        scheme = scheme_named(self.scheme)
         times = np.atleast_1d(np.asarray(times, float))
-        stride = 2 if self.scheme == "hermite-simpson" else 1
+        stride = scheme.points_per_interval
         starts = np.arange(0, len(self.t) - 1, stride)
         out = {"q": [], "v": [], "a": []}
         wrenches: dict[str, list] = {c: [] for c in self.contacts}
@@ -139,40 +143,17 @@ class Solution:
             k = starts[i]
             h = self.t[k + stride] - self.t[k]
             s = 0.0 if h <= 0 else float(np.clip((time - self.t[k]) / h, 0.0, 1.0))
-            if stride == 1:
-                v0, v1, a0, a1 = self.v[k], self.v[k + 1], self.a[k], self.a[k + 1]
-                dq = h * (s * v0 + s * s / 2 * (v1 - v0))
-                v = v0 + h * (s * a0 + s * s / 2 * (a1 - a0))
-                a = (1 - s) * a0 + s * a1
-                weights = [(k, 1 - s), (k + 1, s)]
-            else:
-                delta = pin.difference(model, self.q[k], self.q[k + 2])
-                h00, h10, h01, h11 = (
-                    2 * s**3 - 3 * s**2 + 1,
-                    s**3 - 2 * s**2 + s,
-                    -2 * s**3 + 3 * s**2,
-                    s**3 - s**2,
-                )
-                dq = h10 * h * self.v[k] + h01 * delta + h11 * h * self.v[k + 2]
-                v = h00 * self.v[k] + h10 * h * self.a[k] + h01 * self.v[k + 2] + h11 * h * self.a[k + 2]
-                l0, lm, l1 = 2 * (s - 0.5) * (s - 1), -4 * s * (s - 1), 2 * s * (s - 0.5)
-                weights = [(k, l0), (k + 1, lm), (k + 2, l1)]
-                a = _combine(self.a, weights)
-            out["q"].append(pin.integrate(model, self.q[k], dq))
-            out["v"].append(v)
-            out["a"].append(a)
+            delta = pin.difference(model, self.q[k], self.q[k + stride])
+            point = scheme.interpolate(delta, self.v, self.a, k, h, s)
+            out["q"].append(pin.integrate(model, self.q[k], point.dq))
+            out["v"].append(point.v)
+            out["a"].append(point.a)
             for c in self.contacts:
-                wrenches[c].append(_combine(self.wrenches[c], weights))
+                wrenches[c].append(sum(weight * self.wrenches[c][j] for j, weight in point.weights))
         result = {key: np.array(value) for key, value in out.items()}
         result["t"] = times
         result["wrenches"] = {c: np.array(w) for c, w in wrenches.items()}
         return result
-
-    def verify(self, tolerance: float = 1e-6):
-        """Check the solution with pinocchio numerics; see :func:`planner.verify.verify`."""
-        from planner.verify import verify
-
-        return verify(self, tolerance)
 
     # ------------------------------------------------------------------ files
     def save(self, path: str | os.PathLike) -> Path:
@@ -256,8 +237,6 @@ MAX_FILE_BYTES = 256 * 2**20
 """Largest total uncompressed size of a result file's members, bytes."""
 MAX_META_BYTES = 4 * 2**20
 """Largest uncompressed size of a result file's JSON metadata, bytes."""
-QUATERNION_TOLERANCE = 1e-6
-"""Allowed deviation from 1 of the norm of a stored base quaternion."""
 PHASE_TOLERANCE = 1e-6
 """Allowed mismatch (s) between a stored phase duration and the span of its knot times."""
 _META_KEYS = (
@@ -448,7 +427,6 @@ class _ResultFile:
         import robots
         from planner.cwc import FRICTION_MODELS
         from planner.dynamics import DYNAMICS
-        from planner.transcription import SCHEMES
 
         name = meta["robot"]
         if not isinstance(name, str) or name not in robots.available():
@@ -510,9 +488,10 @@ class _ResultFile:
             )
         if not t[-1] > t[0]:
             raise self.bad("t", "must span a positive duration", float(t[-1] - t[0]))
-        if meta["scheme"] == "hermite-simpson" and K % 2 == 0:
+        scheme = SCHEMES[meta["scheme"]]
+        if (K - 1) % scheme.points_per_interval:
             raise self.bad(
-                "t", "must have an odd number of knots with hermite-simpson (intervals + midpoints)", K
+                "t", f"must have an odd number of knots with {scheme} (intervals + midpoints)", K
             )
         norms = np.concatenate(
             [np.linalg.norm(arrays["q"][:, s], axis=1)[:, None] for s in unit_norm_blocks(model)], 1
@@ -554,9 +533,9 @@ class _ResultFile:
             knots[0] != 0 or any(b <= a for a, b in zip(knots, knots[1:], strict=False)) or knots[-1] >= K - 1
         ):
             raise self.bad("phase_knots", f"must increase from 0 and stay below K - 1 = {K - 1}", knots)
-        if meta["scheme"] == "hermite-simpson" and any(k % 2 for k in knots):
+        if any(k % SCHEMES[meta["scheme"]].points_per_interval for k in knots):
             raise self.bad(
-                "phase_knots", "must be even with hermite-simpson (a phase starts on an interval)", knots
+                "phase_knots", f"must be even with {meta['scheme']} (a phase starts on an interval)", knots
             )
         if not isinstance(durations, list) or not all(_is_number(d) and math.isfinite(d) for d in durations):
             raise self.bad("phase_durations", "must be a list of finite numbers (s)", durations)
@@ -660,25 +639,15 @@ def _finite_list(value: Any, size: int, free: bool = False) -> bool:
     )
 
 
-def unit_norm_blocks(model: Any) -> list[slice]:
-    """Slices of ``q`` that hold unit quaternions (free flyer, spherical) or unit complexes."""
-    blocks = []
-    for j in range(1, model.njoints):
-        nq, nv, start = model.nqs[j], model.nvs[j], model.idx_qs[j]
-        if nq == nv + 1:
-            size = 4 if nq >= 4 else 2
-            blocks.append(slice(start + nq - size, start + nq))
-    return blocks
-
-
-def _combine(values: np.ndarray, weights: list[tuple[int, float]]) -> np.ndarray:
-    """Weighted sum of rows of ``values``."""
-    return sum(weight * values[i] for i, weight in weights)
-
-
 def _json_default(obj: Any) -> Any:
     if isinstance(obj, np.ndarray):
         return obj.tolist()
     if isinstance(obj, np.generic):
         return obj.item()
     raise TypeError(f"cannot store {type(obj).__name__} in solution metadata")
+
+
+def active_between(times: np.ndarray, t: np.ndarray, active: np.ndarray) -> np.ndarray:
+    """(n,) ``active`` (given at the increasing times ``t``, s) at ``times``: between two of
+    ``t`` only when it holds at both; held beyond the ends."""
+    return np.interp(times, t, np.asarray(active, dtype=float)) == 1.0

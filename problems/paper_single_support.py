@@ -27,7 +27,7 @@ Measured here (defaults: Hermite-Simpson, 40 intervals, jerk 1e-7, 2 cores): T* 
 (the paper's HRP-4 path, retimed along a fixed path, took 7.3 s; here the path between
 key postures is free), 85 Ipopt iterations, 36 s solve + 7 s transcription. At least one
 planning-CWC row is saturated at 93 % of the points (yaw rows 74 %, CoP 54 %) and a
-torque limit at 70 %. Replayed faster (:func:`planner.verify.time_scaling`) the planning
+torque limit at 70 %. Replayed faster (:func:`planner.timescaling.time_scaling`) the planning
 cone breaks at once (k = 1.02), and so does the true cone between the points
 (``samples_per_interval=4``). In MuJoCo (``planner simulate``) the sole stays flat at
 1.0x (tilt 0.12 deg) and tips onto an edge at 1.1x and 1.15x.
@@ -66,7 +66,7 @@ import numpy as np
 import pinocchio as pin
 
 import robots
-from planner.keyframes import solve_ik
+from planner.kinematics import solve_ik
 from planner.problem import DEFAULT_WEIGHTS, Keyframe, Problem
 
 ROBOT = "talos"

@@ -25,7 +25,7 @@ import pinocchio as pin
 
 from planner.contact import ContactSurface
 from planner.errors import RobotError
-from planner.keyframes import foothold_of, foothold_placement, solve_ik
+from planner.kinematics import foothold_of, foothold_placement, solve_ik
 
 FOOT_NAMES = ("left_foot", "right_foot")
 
@@ -267,7 +267,7 @@ def _flatten_soles(model: pin.Model, q: np.ndarray, feet: tuple[str, ...]) -> np
     """Smallest correction of ``q`` that puts every sole flat at z = 0.
 
     Each sole keeps its x, y and yaw (its foothold); its height, roll and pitch
-    are driven to zero by :func:`planner.keyframes.solve_ik`.
+    are driven to zero by :func:`planner.kinematics.solve_ik`.
     """
     data = model.createData()
     pin.framesForwardKinematics(model, data, q)

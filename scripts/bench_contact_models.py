@@ -41,6 +41,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import problems  # noqa: E402
 from planner.dynamics import CONTACT_MODELS  # noqa: E402
+from planner.nlp import NLP  # noqa: E402
 from planner.solver import DEFAULT_OPTIONS, solve  # noqa: E402
 
 PHASES = 3  # talos_sway has three phases of equal knots
@@ -48,9 +49,11 @@ PHASES = 3  # talos_sway has three phases of equal knots
 
 def measure(dynamics: str, intervals: int, model: str, repeat: int, **ipopt) -> dict:
     """Transcribe and solve ``talos_sway`` with about ``intervals`` intervals ``repeat`` times."""
-    nlp = problems.build(
-        "talos_sway", knots=max(1, round(intervals / PHASES)), dynamics=dynamics, contact_model=model
-    ).transcribe()
+    nlp = NLP(
+        problems.build(
+            "talos_sway", knots=max(1, round(intervals / PHASES)), dynamics=dynamics, contact_model=model
+        )
+    )
     stats = [solve(nlp, verbose=False, **ipopt).stats for _ in range(repeat)]
     return {
         "N": nlp.grid.n_intervals,

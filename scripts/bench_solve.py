@@ -19,6 +19,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import problems  # noqa: E402
+from planner.nlp import NLP  # noqa: E402
 from planner.solver import solve  # noqa: E402
 
 BASELINE = {
@@ -30,7 +31,7 @@ BASELINE = {
 
 
 def measure(name: str, scheme: str, repeat: int, **options) -> dict:
-    nlp = problems.build(name, scheme=scheme).transcribe()
+    nlp = NLP(problems.build(name, scheme=scheme))
     runs = [solve(nlp, verbose=False, **options) for _ in range(repeat)]
     stats = [r.stats for r in runs]
     return {

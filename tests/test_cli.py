@@ -21,6 +21,7 @@ from pathlib import Path
 
 import pytest
 
+import planner
 import problems
 from planner import Solution
 from planner.cli import build_parser, main
@@ -283,7 +284,7 @@ def test_unknown_problem_and_parameter_are_named(tmp_path) -> None:
 @pytest.mark.parametrize("name", ["talos_single_support_twist", "talos_step"])
 def test_every_knots_value_is_accepted(name, knots) -> None:
     defaults = problems.parameters(name)
-    times, _, keyframes = problems.build(name, knots=knots).initial_guess()
+    times, _, keyframes = planner.initial_guess(problems.build(name, knots=knots))
     at = [t for t, _ in keyframes]
     if name == "talos_step":  # mid-swing, as documented
         expected = defaults["shift"] + defaults["swing"] / 2

@@ -7,6 +7,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+import planner
 import problems
 import robots
 from planner import ContactWrenchCone, Solution
@@ -19,8 +20,10 @@ GRAVITY = 9.81
 def sway() -> dict[str, Solution]:
     """Full-dynamics talos_sway (12 intervals) with each contact model, solved to tol 1e-8."""
     return {
-        model: problems.build("talos_sway", knots=4, dynamics="full", contact_model=model).solve(
-            verbose=False, tol=1e-8
+        model: planner.solve(
+            problems.build("talos_sway", knots=4, dynamics="full", contact_model=model),
+            verbose=False,
+            tol=1e-8,
         )
         for model in CONTACT_MODELS
     }

@@ -7,6 +7,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+import planner
 import problems
 import robots
 from planner import ContactWrenchCone, Problem, Solution
@@ -23,7 +24,7 @@ def solutions() -> dict[tuple[str, str], Solution]:
 
 def solved(solutions, name: str, scheme: str) -> Solution:
     if (name, scheme) not in solutions:
-        solutions[(name, scheme)] = problems.build(name, scheme=scheme).solve(verbose=False)
+        solutions[(name, scheme)] = planner.solve(problems.build(name, scheme=scheme), verbose=False)
     return solutions[(name, scheme)]
 
 
@@ -65,7 +66,7 @@ def test_catalogue_problem_solves_and_checks_out(solutions, name: str, scheme: s
             target = np.array([np.nan if x is None else x for x in kf["com"]])
             com = pin.centerOfMass(model, data, solution.q[kf["point"]])
             assert np.nanmax(np.abs(com - target)) <= kf["tolerance"] + 1e-6
-    assert solution.verify().ok, str(solution.verify())
+    assert planner.verify(solution).ok, str(planner.verify(solution))
 
 
 def test_save_load_round_trip(solutions, tmp_path) -> None:
@@ -93,7 +94,7 @@ def test_bad_files_give_clear_errors(tmp_path) -> None:
 
 def test_failed_solve_names_the_worst_constraint() -> None:
     problem = problems.build("talos_sway", knots=4)
-    solution = problem.solve(verbose=False, max_iter=1)
+    solution = planner.solve(problem, verbose=False, max_iter=1)
     assert not solution.success
     assert solution.stats["status"] == "Maximum_Iterations_Exceeded"
     assert " at t = " in solution.stats["worst_violation"]
@@ -105,7 +106,7 @@ def test_infeasible_keyframe_is_reported_before_solving() -> None:
     phase = p.phase(["left_foot", "right_foot"], 1.0, knots=2)
     p.keyframe(at=phase.end, posture={"leg_left_4_joint": 10.0})
     with pytest.raises(ValueError, match="infeasible keyframe.*leg_left_4_joint"):
-        p.transcribe()
+        planner.transcribe(p)
 
 
 @pytest.mark.parametrize(
@@ -147,13 +148,13 @@ def test_contact_changes_that_leave_no_support_are_refused() -> None:
     p.phase(["left_foot"], 0.5)
     p.phase(["right_foot"], 0.5)
     with pytest.raises(ValueError, match=r"at t = 1\.000 s \(point 8\) every contact is made or broken"):
-        p.transcribe()
+        planner.transcribe(p)
     p = Problem("talos", knots_per_phase=4)
     p.phase(["left_foot"], 0.5)
     p.phase(["left_foot", "right_foot"], 0.2, knots=1)
     p.phase(["left_foot"], 0.5)
     with pytest.raises(ValueError, match="right_foot is on the ground only from t = 0.500 to 0.700 s"):
-        p.transcribe()
+        planner.transcribe(p)
 
 
 def test_keyframe_outside_horizon() -> None:
@@ -161,7 +162,7 @@ def test_keyframe_outside_horizon() -> None:
     p.phase(["left_foot", "right_foot"], 1.0, knots=4)
     p.keyframe(at=3.0, com=[0.0, 0.0, 0.8])
     with pytest.raises(ValueError, match="after the end of the horizon"):
-        p.transcribe()
+        planner.transcribe(p)
 
 
 def test_user_cost_term_changes_the_motion() -> None:
@@ -172,7 +173,7 @@ def test_user_cost_term_changes_the_motion() -> None:
         problem = problems.build("talos_sway", knots=3)
         if extra_weight:
             problem.cost(com_height, weight=extra_weight, name="low CoM")
-        solution = problem.solve(verbose=False)
+        solution = planner.solve(problem, verbose=False)
         assert solution.success
         model = robots.load("talos").model
         data = model.createData()
@@ -212,7 +213,7 @@ def test_jerk_weight_smooths_the_accelerations() -> None:
     def jerk_integral(weight: float) -> float:
         problem = problems.build("talos_step", knots=4)
         problem.set_weight("jerk", weight)
-        solution = problem.solve(verbose=False)
+        solution = planner.solve(problem, verbose=False)
         assert solution.success, solution.stats
         h = np.diff(solution.t)
         steps = h > 0
@@ -244,7 +245,8 @@ def test_jerk_cost_of_a_linear_acceleration_is_its_slope_squared(scheme: str) ->
 
 def test_missing_hsl_solver_falls_back_to_mumps(capsys, monkeypatch) -> None:
     monkeypatch.setattr("planner.solver.hsl_available", lambda: False)
-    solution = problems.build("talos_sway", knots=2).solve(verbose=False, linear_solver="ma57", max_iter=3)
+    problem = problems.build("talos_sway", knots=2)
+    solution = planner.solve(problem, verbose=False, linear_solver="ma57", max_iter=3)
     assert "ma57 needs the HSL library" in capsys.readouterr().err
     assert solution.stats["iterations"] == 3
 

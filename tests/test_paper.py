@@ -9,16 +9,17 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+import planner
 import problems
 import robots
 from planner import Problem, Solution
 from planner.cli import main
+from planner.contact import cone_from_spec
 from planner.problem import DEFAULT_WEIGHTS
 from planner.sim.reference import from_solution
 from planner.sim.report import report_table
 from planner.simulate import simulate
 from planner.timescaling import active_rows, required_wrench, saturation, time_scaling
-from planner.verify import cone_of
 from problems.paper_single_support import SEGMENT_BOUNDS, SEGMENTS, start_posture
 
 GRAVITY = 9.81
@@ -27,7 +28,7 @@ LEAN_MARGINS = [(0.1, 0.5), (0.2, 0.5), (0.1, 1.0)]  # (mu, cwc_scale)
 
 @pytest.fixture(scope="module")
 def paper() -> Solution:
-    return problems.build("paper_single_support").solve(verbose=False)
+    return planner.solve(problems.build("paper_single_support"), verbose=False)
 
 
 def lean(mu: float, cwc_scale: float) -> Problem:
@@ -53,13 +54,13 @@ def lean(mu: float, cwc_scale: float) -> Problem:
 
 @pytest.fixture(scope="module")
 def leans() -> dict[tuple[float, float], Solution]:
-    return {margins: lean(*margins).solve(verbose=False) for margins in LEAN_MARGINS}
+    return {margins: planner.solve(lean(*margins), verbose=False) for margins in LEAN_MARGINS}
 
 
 @pytest.mark.slow
 def test_paper_problem_solves_with_the_paper_margins(paper: Solution) -> None:
     assert paper.success, paper.stats
-    report = paper.verify()
+    report = planner.verify(paper)
     assert report.ok, str(report)
     assert paper.dynamics == "full" and paper.contacts == ["left_foot"]
     robot = robots.load("talos")
@@ -92,7 +93,7 @@ def test_paper_motion_saturates_the_cone_almost_everywhere_and_loads_every_direc
     assert fractions["yaw"] > 0.5 and fractions["CoP"] > 0.3
     # every wrench direction is loaded: the CoP and yaw torque reach their bounds, the
     # tangential forces at least a quarter of mu fz (measured: fx 0.60, fy 0.34)
-    cone = cone_of(paper.cones["left_foot"])
+    cone = cone_from_spec(paper.cones["left_foot"])
     fx, fy, fz, tx, ty, tz = paper.wrenches["left_foot"].T
     X, Y, mu = cone.half_length, cone.half_width, cone.mu
     for name, use in {

@@ -24,6 +24,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+import planner
 import problems
 import robots
 from planner import trajectory
@@ -171,7 +172,7 @@ def test_saved_files_load_exactly(scheme, full, knots, tmp_path):
 
 def test_solver_results_load_exactly(tmp_path):
     """Hermite-Simpson (odd knot count, even phase starts); test_ocp round-trips a trapezoidal solve."""
-    solution = problems.build("talos_sway", knots=3, scheme="hermite-simpson").solve(verbose=False)
+    solution = planner.solve(problems.build("talos_sway", knots=3, scheme="hermite-simpson"), verbose=False)
     loaded = Solution.load(solution.save(tmp_path / "sway.npz"))
     saved = Solution(
         **{

@@ -26,6 +26,7 @@ import casadi
 import matplotlib.image
 import pytest
 
+import planner
 import problems
 from planner import Solution
 from planner.cli import main
@@ -108,7 +109,7 @@ def direct() -> dict[float, Solution]:
     threads = openblas.openblas_get_num_threads()
     openblas.openblas_set_num_threads(1)
     try:
-        return {mu: problems.build(PROBLEM, mu=mu, **FIXED).solve(verbose=False) for mu in (0.6, 0.8)}
+        return {mu: planner.solve(problems.build(PROBLEM, mu=mu, **FIXED), verbose=False) for mu in (0.6, 0.8)}
     finally:
         openblas.openblas_set_num_threads(threads)
 

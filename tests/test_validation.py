@@ -19,6 +19,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+import planner
 import robots
 from planner import ContactWrenchCone, Problem
 from planner.contact import ContactSurface
@@ -242,7 +243,7 @@ def test_keyframe_outside_the_grid_is_a_problem_error():
     p = Problem(ROBOT, knots_per_phase=4)
     p.phase(["left_foot", "right_foot"], 1.0)
     p.keyframe(at=0.3, com=[0.0, 0.0, 0.8])  # grid points every 0.25 s
-    named(ProblemError, "at", p.initial_guess, mentions="not on a grid point")
+    named(ProblemError, "at", lambda: planner.initial_guess(p), mentions="not on a grid point")
 
 
 # --------------------------------------------------------------------------- cwc

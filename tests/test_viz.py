@@ -21,6 +21,7 @@ import pinocchio as pin
 import pytest
 import umsgpack
 
+import planner
 import problems
 import robots
 from planner import viz
@@ -514,7 +515,7 @@ def test_cli_rejects_bad_result_files(command, result_file, tmp_path, capsys):
 @pytest.mark.slow
 def test_a_solved_step_is_shown_and_plotted(robot):
     """End to end on the real optimizer (talos_step, coarse grid)."""
-    solution = problems.build("talos_step", knots=4).solve(verbose=False)
+    solution = planner.solve(problems.build("talos_step", knots=4), verbose=False)
     assert solution.success
     commands = scene_commands(viz.static_html(solution, robot))
     (animation,) = [c for c in commands if c["type"] == "set_animation"]

@@ -25,14 +25,15 @@ from pathlib import Path
 from typing import Any
 
 import problems
-from planner import solver  # noqa: F401  (imported for the fork server's preload: CasADi)
-from planner.verify import cone_of
+from planner import solver
+from planner.contact import cone_from_spec
+from planner.nlp import NLP
 
 
 def run_case(problem: str, params: dict[str, Any], ipopt: dict[str, Any]) -> dict[str, Any]:
     """Build ``problem`` with ``params``, solve it with the Ipopt options ``ipopt``, summarize."""
     cpu = time.process_time()
-    solution = problems.build(problem, **params).solve(verbose=False, **ipopt)
+    solution = solver.solve(NLP(problems.build(problem, **params)), verbose=False, **ipopt)
     cpu = time.process_time() - cpu
     stats = solution.stats
     margins = {}
@@ -40,7 +41,7 @@ def run_case(problem: str, params: dict[str, Any], ipopt: dict[str, Any]) -> dic
         loaded = solution.loaded(contact)
         if loaded.any():
             margins[f"margin_{contact}"] = float(
-                cone_of(spec).margins(solution.wrenches[contact][loaded]).min()
+                cone_from_spec(spec).margins(solution.wrenches[contact][loaded]).min()
             )
     with tempfile.TemporaryDirectory() as tmp:
         data = solution.save(Path(tmp) / "case.npz").read_bytes()

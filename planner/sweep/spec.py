@@ -37,6 +37,24 @@ import numpy as np
 
 from planner.errors import SweepError
 
+# the result columns of a sweep's table (planner.sweep.store): no parameter may take their names
+RESULT_COLUMNS = (
+    "outcome",
+    "success",
+    "status",
+    "iterations",
+    "objective",
+    "total_duration",
+    "phase_durations",
+    "solve_time",
+    "build_time",
+    "wall_time",
+    "cpu_time",
+    "max_violation",
+    "solution",
+    "reason",
+)
+
 IPOPT_PREFIX = "ipopt."
 
 
@@ -242,8 +260,6 @@ def make_spec(
             f"{', '.join(known)} (Ipopt options are written ipopt.NAME, e.g. ipopt.tol)",
             name=unknown[0],
         )
-    from planner.sweep.store import RESULT_COLUMNS
-
     clash = [n for n in names + list(fixed) if n in RESULT_COLUMNS]
     if clash:
         raise SweepError(

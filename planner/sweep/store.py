@@ -49,7 +49,7 @@ from typing import Any, TextIO
 
 from planner.errors import SweepError
 from planner.files import atomic_write
-from planner.sweep.spec import Case, SweepSpec
+from planner.sweep.spec import RESULT_COLUMNS, Case, SweepSpec
 
 FORMAT = "cwc-planner-sweep"
 FORMAT_VERSION = 1
@@ -58,22 +58,6 @@ MANIFEST = "manifest.json"
 LOCK = ".sweep.lock"
 BACKUP = "results.csv.bak"  # the table as it was before a repair
 OUTCOMES = ("solved", "not_converged", "error", "timeout", "crashed")
-RESULT_COLUMNS = (
-    "outcome",
-    "success",
-    "status",
-    "iterations",
-    "objective",
-    "total_duration",
-    "phase_durations",
-    "solve_time",
-    "build_time",
-    "wall_time",
-    "cpu_time",
-    "max_violation",
-    "solution",
-    "reason",
-)
 MARGIN_PREFIX = "margin_"
 TEXT_COLUMNS = frozenset({"case_id", "outcome", "status", "reason", "solution"})  # never numbers
 NUMBER_COLUMNS = frozenset(

@@ -14,8 +14,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-GRAVITY = 9.81
-"""Magnitude of gravity, m/s^2."""
+from planner.constants import GRAVITY
 
 ARROW_LENGTH_PER_WEIGHT = 0.6
 """Length of a force arrow (m) for a force equal to the robot's weight m g."""

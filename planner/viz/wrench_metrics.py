@@ -17,27 +17,16 @@ how close the wrench is to the cone's boundary.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from planner.contact import cone_from_spec
 from planner.cwc import ContactWrenchCone
 
 COMPONENTS: tuple[str, ...] = ("fx/(mu fz)", "fy/(mu fz)", "cop_x/X", "cop_y/Y")
 """Keys of :func:`normalized_components` that are inside [-1, 1] in the cone."""
-
-
-def cone_from_spec(spec: Mapping[str, Any]) -> ContactWrenchCone:
-    """Cone from a ``{"half_length", "half_width", "mu", "friction"}`` mapping (m, m, -, str),
-    as stored in ``Solution.cones`` and ``Solution.true_cones``."""
-    return ContactWrenchCone(
-        spec["half_length"],
-        spec["half_width"],
-        spec["mu"],
-        friction=spec.get("friction", "pyramid"),
-    )
 
 
 def solution_cone(solution: Any, contact: str, true: bool = False) -> ContactWrenchCone:

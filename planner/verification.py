@@ -9,21 +9,16 @@ the discretization error.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
 
-from planner.cwc import ContactWrenchCone
-from planner.keyframes import foothold_placement
+from planner.constants import GRAVITY
+from planner.contact import cone_from_spec
+from planner.kinematics import foothold_placement
 from planner.trajectory import Solution
-
-if TYPE_CHECKING:
-    from planner.timescaling import TimeScaling
-
-GRAVITY = 9.81
+from robots import Robot
 
 
 @dataclass(frozen=True)
@@ -62,10 +57,6 @@ class Report:
         return "\n".join(lines)
 
 
-def cone_of(spec: dict) -> ContactWrenchCone:
-    return ContactWrenchCone(spec["half_length"], spec["half_width"], spec["mu"], spec["friction"])
-
-
 def dynamics_residual(
     model: pin.Model,
     frames: dict[str, str],
@@ -92,11 +83,9 @@ def dynamics_residual(
     return residual
 
 
-def verify(solution: Solution, tolerance: float = 1e-6) -> Report:
-    """Dynamics, contacts, cones, limits and keyframes of a solution."""
-    import robots
-
-    robot = robots.load(solution.robot)
+def verify(solution: Solution, robot: Robot, tolerance: float = 1e-6) -> Report:
+    """Dynamics, contacts, cones, limits and keyframes of a solution of ``robot``
+    (``robots.load(solution.robot)``; :func:`planner.verify` loads it)."""
     model = robot.model
     weight = robot.mass * GRAVITY
     frames = {c: robot.contacts[c].frame for c in solution.contacts}
@@ -139,7 +128,7 @@ def verify(solution: Solution, tolerance: float = 1e-6) -> Report:
     for name, specs in (("planning", solution.cones), ("true", solution.true_cones)):
         worst, when = -np.inf, 0.0
         for c, spec in specs.items():
-            rows = cone_of(spec).rows(solution.wrenches[c]) / weight
+            rows = cone_from_spec(spec).rows(solution.wrenches[c]) / weight
             rows[~solution.active[c]] = -np.inf
             if rows.max() > worst:
                 worst, when = rows.max(), t[np.unravel_index(rows.argmax(), rows.shape)[0]]
@@ -164,10 +153,8 @@ def verify(solution: Solution, tolerance: float = 1e-6) -> Report:
     checks += _keyframe_checks(model, solution, tolerance)
 
     dense = np.linspace(t[0], t[-1], 4 * len(t))
-    sampled = solution.sample(dense)
-    active = {
-        c: np.interp(dense, t, solution.active[c].astype(float)) > 0.999 for c in solution.contacts
-    }
+    sampled = solution.sample(dense, model)
+    active = {c: solution.active_at(c, dense) for c in solution.contacts}
     drift_p, drift_r = _drift(
         model, frames, footholds, sampled["q"], active, range(len(dense)), dense, t
     )
@@ -243,14 +230,3 @@ def _keyframe_checks(model: pin.Model, solution: Solution, tolerance: float) -> 
             worst, when = max(errors), solution.t[k]
     return [Check("keyframes: error beyond tolerance", worst, when, tolerance)]
 
-
-def time_scaling(
-    solution: Solution, factors: Sequence[float], samples_per_interval: int = 1, tolerance: float = 1e-5
-) -> TimeScaling:
-    """Replay ``solution`` k times faster and check the planning and true cones.
-
-    See :func:`planner.timescaling.time_scaling` (returns its :class:`~planner.timescaling.TimeScaling`).
-    """
-    from planner.timescaling import time_scaling as replay
-
-    return replay(solution, factors, samples_per_interval, tolerance)

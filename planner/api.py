@@ -1,0 +1,51 @@
+"""One-line entry points, on top of every stage (nothing below imports this module).
+
+>>> import planner, robots
+>>> p = planner.Problem(robots.load("talos"), knots_per_phase=4)
+>>> p.phase(contacts=["left_foot", "right_foot"], duration=1.0)  # doctest: +SKIP
+>>> solution = planner.solve(p)  # doctest: +SKIP
+>>> print(planner.verify(solution))  # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+import robots
+from planner.nlp import NLP
+from planner.problem import Problem
+from planner.solver import solve as solve_nlp
+from planner.trajectory import Solution
+from planner.verification import Report
+from planner.verification import verify as verify_solution
+
+
+def transcribe(problem: Problem) -> NLP:
+    """The CasADi NLP of ``problem`` (schedule, initial guess, blocks; :class:`planner.nlp.NLP`).
+
+    Raises :class:`planner.errors.ProblemError` on an ill-posed problem."""
+    return NLP(problem)
+
+
+def solve(problem: Problem, verbose: bool = True, **options: Any) -> Solution:
+    """Transcribe ``problem`` and solve it with Ipopt; ``options`` as :func:`planner.solver.solve`
+    (Ipopt options such as ``max_iter=100``, ``threads``, ``derivatives``). The :class:`Solution`
+    is returned also when Ipopt fails (``solution.success``, ``solution.stats``)."""
+    return solve_nlp(transcribe(problem), verbose=verbose, **options)
+
+
+def initial_guess(problem: Problem) -> tuple[np.ndarray, np.ndarray, list[tuple[float, np.ndarray]]]:
+    """Point times (s), guessed configurations (K, nq), and keyframe postures ``(t, q)`` of
+    ``problem``, before any NLP is built (what ``planner preview`` shows)."""
+    nlp = NLP(problem, build=False)
+    t = nlp.grid.times(nlp.guess.durations)
+    keyframes = [(float(t[k]), nlp.guess.q[k]) for k in sorted(set(nlp.keyframe_points))]
+    return t, nlp.guess.q, keyframes
+
+
+def verify(solution: Solution, robot: robots.Robot | None = None, tolerance: float = 1e-6) -> Report:
+    """Check ``solution`` with pinocchio numerics (:func:`planner.verification.verify`); ``robot``
+    defaults to ``robots.load(solution.robot)``."""
+    return verify_solution(solution, robot or robots.load(solution.robot), tolerance)
