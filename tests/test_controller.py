@@ -22,8 +22,9 @@ from planner.trajectory import Solution
 G = 9.81
 BOTH = ["left_foot", "right_foot"]
 # Forward push on the pelvis, 0.1 s from t = 0.3 s of a 1.2 s stand. Measured (both soles,
-# 20 ms line-contact events): joint PD tips both soles onto their front edges from about
-# 150 N on; the QP controller keeps them flat up to about 400 N.
+# 20 ms line-contact events): joint PD tips both soles onto their front edges at 200, 250,
+# 400 and 600 N; the QP controller keeps them flat at 250 N (its cone at 0.9 of the sole;
+# at 0.85: flat up to 400 N, falls at 500 N).
 PUSH = Push(np.array([250.0, 0.0, 0.0]), start=0.3, duration=0.1)
 
 
