@@ -7,13 +7,15 @@ motion and controller (``qp``, ``pd``): wall and CPU time of the replay over the
 time (real time: at most 1.0), the controller's time per call and, for the QP, the ProxQP
 solve per call; medians over ``--repeat`` runs. Then every QP of one run is solved again,
 cold, by each solver available (ProxQP dense, warm-started from the previous step as in
-the controller and cold; DAQP; OSQP through CasADi's conic interface), with the worst
-difference from the controller's solution.
+the controller and cold; DAQP when installed, ``pip install daqp==0.11.0``; OSQP and
+qpOASES through CasADi's conic interface), with the worst difference from the
+controller's solution.
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import time
 from collections.abc import Callable
 
@@ -91,7 +93,7 @@ def _proxqp(warm: bool) -> Callable:
 
 
 def _daqp(problem) -> np.ndarray:
-    import daqp
+    import daqp  # not a project dependency: pip install daqp==0.11.0 to compare
 
     _, H, g, A, b, C, lower, upper, _ = problem
     rows = np.vstack([A, C])
@@ -120,7 +122,9 @@ def _casadi(plugin: str) -> Callable:
 
 
 def solver_table(problems: list) -> list[str]:
-    solvers = {"proxqp warm": _proxqp(True), "proxqp cold": _proxqp(False), "daqp": _daqp}
+    solvers = {"proxqp warm": _proxqp(True), "proxqp cold": _proxqp(False)}
+    if importlib.util.find_spec("daqp") is not None:
+        solvers["daqp"] = _daqp
     for plugin in ("osqp", "qpoases"):
         if ca.has_conic(plugin):
             solvers[f"casadi {plugin}"] = _casadi(plugin)
