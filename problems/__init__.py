@@ -15,10 +15,17 @@ annotation; ``-`` for numbers without a unit, counts and names)::
 :func:`build` checks every value against ``build()``'s annotation before building
 (integers are integers, booleans are not numbers, numbers are finite), so that a value
 typed on the command line and one passed from Python get the same named error.
+
+Options several problems share live in one documented dataclass (the Talos problems':
+:class:`problems._talos.Options`), taken by ``build(..., options=DEFAULT)``: its fields are
+parameters of the problem like the others (``problems.build("talos_sway", knots=3)``), listed
+after ``build()``'s own, documented by the dataclass's docstring unless the module documents
+them itself.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import importlib
 import inspect
 import math
@@ -31,6 +38,7 @@ from typing import Any
 from planner.errors import ProblemError
 from planner.problem import Problem
 
+OPTIONS = "options"  # a build() parameter of this name holds the problem's options dataclass
 NAMES = ("talos_step", "talos_sway", "talos_single_support_twist", "paper_single_support")
 DEFAULT = "talos_step"
 
@@ -66,9 +74,27 @@ def robot(name: str) -> str:
 
 
 def parameters(name: str) -> dict[str, Any]:
-    """Parameters of ``build()`` with their defaults."""
-    signature = inspect.signature(get(name).build)
-    return {p.name: p.default for p in signature.parameters.values()}
+    """Parameters of problem ``name`` with their defaults: those of its ``build()``, then the
+    fields of its options (the dataclass default of a ``build(..., options=)`` parameter)."""
+    own = {p.name: p.default for p in inspect.signature(get(name).build).parameters.values()}
+    options = own.pop(OPTIONS, None)
+    return {**own, **({} if options is None else dataclasses.asdict(options))}
+
+
+def _hints(name: str) -> dict[str, Any]:
+    """Annotations of every parameter of :func:`parameters` (``build()``'s and its options')."""
+    hints = typing.get_type_hints(get(name).build)
+    options = hints.pop(OPTIONS, None)
+    hints.pop("return", None)
+    return {**hints, **({} if options is None else typing.get_type_hints(options))}
+
+
+def _documented(name: str) -> dict[str, tuple[str, str]]:
+    """``{parameter: (unit, meaning)}`` from the options' docstring, then the module's (which wins)."""
+    module = get(name)
+    options = inspect.signature(module.build).parameters.get(OPTIONS)
+    shared = {} if options is None else parse_parameters(type(options.default).__doc__ or "")
+    return {**shared, **parse_parameters(module.__doc__ or "")}
 
 
 def describe(name: str) -> list[Parameter]:
@@ -77,9 +103,8 @@ def describe(name: str) -> list[Parameter]:
     Unit and meaning come from the module docstring's ``Parameters`` section (empty when a
     parameter is not documented there).
     """
-    module = get(name)
-    hints = typing.get_type_hints(module.build)
-    documented = parse_parameters(module.__doc__ or "")
+    hints = _hints(name)
+    documented = _documented(name)
     out = []
     for key, default in parameters(name).items():
         unit, meaning = documented.get(key, ("", ""))
@@ -143,7 +168,7 @@ def build(name: str, **params: Any) -> Problem:
             f"parameters: {', '.join(known)}",
             name=", ".join(sorted(unknown)),
         )
-    hints = typing.get_type_hints(get(name).build)
+    hints = _hints(name)
     for key, value in params.items():
         if not _fits(value, hints[key]):
             raise ProblemError(
@@ -152,7 +177,15 @@ def build(name: str, **params: Any) -> Problem:
                 name=key,
                 value=value,
             )
-    problem = get(name).build(**params)
+    module = get(name)
+    own = inspect.signature(module.build).parameters
+    if OPTIONS in own:
+        defaults = own[OPTIONS].default
+        fields = {f.name for f in dataclasses.fields(defaults)}
+        options = dataclasses.replace(defaults, **{k: v for k, v in params.items() if k in fields})
+        problem = module.build(**{k: v for k, v in params.items() if k not in fields}, options=options)
+    else:
+        problem = module.build(**params)
     problem.name = name
     problem.parameters = {**known, **params}
     return problem

@@ -1,6 +1,8 @@
-"""What the Talos problems share: the robot, its feet in the reference posture, a Problem."""
+"""What the Talos problems share: the robot, their options, its feet in the reference posture, a Problem."""
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
@@ -11,10 +13,49 @@ from planner.problem import Problem
 ROBOT = "talos"
 
 
-def talos_problem(**options) -> tuple[Problem, np.ndarray, np.ndarray]:
+@dataclass(frozen=True)
+class Options:
+    """The options every Talos catalogue problem takes (its ``build(..., options=)``);
+    ``problems.build(name, knots=4)`` sets them by name like the problem's own parameters.
+
+    Parameters
+    ----------
+    knots : -
+        Collocation intervals per phase (any positive integer).
+    scheme : -
+        Collocation scheme: ``trapezoidal`` or ``hermite-simpson``.
+    dynamics : -
+        ``centroidal`` (centroidal dynamics, full kinematics) or ``full`` (rigid-body dynamics,
+        torque limits).
+    contact_model : -
+        ``wrench`` (the closed-form CWC), ``corner_forces`` or ``corner_forces_naive``.
+    mu : -
+        Planning friction coefficient.
+    cwc_scale : -
+        Safety scale on the sole half sizes (planning cone).
+    """
+
+    knots: int = 8
+    scheme: str = "trapezoidal"
+    dynamics: str = "centroidal"
+    contact_model: str = "wrench"
+    mu: float = 0.8
+    cwc_scale: float = 0.9
+
+
+def talos_problem(options: Options) -> tuple[Problem, np.ndarray, np.ndarray]:
     """A Talos :class:`Problem` with ``options``, and the left and right sole centres in ``q0`` (m)."""
     robot = robots.load(ROBOT)
     data = robot.model.createData()
     pin.framesForwardKinematics(robot.model, data, robot.q0)
     left, right = (data.oMf[robot.frame_id(f)].translation.copy() for f in ("left_foot", "right_foot"))
-    return Problem(robot, **options), left, right
+    problem = Problem(
+        robot,
+        dynamics=options.dynamics,
+        scheme=options.scheme,
+        knots_per_phase=options.knots,
+        contact_model=options.contact_model,
+        mu=options.mu,
+        cwc_scale=options.cwc_scale,
+    )
+    return problem, left, right

@@ -5,6 +5,9 @@ the right foot lifts, the CoM moves forward then sideways (CoP forward and
 sideways: pitch and roll torques), the torso yaws while the arms swing out
 (yaw torque), and the CoM comes back (tangential force from its acceleration).
 
+The parameters below, and the Talos :class:`problems._talos.Options` (knots, scheme,
+dynamics, contact_model, mu, cwc_scale).
+
 Parameters
 ----------
 lean : m
@@ -21,16 +24,6 @@ knots : -
     Collocation intervals of the double-support phase, any positive integer; the
     single-support phase has twice as many, rounded up to a multiple of four, so that
     its keyframes (at a quarter and at half of ``balance``) are grid points.
-scheme : -
-    Collocation scheme: ``trapezoidal`` or ``hermite-simpson``.
-dynamics : -
-    ``centroidal`` (centroidal dynamics, full kinematics) or ``full`` (rigid-body dynamics, torque limits).
-contact_model : -
-    ``wrench`` (the closed-form CWC), ``corner_forces`` or ``corner_forces_naive``.
-mu : -
-    Planning friction coefficient.
-cwc_scale : -
-    Safety scale on the sole half sizes (planning cone).
 """
 
 from __future__ import annotations
@@ -38,9 +31,12 @@ from __future__ import annotations
 import numpy as np
 
 from planner.problem import Problem
-from problems._talos import ROBOT, talos_problem
+from problems._talos import ROBOT, Options, talos_problem
 
-__all__ = ["ROBOT", "build"]
+__all__ = ["OPTIONS", "ROBOT", "build"]
+
+OPTIONS = Options()
+"""Default options of this problem."""
 
 
 def build(
@@ -49,23 +45,12 @@ def build(
     yaw: float = 0.5,
     shift: float = 0.8,
     balance: float = 2.0,
-    knots: int = 8,
-    scheme: str = "trapezoidal",
-    dynamics: str = "centroidal",
-    contact_model: str = "wrench",
-    mu: float = 0.8,
-    cwc_scale: float = 0.9,
+    options: Options = OPTIONS,
 ) -> Problem:
-    p, left, right = talos_problem(
-        dynamics=dynamics,
-        scheme=scheme,
-        knots_per_phase=knots,
-        contact_model=contact_model,
-        mu=mu,
-        cwc_scale=cwc_scale,
-    )
+    """See the module docstring; ``options`` are the :class:`problems._talos.Options`."""
+    p, left, right = talos_problem(options)
     double = p.phase(["left_foot", "right_foot"], shift)
-    single = p.phase(["left_foot"], balance, knots=4 * -(-knots // 2))
+    single = p.phase(["left_foot"], balance, knots=4 * -(-options.knots // 2))
     p.keyframe(at=double.end, com=[None, left[1], None], tolerance=0.01)
     quarter = balance / 4
     p.keyframe(

@@ -4,6 +4,9 @@ Double support (shift the CoM over the left foot), single support on the left
 foot (the right foot swings over the ground and lands ``step`` ahead), double
 support (CoM back between the feet).
 
+The parameters below, and the Talos :class:`problems._talos.Options` (knots, scheme,
+dynamics, contact_model, mu, cwc_scale).
+
 Parameters
 ----------
 step : m
@@ -19,16 +22,6 @@ settle : s
 knots : -
     Collocation intervals per phase, any positive integer; the swing phase gets
     ``knots`` rounded up to an even number, so that the mid-swing keyframe is a grid point.
-scheme : -
-    Collocation scheme: ``trapezoidal`` or ``hermite-simpson``.
-dynamics : -
-    ``centroidal`` (centroidal dynamics, full kinematics) or ``full`` (rigid-body dynamics, torque limits).
-contact_model : -
-    ``wrench`` (the closed-form CWC), ``corner_forces`` or ``corner_forces_naive``.
-mu : -
-    Planning friction coefficient.
-cwc_scale : -
-    Safety scale on the sole half sizes (planning cone).
 """
 
 from __future__ import annotations
@@ -36,9 +29,12 @@ from __future__ import annotations
 import numpy as np
 
 from planner.problem import Problem
-from problems._talos import ROBOT, talos_problem
+from problems._talos import ROBOT, Options, talos_problem
 
-__all__ = ["ROBOT", "build"]
+__all__ = ["OPTIONS", "ROBOT", "build"]
+
+OPTIONS = Options()
+"""Default options of this problem."""
 
 
 def build(
@@ -47,23 +43,12 @@ def build(
     shift: float = 0.8,
     swing: float = 0.8,
     settle: float = 0.8,
-    knots: int = 8,
-    scheme: str = "trapezoidal",
-    dynamics: str = "centroidal",
-    contact_model: str = "wrench",
-    mu: float = 0.8,
-    cwc_scale: float = 0.9,
+    options: Options = OPTIONS,
 ) -> Problem:
-    p, left, right = talos_problem(
-        dynamics=dynamics,
-        scheme=scheme,
-        knots_per_phase=knots,
-        contact_model=contact_model,
-        mu=mu,
-        cwc_scale=cwc_scale,
-    )
+    """See the module docstring; ``options`` are the :class:`problems._talos.Options`."""
+    p, left, right = talos_problem(options)
     double = p.phase(["left_foot", "right_foot"], shift)
-    single = p.phase(["left_foot"], swing, knots=knots + knots % 2)
+    single = p.phase(["left_foot"], swing, knots=options.knots + options.knots % 2)
     p.phase(["left_foot", "right_foot"], settle)
     p.keyframe(at=double.end, com=[None, left[1], None], tolerance=0.01)
     landing = right + np.array([step, 0.0, 0.0])

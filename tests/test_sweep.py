@@ -109,7 +109,8 @@ def direct() -> dict[float, Solution]:
     threads = openblas.openblas_get_num_threads()
     openblas.openblas_set_num_threads(1)
     try:
-        return {mu: planner.solve(problems.build(PROBLEM, mu=mu, **FIXED), verbose=False) for mu in (0.6, 0.8)}
+        solve = planner.solve
+        return {mu: solve(problems.build(PROBLEM, mu=mu, **FIXED), verbose=False) for mu in (0.6, 0.8)}
     finally:
         openblas.openblas_set_num_threads(threads)
 

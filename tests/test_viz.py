@@ -307,7 +307,7 @@ def test_normalized_margins_are_one_at_the_centre_and_zero_on_the_faces():
 
 # -------------------------------------------------------------------------- plots
 def expected_cwc_lines(solution: Solution, contact: str) -> dict[str, np.ndarray]:
-    """The plotted quantities, from the CWC formulas written out (DESIGN.md)."""
+    """The plotted quantities, from the CWC formulas written out (README, "The Contact Wrench Cone")."""
     spec = solution.cones[contact]
     X, Y, mu = spec["half_length"], spec["half_width"], spec["mu"]
     # nothing to plot where the contact is off or unloaded (fz = 0 at lift-off and touch-down)

@@ -3,13 +3,16 @@
 from planner.dynamics.centroidal import centroidal_residual
 from planner.dynamics.contacts import CONTACT_MODELS, ContactVariables, check_contact_model
 from planner.dynamics.whole_body import whole_body_residual
+from planner.errors import ProblemError
 
 DYNAMICS = ("centroidal", "full")
 
 
 def check_dynamics(name: str) -> str:
     if name not in DYNAMICS:
-        raise ValueError(f"unknown dynamics {name!r}; choose one of {', '.join(DYNAMICS)}")
+        raise ProblemError(
+            f"unknown dynamics {name!r}; choose one of {', '.join(DYNAMICS)}", name="dynamics", value=name
+        )
     return name
 
 

@@ -26,14 +26,17 @@ import casadi as ca
 import numpy as np
 
 from planner.cwc import ContactWrenchCone, skew
+from planner.errors import ProblemError
 
 CONTACT_MODELS = ("wrench", "corner_forces", "corner_forces_naive")
 
 
 def check_contact_model(name: str) -> str:
     if name not in CONTACT_MODELS:
-        raise ValueError(
-            f"unknown contact_model {name!r}; choose one of {', '.join(CONTACT_MODELS)}"
+        raise ProblemError(
+            f"unknown contact_model {name!r}; choose one of {', '.join(CONTACT_MODELS)}",
+            name="contact_model",
+            value=name,
         )
     return name
 

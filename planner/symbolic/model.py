@@ -18,6 +18,7 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 
+from planner.errors import RobotError
 from planner.symbolic.joints import Joint, joint_from_pin
 from planner.symbolic.spatial import SE3, Inertia, motion_cross_force, motion_cross_motion
 
@@ -156,7 +157,7 @@ class SymbolicModel:
 
     def _frame(self, frame: str) -> pin.Frame:
         if not self.model.existFrame(frame):
-            raise ValueError(f"model {self.model.name!r} has no frame {frame!r}")
+            raise RobotError(f"model {self.model.name!r} has no frame {frame!r}", name="frame", value=frame)
         return self.model.frames[self.model.getFrameId(frame)]
 
     def _frame_motion(self, frame: str, reference: pin.ReferenceFrame, motions: list) -> ca.SX:
@@ -321,13 +322,17 @@ class SymbolicModel:
             If a frame is unknown, repeated, or attached to the universe.
         """
         if len(set(frames)) != len(frames):
-            raise ValueError(f"repeated frame in {frames}")
+            raise RobotError(f"repeated frame in {frames}", name="frames", value=list(frames))
         wrenches = [ca.SX.sym(f"w_{k}", 6) for k in range(len(frames))]
         fext: dict[int, ca.SX] = {}
         for frame, w in zip(frames, wrenches, strict=True):
             fr = self._frame(frame)
             if fr.parentJoint == 0:
-                raise ValueError(f"frame {frame!r} is fixed to the universe: no wrench acts on it")
+                raise RobotError(
+                    f"frame {frame!r} is fixed to the universe: no wrench acts on it",
+                    name="frames",
+                    value=frame,
+                )
             force = SE3.from_pin(fr.placement).act_force(w)
             fext[fr.parentJoint] = fext.get(fr.parentJoint, 0) + force
         tau = self._rnea(self._q, self._v, self._a, True, fext)

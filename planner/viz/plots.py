@@ -23,6 +23,7 @@ import pinocchio as pin
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
+from planner.errors import ResultFileError
 from planner.files import atomic_open
 from planner.viz.wrench_metrics import (
     normalized_components,
@@ -140,7 +141,9 @@ def plot_torques(solution: Any, robot: Any = None) -> Figure:
         If the solution has no torques (centroidal dynamics).
     """
     if solution.tau is None:
-        raise ValueError("the solution has no joint torques (centroidal dynamics)")
+        raise ResultFileError(
+            "the solution has no joint torques (centroidal dynamics)", name="tau", value=None
+        )
     robot = _robot_of(solution) if robot is None else robot
     limits = robot.tau_max
     with np.errstate(divide="ignore", invalid="ignore"):

@@ -24,6 +24,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from planner.contact import cone_from_spec
 from planner.cwc import ContactWrenchCone
+from planner.errors import ResultFileError
 
 COMPONENTS: tuple[str, ...] = ("fx/(mu fz)", "fy/(mu fz)", "cop_x/X", "cop_y/Y")
 """Keys of :func:`normalized_components` that are inside [-1, 1] in the cone."""
@@ -40,7 +41,9 @@ def solution_cone(solution: Any, contact: str, true: bool = False) -> ContactWre
     specs = solution.true_cones if true else solution.cones
     if contact not in specs:
         kind = "true_cones" if true else "cones"
-        raise ValueError(f"the solution has no {kind} entry for contact {contact!r}")
+        raise ResultFileError(
+            f"the solution has no {kind} entry for contact {contact!r}", name=kind, value=contact
+        )
     return cone_from_spec(specs[contact])
 
 
