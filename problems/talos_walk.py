@@ -1,0 +1,71 @@
+"""Talos walks straight ahead: ``steps`` footsteps of ``step_length``, from rest to rest.
+
+The footsteps come from :func:`planner.gait.straight`: the right sole first, step ``i``
+landing ``i * step_length`` ahead of the soles' start (so each lands ``step_length`` ahead of
+the other sole), the soles keeping their lateral distance of the reference posture. Each step is
+a double support then a swing (:func:`planner.gait.add_gait`: the CoM over the support sole at
+lift-off, the swing sole ``clearance`` above the ground at mid-swing, flat landing); a last
+double support brings the CoM between the last two footholds.
+
+The parameters below, and the Talos :class:`problems._talos.Options` (knots, scheme,
+dynamics, contact_model, mu, cwc_scale).
+
+Parameters
+----------
+steps : -
+    Number of footsteps (right, left, right, ...).
+step_length : m
+    How far each footstep lands ahead of the other sole (along x).
+clearance : m
+    Height of the swing sole at mid-swing.
+double : s
+    Duration of the double support before each lift-off.
+swing : s
+    Duration of each swing (single support).
+start : s
+    Duration of the first double support (the CoM moves over the left sole, from rest).
+settle : s
+    Duration of the last double support (the CoM moves between the last footholds).
+knots : -
+    Collocation intervals of each swing (rounded up to an even number, split in two halves);
+    each double support gets half as many (at least 2).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+from planner import gait
+from planner.problem import Problem
+from problems._talos import ROBOT, Options, talos_problem
+
+__all__ = ["OPTIONS", "ROBOT", "build"]
+
+OPTIONS = Options(knots=6)
+"""Default options of this problem (6 intervals per swing, 3 per double support)."""
+
+
+def build(
+    steps: int = 6,
+    step_length: float = 0.2,
+    clearance: float = 0.05,
+    double: float = 0.4,
+    swing: float = 0.8,
+    start: float = 0.8,
+    settle: float = 0.8,
+    options: Options = OPTIONS,
+) -> Problem:
+    """See the module docstring; ``options`` are the :class:`problems._talos.Options`."""
+    p, left, right = talos_problem(options)
+    footsteps = gait.straight(
+        steps,
+        step_length,
+        half_width=(left[1] - right[1]) / 2,
+        start=((left[0] + right[0]) / 2, (left[1] + right[1]) / 2),
+        double_support=double,
+        single_support=swing,
+        height=clearance,
+    )
+    footsteps[0] = dataclasses.replace(footsteps[0], double_support=start)
+    gait.add_gait(p, footsteps, settle=settle)
+    return p
