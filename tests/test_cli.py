@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import dataclasses
 import inspect
 import io
 import math
@@ -204,16 +205,24 @@ def test_problems_lists_default_unit_and_meaning(capsys) -> None:
     for name in problems.available():
         module = problems.get(name)
         header = line_index(lines, f"{name} (robot ")
+        signature = dict(inspect.signature(module.build).parameters)
+        hints = typing.get_type_hints(module.build)
+        defaults = {key: p.default for key, p in signature.items()}
         documented = problems.parse_parameters(module.__doc__)
-        signature = inspect.signature(module.build).parameters
-        assert set(documented) == set(signature), name  # every parameter documented, nothing else
-        for key, parameter in signature.items():
+        options = defaults.pop("options", None)
+        if options is not None:  # a shared options dataclass: its fields are parameters too
+            hints |= typing.get_type_hints(type(options))
+            defaults |= {f.name: getattr(options, f.name) for f in dataclasses.fields(options)}
+            documented = problems.parse_parameters(type(options).__doc__) | documented
+        assert set(documented) == set(defaults), name  # every parameter documented, nothing else
+        assert list(problems.parameters(name)) == list(defaults), name
+        for key, default in defaults.items():
             unit, meaning = documented[key]
             assert unit and meaning, (name, key)
             row = next(line.split() for line in lines[header + 1 :] if line.split()[:1] == [key])
-            annotation = typing.get_type_hints(module.build)[key]
+            annotation = hints[key]
             typed = annotation.__name__ if isinstance(annotation, type) else str(annotation)
-            expected = f"{typed} {parameter.default!r} {unit} "
+            expected = f"{typed} {default!r} {unit} "
             assert " ".join(row[1:]).startswith(expected), (name, key, row)
 
 
