@@ -13,7 +13,8 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("planner", "robots", "problems")
 
-# bottom to top; a module belongs to the first layer with one of its prefixes
+# bottom to top; a module belongs to the layer of its longest prefix (``planner`` itself, the
+# package's __init__, matches only exactly: a new module must be given a layer)
 LAYERS: list[tuple[str, tuple[str, ...]]] = [
     ("base", ("planner.errors", "planner.files", "planner.constants")),
     (
@@ -30,6 +31,7 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
     ),
     ("models", ("planner.contact", "planner.dynamics", "robots")),
     ("data", ("planner.problem", "planner.trajectory")),
+    ("problem builders", ("planner.gait",)),
     ("schedule", ("planner.schedule",)),
     ("guess", ("planner.guess",)),
     ("nlp", ("planner.nlp",)),
@@ -55,11 +57,12 @@ def modules() -> dict[str, Path]:
 
 
 def layer_of(module: str) -> int:
-    """Index of a module's layer (longest matching prefix wins, so ``planner`` is the last resort)."""
+    """Index of a module's layer (the longest matching prefix wins)."""
     best, length = None, -1
     for index, (_, prefixes) in enumerate(LAYERS):
         for prefix in prefixes:
-            if (module == prefix or module.startswith(prefix + ".")) and len(prefix) > length:
+            below = module.startswith(prefix + ".") and prefix != "planner"
+            if (module == prefix or below) and len(prefix) > length:
                 best, length = index, len(prefix)
     if best is None:
         raise AssertionError(f"{module} is in no layer of tests/test_layers.py: add it there and to the docs")
