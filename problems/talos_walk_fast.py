@@ -1,0 +1,70 @@
+"""Talos walks ``steps`` footsteps of ``step_length`` as fast as it can: time-optimal walking.
+
+The footsteps of :mod:`problems.talos_walk` (:func:`planner.gait.straight`), every double
+support and swing of free duration within bounds, under full rigid-body dynamics with the URDF
+torque limits and the CWC on every support sole; the objective is the total duration plus
+the default costs scaled by ``regularization``. From rest to rest. The CoM keyframes at lift-off
+are loose (``com_tolerance``) so that the optimizer chooses the sway.
+
+The parameters below, and the Talos :class:`problems._talos.Options` (knots, scheme,
+contact_model, mu, cwc_scale; ``dynamics`` is ``full`` here).
+
+Parameters
+----------
+steps : -
+    Number of footsteps (right, left, ...).
+step_length : m
+    How far each footstep lands ahead of the other sole (along x).
+clearance : m
+    Height of the swing sole at mid-swing.
+double : s
+    Bounds (T_min, T_max) of each double support.
+swing : s
+    Bounds (T_min, T_max) of each swing.
+com_tolerance : m
+    Half size of the box (x, y) around the support foothold where the CoM is at lift-off.
+regularization : -
+    Scale of the default costs (posture, velocity, ..., torque) next to the duration.
+knots : -
+    Collocation intervals of each swing (rounded up to an even number, split in two halves);
+    each double support gets half as many (at least 2).
+"""
+
+from __future__ import annotations
+
+from planner import gait
+from planner.problem import DEFAULT_WEIGHTS, Problem
+from problems._talos import ROBOT, Options, talos_problem
+
+__all__ = ["OPTIONS", "ROBOT", "build"]
+
+OPTIONS = Options(knots=6, dynamics="full")
+"""Default options of this problem (full dynamics; 6 intervals per swing, 3 per double support)."""
+
+
+def build(
+    steps: int = 4,
+    step_length: float = 0.2,
+    clearance: float = 0.05,
+    double: tuple[float, float] = (0.1, 1.5),
+    swing: tuple[float, float] = (0.3, 1.5),
+    com_tolerance: float = 0.05,
+    regularization: float = 1e-2,
+    options: Options = OPTIONS,
+) -> Problem:
+    """See the module docstring; ``options`` are the :class:`problems._talos.Options`."""
+    p, left, right = talos_problem(options)
+    for key, value in DEFAULT_WEIGHTS.items():
+        p.set_weight(key, regularization * value)
+    footsteps = gait.straight(
+        steps,
+        step_length,
+        half_width=(left[1] - right[1]) / 2,
+        start=((left[0] + right[0]) / 2, (left[1] + right[1]) / 2),
+        double_support=tuple(double),
+        single_support=tuple(swing),
+        height=clearance,
+    )
+    gait.add_gait(p, footsteps, settle=tuple(double), com_tolerance=com_tolerance)
+    p.minimize_time()
+    return p
