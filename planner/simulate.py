@@ -41,7 +41,7 @@ from planner.sim.reference import Reference, from_solution
 from planner.sim.report import SimReport, Thresholds, plot_cop, plot_tilt, report_table, summarize
 from planner.sim.tracking import Gains, JointPD, Push, track
 from planner.trajectory import Solution
-from robots.catalogue import Robot
+from robots import Robot
 
 
 @dataclass(frozen=True)

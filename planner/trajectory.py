@@ -122,16 +122,15 @@ class Solution:
         return active_between(np.asarray(times, float), self.t, self.active[contact])
 
     # ------------------------------------------------------------------ interpolation
-    def sample(self, times: np.ndarray, model: pin.Model | None = None) -> dict[str, np.ndarray]:
+    def sample(self, times: np.ndarray, model: pin.Model) -> dict[str, np.ndarray]:
         """Interpolate ``q, v, a`` and the wrenches at ``times`` (s) with the scheme's interpolant.
 
-        ``model`` is the robot's pinocchio model (by default ``robots.load(self.robot).model``).
+        ``model`` is the robot's pinocchio model (``robots.load(solution.robot).model``).
         See :class:`planner.schemes.Trapezoidal` and :class:`planner.schemes.HermiteSimpson`
         for the interpolants. A time on a knot is taken at the start of the interval that
         begins there (the last knot: at the end of the last interval, reconstructed from the
         interval's left end; equal to the stored knot when the defects vanish).
         """
-        model = model or robots.load(self.robot).model
         scheme = scheme_named(self.scheme)
         times = np.atleast_1d(np.asarray(times, float))
         stride = scheme.points_per_interval
@@ -424,7 +423,6 @@ class _ResultFile:
     def solution(
         self, archive: zipfile.ZipFile, meta: dict[str, Any], headers: dict[str, _Header]
     ) -> Solution:
-        import robots
         from planner.cwc import FRICTION_MODELS
         from planner.dynamics import DYNAMICS
 

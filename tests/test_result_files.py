@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import synthetic_solution
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -38,74 +39,8 @@ PHASES = [0, 6, 14]
 
 
 def synthetic(scheme: str = "trapezoidal", full: bool = True, knots: int = KNOTS) -> Solution:
-    """A plausible result: torso sway, the right foot off the ground inside phase 1."""
-    t = np.linspace(0.0, 1.5, knots)
-    q = np.tile(ROBOT.q0, (knots, 1))
-    v, a = np.zeros((knots, ROBOT.nv)), np.zeros((knots, ROBOT.nv))
-    iq = ROBOT.joint_index("torso_1_joint")
-    iv = ROBOT.model.idx_vs[ROBOT.model.getJointId("torso_1_joint")]
-    q[:, iq] += 0.3 * np.sin(t)
-    v[:, iv], a[:, iv] = 0.3 * np.cos(t), -0.3 * np.sin(t)
-    active = {"left_foot": np.ones(knots, bool), "right_foot": np.ones(knots, bool)}
-    phases = [0, knots // 3 // 2 * 2, 2 * knots // 3 // 2 * 2]
-    active["right_foot"][phases[1] + 1 : phases[2]] = False
-    weight = ROBOT.mass * 9.81
-    wrenches = {}
-    for contact, on in active.items():
-        share = np.where(active["right_foot"], 0.5, 1.0 if contact == "left_foot" else 0.0)
-        wrenches[contact] = np.outer(share * weight, [0.01, -0.02, 1.0, 0.003, -0.004, 0.0005])
-        wrenches[contact][~on] = 0.0
-    cones = {
-        c: {
-            "half_length": 0.7 * s.half_length,
-            "half_width": 0.7 * s.half_width,
-            "mu": 0.4,
-            "friction": "pyramid",
-        }
-        for c, s in ROBOT.contacts.items()
-    }
-    true_cones = {
-        c: {**cones[c], "half_length": s.half_length, "half_width": s.half_width, "mu": s.mu}
-        for c, s in ROBOT.contacts.items()
-    }
-    ends = [*phases[1:], knots - 1]
-    return Solution(
-        robot="talos",
-        t=t,
-        q=q,
-        v=v,
-        a=a,
-        wrenches=wrenches,
-        active=active,
-        tau=np.full((knots, ROBOT.nv - 6), 1.5) if full else None,
-        phase_durations=[float(t[e] - t[s]) for s, e in zip(phases, ends, strict=True)],
-        phase_knots=phases,
-        cones=cones,
-        true_cones=true_cones,
-        scheme=scheme,
-        dynamics="full" if full else "centroidal",
-        stats={
-            "status": "Solve_Succeeded",
-            "success": True,
-            "iterations": 12,
-            "dual_infeasibility": float("nan"),
-        },
-        problem="synthetic",
-        parameters={"knots": 3, "mu": 0.4},
-        versions={"numpy": np.__version__},
-        keyframes=[
-            {
-                "t": float(t[phases[1]]),
-                "point": phases[1],
-                "q": q[phases[1]].tolist(),
-                "com": [None, 0.05, None],
-                "frames": {"right_foot": [0.1, -0.085, None]},
-                "posture": {"torso_1_joint": 0.1},
-                "tolerance": 0.01,
-            }
-        ],
-        footholds={"left_foot@0": [0.0, 0.085, 0.0], f"right_foot@{phases[2]}": [0.1, -0.085, 0.0]},
-    )
+    """The shared synthetic Talos result (tests/conftest.py) with ``knots`` points over 1.5 s."""
+    return synthetic_solution(ROBOT, knots, 1.5, scheme=scheme, full=full)
 
 
 def assert_same(loaded: Solution, saved: Solution) -> None:
@@ -616,7 +551,7 @@ def test_fuzz_mutated_files_load_or_raise_result_file_error(stored, tmp_path):
         assert solution.q.shape == (K, ROBOT.nq) and np.all(np.isfinite(solution.q))
         for c in solution.contacts:
             assert solution.wrenches[c].shape == (K, 6) and solution.active[c].dtype == bool
-        sampled = solution.sample(np.linspace(solution.t[0], solution.t[-1], 3))  # downstream use works
+        sampled = solution.sample(np.linspace(solution.t[0], solution.t[-1], 3), ROBOT.model)  # used later
         assert np.all(np.isfinite(sampled["q"]))
 
     load_mutated()
@@ -625,3 +560,12 @@ def test_fuzz_mutated_files_load_or_raise_result_file_error(stored, tmp_path):
         f"{tried['rejected']} rejected with ResultFileError"
     )
     assert tried["loaded"] > 0 and tried["rejected"] > 0
+
+
+def test_bad_files_give_clear_errors(tmp_path) -> None:
+    with pytest.raises(FileNotFoundError, match="no solution file"):
+        Solution.load(tmp_path / "missing.npz")
+    broken = tmp_path / "broken.npz"
+    broken.write_bytes(b"PK\x03\x04 not really a zip")
+    with pytest.raises(ValueError, match="not a cwc-planner result: not a readable"):
+        Solution.load(broken)

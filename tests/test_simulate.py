@@ -11,6 +11,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+import planner
 import problems
 import robots
 from planner.cli import main
@@ -341,7 +342,7 @@ def test_solved_centroidal_step_keeps_the_soles_flat() -> None:
     """The default problem (centroidal, a step): replayed with inverse-dynamics feedforward
     the soles stay flat and in place, the swing foot lands, and the measured wrenches follow
     the planned ones."""
-    solution = problems.build("talos_step").solve(verbose=False)
+    solution = planner.solve(problems.build("talos_step"), verbose=False)
     assert solution.success, solution.stats
     robot = robots.load("talos")
     result = simulate(solution, [1.0], controller="pd", robot=robot)[0]

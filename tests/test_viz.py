@@ -20,6 +20,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 import umsgpack
+from conftest import synthetic_solution
 
 import planner
 import problems
@@ -34,76 +35,6 @@ DURATION = 2.0
 KNOTS = 41
 PHASE_KNOTS = [0, 14, 26]
 SWING = slice(PHASE_KNOTS[1] + 1, PHASE_KNOTS[2])  # right foot inactive strictly inside phase 2
-SWAYING_JOINTS = {
-    "torso_1_joint": 0.5,
-    "torso_2_joint": 0.2,
-    "arm_left_1_joint": 0.6,
-    "arm_right_1_joint": -0.6,
-    "arm_left_4_joint": -0.5,
-    "head_1_joint": 0.4,
-}
-PLANNING = {"scale": 0.7, "mu": 0.4}
-
-
-def synthetic_solution(robot: robots.Robot) -> Solution:
-    """Upper-body sway on Talos with plausible double-support wrenches (m g split)."""
-    t = np.linspace(0.0, DURATION, KNOTS)
-    omega = 2 * np.pi / DURATION
-    q = np.tile(robot.q0, (KNOTS, 1))
-    v = np.zeros((KNOTS, robot.nv))
-    a = np.zeros((KNOTS, robot.nv))
-    for name, amplitude in SWAYING_JOINTS.items():
-        iq = robot.joint_index(name)
-        iv = robot.model.idx_vs[robot.model.getJointId(name)]
-        q[:, iq] += amplitude * np.sin(omega * t)
-        v[:, iv] = amplitude * omega * np.cos(omega * t)
-        a[:, iv] = -amplitude * omega**2 * np.sin(omega * t)
-    active = {"left_foot": np.ones(KNOTS, bool), "right_foot": np.ones(KNOTS, bool)}
-    active["right_foot"][SWING] = False
-    weight = robot.mass * 9.81
-    wrenches, cones, true_cones = {}, {}, {}
-    for i, contact in enumerate(active):
-        sole = robot.contacts[contact]
-        X, Y = PLANNING["scale"] * sole.half_length, PLANNING["scale"] * sole.half_width
-        share = np.where(active["right_foot"], 0.5, 1.0 if contact == "left_foot" else 0.0)
-        fz = share * weight
-        cop_x = 0.8 * X * np.sin(omega * t + i)
-        cop_y = 0.5 * Y * np.cos(omega * t)
-        w = np.zeros((KNOTS, 6))
-        w[:, 0] = 0.2 * fz * np.sin(2 * omega * t)
-        w[:, 1] = -0.1 * fz
-        w[:, 2] = fz
-        w[:, 3] = cop_y * fz
-        w[:, 4] = -cop_x * fz
-        w[:, 5] = 0.002 * fz * np.sin(omega * t)
-        wrenches[contact] = w
-        cones[contact] = {"half_length": X, "half_width": Y, "mu": PLANNING["mu"], "friction": "pyramid"}
-        true_cones[contact] = {
-            "half_length": sole.half_length,
-            "half_width": sole.half_width,
-            "mu": sole.mu,
-            "friction": "pyramid",
-        }
-    tau = 0.8 * robot.tau_max * np.sin(omega * t[:, None] + np.arange(robot.nv - 6))
-    return Solution(
-        robot=robot.name,
-        t=t,
-        q=q,
-        v=v,
-        a=a,
-        wrenches=wrenches,
-        active=active,
-        tau=tau,
-        phase_durations=list(np.diff(t[PHASE_KNOTS + [KNOTS - 1]])),
-        phase_knots=PHASE_KNOTS,
-        cones=cones,
-        true_cones=true_cones,
-        dynamics="full",
-        problem="synthetic_sway",
-        keyframes=[{"t": float(t[k]), "point": k, "q": q[k].tolist()} for k in (10, 30)],
-    )
-
-
 def scene_commands(html: str) -> list[dict]:
     """The meshcat commands embedded in a static page, decoded."""
     block = html.split("var commands = [", 1)[1].split("];", 1)[0]
@@ -117,7 +48,7 @@ def robot() -> robots.Robot:
 
 @pytest.fixture(scope="module")
 def solution(robot: robots.Robot) -> Solution:
-    return synthetic_solution(robot)
+    return synthetic_solution(robot, KNOTS, DURATION, PHASE_KNOTS)
 
 
 @pytest.fixture(scope="module")

@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
+from planner.constants import GRAVITY
 from planner.sim.mjcf import SimModel
 
 LINE_TOLERANCE = 1e-3  # m, RMS distance of contact points from a line that counts as "on it"
@@ -110,7 +111,7 @@ class Recorder:
         world_force = np.einsum("nji,nj->ni", frames, forces[:, :3])
         world_torque = np.einsum("nji,nj->ni", frames, forces[:, 3:])
         geoms, positions = contact.geom[:n], contact.pos[:n]
-        pressed = forces[:, 0] > 1e-3 * sim.robot.mass * 9.81
+        pressed = forces[:, 0] > 1e-3 * sim.robot.mass * GRAVITY
         poses, wrench, points, line = {}, {}, {}, {}
         net = np.zeros(6)
         site_xpos, site_xmat = data.site_xpos, data.site_xmat

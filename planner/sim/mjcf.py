@@ -49,7 +49,7 @@ import pinocchio as pin
 
 from planner.contact import ContactSurface
 from planner.sim.mapping import StateMap
-from robots.catalogue import Robot
+from robots import Robot
 
 #: Mesh file types MuJoCo decodes without plugins.
 MESH_SUFFIXES = (".stl", ".obj", ".msh")

@@ -51,10 +51,9 @@ import numpy as np
 import pinocchio as pin
 import proxsuite
 
+from planner.constants import GRAVITY
 from planner.sim.mjcf import SimModel
 from planner.sim.reference import Reference
-
-G = 9.81
 
 
 @dataclass(frozen=True)
@@ -176,7 +175,7 @@ class WholeBodyQP:
         self.contacts = list(sim.soles)
         self.frames = {c: self.robot.frame_id(sim.soles[c].frame) for c in self.contacts}
         self.faces = {c: sim.soles[c].cone(gains.cwc_scale).face_matrix() for c in self.contacts}
-        weight = self.robot.mass * G
+        weight = self.robot.mass * GRAVITY
         self.wrench_scale = {
             c: 1.0 / (weight * np.array([1, 1, 1, s.half_width, s.half_length, s.half_length + s.half_width]))
             for c, s in sim.soles.items()

@@ -37,9 +37,11 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from planner.constants import GRAVITY
+from planner.contact import external_forces, wrench_unit
 from planner.errors import SimulationError
-from planner.trajectory import Solution
-from robots.catalogue import Robot
+from planner.trajectory import Solution, active_between
+from robots import Robot
 
 
 @dataclass(frozen=True)
@@ -97,7 +99,7 @@ class Reference:
         A contact the reference does not have is never active."""
         if contact not in self.active:
             return np.zeros(len(times), dtype=bool)
-        return _active_at(times, self.t, self.active[contact])
+        return active_between(times, self.t, self.active[contact])
 
     def wrench(self, contact: str, times: np.ndarray) -> np.ndarray:
         """(n, 6) expected wrench of ``contact`` at ``times``, zero where it is inactive."""
@@ -125,8 +127,8 @@ def from_solution(solution: Solution, robot: Robot, speed: float = 1.0, step: fl
     if not np.isfinite(step) or step <= 0:
         raise SimulationError(f"sampling step must be finite and > 0, got {step}", name="step", value=step)
     times = _sample_times(solution.t, step)
-    planned = solution.sample(times)
-    active = {c: _active_at(times, solution.t, on) for c, on in solution.active.items()}
+    planned = solution.sample(times, robot.model)
+    active = {c: solution.active_at(c, times) for c in solution.contacts}
     t = solution.t[0] + (times - solution.t[0]) / speed
     q, v, a = planned["q"], speed * planned["v"], speed**2 * planned["a"]
     tau, wrenches = inverse_dynamics(robot, q, v, a, active, planned["wrenches"])
@@ -140,12 +142,6 @@ def from_solution(solution: Solution, robot: Robot, speed: float = 1.0, step: fl
         {c: w[ends] for c, w in planned["wrenches"].items()},
     )
     return Reference(t, q, v, a, tau, wrenches, active, rest_tau, rest_wrenches)
-
-
-def _active_at(times: np.ndarray, t: np.ndarray, active: np.ndarray) -> np.ndarray:
-    """(n,) ``active`` (given at times ``t``) at ``times``: between two of ``t`` only when
-    it holds at both; held beyond the ends."""
-    return np.interp(times, t, active.astype(float)) == 1.0
 
 
 def _sample_times(points: np.ndarray, step: float) -> np.ndarray:
@@ -163,7 +159,7 @@ def static_reference(robot: Robot, q: np.ndarray, contacts: list[str], duration:
     between them (then corrected so that the wrenches balance gravity exactly)."""
     knots = 2
     active = {c: np.full(knots, c in contacts) for c in robot.contacts}
-    even = np.array([0.0, 0.0, robot.mass * 9.81 / len(contacts), 0.0, 0.0, 0.0])
+    even = np.array([0.0, 0.0, robot.mass * GRAVITY / len(contacts), 0.0, 0.0, 0.0])
     prior = {c: np.tile(even, (knots, 1)) for c in robot.contacts}
     qs, zeros = np.tile(q, (knots, 1)), np.zeros((knots, robot.nv))
     tau, wrenches = inverse_dynamics(robot, qs, zeros, zeros, active, prior)
@@ -199,7 +195,7 @@ def inverse_dynamics(
         precision); where no contact is active they are zero and the base rows are not met.
     """
     model, data = robot.model, robot.model.createData()
-    weight = robot.mass * 9.81
+    weight = robot.mass * GRAVITY
     tau = np.zeros((len(q), robot.nv - 6))
     wrenches = {c: np.zeros((len(q), 6)) for c in active}
     for k in range(len(q)):
@@ -212,22 +208,13 @@ def inverse_dynamics(
                 surface = robot.contacts[c]
                 jacobian = pin.getFrameJacobian(model, data, robot.frame_id(surface.frame), pin.LOCAL)
                 columns.append(jacobian[:, :6].T)
-                X, Y = surface.half_length, surface.half_width
-                scales.append(weight * np.array([1.0, 1.0, 1.0, Y, X, X + Y]))
+                scales.append(weight * wrench_unit(surface.half_length, surface.half_width))
             A, scale2 = np.hstack(columns), np.concatenate(scales) ** 2
             w0 = np.concatenate([prior[c][k] for c in on])
             w = w0 + scale2 * (A.T @ np.linalg.solve((A * scale2) @ A.T, base - A @ w0))
             for i, c in enumerate(on):
                 wrenches[c][k] = w[6 * i : 6 * i + 6]
-        tau[k] = pin.rnea(model, data, q[k], v[k], a[k], _external_forces(robot, wrenches, k))[6:]
+        fext = external_forces(model, {robot.contacts[c].frame: w[k] for c, w in wrenches.items()})
+        tau[k] = pin.rnea(model, data, q[k], v[k], a[k], fext)[6:]
     return tau, wrenches
 
-
-def _external_forces(robot: Robot, wrenches: dict[str, np.ndarray], k: int) -> list[pin.Force]:
-    """Contact wrenches at sample ``k`` as pinocchio external forces (joint frames)."""
-    model = robot.model
-    fext = [pin.Force.Zero() for _ in range(model.njoints)]
-    for c in wrenches:
-        frame = model.frames[robot.frame_id(robot.contacts[c].frame)]
-        fext[frame.parentJoint] += frame.placement.act(pin.Force(wrenches[c][k]))
-    return fext

@@ -43,6 +43,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 
+from planner.constants import GRAVITY
 from planner.contact import ContactSurface
 from planner.sim.measure import Recording
 
@@ -192,15 +193,15 @@ def summarize(
         slip = np.linalg.norm(position[:, :2] - position[start, :2], axis=1)
         yaw = np.degrees(np.angle(np.exp(1j * (heading - heading[start]))))
         wrench = recording.wrench[name]
-        loaded = active & (wrench[:, 2] > 0.01 * mass * 9.81)
+        loaded = active & (wrench[:, 2] > 0.01 * mass * GRAVITY)
         cop = np.stack([-wrench[loaded, 4], wrench[loaded, 3]], 1) / wrench[loaded, 2:3]
         margin = np.minimum(sole.half_length - np.abs(cop[:, 0]), sole.half_width - np.abs(cop[:, 1]))
         error = (wrench - recording.expected[name])[in_motion & active]
-        heavy = recording.expected[name][:, 2] >= thresholds.edge_load * mass * 9.81
+        heavy = recording.expected[name][:, 2] >= thresholds.edge_load * mass * GRAVITY
         line = active & recording.line[name]
         slipped = (slip > thresholds.slip) | (np.abs(yaw) > thresholds.yaw_deg)
         cone = sole.cone()
-        plan_margins = cone.margins(recording.expected[name]) / (mass * 9.81)
+        plan_margins = cone.margins(recording.expected[name]) / (mass * GRAVITY)
         planned = in_motion & active
         outside = planned & (plan_margins.min(axis=1) < -thresholds.plan_tolerance)
         first = int(np.argmax(outside))

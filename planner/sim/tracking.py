@@ -37,7 +37,7 @@ import pinocchio as pin
 from planner.sim.measure import Recorder, Recording
 from planner.sim.mjcf import SimModel
 from planner.sim.reference import Reference
-from robots.catalogue import Robot
+from robots import Robot
 
 
 @dataclass(frozen=True)
