@@ -53,13 +53,13 @@ class ContactSurface:
         object.__setattr__(self, "mu", check_positive("mu", self.mu))
 
     def cone(
-        self, scale: float = 1.0, mu: float | None = None, friction: str = "pyramid"
+        self, cwc_scale: float = 1.0, mu: float | None = None, friction: str = "pyramid"
     ) -> ContactWrenchCone:
         """Contact wrench cone of this sole, optionally with safety margins.
 
         Parameters
         ----------
-        scale:
+        cwc_scale:
             Factor on both half sizes, in (0, 1] (the paper planned with 0.7): a planning
             sole larger than the real one would plan wrenches the foot cannot take.
         mu:
@@ -67,19 +67,20 @@ class ContactSurface:
         friction:
             ``"pyramid"`` or ``"inscribed"``, see :class:`ContactWrenchCone`.
         """
-        scale = check_positive("cwc_scale", scale)
-        if scale > 1.0:
+        cwc_scale = check_positive("cwc_scale", cwc_scale)
+        if cwc_scale > 1.0:
             raise ContactError(
-                f"cwc_scale must be in (0, 1] (the planning sole within the real one), got {scale!r}",
+                f"cwc_scale must be in (0, 1] (the planning sole within the real one), got {cwc_scale!r}",
                 name="cwc_scale",
-                value=scale,
+                value=cwc_scale,
             )
         mu = self.mu if mu is None else check_positive("mu", mu)
-        return ContactWrenchCone(scale * self.half_length, scale * self.half_width, mu, friction=friction)
+        X, Y = cwc_scale * self.half_length, cwc_scale * self.half_width
+        return ContactWrenchCone(X, Y, mu, friction=friction)
 
-    def corners(self, scale: float = 1.0) -> list[tuple[float, float]]:
+    def corners(self) -> list[tuple[float, float]]:
         """Corners C1..C4 = (X, Y), (X, -Y), (-X, -Y), (-X, Y) in the sole frame, in m."""
-        x, y = scale * self.half_length, scale * self.half_width
+        x, y = self.half_length, self.half_width
         return [(x, y), (x, -y), (-x, -y), (-x, y)]
 
 
