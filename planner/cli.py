@@ -145,6 +145,7 @@ def _add_plot(sub: argparse._SubParsersAction) -> None:
 
 
 def _cmd_verify(args: argparse.Namespace) -> int:
+    import robots
     from planner.api import verify
     from planner.timescaling import saturation, time_scaling
     from planner.trajectory import Solution
@@ -155,11 +156,12 @@ def _cmd_verify(args: argparse.Namespace) -> int:
         message = f"--time-scaling takes comma-separated numbers, got {args.time_scaling!r}"
         raise UserError(message) from exc
     solution = Solution.load(args.result)
-    report = verify(solution)
+    robot = robots.load(solution.robot)
+    report = verify(solution, robot)
     print(report)
-    print(saturation(solution))
+    print(saturation(solution, robot))
     if factors:
-        print(time_scaling(solution, factors, args.samples))
+        print(time_scaling(solution, robot, factors, args.samples))
     return 0 if report.ok else 1
 
 

@@ -31,11 +31,11 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-import robots
 from planner.constants import GRAVITY
 from planner.contact import cone_from_spec
 from planner.errors import ProblemError
 from planner.trajectory import Solution
+from robots import Robot
 
 
 @dataclass(frozen=True)
@@ -91,8 +91,9 @@ class Saturation:
         return self.summary()
 
 
-def saturation(solution: Solution, tol: float = 1e-4) -> Saturation:
-    """Planning-CWC rows and torque limits saturated at each knot of ``solution``.
+def saturation(solution: Solution, robot: Robot, tol: float = 1e-4) -> Saturation:
+    """Planning-CWC rows and torque limits saturated at each knot of ``solution`` of ``robot``
+    (``robots.load(solution.robot)``).
 
     A CWC row is saturated where ``U w / (m g) >= -tol`` (for a CoP row ``tol`` is
     the CoP's distance to the planning edge in m, times ``f_z / (m g)``), at the knots
@@ -100,7 +101,6 @@ def saturation(solution: Solution, tol: float = 1e-4) -> Saturation:
     touches down, whose zero wrench sits on every row); a torque where
     ``|tau| >= (1 - tol) tau_max``.
     """
-    robot = robots.load(solution.robot)
     weight = robot.mass * GRAVITY
     K = len(solution.t)
     cwc: list[list[str]] = [[] for _ in range(K)]
@@ -122,9 +122,9 @@ def saturation(solution: Solution, tol: float = 1e-4) -> Saturation:
     return Saturation(solution.t.copy(), [tuple(names) for names in cwc], torque)
 
 
-def active_rows(solution: Solution, tol: float = 1e-4) -> list[set[str]]:
+def active_rows(solution: Solution, robot: Robot, tol: float = 1e-4) -> list[set[str]]:
     """Per knot, the set of saturated planning-CWC rows and torque limits (see :func:`saturation`)."""
-    result = saturation(solution, tol)
+    result = saturation(solution, robot, tol)
     return [set(c) | set(t) for c, t in zip(result.cwc, result.torque, strict=True)]
 
 
@@ -197,6 +197,7 @@ def required_wrench(
 
 def time_scaling(
     solution: Solution,
+    robot: Robot,
     factors: Sequence[float],
     samples_per_interval: int = 1,
     tolerance: float = 1e-5,
@@ -207,6 +208,8 @@ def time_scaling(
     ----------
     solution:
         A planned motion; points where exactly one contact is active are evaluated.
+    robot:
+        Its robot (``robots.load(solution.robot)``).
     factors:
         Speed-up factors ``k`` (> 0); ``k = 1`` is the motion as planned.
     samples_per_interval:
@@ -227,7 +230,6 @@ def time_scaling(
             name="samples_per_interval",
             value=samples_per_interval,
         )
-    robot = robots.load(solution.robot)
     model, data = robot.model, robot.model.createData()
     weight = robot.mass * GRAVITY
     t = solution.t

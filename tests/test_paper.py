@@ -23,6 +23,7 @@ from planner.timescaling import active_rows, required_wrench, saturation, time_s
 from problems.paper_single_support import SEGMENT_BOUNDS, SEGMENTS, start_posture
 
 GRAVITY = 9.81
+TALOS = robots.load("talos")
 LEAN_MARGINS = [(0.1, 0.5), (0.2, 0.5), (0.1, 1.0)]  # (mu, cwc_scale)
 
 
@@ -82,12 +83,12 @@ def test_paper_problem_solves_with_the_paper_margins(paper: Solution) -> None:
 
 @pytest.mark.slow
 def test_paper_motion_saturates_the_cone_almost_everywhere_and_loads_every_direction(paper: Solution) -> None:
-    result = saturation(paper, tol=1e-4)
+    result = saturation(paper, TALOS, tol=1e-4)
     # the jerk cost smooths the switches between saturated rows: a few points are in transit
     # (measured: 93 % of the points with a CWC row, 80 of 81 with a CWC row or a torque limit)
     saturated = np.mean([bool(rows) for rows in result.cwc])
     assert saturated >= 0.85, [k for k, rows in enumerate(result.cwc) if not rows]
-    assert np.mean([bool(rows) for rows in active_rows(paper, tol=1e-4)]) >= 0.95
+    assert np.mean([bool(rows) for rows in active_rows(paper, TALOS, tol=1e-4)]) >= 0.95
     assert any(name.startswith("torque ") for rows in result.torque for name in rows)
     fractions = result.group_fractions()
     assert fractions["yaw"] > 0.5 and fractions["CoP"] > 0.3
@@ -108,7 +109,7 @@ def test_paper_motion_saturates_the_cone_almost_everywhere_and_loads_every_direc
 
 @pytest.mark.slow
 def test_paper_time_scaling_breaks_the_planning_cone_at_once(paper: Solution) -> None:
-    result = time_scaling(paper, [1.0, 1.05])
+    result = time_scaling(paper, TALOS, [1.0, 1.05])
     planned, faster = result.table
     assert planned["planning_violation"] <= 1e-5
     assert planned["true_violation"] < -1e-3  # strictly inside the true cone
@@ -168,12 +169,12 @@ def test_time_optimal_duration_decreases_with_friction_and_foot_size(leans) -> N
 @pytest.mark.slow
 def test_time_scaling_breaks_the_cone_where_the_motion_is_saturated(leans) -> None:
     solution = leans[(0.1, 0.5)]
-    result = time_scaling(solution, [1.0, 1.1])
+    result = time_scaling(solution, TALOS, [1.0, 1.1])
     planned, faster = result.table
     assert planned["planning_violation"] <= 1e-5
     assert faster["planning_violation"] > 1e-3
     k = int(np.argmin(np.abs(solution.t - faster["planning_time"])))
-    assert faster["planning_row"] in saturation(solution, tol=1e-4).cwc[k]
+    assert faster["planning_row"] in saturation(solution, TALOS, tol=1e-4).cwc[k]
 
 
 def test_required_wrench_at_rest_carries_the_weight() -> None:
@@ -203,6 +204,6 @@ def test_time_scaling_rejects_bad_input() -> None:
         active={c: np.ones(K, bool) for c in robot.contacts},
     )
     with pytest.raises(ValueError, match="single-support"):
-        time_scaling(double, [1.0])
+        time_scaling(double, TALOS, [1.0])
     with pytest.raises(ValueError, match="positive"):
-        time_scaling(double, [1.0, -1.0])
+        time_scaling(double, TALOS, [1.0, -1.0])

@@ -102,7 +102,7 @@ def fast():
 
 def test_time_optimal_walk_breaks_when_replayed_faster(fast):
     assert fast.success, fast.stats
-    scaling = timescaling.time_scaling(fast, [1.0, 1.05])
+    scaling = timescaling.time_scaling(fast, robots.load(fast.robot), [1.0, 1.05])
     as_planned, faster = scaling.table
     # as planned, the single-support wrenches that pinocchio's inverse dynamics requires are in
     # the planning cone; 5 % faster they are not
