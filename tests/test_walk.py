@@ -96,7 +96,7 @@ def test_soles_land_on_their_footholds(solved, talos):
 
 @pytest.fixture(scope="module")
 def fast():
-    problem = problems.build("talos_walk_fast", steps=2, knots=4, double=(0.02, 1.5), swing=(0.1, 1.5))
+    problem = problems.build("talos_walk_fast", steps=2, knots=4)
     return planner.solve(problem, verbose=False)
 
 
