@@ -3,6 +3,7 @@ on every support sole) for 2, 4, 8, 16 steps and print one row per size.
 
     OMP_NUM_THREADS=1 .venv/bin/python scripts/bench_walk.py --steps 2,4,8,16 --knots 4
     OMP_NUM_THREADS=1 .venv/bin/python scripts/bench_walk.py --steps 2,4,8 --dynamics full
+    OMP_NUM_THREADS=1 .venv/bin/python scripts/bench_walk.py --robot talos_legs --dynamics full
 
 Columns: NLP variables and constraints, Ipopt iterations, build time (transcription and solver
 creation, s), solve time (s), solve time per step and per iteration, Ipopt's status, and the
@@ -20,14 +21,17 @@ import time
 import planner
 
 
-def run(problem: str, steps: int, knots: int, dynamics: str, scheme: str, repeat: int) -> dict[str, object]:
-    """Median-of-``repeat`` solve of ``problem`` with ``steps`` footsteps."""
+def run(
+    problem: str, steps: int, knots: int, dynamics: str, scheme: str, repeat: int, robot: str | None = None
+) -> dict[str, object]:
+    """Median-of-``repeat`` solve of ``problem`` with ``steps`` footsteps (on ``robot`` when given)."""
     module = importlib.import_module(f"problems.{problem}")
     options = dataclasses.replace(module.OPTIONS, knots=knots, dynamics=dynamics, scheme=scheme)
     runs = []
     for _ in range(repeat):
         start = time.perf_counter()
-        solution = planner.solve(module.build(steps=steps, options=options), verbose=False)
+        on = {} if robot is None else {"robot": robot}
+        solution = planner.solve(module.build(steps=steps, **on, options=options), verbose=False)
         runs.append((time.perf_counter() - start, solution))
     wall, solution = sorted(runs, key=lambda r: r[1].stats["solve_time"])[len(runs) // 2]
     stats = solution.stats
@@ -54,8 +58,12 @@ def main() -> None:
     parser.add_argument("--dynamics", default="centroidal", choices=("centroidal", "full"))
     parser.add_argument("--scheme", default="trapezoidal")
     parser.add_argument("--repeat", type=int, default=1)
+    parser.add_argument("--robot", help="talos_walk's robot: talos (default) or talos_legs")
     args = parser.parse_args()
-    print(f"{args.problem}, {args.dynamics}, {args.scheme}, {args.knots} intervals per swing,", end=" ")
+    robot = args.robot or "talos"
+    print(
+        f"{args.problem}, {robot}, {args.dynamics}, {args.scheme}, {args.knots} intervals per swing,", end=" "
+    )
     print(f"median of {args.repeat}")
     header = (
         f"{'steps':>5} {'vars':>7} {'cons':>7} {'iters':>5} {'build s':>8} {'solve s':>8} {'s/step':>7}"
@@ -63,7 +71,7 @@ def main() -> None:
     )
     print(header, flush=True)
     for steps in (int(s) for s in args.steps.split(",")):
-        row = run(args.problem, steps, args.knots, args.dynamics, args.scheme, args.repeat)
+        row = run(args.problem, steps, args.knots, args.dynamics, args.scheme, args.repeat, args.robot)
         per_iteration = 1e3 * row["solve"] / max(row["iters"], 1)
         print(
             f"{row['steps']:>5} {row['vars']:>7} {row['cons']:>7} {row['iters']:>5} {row['build']:>8.1f}"
