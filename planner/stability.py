@@ -23,7 +23,7 @@ are the contact axes, origin :math:`p`).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import cdd
 import numpy as np
@@ -50,6 +50,82 @@ def _as_point(name: str, value: ArrayLike, size: int = 3) -> NDArray[np.float64]
     if point.shape != (size,) or not np.all(np.isfinite(point)):
         raise ContactError(f"{name} must be {size} finite numbers, got {value!r}", name=name, value=value)
     return point
+
+
+ROW_ORDERS = (
+    cdd.RowOrderType.MAX_INDEX,
+    cdd.RowOrderType.MIN_INDEX,
+    cdd.RowOrderType.LEX_MIN,
+    cdd.RowOrderType.RANDOM_ROW,
+)
+"""Orders in which cdd adds the generators (see :meth:`WrenchCone.spanned_by`): the first
+two are the fastest on contact generators, the third is cdd's default."""
+
+RAY_TOLERANCE = 1e-8
+"""An extreme ray of the face form matches a generator when 1 - cos(angle) <= this."""
+
+
+def _double_description(mat: cdd.Matrix, convert: Callable[[cdd.Polyhedron], cdd.Matrix]) -> cdd.Matrix:
+    """``convert(polyhedron)`` (``cdd.copy_generators``), retrying row orders when cdd gives up."""
+    for order in ROW_ORDERS[:-1]:
+        try:
+            return convert(cdd.polyhedron_from_matrix(mat, order))
+        except RuntimeError:
+            continue
+    return convert(cdd.polyhedron_from_matrix(mat, ROW_ORDERS[-1]))
+
+
+def _unit_face_rows(H: cdd.Matrix) -> NDArray[np.float64]:
+    """Unit rows U (U w <= 0) of a cdd cone inequality matrix, equalities as pairs, duplicates removed."""
+    # cdd's inequality rows (b, a) mean b + a.x >= 0, with b = 0 for a cone: (-a).x <= 0
+    array = np.array(H.array, dtype=float).reshape(-1, 7)
+    rows = -array[:, 1:]
+    rows = np.vstack([rows, -rows[sorted(H.lin_set)]])
+    rows = rows[np.linalg.norm(rows, axis=1) > 0.0]
+    rows /= np.linalg.norm(rows, axis=1, keepdims=True)
+    return rows[_first_unique(rows, DUPLICATE_TOLERANCE)]
+
+
+def _same_rows(a: NDArray[np.float64], b: NDArray[np.float64]) -> bool:
+    """Whether two sets of unit rows are equal up to order (1 - cos(angle) <= RAY_TOLERANCE)."""
+    if a.shape != b.shape:
+        return False
+    return len(a) == 0 or bool(np.all((a @ b.T).max(axis=1) >= 1.0 - RAY_TOLERANCE))
+
+
+def _is_complete(rows: NDArray[np.float64], unit_generators: NDArray[np.float64]) -> bool:
+    """Whether every extreme ray of {w : rows w <= 0} is one of the (unit) generators.
+
+    Each face row is checked against the generators elsewhere; this catches the faces that
+    floating-point double description may drop, which leave extreme rays of the face form
+    that no generator makes. A cone with lines (or no faces) is accepted unchecked.
+    """
+    if len(rows) == 0:
+        return True
+    mat = cdd.matrix_from_array(np.hstack([np.zeros((len(rows), 1)), -rows]), rep_type=cdd.RepType.INEQUALITY)
+    try:
+        G = cdd.copy_generators(cdd.polyhedron_from_matrix(mat))
+    except RuntimeError:
+        return False
+    if G.lin_set:
+        return True
+    array = np.array(G.array, dtype=float).reshape(-1, 7)
+    rays = array[array[:, 0] == 0.0, 1:]  # the other generator is the apex, w = 0
+    rays /= np.linalg.norm(rays, axis=1, keepdims=True)
+    return bool(np.all((rays @ unit_generators).max(axis=1, initial=-1.0) >= 1.0 - RAY_TOLERANCE))
+
+
+def _first_unique(rows: NDArray[np.float64], tolerance: float) -> NDArray[np.bool_]:
+    """Mask of the rows farther than ``tolerance`` (Euclidean) from every earlier row."""
+    squares = np.einsum("ij,ij->i", rows, rows)
+    # squared distances from the Gram matrix (cheap, rounding ~1e-16 of the squares) pick
+    # the candidate pairs, whose distance is then computed directly
+    gram_distances = squares[:, None] + squares[None, :] - 2.0 * rows @ rows.T
+    loose = tolerance**2 + 1e-12 * max(1.0, float(squares.max(initial=0.0)))
+    first, second = np.nonzero(np.triu(gram_distances <= loose, 1))
+    duplicate = np.zeros(len(rows), dtype=bool)
+    duplicate[second[np.linalg.norm(rows[first] - rows[second], axis=1) <= tolerance]] = True
+    return ~duplicate
 
 
 class WrenchCone:
@@ -99,7 +175,17 @@ class WrenchCone:
         Raises
         ------
         ContactError
-            If ``span`` is not a finite (6, N) array with N >= 1.
+            If ``span`` is not a finite (6, N) array with N >= 1; or if cdd's floating-point
+            double description is incomplete in every row order of :data:`ROW_ORDERS`.
+
+        Notes
+        -----
+        cdd works in floating point and can drop a face on nearly degenerate inputs (about
+        one random stance in 25, in any row order). The face form is therefore computed in
+        two row orders of :data:`ROW_ORDERS`, and accepted when both agree; otherwise a
+        result is accepted only once checked by the converse double description (every
+        extreme ray of the face form must be a generator, :data:`RAY_TOLERANCE`), which
+        costs some 20 times more.
         """
         try:
             V = np.array(span, dtype=float)
@@ -114,24 +200,29 @@ class WrenchCone:
         if V.shape[1] == 0:
             return cls(np.vstack([np.eye(6), -np.eye(6)]), np.zeros((6, 1)), origin)
         unit = V / np.linalg.norm(V, axis=0)
-        # cdd's generator rows are (t, x): t = 0 for a ray; its inequality rows (b, a)
-        # mean b + a.x >= 0, with b = 0 for a cone, i.e. (-a).x <= 0.
+        # cdd's generator rows are (t, x): t = 0 for a ray
         mat = cdd.matrix_from_array(
             np.hstack([np.zeros((unit.shape[1], 1)), unit.T]), rep_type=cdd.RepType.GENERATOR
         )
-        # generators in index order: 3-5 times faster than cdd's lexicographic default here
-        H = cdd.copy_inequalities(cdd.polyhedron_from_matrix(mat, cdd.RowOrderType.MIN_INDEX))
-        array = np.array(H.array, dtype=float).reshape(-1, 7)
-        rows = -array[:, 1:]
-        equalities = sorted(H.lin_set)
-        rows = np.vstack([rows, -rows[equalities]])
-        rows = rows[np.linalg.norm(rows, axis=1) > 0.0]
-        rows /= np.linalg.norm(rows, axis=1, keepdims=True)
-        keep: list[int] = []
-        for i, row in enumerate(rows):
-            if all(np.linalg.norm(row - rows[j]) > DUPLICATE_TOLERANCE for j in keep):
-                keep.append(i)
-        return cls(rows[keep], V, origin)
+        results = []
+        for order in ROW_ORDERS:
+            try:
+                results.append(_unit_face_rows(cdd.copy_inequalities(cdd.polyhedron_from_matrix(mat, order))))
+            except RuntimeError:  # cdd: "numerical inconsistency"
+                continue
+            if len(results) == 2 and _same_rows(*results):
+                return cls(results[0], V, origin)
+            if len(results) > 2 and _is_complete(results[-1], unit):
+                return cls(results[-1], V, origin)
+        for rows in results[:2]:
+            if _is_complete(rows, unit):
+                return cls(rows, V, origin)
+        raise ContactError(
+            f"the double description of the cone of these {V.shape[1]} generators failed in floating "
+            f"point for every row order {[order.name for order in ROW_ORDERS]}",
+            name="span",
+            value=V,
+        )
 
     @property
     def faces(self) -> NDArray[np.float64]:
@@ -159,7 +250,9 @@ class WrenchCone:
         Inside the cone this is the Euclidean distance from :math:`w` to the cone's
         boundary in the metric :math:`\|(f, \tau / 1\,\mathrm{m})\|` (N); it is zero
         on the boundary (and for every wrench of a cone that is not full-dimensional)
-        and negative outside, where it is minus the largest face violation.
+        and negative outside, where it is minus the largest face violation; infinite for
+        a cone without faces (the whole space: contacts that can squeeze, e.g. a hand on a
+        wall and feet with high friction, can exert any wrench).
 
         Parameters
         ----------
@@ -174,7 +267,7 @@ class WrenchCone:
         w = np.asarray(w, dtype=float)
         if w.ndim == 0 or w.shape[-1] != 6:
             raise ContactError(f"w must have shape (6,) or (K, 6), got {w.shape}", name="w", value=w.shape)
-        return -np.max(w @ self._faces.T, axis=-1)
+        return -np.max(w @ self._faces.T, axis=-1, initial=-np.inf)
 
     def contains(self, w: ArrayLike, tol: float = 0.0) -> NDArray[np.bool_]:
         """Whether wrenches are in the cone: :meth:`margin` ``>= -tol`` (tol in N) and finite.
@@ -218,7 +311,10 @@ def _contact_spans(contacts: Sequence[Contact], origin: NDArray[np.float64]) -> 
                 name=f"contacts[{i}]",
                 value=cone,
             )
-        spans.append(cone.span_matrix_in(R, _as_point(f"contacts[{i}] p", p) - origin))
+        try:
+            spans.append(cone.span_matrix_in(R, _as_point("p", p) - origin))
+        except ContactError as exc:
+            raise ContactError(f"contacts[{i}]: {exc}", name=f"contacts[{i}]", value=exc.value) from exc
     return np.hstack(spans)
 
 
@@ -315,19 +411,21 @@ def gravito_inertial_wrench(
     return np.concatenate([force, torque])
 
 
-def static_com_region(contacts: Sequence[Contact]) -> NDArray[np.float64]:
+def static_com_region(contacts: Sequence[Contact] | WrenchCone) -> NDArray[np.float64]:
     r"""Horizontal CoM positions where the contacts can hold the robot static [BretlLall2008]_.
 
-    The robot is static when its :func:`gravito_inertial_wrench` at the world origin,
-    :math:`m g_0 (0, 0, 1, y, -x, 0)`, is in the :func:`giwc` at the origin: with the GIWC
-    face rows :math:`F_k`, that is :math:`-F_{k,5} x + F_{k,4} y \leq -F_{k,3}` (1-based
-    components) for every k, a convex polygon in (x, y). It depends neither on the CoM
-    height (it is a vertical prism) nor on :math:`m g_0` (the GIWC is a cone).
+    The robot is static when its :func:`gravito_inertial_wrench` at :math:`O`,
+    :math:`m g_0 (0, 0, 1, y - O_y, -(x - O_x), 0)` for the CoM at :math:`(x, y, z)` and
+    gravity :math:`(0, 0, -g_0)`, is in the :func:`giwc` at :math:`O`: with the GIWC face
+    rows :math:`F_k` (components 1-6), that is :math:`-F_{k,5} (x - O_x) + F_{k,4} (y -
+    O_y) \leq -F_{k,3}` for every k, a convex polygon in (x, y). It depends neither on
+    the CoM height (it is a vertical prism) nor on :math:`m g_0` (the GIWC is a cone).
 
     Parameters
     ----------
     contacts :
-        ``(cone, R, p)`` per contact, as for :func:`giwc`.
+        ``(cone, R, p)`` per contact, as for :func:`giwc`; or their GIWC, already computed
+        (at any origin).
 
     Returns
     -------
@@ -342,29 +440,29 @@ def static_com_region(contacts: Sequence[Contact]) -> NDArray[np.float64]:
         As :func:`giwc`; and, naming ``contacts``, when the region is unbounded (contacts
         that can squeeze, e.g. hands on two facing walls, hold the robot anywhere).
     """
-    faces = giwc(contacts).faces
-    A = np.stack([-faces[:, 4], faces[:, 3]], axis=1)
-    b = -faces[:, 2]
+    cone = contacts if isinstance(contacts, WrenchCone) else giwc(contacts)
+    F, (ox, oy, _) = cone.faces, cone.origin
+    unbounded = ContactError(
+        "the static CoM region of these contacts is unbounded: they can hold the robot "
+        "with its CoM arbitrarily far",
+        name="contacts",
+        value=cone.face_count,
+    )
+    if cone.face_count == 0:
+        raise unbounded
+    A = np.stack([-F[:, 4], F[:, 3]], axis=1)
+    b = -F[:, 2] + F[:, 3] * oy - F[:, 4] * ox
     # cdd inequality rows (b, -A): b - A x >= 0
     mat = cdd.matrix_from_array(np.hstack([b[:, None], -A]), rep_type=cdd.RepType.INEQUALITY)
-    V = cdd.copy_generators(cdd.polyhedron_from_matrix(mat))
+    V = _double_description(mat, cdd.copy_generators)
     array = np.array(V.array, dtype=float).reshape(-1, 3)
     if V.lin_set or np.any(array[:, 0] == 0.0):
-        raise ContactError(
-            "the static CoM region of these contacts is unbounded: they can hold the robot "
-            "with its CoM arbitrarily far",
-            name="contacts",
-            value=len(contacts),
-        )
+        raise unbounded
     points = array[:, 1:] / array[:, :1]
     if len(points) == 0:
         return np.zeros((0, 2))
     scale = max(1.0, float(np.abs(points).max()))
-    unique: list[NDArray[np.float64]] = []
-    for point in points:
-        if all(np.linalg.norm(point - other) > DUPLICATE_TOLERANCE * scale for other in unique):
-            unique.append(point)
-    points = np.array(unique)
+    points = points[_first_unique(points, DUPLICATE_TOLERANCE * scale)]
     centre = points.mean(axis=0)
     order = np.argsort(np.arctan2(points[:, 1] - centre[1], points[:, 0] - centre[0]))
     return points[order]
