@@ -23,7 +23,7 @@ are the contact axes, origin :math:`p`).
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 
 import cdd
 import numpy as np
@@ -65,14 +65,14 @@ RAY_TOLERANCE = 1e-8
 """An extreme ray of the face form matches a generator when 1 - cos(angle) <= this."""
 
 
-def _double_description(mat: cdd.Matrix, convert: Callable[[cdd.Polyhedron], cdd.Matrix]) -> cdd.Matrix:
-    """``convert(polyhedron)`` (``cdd.copy_generators``), retrying row orders when cdd gives up."""
+def _generators(mat: cdd.Matrix) -> cdd.Matrix:
+    """Generators of the polyhedron of an inequality matrix, retrying row orders when cdd gives up."""
     for order in ROW_ORDERS[:-1]:
         try:
-            return convert(cdd.polyhedron_from_matrix(mat, order))
-        except RuntimeError:
+            return cdd.copy_generators(cdd.polyhedron_from_matrix(mat, order))
+        except RuntimeError:  # cdd: "numerical inconsistency"
             continue
-    return convert(cdd.polyhedron_from_matrix(mat, ROW_ORDERS[-1]))
+    return cdd.copy_generators(cdd.polyhedron_from_matrix(mat, ROW_ORDERS[-1]))
 
 
 def _unit_face_rows(H: cdd.Matrix) -> NDArray[np.float64]:
@@ -454,7 +454,7 @@ def static_com_region(contacts: Sequence[Contact] | WrenchCone) -> NDArray[np.fl
     b = -F[:, 2] + F[:, 3] * oy - F[:, 4] * ox
     # cdd inequality rows (b, -A): b - A x >= 0
     mat = cdd.matrix_from_array(np.hstack([b[:, None], -A]), rep_type=cdd.RepType.INEQUALITY)
-    V = _double_description(mat, cdd.copy_generators)
+    V = _generators(mat)
     array = np.array(V.array, dtype=float).reshape(-1, 3)
     if V.lin_set or np.any(array[:, 0] == 0.0):
         raise unbounded
