@@ -39,7 +39,15 @@ from planner.errors import ProblemError
 from planner.problem import Problem
 
 OPTIONS = "options"  # a build() parameter of this name holds the problem's options dataclass
-NAMES = ("talos_step", "talos_sway", "talos_single_support_twist", "paper_single_support")
+NAMES = (
+    "talos_step",
+    "talos_sway",
+    "talos_single_support_twist",
+    "paper_single_support",
+    "talos_walk",
+    "talos_turn",
+    "talos_walk_fast",
+)
 DEFAULT = "talos_step"
 
 
