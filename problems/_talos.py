@@ -43,9 +43,10 @@ class Options:
     cwc_scale: float = 0.9
 
 
-def talos_problem(options: Options) -> tuple[Problem, np.ndarray, np.ndarray]:
-    """A Talos :class:`Problem` with ``options``, and the left and right sole centres in ``q0`` (m)."""
-    robot = robots.load(ROBOT)
+def talos_problem(options: Options, robot_name: str = ROBOT) -> tuple[Problem, np.ndarray, np.ndarray]:
+    """A Talos :class:`Problem` with ``options`` (on ``robot_name``: ``talos`` or ``talos_legs``),
+    and the left and right sole centres in ``q0`` (m)."""
+    robot = robots.load(robot_name)
     data = robot.model.createData()
     pin.framesForwardKinematics(robot.model, data, robot.q0)
     left, right = (data.oMf[robot.frame_id(f)].translation.copy() for f in ("left_foot", "right_foot"))

@@ -26,6 +26,8 @@ start : s
     Duration of the first double support (the CoM moves over the left sole, from rest).
 settle : s
     Duration of the last double support (the CoM moves between the last footholds).
+robot : -
+    ``talos`` (the whole robot) or ``talos_legs`` (its legs only, the rest locked: 18 DoF).
 knots : -
     Collocation intervals of each swing (rounded up to an even number, split in two halves);
     each double support gets half as many (at least 2).
@@ -53,10 +55,11 @@ def build(
     swing: float = 0.8,
     start: float = 0.8,
     settle: float = 0.8,
+    robot: str = ROBOT,
     options: Options = OPTIONS,
 ) -> Problem:
     """See the module docstring; ``options`` are the :class:`problems._talos.Options`."""
-    p, left, right = talos_problem(options)
+    p, left, right = talos_problem(options, robot)
     footsteps = gait.straight(
         steps,
         step_length,

@@ -45,6 +45,7 @@ class RobotSpec:
     sole_frames: tuple[str, str]
     mu: float = 0.8
     posture: dict[str, float] = field(default_factory=dict)
+    kept_joints: str = ""  # prefix of the joints kept; the others are locked at the reference posture
 
 
 SPECS: dict[str, RobotSpec] = {
@@ -86,6 +87,14 @@ SPECS: dict[str, RobotSpec] = {
                     ("ankle_pitch_joint", -0.3),
                 )
             },
+        ),
+        RobotSpec(
+            "talos_legs",
+            "PAL Robotics TALOS, legs only (torso, arms, head locked at half_sitting), 18 DoF",
+            "talos_data/robots/talos_reduced.urdf",
+            "talos_data/srdf/talos.srdf",
+            ("left_sole_link", "right_sole_link"),
+            kept_joints="leg_",
         ),
     )
 }
@@ -219,6 +228,13 @@ def _load(name: str) -> Robot:
         q = references.get("half_sitting", q)
     for joint, angle in spec.posture.items():
         q[model.idx_qs[model.getJointId(joint)]] = angle
+    if spec.kept_joints:
+        locked = [j for j in range(2, model.njoints) if not model.names[j].startswith(spec.kept_joints)]
+        full = model
+        model, (collision_model, visual_model) = pin.buildReducedModel(
+            full, [collision_model, visual_model], locked, q
+        )
+        q = np.concatenate([q[:7]] + [q[full.idx_qs[full.getJointId(n)]][None] for n in model.names[2:]])
     contacts = {}
     for foot, sole_frame in zip(FOOT_NAMES, spec.sole_frames, strict=True):
         placement, half_length, half_width = _measure_sole(model, (collision_model, visual_model), sole_frame)
