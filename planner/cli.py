@@ -178,7 +178,7 @@ def _add_verify(sub: argparse._SubParsersAction) -> None:
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
-    from planner.sim.report import report_table
+    from planner.sim.report import report_table, walk_report, walk_table
     from planner.simulate import check_speed, robustness, robustness_table, save_results, simulate
     from planner.trajectory import Solution
 
@@ -206,6 +206,13 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     )
     print(f"controller: {args.controller}" + (f", push {args.push:g} N" if args.push else ""))
     print(report_table([result.report for result in results]))
+    import robots
+
+    mass = robots.load(solution.robot).mass
+    walks = [walk_report(r.recording, solution.footholds, r.speed, mass) for r in results]
+    if all(walk is not None for walk in walks):
+        print()
+        print(walk_table(walks))
     if args.out:
         for path in save_results(results, solution, args.out):
             print(path)
