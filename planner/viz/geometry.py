@@ -8,6 +8,7 @@ ground's wrench on the foot (N, N m), in the sole frame at the sole centre, as i
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -129,3 +130,13 @@ def sample_configurations(
         alpha = 0.0 if span <= 0.0 else (s - t[k]) / span
         out.append(pin.interpolate(model, q[k], q[k + 1], alpha))
     return np.array(out)
+
+
+def stance_numbers(footholds: Mapping[str, Sequence[float]]) -> dict[str, int]:
+    """Step number of each stance of ``Solution.footholds`` (``"<contact>@<first point>"``): 0 for
+    the soles on the ground at the start, then 1, 2, ... for the landings in time order."""
+    numbers, step = {}, 0
+    for point, key in sorted((int(key.rpartition("@")[2]), key) for key in footholds):
+        step += point > 0
+        numbers[key] = step if point > 0 else 0
+    return numbers

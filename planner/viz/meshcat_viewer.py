@@ -21,6 +21,10 @@ quaternion tracks. Scene nodes, under meshcat's root ``/meshcat``:
     cone (:func:`planner.viz.wrench_metrics.smallest_margin`): see :data:`MARGIN_COLOURS`.
 ``overlays/com``, ``overlays/com_ground``
     the centre of mass (red ball) and its projection on the ground (red disk).
+``footsteps/<contact>@<point>``, ``footsteps/swing/<contact>/<j>``
+    for a walk (a sole lands again), the footstep plan: every foothold's sole rectangle and
+    step number (seven-segment digits on the ground), and the swing paths of the sole centres;
+    a walk has no keyframe ghosts (a few per step would hide the plan).
 
 The animation starts at once and loops (:data:`REPETITIONS`); every page says where
 its controls are. World frame z up, metres, seconds. A live view runs meshcat's
@@ -49,6 +53,7 @@ from numpy.typing import ArrayLike, NDArray
 from pinocchio.visualize import MeshcatVisualizer
 
 from planner.files import atomic_open
+from planner.kinematics import foothold_placement
 from planner.viz import geometry, server
 from planner.viz.static_html import recording_visualizer
 from planner.viz.wrench_metrics import smallest_margin, solution_cone
@@ -56,6 +61,7 @@ from planner.viz.wrench_metrics import smallest_margin, solution_cone
 ROBOT_NODE = "robot"
 GHOSTS_NODE = "keyframes"
 OVERLAYS_NODE = "overlays"
+FOOTSTEPS_NODE = "footsteps"
 
 FPS = 30
 """Rate (Hz) at which the robot's motion is sampled between knots for the animation."""
@@ -262,6 +268,65 @@ def _robot_of(solution: Any) -> Any:
     return robots.load(solution.robot)
 
 
+# seven-segment digits for step numbers: segments in a 1 x 2 box, (x right, y up)
+_SEGMENTS = {
+    "a": ((0, 2), (1, 2)), "b": ((1, 2), (1, 1)), "c": ((1, 1), (1, 0)), "d": ((0, 0), (1, 0)),
+    "e": ((0, 0), (0, 1)), "f": ((0, 1), (0, 2)), "g": ((0, 1), (1, 1)),
+}  # fmt: skip
+_DIGITS = ("abcdef", "bc", "abged", "abgcd", "fgbc", "afgcd", "afgedc", "abc", "abcdefg", "abcdfg")
+DIGIT_HEIGHT = 0.05
+"""Height of a step number drawn on the ground (m)."""
+
+
+def number_segments(number: int, centre: ArrayLike, height: float = DIGIT_HEIGHT) -> NDArray[np.float64]:
+    """Line segments (2 n, 3) of ``number`` in seven-segment digits lying on the ground at ``centre``
+    (world, m), read from behind the robot: the digits' up along world +x, their right along -y."""
+    text = str(int(number))
+    size = height / 2  # one segment
+    width = 1.6 * size  # one digit with its gap
+    points = []
+    for i, digit in enumerate(text):
+        offset = (i - (len(text) - 1) / 2) * width - size / 2
+        for segment in _DIGITS[int(digit)]:
+            for u, v in _SEGMENTS[segment]:
+                right, up = offset + u * size, (v - 1) * size
+                points.append([centre[0] + up, centre[1] - right, 2e-3])
+    return np.array(points)
+
+
+def _add_footsteps(vis: meshcat.Visualizer, robot: Any, solution: Any) -> None:
+    """The footstep plan, static: every foothold's sole rectangle and step number (0 at the
+    start, then the landings in time order; left sole green, right sole red) and the swing path
+    of each sole centre at the knots (one line per swing)."""
+    colours = [0x2CA02C, 0xD62728]
+    colour = {c: colours[i % 2] for i, c in enumerate(robot.contacts)}
+    numbers = geometry.stance_numbers(solution.footholds)
+    for key, foothold in solution.footholds.items():
+        contact = key.rpartition("@")[0]
+        surface = robot.contacts[contact]
+        placement = foothold_placement(np.asarray(foothold, dtype=float)).homogeneous
+        node = vis[f"{FOOTSTEPS_NODE}/{key}"]
+        node["outline"].set_object(
+            _line_loop(geometry.rectangle(surface.half_length, surface.half_width) + [0.0, 0.0, 2e-3],
+                       colour[contact])
+        )  # fmt: skip
+        node["outline"].set_transform(placement)
+        digits = number_segments(numbers[key], placement[:3, 3])
+        node["number"].set_object(
+            mg.LineSegments(mg.PointsGeometry(digits.T), _xray(mg.LineBasicMaterial, colour[contact]))
+        )
+    for contact in solution.contacts:
+        centres = geometry.frame_placements(robot.model, solution.q, robot.contacts[contact].frame)[:, :3, 3]
+        active = np.asarray(solution.active[contact], dtype=bool)
+        off = np.flatnonzero(~active)
+        runs = np.split(off, np.flatnonzero(np.diff(off) > 1) + 1) if off.size else []
+        for j, run in enumerate(runs):
+            span = np.arange(max(run[0] - 1, 0), min(run[-1] + 2, len(active)))
+            vis[f"{FOOTSTEPS_NODE}/swing/{contact}/{j}"].set_object(
+                mg.Line(mg.PointsGeometry(centres[span].T), _xray(mg.LineBasicMaterial, colour[contact]))
+            )
+
+
 # ------------------------------------------------------------------------- public
 def draw_solution(
     vis: meshcat.Visualizer, solution: Any, robot: Any = None, force_scale: float | None = None
@@ -276,10 +341,16 @@ def draw_solution(
     _set_camera(vis, geometry.com_positions(robot.model, solution.q).mean(axis=0))
     tracks = _Tracks(vis)
     _add_robot(vis, robot, solution.t, solution.q, tracks)
-    _add_ghosts(vis, robot, _keyframe_postures(solution))
+    # a walk (a sole lands again) shows its footstep plan instead of its keyframe ghosts (a few
+    # per step: they would hide the plan and the robot)
+    walk = len(solution.footholds) > len(solution.contacts)
+    if not walk:
+        _add_ghosts(vis, robot, _keyframe_postures(solution))
     for contact in solution.contacts:
         _add_contact(vis, tracks, robot, solution, contact, scale)
     _add_com(vis, tracks, robot, solution.t, solution.q)
+    if walk:
+        _add_footsteps(vis, robot, solution)
     vis.set_animation(tracks.animation, play=True, repetitions=REPETITIONS)
     return vis
 

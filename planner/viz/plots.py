@@ -25,6 +25,7 @@ from matplotlib.figure import Figure
 
 from planner.errors import ResultFileError
 from planner.files import atomic_open
+from planner.viz import geometry
 from planner.viz.wrench_metrics import (
     normalized_components,
     smallest_margin,
@@ -250,8 +251,9 @@ def save_plots(
 ) -> list[Path]:
     """Write every plot that applies as PNG and PDF into ``out_dir``; returns the files.
 
-    ``cwc``, ``centroidal``, ``torques`` (full dynamics only) and ``time_scaling`` (when a
-    table is given, see :func:`plot_time_scaling`).
+    ``cwc``, ``centroidal``, ``torques`` (full dynamics only), ``time_scaling`` (when a
+    table is given, see :func:`plot_time_scaling`) and ``footsteps`` (when a sole lands again,
+    see :func:`plot_footsteps`).
     """
     robot = _robot_of(solution) if robot is None else robot
     figures = {"cwc": plot_cwc(solution), "centroidal": plot_centroidal(solution, robot)}
@@ -259,7 +261,59 @@ def save_plots(
         figures["torques"] = plot_torques(solution, robot)
     if time_scaling:
         figures["time_scaling"] = plot_time_scaling(time_scaling)
+    if len(solution.footholds) > len(solution.contacts):  # a sole lands again: footsteps
+        figures["footsteps"] = plot_footsteps(solution, robot)
     out = Path(out_dir)
     return [
         save_figure(fig, out / f"{name}.{ext}") for name, fig in figures.items() for ext in ("png", "pdf")
     ]
+
+
+def net_cop(solution: Any, robot: Any) -> np.ndarray:
+    """Centre of pressure of the total contact wrench on the ground z = 0 (the ZMP), (K, 2), m,
+    world; NaN where the total normal force is not positive."""
+    force, moment = np.zeros((len(solution.t), 3)), np.zeros((len(solution.t), 3))
+    for contact in solution.contacts:
+        M = geometry.frame_placements(robot.model, solution.q, robot.contacts[contact].frame)
+        on = np.asarray(solution.active[contact], dtype=bool)[:, None]
+        w = np.asarray(solution.wrenches[contact], dtype=float) * on
+        f = np.einsum("kij,kj->ki", M[:, :3, :3], w[:, :3])
+        force += f
+        moment += np.einsum("kij,kj->ki", M[:, :3, :3], w[:, 3:]) + np.cross(M[:, :3, 3], f)
+    fz = np.where(force[:, 2] > 0.0, force[:, 2], np.nan)
+    return np.stack([-moment[:, 1] / fz, moment[:, 0] / fz], axis=1)
+
+
+def plot_footsteps(solution: Any, robot: Any = None) -> Figure:
+    """Top view (world x, y in m) of the footstep plan: every foothold as its sole rectangle,
+    numbered (0 at the start, then the landings in time order), the swing paths of the sole
+    centres (dashed), and the paths of the CoM's ground projection and of the CoP of the total
+    contact wrench (:func:`net_cop`)."""
+    robot = _robot_of(solution) if robot is None else robot
+    fig = Figure(figsize=(9.0, 5.0), layout="constrained")
+    ax = fig.subplots()
+    numbers = geometry.stance_numbers(solution.footholds)
+    colours = {c: f"C{i + 2}" for i, c in enumerate(robot.contacts)}
+    for key, (x, y, yaw) in solution.footholds.items():
+        contact = key.rpartition("@")[0]
+        surface = robot.contacts[contact]
+        corners = geometry.rectangle(surface.half_length, surface.half_width)[:, :2]
+        rotation = np.array([[np.cos(yaw), -np.sin(yaw)], [np.sin(yaw), np.cos(yaw)]])
+        outline = corners @ rotation.T + [x, y]
+        (line,) = ax.fill(outline[:, 0], outline[:, 1], fill=False, color=colours[contact], lw=1.5)
+        line.set_gid(f"foothold:{key}")
+        ax.text(x, y, str(numbers[key]), ha="center", va="center", color=colours[contact], fontsize=11)
+    for contact in solution.contacts:
+        frame = robot.contacts[contact].frame
+        position = geometry.frame_placements(robot.model, solution.q, frame)[:, :2, 3]
+        active = np.asarray(solution.active[contact], dtype=bool)
+        swing = ~active | np.concatenate([[False], ~active[:-1]]) | np.concatenate([~active[1:], [False]])
+        _line(ax, position[:, 0], np.where(swing, position[:, 1], np.nan), f"swing:{contact}",
+              color=colours[contact], ls="--", lw=1, label=f"swing, {contact}")  # fmt: skip
+    com = geometry.com_positions(robot.model, solution.q)
+    _line(ax, com[:, 0], com[:, 1], "com", color="C3", lw=2, label="CoM (ground projection)")
+    cop = net_cop(solution, robot)
+    _line(ax, cop[:, 0], cop[:, 1], "cop", color="k", lw=1, marker=".", ms=3, label="CoP (total wrench)")
+    ax.set(xlabel="x (m)", ylabel="y (m)", aspect="equal", title="footsteps, CoM and CoP, seen from above")
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.18), ncol=4, fontsize="small")
+    return fig
