@@ -315,5 +315,5 @@ def plot_footsteps(solution: Any, robot: Any = None) -> Figure:
     cop = net_cop(solution, robot)
     _line(ax, cop[:, 0], cop[:, 1], "cop", color="k", lw=1, marker=".", ms=3, label="CoP (total wrench)")
     ax.set(xlabel="x (m)", ylabel="y (m)", aspect="equal", title="footsteps, CoM and CoP, seen from above")
-    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.18), ncol=4, fontsize="small")
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.3), ncol=4, fontsize="small")
     return fig
