@@ -29,7 +29,6 @@ from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
-from scipy import sparse
 
 
 @dataclass
@@ -166,19 +165,14 @@ class BlockNLP:
         keep = rows >= 0
         if upper:
             keep &= rows <= cols  # rows == cols keeps both mirrors of coinciding variables
-        pattern = sparse.coo_matrix(
-            (np.ones(keep.sum()), (rows[keep], cols[keep])), shape=(n_rows, self.n)
-        ).tocsc()
-        pattern.sum_duplicates()
-        pattern.sort_indices()
-        sp = ca.Sparsity(n_rows, self.n, pattern.indptr.tolist(), pattern.indices.tolist())
-        # position of every kept local nonzero among the global nonzeros (CSC order)
-        lookup = sparse.csc_matrix(
-            (np.arange(1, pattern.nnz + 1), pattern.indices, pattern.indptr), shape=pattern.shape
-        )
+        # CSC order: by column, then row; duplicates share one global nonzero
+        keys, position = np.unique(cols[keep] * n_rows + rows[keep], return_inverse=True)
+        col_start = np.searchsorted(keys // n_rows, np.arange(self.n + 1))
+        sp = ca.Sparsity(n_rows, self.n, col_start.tolist(), (keys % n_rows).tolist())
+        # position of every kept local nonzero among the global nonzeros
         targets = -np.ones(len(rows), int)
-        targets[keep] = np.asarray(lookup[rows[keep], cols[keep]]).ravel() - 1
-        values = ca.mtimes(_scatter(pattern.nnz, targets), ca.vertcat(*nz))
+        targets[keep] = position.ravel()
+        values = ca.mtimes(_scatter(len(keys), targets), ca.vertcat(*nz))
         return ca.MX(sp, values)
 
     def functions(self) -> dict[str, ca.Function]:

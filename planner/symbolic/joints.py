@@ -25,11 +25,11 @@ from __future__ import annotations
 import math
 from abc import ABC, abstractmethod
 from collections.abc import Callable
+from fractions import Fraction
 
 import casadi as ca
 import numpy as np
 import pinocchio as pin
-from scipy.special import bernoulli
 
 from planner.symbolic.spatial import SE3, skew, snap
 
@@ -68,7 +68,18 @@ def _piecewise(
 # stay below 1e-13 in value, gradient and Hessian; the series are carried to 1e-18.
 _EXP_THETA2_MAX = 0.25  # theta^2, theta the rotation angle
 _LOG_SIN2_MAX = 0.01  # sin^2(theta/2)
-_BERNOULLI = bernoulli(64)
+
+
+def _bernoulli(n: int) -> list[Fraction]:
+    """Bernoulli numbers ``B_0 .. B_n`` (``B_1 = -1/2``), exact, from the recurrence
+    ``sum_{k=0}^{m} C(m + 1, k) B_k = 0`` for ``m >= 1``."""
+    numbers = [Fraction(1)]
+    for m in range(1, n + 1):
+        numbers.append(-sum(math.comb(m + 1, k) * b for k, b in enumerate(numbers)) / (m + 1))
+    return numbers
+
+
+_BERNOULLI = [float(b) for b in _bernoulli(64)]
 
 
 def quaternion_product(a: ca.SX, b: ca.SX) -> ca.SX:
