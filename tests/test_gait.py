@@ -159,3 +159,14 @@ def test_named_errors(talos):
     with pytest.raises(ProblemError) as error:
         gait.add_gait(Problem(talos), [step], knots_swing=0)
     assert error.value.name == "knots_swing"
+
+
+def test_talos_legs_is_talos_with_only_its_legs(talos):
+    legs = robots.load("talos_legs")
+    assert legs.nv == 18 and legs.nq == 19
+    assert list(legs.model.names[2:]) == [n for n in talos.model.names[2:] if n.startswith("leg_")]
+    assert legs.mass == pytest.approx(talos.mass, rel=1e-12)  # the locked links are welded, not dropped
+    full, reduced = sole_placements(talos), sole_placements(legs)
+    for contact in FEET:
+        np.testing.assert_allclose(reduced[contact].homogeneous, full[contact].homogeneous, atol=1e-6)
+        assert legs.contacts[contact] == talos.contacts[contact]
