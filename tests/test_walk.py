@@ -1,6 +1,8 @@
 """Walks solved end to end (tiny: 2 steps, 4 intervals per swing): the soles land where the
-footsteps ask, checked with pinocchio's forward kinematics on the solution; the time-optimal
-walk is bang-bang, so replayed 5 % faster (pinocchio's inverse dynamics) it leaves its cone."""
+footsteps ask, checked with pinocchio's forward kinematics on the solution; the plotted CoP of
+the total contact wrench is the ZMP of pinocchio's centroidal dynamics; replayed in MuJoCo, the
+soles reach their last footholds within 2 cm and stay flat; the time-optimal walk is bang-bang,
+so replayed 5 % faster (pinocchio's inverse dynamics) it leaves its cone."""
 
 from __future__ import annotations
 
@@ -14,6 +16,10 @@ import planner
 import problems
 import robots
 from planner import timescaling
+from planner.constants import GRAVITY
+from planner.sim.report import walk_report
+from planner.simulate import simulate
+from planner.viz import plots
 
 
 @pytest.fixture(scope="module")
@@ -66,14 +72,9 @@ def solved(request):
 def test_soles_land_on_their_footholds(solved, talos):
     case, params, solution = solved
     assert solution.success, solution.stats
-    expected = (
-        expected_walk(talos, params["step_length"])
-        if case == "walk"
-        else expected_turn(talos, math.radians(30.0))
-    )
     model = talos.model
     data = model.createData()
-    for contact, landing, yaw in expected:
+    for contact, landing, yaw in expected(case, talos, params):
         frame = talos.frame_id(talos.contacts[contact].frame)
         active = solution.active_at(contact, solution.t)
         # the last stance of the sole: from its touch-down to the end
@@ -92,6 +93,42 @@ def test_soles_land_on_their_footholds(solved, talos):
                 pin.framesForwardKinematics(model, data, solution.q[k])
                 heights.append(data.oMf[frame].translation[2])
         assert max(heights) >= (0.05 if case == "walk" else 0.04) - 0.01 - 1e-6
+
+
+def expected(case: str, robot: robots.Robot, params: dict) -> list[tuple[str, np.ndarray, float]]:
+    if case == "walk":
+        return expected_walk(robot, params["step_length"])
+    return expected_turn(robot, math.radians(params["angle"]))
+
+
+def test_plotted_cop_is_the_zmp_of_the_centroidal_dynamics(solved, talos):
+    _, _, solution = solved
+    cop = plots.net_cop(solution, talos)
+    model, data = talos.model, talos.model.createData()
+    weight = talos.mass * GRAVITY
+    for k in range(len(solution.t)):
+        # contact wrench about the world origin = momentum rate about it + gravity's moment
+        rate = pin.computeCentroidalMomentumTimeVariation(
+            model, data, solution.q[k], solution.v[k], solution.a[k]
+        )
+        com = pin.centerOfMass(model, data, solution.q[k])
+        force = rate.linear + [0.0, 0.0, weight]
+        moment = rate.angular + np.cross(com, force)
+        np.testing.assert_allclose(cop[k], [-moment[1] / force[2], moment[0] / force[2]], atol=1e-6)
+
+
+def test_simulated_walk_reaches_its_footholds_flat(solved, talos):
+    case, params, solution = solved
+    (result,) = simulate(solution, [1.0], robot=talos)
+    recording = result.recording
+    for contact, landing, _ in expected(case, talos, params):
+        # MuJoCo's own sole site at the end of the recording, against the asked foothold
+        assert np.linalg.norm(recording.position[contact][-1, :2] - landing[:2]) < 0.02, contact
+    report = walk_report(recording, solution.footholds, 1.0, talos.mass)
+    assert [s.step for s in report.steps] == [0, 0, 1, 2]
+    assert report.flat, report.steps
+    assert max(report.final_errors.values()) < 0.02
+    assert report.walked_distance == pytest.approx(report.planned_distance, abs=0.02)
 
 
 @pytest.fixture(scope="module")
