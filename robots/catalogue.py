@@ -11,12 +11,23 @@ module finds them itself. Each robot gets:
 * a reference posture ``q0`` (the SRDF's ``half_sitting`` when there is one),
   corrected by a small inverse kinematics so that both soles lie flat on the
   ground plane z = 0.
+
+Only the kinematic model, ``q0`` and the contacts are built on load; the geometry
+models (meshes) are read when first used (the viewer, the simulator): the visual
+meshes were 83 % of a Talos load. The built ``(model, q0, contacts)`` is cached as a
+pickle under ``$XDG_CACHE_HOME/cwc-planner/robots`` (default ``~/.cache``), keyed by
+the sha256 of the URDF and SRDF bytes, the pinocchio version and the robot's spec;
+an unreadable entry is rebuilt.
 """
 
 from __future__ import annotations
 
 import functools
+import hashlib
+import os
+import pickle
 import sys
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -25,6 +36,7 @@ import pinocchio as pin
 
 from planner.contact import ContactSurface
 from planner.errors import RobotError
+from planner.files import atomic_write
 from planner.kinematics import foothold_of, foothold_placement, solve_ik
 
 FOOT_NAMES = ("left_foot", "right_foot")
@@ -120,8 +132,10 @@ class Robot:
 
     Attributes
     ----------
-    model, visual_model, collision_model:
-        pinocchio models (free-flyer root; contact frames ``left_foot``/``right_foot`` added).
+    model:
+        pinocchio model (free-flyer root; contact frames ``left_foot``/``right_foot`` added).
+    visual_model, collision_model:
+        pinocchio geometry models, read from the URDF when first used.
     contacts:
         ``{"left_foot": ContactSurface, "right_foot": ContactSurface}``.
     q0:
@@ -130,12 +144,21 @@ class Robot:
 
     name: str
     model: pin.Model
-    visual_model: pin.GeometryModel
-    collision_model: pin.GeometryModel
     contacts: dict[str, ContactSurface]
     q0: np.ndarray
     urdf_path: Path
     package_dirs: tuple[Path, ...]
+
+    @functools.cached_property
+    def visual_model(self) -> pin.GeometryModel:
+        return self._geometry(pin.GeometryType.VISUAL)
+
+    @functools.cached_property
+    def collision_model(self) -> pin.GeometryModel:
+        return self._geometry(pin.GeometryType.COLLISION)
+
+    def _geometry(self, kind: pin.GeometryType) -> pin.GeometryModel:
+        return _geometry(self.model, self.urdf_path, kind, self.package_dirs)
 
     @property
     def nq(self) -> int:
@@ -216,14 +239,54 @@ def load(name: str = DEFAULT) -> Robot:
 def _load(name: str) -> Robot:
     spec = SPECS[name]
     share = share_dir()
+    urdf, srdf = _files(spec, share)
+    entry = cache_dir() / f"{name}-{_cache_key(spec, urdf, srdf)}.pickle"
+    try:
+        model, q0, contacts = pickle.loads(entry.read_bytes())
+    except Exception:  # a missing, truncated or corrupt entry (unpickling raises many types): rebuild
+        return _cached(build(name), entry)
+    return Robot(name, model, contacts, q0, urdf, (share,))
+
+
+def cache_dir() -> Path:
+    """Directory of the robot cache: ``$XDG_CACHE_HOME/cwc-planner/robots`` (``~/.cache`` by default)."""
+    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(base) / "cwc-planner" / "robots"
+
+
+def _files(spec: RobotSpec, share: Path) -> tuple[Path, Path | None]:
     robots_dir = share / "example-robot-data" / "robots"
-    urdf = robots_dir / spec.urdf
-    model, collision_model, visual_model = pin.buildModelsFromUrdf(
-        str(urdf), package_dirs=[str(share)], root_joint=pin.JointModelFreeFlyer()
-    )
+    return robots_dir / spec.urdf, None if spec.srdf is None else robots_dir / spec.srdf
+
+
+def _cache_key(spec: RobotSpec, urdf: Path, srdf: Path | None) -> str:
+    """sha256 of what the built robot depends on: the URDF and SRDF bytes, pinocchio, the spec."""
+    digest = hashlib.sha256()
+    for part in (urdf.read_bytes(), b"" if srdf is None else srdf.read_bytes()):
+        digest.update(len(part).to_bytes(8, "little") + part)
+    digest.update(f"{pin.__version__}|{spec!r}".encode())
+    return digest.hexdigest()[:32]
+
+
+def _cached(robot: Robot, entry: Path) -> Robot:
+    """Write ``robot``'s (model, q0, contacts) to the cache ``entry`` (atomically); an unwritable
+    cache is not an error (the next load builds again)."""
+    try:
+        atomic_write(entry, pickle.dumps((robot.model, robot.q0, robot.contacts)))
+    except OSError:
+        pass
+    return robot
+
+
+def build(name: str) -> Robot:
+    """Build a catalogued robot from its files, without the cache (``name`` must be in :data:`SPECS`)."""
+    spec = SPECS[name]
+    share = share_dir()
+    urdf, srdf = _files(spec, share)
+    model = pin.buildModelFromUrdf(str(urdf), pin.JointModelFreeFlyer())
     q = pin.neutral(model)
-    if spec.srdf is not None:
-        pin.loadReferenceConfigurations(model, str(robots_dir / spec.srdf), False)
+    if srdf is not None:
+        pin.loadReferenceConfigurations(model, str(srdf), False)
         references = {item.key(): np.array(item.data()) for item in model.referenceConfigurations}
         q = references.get("half_sitting", q)
     for joint, angle in spec.posture.items():
@@ -231,23 +294,33 @@ def _load(name: str) -> Robot:
     if spec.kept_joints:
         locked = [j for j in range(2, model.njoints) if not model.names[j].startswith(spec.kept_joints)]
         full = model
-        model, (collision_model, visual_model) = pin.buildReducedModel(
-            full, [collision_model, visual_model], locked, q
-        )
+        model = pin.buildReducedModel(full, locked, q)
         q = np.concatenate([q[:7]] + [q[full.idx_qs[full.getJointId(n)]][None] for n in model.names[2:]])
     contacts = {}
     for foot, sole_frame in zip(FOOT_NAMES, spec.sole_frames, strict=True):
-        placement, half_length, half_width = _measure_sole(model, (collision_model, visual_model), sole_frame)
+        # collision geometry first; the visual meshes are read only when it has none under the sole
+        geometry = (_geometry(model, urdf, kind, (share,)) for kind in _SOLE_GEOMETRY)
+        placement, half_length, half_width = _measure_sole(model, geometry, sole_frame)
         sole = model.frames[model.getFrameId(sole_frame)]
         model.addFrame(pin.Frame(foot, sole.parentJoint, sole.placement * placement, pin.FrameType.OP_FRAME))
         contacts[foot] = ContactSurface(foot, half_length, half_width, spec.mu)
     q0 = _flatten_soles(model, q, FOOT_NAMES)
-    # Geometry objects keep their parent frame index; adding frames at the end keeps them valid.
-    return Robot(name, model, visual_model, collision_model, contacts, q0, urdf, (share,))
+    return Robot(name, model, contacts, q0, urdf, (share,))
+
+
+_SOLE_GEOMETRY = (pin.GeometryType.COLLISION, pin.GeometryType.VISUAL)
+
+
+def _geometry(
+    model: pin.Model, urdf: Path, kind: pin.GeometryType, package_dirs: tuple[Path, ...]
+) -> pin.GeometryModel:
+    """Geometry of ``kind`` read from ``urdf``; objects keep their parent frame index, which the
+    contact frames (added at the end of the model's frames) do not move."""
+    return pin.buildGeomFromUrdf(model, str(urdf), kind, package_dirs=[str(d) for d in package_dirs])
 
 
 def _measure_sole(
-    model: pin.Model, geometry_models: tuple[pin.GeometryModel, ...], sole_frame: str
+    model: pin.Model, geometry_models: Iterable[pin.GeometryModel], sole_frame: str
 ) -> tuple[pin.SE3, float, float]:
     """Sole rectangle under ``sole_frame``, from the foot's geometry.
 
