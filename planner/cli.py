@@ -178,8 +178,15 @@ def _add_verify(sub: argparse._SubParsersAction) -> None:
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
-    from planner.sim.report import report_table, walk_report, walk_table
-    from planner.simulate import check_speed, robustness, robustness_table, save_results, simulate
+    from planner.sim.report import report_table, walk_table
+    from planner.simulate import (
+        check_speed,
+        robustness,
+        robustness_table,
+        save_results,
+        simulate,
+        walk_reports,
+    )
     from planner.trajectory import Solution
 
     try:
@@ -206,11 +213,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     )
     print(f"controller: {args.controller}" + (f", push {args.push:g} N" if args.push else ""))
     print(report_table([result.report for result in results]))
-    import robots
-
-    mass = robots.load(solution.robot).mass
-    walks = [walk_report(r.recording, solution.footholds, r.speed, mass) for r in results]
-    if all(walk is not None for walk in walks):
+    walks = walk_reports(results, solution)
+    if walks is not None:
         print()
         print(walk_table(walks))
     if args.out:

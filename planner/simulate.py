@@ -38,7 +38,17 @@ from planner.sim.measure import Recording
 from planner.sim.mjcf import SimModel, SimOptions, build_model
 from planner.sim.qp_controller import QPGains, WholeBodyQP
 from planner.sim.reference import Reference, from_solution
-from planner.sim.report import SimReport, Thresholds, plot_cop, plot_tilt, report_table, summarize
+from planner.sim.report import (
+    SimReport,
+    Thresholds,
+    WalkReport,
+    plot_cop,
+    plot_tilt,
+    report_table,
+    summarize,
+    walk_report,
+    walk_table,
+)
 from planner.sim.tracking import Gains, JointPD, Push, track
 from planner.trajectory import Solution
 from robots import Robot
@@ -294,9 +304,18 @@ def robustness_table(rows: list[Robustness]) -> str:
     return "\n".join(lines)
 
 
+def walk_reports(results: list[SimResult], solution: Solution) -> list[WalkReport] | None:
+    """The walk report of every replay (:func:`planner.sim.report.walk_report`), or ``None`` when
+    the plan is not a walk (no sole lands again)."""
+    mass = robots.load(solution.robot).mass
+    reports = [walk_report(r.recording, solution.footholds, r.speed, mass) for r in results]
+    return None if any(report is None for report in reports) else reports
+
+
 def save_results(results: list[SimResult], solution: Solution, out: str | Path) -> list[Path]:
     """Write ``report.txt`` (table), ``report.json`` (reports), ``cop.png`` and ``tilt.png``
-    (see :func:`planner.sim.report.plot_cop` / ``plot_tilt``) into directory ``out``."""
+    (see :func:`planner.sim.report.plot_cop` / ``plot_tilt``) into directory ``out``, and
+    ``walk.txt`` (:func:`planner.sim.report.walk_table`) for a walk."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     reports = [result.report for result in results]
@@ -315,4 +334,8 @@ def save_results(results: list[SimResult], solution: Solution, out: str | Path) 
     ):
         with atomic_open(path) as stream:
             figure.savefig(stream, dpi=120, format="png")
+    walks = walk_reports(results, solution)
+    if walks is not None:
+        paths.append(out / "walk.txt")
+        atomic_write(paths[-1], (walk_table(walks) + "\n").encode())
     return paths
