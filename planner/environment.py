@@ -17,9 +17,9 @@ Conventions: SI units (m, rad unless a parameter says ``_deg``), world z up.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Literal, Protocol, TypeVar
+from typing import Any, Literal, Protocol, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -204,6 +204,30 @@ class Surface:
         """Corners (4, 3) of the rectangle in the world, m, in the order C1..C4 of :mod:`planner.cwc`."""
         local = np.hstack([_CORNER_SIGNS * (self.half_length, self.half_width), np.zeros((4, 1))])
         return self.translation + local @ self.rotation.T
+
+
+def surface_record(surface: Surface) -> dict[str, Any]:
+    """The surface as JSON data: name, rotation (9, row-major), translation (3, m), half sizes (m), mu."""
+    return {
+        "name": surface.name,
+        "rotation": surface.rotation.ravel().tolist(),
+        "translation": surface.translation.tolist(),
+        "half_length": surface.half_length,
+        "half_width": surface.half_width,
+        "mu": surface.mu,
+    }
+
+
+def surface_from_record(record: Mapping[str, Any]) -> Surface:
+    """The :class:`Surface` of :func:`surface_record`'s data (raises :class:`ContactError` if invalid)."""
+    return Surface(
+        record["name"],
+        np.reshape(np.asarray(record["rotation"], dtype=float), (3, 3)),
+        np.asarray(record["translation"], dtype=float),
+        record["half_length"],
+        record["half_width"],
+        record["mu"],
+    )
 
 
 def _sole_sizes(sole: _Sole | Sequence[float]) -> tuple[float, float]:

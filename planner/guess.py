@@ -20,7 +20,7 @@ import pinocchio as pin
 from planner.constants import GRAVITY
 from planner.contact import external_forces
 from planner.dynamics import ContactVariables
-from planner.kinematics import foothold_of, foothold_placement, solve_ik
+from planner.kinematics import in_plane_pose, solve_ik, surface_placement
 from planner.problem import Problem
 from planner.schedule import Schedule
 
@@ -59,10 +59,11 @@ def initial_guess(
         soles = {}
         for j, stance in enumerate(schedule.stances):
             if stance.first <= k <= stance.last:
+                surface = problem.environment.surface(stance.surface)
                 if footholds[j] is None:
                     oMf = data.oMf[model.getFrameId(frames[stance.contact])]
-                    footholds[j] = foothold_of(oMf)
-                soles[frames[stance.contact]] = foothold_placement(footholds[j])
+                    footholds[j] = in_plane_pose(surface, oMf)[0]
+                soles[frames[stance.contact]] = surface_placement(surface, footholds[j])
         return soles
 
     anchors = {0: problem.q0.copy()}

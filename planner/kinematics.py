@@ -1,11 +1,12 @@
-"""Configurations, the ground plane z = 0, footholds on it, and inverse kinematics onto them.
+"""Configurations, the ground plane z = 0, footholds on it and on surfaces, and inverse kinematics.
 
 Pinocchio numerics only. A configuration ``q`` is pinocchio's (``[x y z qx qy qz qw, joints]``);
 its quaternion (and unit complex) blocks have unit norm within :data:`QUATERNION_TOLERANCE`.
 
 A foothold is a sole placement flat on the ground, given as ``(x, y, yaw)`` (m, m, rad):
 the sole frame's origin at ``(x, y, 0)`` in the world, its z axis along the world's,
-its x axis at heading ``yaw``.
+its x axis at heading ``yaw``. On a :class:`planner.environment.Surface`, ``(x, y, yaw)`` is
+the in-plane pose in the surface frame (:func:`surface_placement`, :func:`in_plane_pose`).
 """
 
 from __future__ import annotations
@@ -15,6 +16,8 @@ from typing import Protocol
 
 import numpy as np
 import pinocchio as pin
+
+from planner.environment import Surface
 
 QUATERNION_TOLERANCE = 1e-6
 """Allowed deviation from 1 of the norm of a quaternion in a configuration (given or stored)."""
@@ -59,6 +62,25 @@ def foothold_of(placement: pin.SE3) -> np.ndarray:
 def foothold_placement(foothold: np.ndarray) -> pin.SE3:
     """Sole placement on the ground of ``(x, y, yaw)``: the inverse of :func:`foothold_of`."""
     return pin.SE3(pin.rpy.rpyToMatrix(0.0, 0.0, foothold[2]), np.array([foothold[0], foothold[1], 0.0]))
+
+
+def surface_placement(surface: Surface, pose: np.ndarray) -> pin.SE3:
+    """Placement of a contact frame at in-plane pose ``(x, y, yaw)`` (m, m, rad) in the surface
+    frame: :meth:`planner.environment.Surface.placement` as a pinocchio SE3 (world)."""
+    rotation, translation = surface.placement(float(pose[0]), float(pose[1]), float(pose[2]))
+    return pin.SE3(rotation, translation)
+
+
+def in_plane_pose(surface: Surface, placement: pin.SE3) -> tuple[np.ndarray, float]:
+    """``(x, y, yaw)`` of a world placement projected on the surface plane, and its height (m).
+
+    The inverse of :func:`surface_placement` for placements on the plane (height 0, z axis
+    along the normal): position and x axis expressed in the surface frame, the x axis projected
+    on the plane for the yaw.
+    """
+    local = surface.rotation.T @ (placement.translation - surface.translation)
+    x_axis = surface.rotation.T @ placement.rotation[:, 0]
+    return np.array([local[0], local[1], float(np.arctan2(x_axis[1], x_axis[0]))]), float(local[2])
 
 
 def solve_ik(

@@ -8,7 +8,13 @@ Decision variables (scaled, see :mod:`planner.dynamics.contacts`):
   divided by ``m g``, and ``tau_s = tau / tau_max`` (full dynamics only);
 * the phase durations ``T`` (s), fixed by their bounds unless free;
 * the footholds: ``(x, y, yaw)`` of every stance (one contact continuously on
-  the ground), fixed by their bounds unless free.
+  one surface), in the surface frame (:mod:`planner.environment`), fixed by their bounds
+  unless free; a free foothold on a surface other than the ground gets the 16 linear rows
+  keeping the sole's corners inside the surface rectangle (``sole corner``).
+
+The sole pose rows put the contact frame at the surface placement of its foothold (the
+surface's rotation and centre are parameters of the per-point block, so the block is the
+same function for every surface); the CWC rows act on the wrench in the contact frame.
 
 Every point carries the same variables: the wrench variables of contacts that
 are off the ground are fixed to zero by their bounds (also at the phase boundary
@@ -36,6 +42,7 @@ from planner.assembly import Block, BlockNLP
 from planner.constants import GRAVITY
 from planner.contact import wrench_unit
 from planner.dynamics import ContactVariables, centroidal_residual, whole_body_residual
+from planner.environment import GROUND
 from planner.errors import ProblemError
 from planner.guess import InitialGuess, initial_guess
 from planner.problem import Problem
@@ -134,26 +141,46 @@ class NLP:
 
     # ------------------------------------------------------------ blocks
     def _point_function(self) -> ca.Function:
-        """The per-point SX function: ``(x, qref, footholds) -> (dynamics, contact equalities,
-        contact inequalities, swing clearance, running cost)``, each of all contacts."""
+        """The per-point SX function: ``(x, qref, footholds, planes) -> (dynamics, contact
+        equalities, contact inequalities, swing clearance, running cost)``, each of all contacts;
+        ``planes`` holds each contact's surface placement (:meth:`_plane_parameters`)."""
         x = ca.SX.sym("x", self.n_x)
         qref = ca.SX.sym("qref", self.nq)
         target = ca.SX.sym("target", 3 * len(self.contacts))
+        planes = ca.SX.sym("planes", 12 * len(self.contacts))
         v, a, tau = x[self.slices["v"]], x[self.slices["a"]], x[self.slices["tau"]]
         q = self.sym.integrate(qref, x[self.slices["dq"]])
         z = {c: x[self.slices[c]] for c in self.contacts}
         w = {c: self.contact_vars[c].wrench(z[c]) for c in self.contacts}
         dynamics = self._dynamics_rows(q, v, a, w, tau)
-        equalities, inequalities, swing = self._contact_rows(q, z, target)
+        equalities, inequalities, swing = self._contact_rows(q, z, target, planes)
         running = self._running_cost(q, v, a, w, tau)
         return ca.Function(
             "point",
-            [x, qref, target],
+            [x, qref, target, planes],
             [dynamics, equalities, inequalities, swing, running],
-            ["x", "qref", "target"],
+            ["x", "qref", "target", "planes"],
             ["dynamics", "contact_eq", "contact_ineq", "swing", "running"],
             {"cse": True},
         )
+
+    def _tilted_surfaces(self) -> bool:
+        """Whether a stance is on a surface that is not horizontal (else the sole pose rows
+        leave the rotation parameters out: the same rows, and Hessian pattern, as on flat ground)."""
+        return any(
+            not np.array_equal(self.problem.environment.surface(s.surface).rotation, np.eye(3))
+            for s in self.stances
+        )
+
+    def _plane_parameters(self, k: int) -> np.ndarray:
+        """(12 n_contacts,): per contact, the rotation (row-major) and centre (m) in the world of
+        the surface of its stance at point k (:meth:`planner.schedule.Schedule.stance_at`)."""
+        out = []
+        for c in self.contacts:
+            name = self.stances[self.schedule.stance_at(c, k)].surface if self.stances else GROUND
+            surface = self.problem.environment.surface(name)
+            out += [surface.rotation.ravel(), surface.translation]
+        return np.concatenate(out)
 
     def _dynamics_rows(
         self, q: ca.SX, v: ca.SX, a: ca.SX, w: dict[str, ca.SX], tau: ca.SX
@@ -165,19 +192,28 @@ class NLP:
             return whole_body_residual(self.sym, frames, q, v, a, wrenches, tau, self.weight, self.tau_scale)
         return centroidal_residual(self.sym, frames, q, v, a, wrenches, self.weight)
 
-    def _contact_rows(self, q: ca.SX, z: dict[str, ca.SX], target: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX]:
-        """Per contact: sole pose on its foothold ``target`` (x, y, yaw) plus the contact model's
-        equalities; the contact model's inequalities (CWC rows); the heights (m) of the sole's
-        four corners (swing clearance, kept >= 0 off the ground)."""
+    def _contact_rows(
+        self, q: ca.SX, z: dict[str, ca.SX], target: ca.SX, planes: ca.SX
+    ) -> tuple[ca.SX, ca.SX, ca.SX]:
+        """Per contact: sole pose on its foothold ``target`` (x, y, yaw in the plane whose
+        rotation and centre ``planes`` holds) plus the contact model's equalities; the contact
+        model's inequalities (CWC rows); the heights (m) of the sole's four corners (swing
+        clearance, kept >= 0 off the ground)."""
         equalities, inequalities, swing = [], [], []
         for i, c in enumerate(self.contacts):
             surface = self.problem.robot.contacts[c]
             position, rotation = self.sym.frame_placement(surface.frame)(q)
             xy_yaw = target[3 * i : 3 * i + 3]
+            plane = planes[12 * i : 12 * i + 12]
+            in_plane, sole_rotation = ca.vertcat(xy_yaw[0], xy_yaw[1], 0), _yaw_rotation(xy_yaw[2])
+            if self._tilted_surfaces():
+                plane_rotation = ca.reshape(plane[:9], 3, 3).T  # row-major parameters
+                in_plane = ca.mtimes(plane_rotation, in_plane)
+                sole_rotation = ca.mtimes(plane_rotation, sole_rotation)
             equalities.append(
                 ca.vertcat(
-                    position - ca.vertcat(xy_yaw[0], xy_yaw[1], 0),
-                    orientation_error(_yaw_rotation(xy_yaw[2]), rotation),
+                    position - (plane[9:] + in_plane),
+                    orientation_error(sole_rotation, rotation),
                     self.contact_vars[c].equalities(z[c]),
                 )
             )
@@ -250,6 +286,9 @@ class NLP:
         self.point_function = self._point_function()
         blocks = [self._point_block(), self._interval_block()]
         blocks += [blk for blk in (self._keyframe_block(i) for i in range(len(self.keyframes))) if blk]
+        corners = self._corner_block()
+        if corners is not None:
+            blocks.append(corners)
         if self.problem.weights["time"] > 0:
             blocks.append(self._time_block())
         self.block_nlp = BlockNLP(self.n_variables, blocks)
@@ -275,10 +314,11 @@ class NLP:
         durations = ca.SX.sym("durations", 2)
         qref = ca.SX.sym("qref", self.nq)
         weights = ca.SX.sym("quadrature", 2)
-        dyn, ceq, cineq, swing, running = self.point_function(x, qref, footholds)
+        planes = ca.SX.sym("planes", 12 * nc)
+        dyn, ceq, cineq, swing, running = self.point_function(x, qref, footholds, planes)
         function = ca.Function(
             "point_block",
-            [ca.vertcat(x, footholds, durations), ca.vertcat(qref, weights)],
+            [ca.vertcat(x, footholds, durations), ca.vertcat(qref, weights, planes)],
             [ca.vertcat(dyn, ceq, cineq, swing), ca.dot(weights, durations) * running],
         )
         quadrature = self.grid.quadrature_matrix()
@@ -290,7 +330,9 @@ class NLP:
                 np.concatenate([self._x_index(k), *stance_columns, [self._t_index(pa), self._t_index(pb)]])
             )
             wb = quadrature[pb, k] if pb != pa else 0.0
-            params.append(np.concatenate([self.guess.q[k], [quadrature[pa, k], wb]]))
+            params.append(
+                np.concatenate([self.guess.q[k], [quadrature[pa, k], wb], self._plane_parameters(k)])
+            )
         block = Block(function, np.array(index, int), np.array(params))
         sizes = [dyn.shape[0], ceq.shape[0], cineq.shape[0], swing.shape[0]]
         offsets = np.cumsum([0, *sizes])
@@ -395,6 +437,36 @@ class NLP:
         function = ca.Function(f"keyframe_{i}", [x, qref], [ca.vertcat(*rows), ca.SX(0)])
         block = Block(function, self._x_index(k)[None, :], self.guess.q[k][None, :])
         self._select(block, 0, 0, names, -kf.tolerance, kf.tolerance, k)
+        return block
+
+    def _corner_block(self) -> Block | None:
+        """The 16 rows keeping the sole's corners inside its surface rectangle
+        (:func:`planner.environment.corners_rows`, m) for every free foothold off the ground:
+        z = the stance's (x, y, yaw); none for the ground, whose rectangle has no reachable edge."""
+        stances = [
+            j for j, st in enumerate(self.stances) if st.placement is None and st.surface != GROUND
+        ]
+        if not stances:
+            return None
+        pose = ca.SX.sym("pose", 3)
+        A, b = ca.SX.sym("A", 16, 4), ca.SX.sym("b", 16)
+        rows = ca.mtimes(A, ca.vertcat(pose[0], pose[1], ca.cos(pose[2]), ca.sin(pose[2]))) - b
+        function = ca.Function("sole_corners", [pose, ca.vertcat(ca.vec(A), b)], [rows, ca.SX(0)])
+        params = []
+        for j in stances:
+            stance = self.stances[j]
+            sole = self.problem.robot.contacts[stance.contact]
+            rows = self.problem.environment.corners_rows(stance.surface, sole.half_length, sole.half_width)
+            params.append(np.concatenate([rows.A.ravel(order="F"), rows.b]))
+        block = Block(function, np.array([self._s_index(j) for j in stances], int), np.array(params))
+        for i, j in enumerate(stances):
+            stance = self.stances[j]
+            names = [
+                f"sole corner C{r // 4 + 1} {('+x', '-x', '+y', '-y')[r % 4]} edge of {stance.contact} "
+                f"on {stance.surface}"
+                for r in range(16)
+            ]
+            self._select(block, i, 0, names, -np.inf, 0.0, stance.first)
         return block
 
     def _time_block(self) -> Block:

@@ -8,12 +8,15 @@
 >>> import planner
 >>> solution = planner.solve(p)  # doctest: +SKIP
 
-Contacts and footholds: an active contact keeps its sole fixed in the world,
-flat on the ground plane z = 0, at the placement (x, y, yaw) it has
+Contacts and footholds: an active contact keeps its sole fixed in the world, flat on
+its surface (:class:`planner.environment.Surface` of the problem's ``environment``; the
+ground plane z = 0 unless a phase names another), at the in-plane placement (x, y, yaw)
+in the surface frame it has
 
 1. from a keyframe ``frames={contact: target}`` at the stance's first point, or
 2. in the initial posture ``q0`` (``robot.q0`` by default) for stances active at t = 0, or
-3. free on the ground plane: the optimizer chooses x, y and yaw.
+3. free on the surface: the optimizer chooses x, y and yaw, the sole's corners inside
+   the surface rectangle.
 
 Everything here only records and validates the problem (a specification: it imports
 no later stage); :func:`planner.solve` works out its schedule (:mod:`planner.schedule`),
@@ -34,7 +37,8 @@ import pinocchio as pin
 
 import robots
 from planner.dynamics import check_contact_model, check_dynamics
-from planner.errors import PlannerError, ProblemError, RobotError
+from planner.environment import GROUND, Environment, check_support, fits
+from planner.errors import ContactError, PlannerError, ProblemError, RobotError
 from planner.kinematics import QUATERNION_TOLERANCE, unit_norm_blocks
 from planner.schemes import Scheme, scheme_named
 
@@ -70,6 +74,8 @@ class Phase:
     ----------
     contacts:
         Names of the supporting contacts (keys of ``robot.contacts``).
+    surfaces:
+        Name of the surface each of ``contacts`` is on (same order).
     duration:
         Fixed duration (s), or ``(T_min, T_max)`` bounds of a free duration.
     intervals:
@@ -80,6 +86,7 @@ class Phase:
 
     index: int
     contacts: tuple[str, ...]
+    surfaces: tuple[str, ...]
     duration: float | tuple[float, float]
     intervals: int
     duration_guess: float
@@ -245,6 +252,9 @@ class Problem:
         Zero velocity at the first / last point.
     name:
         Problem name recorded in the solution.
+    environment:
+        The contact surfaces (:class:`planner.environment.Environment`); by default the
+        ground alone, with the friction coefficient of the robot's first contact.
     """
 
     def __init__(
@@ -263,6 +273,7 @@ class Problem:
         start_at_rest: bool = True,
         end_at_rest: bool = True,
         name: str = "",
+        environment: Environment | None = None,
     ) -> None:
         if isinstance(robot, str):
             robot = robots.load(robot)
@@ -271,6 +282,15 @@ class Problem:
                 f"robot must be a robots.Robot or a catalogue name, got {robot!r}", name="robot", value=robot
             )
         self.robot = robot
+        if environment is None:
+            environment = Environment(next(iter(robot.contacts.values())).mu)
+        elif not isinstance(environment, Environment):
+            raise ProblemError(
+                f"environment must be a planner.environment.Environment, got {environment!r}",
+                name="environment",
+                value=environment,
+            )
+        self.environment = environment
         self.dynamics = _choice("dynamics", dynamics, check_dynamics)
         self.scheme: Scheme = scheme_named(_name("scheme", scheme))
         self.knots_per_phase = self._intervals("knots_per_phase", knots_per_phase)
@@ -323,24 +343,41 @@ class Problem:
 
     def phase(
         self,
-        contacts: Sequence[str],
+        contacts: Sequence[str] | Mapping[str, str],
         duration: float | tuple[float, float],
         knots: int | None = None,
         duration_guess: float | None = None,
     ) -> Phase:
         """Append a contact phase.
 
-        ``duration`` is a fixed duration (s) or ``(T_min, T_max)`` for a free one;
-        ``knots`` is the number of collocation intervals (``knots_per_phase`` by default).
+        ``contacts`` lists the supporting contacts (on the ground), or maps each to the
+        name of the environment surface it is on (``{"left_foot": "step_1",
+        "right_foot": "ground"}``). ``duration`` is a fixed duration (s) or ``(T_min,
+        T_max)`` for a free one; ``knots`` is the number of collocation intervals
+        (``knots_per_phase`` by default).
+
+        Raises
+        ------
+        ContactError
+            Naming the surface: unknown, too small for the sole in any pose, or a
+            ceiling or a slope steeper than its friction angle for a foot
+            (:func:`planner.environment.check_support`).
         """
         if isinstance(contacts, str):
             contacts = [contacts]
-        if not isinstance(contacts, (list, tuple)):
+        if isinstance(contacts, Mapping):
+            contacts, surfaces = list(contacts), list(contacts.values())
+        elif isinstance(contacts, (list, tuple)):
+            surfaces = [GROUND] * len(contacts)
+        else:
             raise ProblemError(
-                f"contacts must be a list of contact names, got {contacts!r}", name="contacts", value=contacts
+                "contacts must be a list of contact names or a mapping {contact: surface}, "
+                f"got {contacts!r}",
+                name="contacts",
+                value=contacts,
             )
-        for contact in contacts:
-            self._surface(contact)
+        for contact, surface in zip(contacts, surfaces, strict=True):
+            self._check_stance(contact, surface)
         if len(set(contacts)) != len(contacts):
             raise ProblemError(
                 f"phase {len(self.phases)} lists a contact twice in contacts: {list(contacts)}",
@@ -377,7 +414,7 @@ class Problem:
                     value=duration_guess,
                 )
         intervals = self._intervals("knots", self.knots_per_phase if knots is None else knots)
-        phase = Phase(len(self.phases), tuple(contacts), duration, intervals, guess)
+        phase = Phase(len(self.phases), tuple(contacts), tuple(surfaces), duration, intervals, guess)
         self.phases.append(phase)
         return phase
 
@@ -450,6 +487,16 @@ class Problem:
         """Contacts used by any phase, in the robot's order."""
         used = {c for phase in self.phases for c in phase.contacts}
         return [c for c in self.robot.contacts if c in used]
+
+    def _check_stance(self, contact: str, surface: str) -> None:
+        """A contact may stand on this environment surface (see :meth:`phase`)."""
+        sole = self._surface(contact)
+        where = self.environment.surface(surface)
+        try:
+            fits(where, sole)
+            check_support(where, "foot" if contact.endswith("foot") else "hand")
+        except ContactError as exc:
+            raise ContactError(f"{contact} on {surface!r}: {exc}", name=exc.name, value=exc.value) from exc
 
     def _surface(self, name: str):
         if not isinstance(name, str) or name not in self.robot.contacts:

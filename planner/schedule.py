@@ -21,8 +21,9 @@ import numpy as np
 import pinocchio as pin
 
 from planner.contact import loaded_points
+from planner.environment import GROUND
 from planner.errors import ProblemError
-from planner.kinematics import foothold_of, yaw_of
+from planner.kinematics import in_plane_pose
 from planner.problem import Boundary, Keyframe, Problem
 from planner.schemes import Scheme
 
@@ -110,12 +111,17 @@ class TimeGrid:
 
 @dataclass(frozen=True)
 class Stance:
-    """A contact continuously on the ground from point ``first`` to point ``last``."""
+    """A contact continuously on the surface named ``surface`` from point ``first`` to ``last``.
+
+    ``placement`` is its in-plane pose (x, y, yaw) in the surface frame (m, m, rad) when
+    fixed, None when free (:mod:`planner.environment`).
+    """
 
     contact: str
     first: int
     last: int
-    placement: np.ndarray | None  # (x, y, yaw) in m, m, rad when fixed, None when free
+    placement: np.ndarray | None
+    surface: str = GROUND
 
 
 @dataclass(frozen=True)
@@ -269,45 +275,100 @@ def _stances(
             first = k
             while k + 1 < n_points and row[k + 1]:
                 k += 1
-            stances.append(Stance(c, first, k, _foothold_target(problem, keyframes, points, c, first)))
+            surface = _stance_surface(problem, c, first, k)
+            placement = _foothold_target(problem, keyframes, points, c, first, surface)
+            stances.append(Stance(c, first, k, placement, surface))
             k += 1
     return stances
 
 
+def _stance_surface(problem: Problem, contact: str, first: int, last: int) -> str:
+    """The one surface a contact is on from point ``first`` to ``last`` (a stance)."""
+    grid = TimeGrid(problem.scheme, tuple(ph.intervals for ph in problem.phases))
+    phases = grid.point_phases()
+    named = {
+        ph.surfaces[ph.contacts.index(contact)]
+        for k in range(first, last + 1)
+        for ph in (problem.phases[p] for p in phases[k])
+        if contact in ph.contacts
+    }
+    if len(named) != 1:
+        raise ProblemError(
+            f"{contact} stays in contact across phases but on different surfaces {sorted(named)}: "
+            "put a phase without it in between",
+            name="contacts",
+            value=sorted(named),
+        )
+    return named.pop()
+
+
 def _foothold_target(
-    problem: Problem, keyframes: list[Keyframe], points: list[int], contact: str, first: int
+    problem: Problem, keyframes: list[Keyframe], points: list[int], contact: str, first: int, surface: str
 ) -> np.ndarray | None:
-    """(x, y, yaw) fixed by a keyframe at the stance's first point, or by q0 at t = 0."""
+    """In-plane (x, y, yaw) on ``surface`` fixed by a keyframe at the stance's first point, or by
+    q0 at t = 0; the sole's corners must then be on the surface."""
+    plane = problem.environment.surface(surface)
+    sole = problem.robot.contacts[contact]
     for kf, k in zip(keyframes, points, strict=True):
         if contact in kf.frames and k == first:
             target = kf.frames[contact]
-            if not np.isfinite(target.position[:2]).all():
+            position = target.position
+            if surface == GROUND and np.isnan(position[2]):
+                position = np.array([position[0], position[1], 0.0])
+            if not np.isfinite(position).all() and surface != GROUND:
+                raise ProblemError(
+                    f"foothold of {contact} on {surface!r} at point {k} needs x, y and z (world, m)",
+                    name=f"frames[{contact}]",
+                    value=target.position.tolist(),
+                )
+            if not np.isfinite(position[:2]).all():
                 raise ProblemError(
                     f"foothold of {contact} at point {k} needs x and y",
                     name=f"frames[{contact}]",
                     value=target.position.tolist(),
                 )
-            if np.isfinite(target.position[2]) and abs(target.position[2]) > 1e-9:
+            rotation = plane.rotation if target.rotation is None else target.rotation
+            pose, height = in_plane_pose(plane, pin.SE3(rotation, position))
+            if abs(height) > 1e-9:
+                where = (
+                    f"at z = {height:.3f} m; the ground is z = 0"
+                    if surface == GROUND
+                    else f"{height:.3f} m off the plane of surface {surface!r}"
+                )
                 raise ProblemError(
-                    f"{contact} lands at z = {target.position[2]:.3f} m; the ground is z = 0",
+                    f"{contact} lands {where}",
                     name=f"frames[{contact}]",
                     value=target.position.tolist(),
                 )
-            yaw = 0.0 if target.rotation is None else yaw_of(target.rotation)
-            return np.array([target.position[0], target.position[1], yaw])
+            return _on_surface(problem, contact, surface, pose, f"frames[{contact}]")
     if first == 0:
         model = problem.robot.model
         data = model.createData()
         pin.framesForwardKinematics(model, data, problem.q0)
-        placement = data.oMf[model.getFrameId(problem.robot.contacts[contact].frame)]
-        if abs(placement.translation[2]) > 1e-4:
+        placement = data.oMf[model.getFrameId(sole.frame)]
+        pose, height = in_plane_pose(plane, placement)
+        if abs(height) > 1e-4:
             raise ProblemError(
-                f"{contact} is active at t = 0 but its sole is at z = {placement.translation[2]:.4f} m in q0",
+                f"{contact} is active at t = 0 but its sole is {height:.4f} m off surface {surface!r} in q0",
                 name="q0",
-                value=float(placement.translation[2]),
+                value=height,
             )
-        return foothold_of(placement)
+        return _on_surface(problem, contact, surface, pose, "q0")
     return None
+
+
+def _on_surface(problem: Problem, contact: str, surface: str, pose: np.ndarray, name: str) -> np.ndarray:
+    """The in-plane pose, if the sole's four corners are inside the surface rectangle (1e-6 m)."""
+    sole = problem.robot.contacts[contact]
+    rows = problem.environment.corners_rows(surface, sole.half_length, sole.half_width)
+    if not rows.inside(*pose, tol=1e-6):
+        raise ProblemError(
+            f"{contact} at (x, y, yaw) = {np.round(pose, 4).tolist()} on surface {surface!r} has a corner "
+            f"outside it (worst by {-rows.margins(*pose).min():.4f} m)",
+            name=name,
+            value=pose.tolist(),
+        )
+    return pose
 
 
 def _check_support(problem: Problem, schedule: Schedule) -> None:

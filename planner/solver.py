@@ -50,6 +50,7 @@ if TYPE_CHECKING:
 HSL_SOLVERS = ("ma27", "ma57", "ma77", "ma86", "ma97")
 DEFAULT_OPTIONS: dict[str, Any] = {
     "tol": 1e-6,
+from planner.environment import GROUND, surface_record
     "max_iter": 500,
     "mu_strategy": "adaptive",
     "linear_solver": "mumps",
@@ -398,3 +399,8 @@ def to_solution(nlp: NLP, values: dict[str, Any], stats: dict[str, Any]) -> Solu
             for j, s in enumerate(nlp.stances)
         },
     )
+        surfaces={
+            f"{s.contact}@{s.first}": surface_record(nlp.problem.environment.surface(s.surface))
+            for s in nlp.stances
+            if s.surface != GROUND
+        },

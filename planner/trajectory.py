@@ -73,7 +73,12 @@ class Solution:
     keyframes:
         Keyframe postures for displays: ``{"t", "point", "q"}`` each.
     footholds:
-        ``{"<contact>@<first point>": [x, y, yaw]}`` of every stance (m, rad).
+        ``{"<contact>@<first point>": [x, y, yaw]}`` of every stance (m, rad), in the frame of
+        its surface (the ground plane unless ``surfaces`` names another).
+    surfaces:
+        ``{"<contact>@<first point>": {"name", "rotation" (9, row-major), "translation" (3, m),
+        "half_length", "half_width" (m), "mu"}}`` of the stances not on the ground
+        (:func:`planner.environment.surface_record`).
     """
 
     robot: str
@@ -96,6 +101,7 @@ class Solution:
     versions: dict[str, str] = field(default_factory=dict)
     keyframes: list[dict[str, Any]] = field(default_factory=list)
     footholds: dict[str, list[float]] = field(default_factory=dict)
+    surfaces: dict[str, dict[str, Any]] = field(default_factory=dict)
 
     @property
     def success(self) -> bool:
@@ -193,6 +199,7 @@ class Solution:
             "versions": self.versions,
             "keyframes": self.keyframes,
             "footholds": self.footholds,
+            "surfaces": self.surfaces,
         }
         try:
             text = json.dumps(meta, default=_json_default)
@@ -414,7 +421,7 @@ class _ResultFile:
         missing = [key for key in _META_KEYS if key not in meta]
         if missing:
             raise self.bad(missing[0], f"is missing from the metadata (missing: {', '.join(missing)})")
-        unknown = sorted(set(meta) - set(_META_KEYS))
+        unknown = sorted(set(meta) - set(_META_KEYS) - {"surfaces"})  # optional: stances off the ground
         if unknown:
             raise self.bad(unknown[0], f"is not a metadata field of format {FORMAT_VERSION}", unknown)
         return meta
@@ -509,6 +516,8 @@ class _ResultFile:
         if not all(isinstance(v, str) for v in meta["versions"].values()):
             raise self.bad("versions", "must map packages to version strings", meta["versions"])
         self.footholds(meta["footholds"], contacts, K)
+        surfaces = meta.get("surfaces", {})
+        self.surfaces(surfaces, meta["footholds"])
         self.keyframes(meta["keyframes"], robot, K)
         return Solution(
             robot=name,
@@ -520,6 +529,7 @@ class _ResultFile:
             wrenches={c: arrays[f"wrench/{c}"] for c in contacts},
             active={c: arrays[f"active/{c}"] for c in contacts},
             **{key: meta[key] for key in _META_KEYS[4:] if key != "robot"},
+            surfaces=surfaces,
         )
 
     def phases(self, meta: dict[str, Any], t: np.ndarray) -> None:
@@ -577,6 +587,25 @@ class _ResultFile:
                 raise self.bad(f"footholds[{key}]", f"must be named '<contact>@<first knot < {K}>'", key)
             if not _finite_list(value, 3):
                 raise self.bad(f"footholds[{key}]", "must be [x, y, yaw] (m, rad), finite", value)
+
+    def surfaces(self, surfaces: Any, footholds: dict[str, Any]) -> None:
+        if not isinstance(surfaces, dict):
+            raise self.bad("surfaces", "must be a JSON object", surfaces)
+        for key, value in surfaces.items():
+            if key not in footholds:
+                raise self.bad(f"surfaces[{key}]", "must name a stance of footholds", key)
+            if (
+                not isinstance(value, dict)
+                or not isinstance(value.get("name"), str)
+                or not _finite_list(value.get("rotation"), 9)
+                or not _finite_list(value.get("translation"), 3)
+                or not all(_is_number(value.get(k)) for k in ("half_length", "half_width", "mu"))
+            ):
+                raise self.bad(
+                    f"surfaces[{key}]",
+                    "must be {name, rotation (9), translation (3), half_length, half_width, mu}, finite",
+                    value,
+                )
 
     def keyframes(self, keyframes: Any, robot: Any, K: int) -> None:
         model = robot.model

@@ -16,7 +16,8 @@ import pinocchio as pin
 
 from planner.constants import GRAVITY
 from planner.contact import cone_from_spec
-from planner.kinematics import foothold_placement
+from planner.environment import surface_from_record
+from planner.kinematics import foothold_placement, surface_placement
 from planner.trajectory import Solution
 from robots import Robot
 
@@ -179,11 +180,18 @@ def verify(solution: Solution, robot: Robot, tolerance: float = 1e-6) -> Report:
     return Report(checks)
 
 
-def _footholds(solution: Solution) -> dict[str, list[tuple[int, np.ndarray]]]:
-    out: dict[str, list[tuple[int, np.ndarray]]] = {c: [] for c in solution.contacts}
+def _footholds(solution: Solution) -> dict[str, list[tuple[int, pin.SE3]]]:
+    """Per contact, (first point, world sole placement) of its stances, on their surfaces."""
+    out: dict[str, list[tuple[int, pin.SE3]]] = {c: [] for c in solution.contacts}
     for key, value in solution.footholds.items():
         contact, first = key.rsplit("@", 1)
-        out[contact].append((int(first), np.asarray(value)))
+        pose = np.asarray(value)
+        record = solution.surfaces.get(key)
+        if record is None:
+            placement = foothold_placement(pose)
+        else:
+            placement = surface_placement(surface_from_record(record), pose)
+        out[contact].append((int(first), placement))
     for c in out:
         out[c].sort(key=lambda item: item[0])
     return out
@@ -202,7 +210,7 @@ def _drift(model, frames, footholds, qs, active, indices, times=None, knot_times
                 k if times is None else int(np.searchsorted(knot_times, times[k], side="right") - 1)
             )
             foothold = [f for first, f in stances if first <= point][-1]
-            error = foothold_placement(foothold).actInv(data.oMf[model.getFrameId(frames[c])])
+            error = foothold.actInv(data.oMf[model.getFrameId(frames[c])])
             dp[k] = max(dp[k], np.linalg.norm(error.translation))
             dr[k] = max(dr[k], np.linalg.norm(pin.log3(error.rotation)))
     return dp, dr
