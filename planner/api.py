@@ -29,11 +29,16 @@ def transcribe(problem: Problem) -> NLP:
     return NLP(problem)
 
 
-def solve(problem: Problem, verbose: bool = True, **options: Any) -> Solution:
+def solve(
+    problem: Problem, verbose: bool = True, warm_start: Solution | None = None, **options: Any
+) -> Solution:
     """Transcribe ``problem`` and solve it with Ipopt; ``options`` as :func:`planner.solver.solve`
-    (Ipopt options such as ``max_iter=100``, ``threads``, ``derivatives``). The :class:`Solution`
-    is returned also when Ipopt fails (``solution.success``, ``solution.stats``)."""
-    return solve_nlp(transcribe(problem), verbose=verbose, **options)
+    (Ipopt options such as ``max_iter=100``, ``threads``, ``derivatives``). ``warm_start``: the
+    :class:`Solution` of a neighbouring problem (same phases, knots and keyframe kinds; moved
+    targets, other weights or friction) solved in this process: Ipopt starts from its primal
+    and multipliers (:func:`planner.solver.warm_start_point`). The :class:`Solution` is returned
+    also when Ipopt fails (``solution.success``, ``solution.stats``)."""
+    return solve_nlp(transcribe(problem), verbose=verbose, warm_start=warm_start, **options)
 
 
 def initial_guess(problem: Problem) -> tuple[np.ndarray, np.ndarray, list[tuple[float, np.ndarray]]]:

@@ -8,6 +8,13 @@ otherwise a message says so and MUMPS is used. BLAS/OpenMP thread pools are
 limited to one thread during the solve (on two cores they spin and double the
 time) unless ``threads`` says otherwise.
 
+A warm start (``solve(nlp, warm_start=previous)``) starts Ipopt from a previous
+:class:`~planner.trajectory.Solution` of an NLP with the same variables and rows (same
+grid, contacts and keyframe kinds; changed targets, weights, mu, cone scale): its primal
+mapped onto the new reference configurations and its multipliers, with
+``warm_start_init_point=yes``. A primal-only warm start measured slower than a cold start
+(Ipopt restarts the multipliers at 1 and pushes the point off its bounds), so none is offered.
+
 A failed solve still returns a :class:`~planner.trajectory.Solution` with
 ``success=False``, the Ipopt status and the worst violated constraint named.
 ``max_iter`` and ``max_wall_time`` (s) bound a solve; a bounded solve that stops
@@ -26,6 +33,7 @@ import contextlib
 import ctypes
 import ctypes.util
 import functools
+import hashlib
 import importlib.metadata
 import io
 import re
@@ -38,9 +46,11 @@ from typing import IO, TYPE_CHECKING, Any
 
 import casadi as ca
 import numpy as np
+import pinocchio as pin
 from threadpoolctl import threadpool_limits
 
 from planner.contact import cone_spec
+from planner.environment import GROUND, surface_record
 from planner.errors import ProblemError
 from planner.trajectory import Solution
 
@@ -50,7 +60,6 @@ if TYPE_CHECKING:
 HSL_SOLVERS = ("ma27", "ma57", "ma77", "ma86", "ma97")
 DEFAULT_OPTIONS: dict[str, Any] = {
     "tol": 1e-6,
-from planner.environment import GROUND, surface_record
     "max_iter": 500,
     "mu_strategy": "adaptive",
     "linear_solver": "mumps",
@@ -255,22 +264,29 @@ class IpoptSolver:
         self.creation_time = time.perf_counter() - start
 
     def solve(
-        self, threads: int | None = 1, x0: np.ndarray | None = None, timings: dict[str, float] | None = None
+        self,
+        threads: int | None = 1,
+        x0: np.ndarray | None = None,
+        timings: dict[str, float] | None = None,
+        multipliers: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> Solution:
         """Run Ipopt and return the :class:`Solution` (also when Ipopt fails).
 
         ``threads``: BLAS/OpenMP threads during the solve (``None`` leaves them alone);
         ``x0``: primal starting point (default: the NLP's initial guess); ``timings``: times
         measured before the transcription (``robot_time``, ``problem_time``, s) to record
-        in ``Solution.stats`` with the transcription, creation, build and solve times.
+        in ``Solution.stats`` with the transcription, creation, build and solve times;
+        ``multipliers``: ``(lam_x, lam_g)`` to start from (Ipopt uses them only when the solver
+        was created with ``warm_start_init_point="yes"``; see :func:`warm_start_point`).
         """
         nlp = self.nlp
         start = nlp.x0 if x0 is None else np.asarray(x0, float)
+        duals = {} if multipliers is None else {"lam_x0": multipliers[0], "lam_g0": multipliers[1]}
         # CasADi writes Ipopt's output to sys.stdout (process-wide: one printing solve at a time)
         printing = contextlib.redirect_stdout(_IpoptOutput(sys.stdout, self.on_iteration))
         solve_start = time.perf_counter()
         with blas_threads(threads), printing if self.printing else contextlib.nullcontext():
-            result = self._solver(x0=start, lbx=nlp.lbx, ubx=nlp.ubx, lbg=nlp.lbg, ubg=nlp.ubg)
+            result = self._solver(x0=start, lbx=nlp.lbx, ubx=nlp.ubx, lbg=nlp.lbg, ubg=nlp.ubg, **duals)
         solve_time = time.perf_counter() - solve_start
         stats = self._solver.stats()
         x = np.array(result["x"]).ravel()
@@ -307,7 +323,58 @@ class IpoptSolver:
                 )
             ),
         }
-        return to_solution(nlp, values, summary)
+        solution = to_solution(nlp, values, summary)
+        solution.solver_state = {
+            "x": x,
+            "lam_x": np.array(result["lam_x"]).ravel(),
+            "lam_g": np.array(result["lam_g"]).ravel(),
+            "layout": layout(nlp),
+        }
+        return solution
+
+
+def layout(nlp: NLP) -> str:
+    """Digest of the NLP's variables (points, per-point slices, phases, stances) and its rows
+    (names and points, in order): multipliers carry over only between equal layouts."""
+    text = repr((nlp.n_points, nlp.n_x, nlp.n_variables, sorted(nlp.slices.items()), nlp.row_names))
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def warm_start_point(nlp: NLP, previous: Solution) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Ipopt's start ``(x0, lam_x, lam_g)`` in ``nlp`` from a solution of a neighbouring NLP.
+
+    The configurations are carried over as configurations: ``dq_k = difference(q_ref_k, q_k)``
+    with the new NLP's reference ``q_ref_k`` (its initial guess) and the previous ``q_k``; every
+    other variable (v, a, contact variables, torques, durations, footholds) and the multipliers
+    as they were; ``x0`` is clipped to the new bounds.
+
+    Raises
+    ------
+    ProblemError
+        ``warm_start`` without a solver state (a loaded result file: multipliers are not saved),
+        or from an NLP of another layout (grid, contacts, rows).
+    """
+    state = previous.solver_state
+    if not state:
+        raise ProblemError(
+            "warm_start needs a Solution returned by a solve in this process (result files do not keep "
+            "Ipopt's multipliers, and a start without them is slower than a cold one)",
+            name="warm_start",
+            value=previous.problem,
+        )
+    if state["layout"] != layout(nlp):
+        raise ProblemError(
+            "warm_start is a solution of an NLP with other variables or rows (grid, contacts, keyframes): "
+            "its multipliers do not apply, and a start without them is slower than a cold one",
+            name="warm_start",
+            value=previous.problem,
+        )
+    K, n_x = nlp.n_points, nlp.n_x
+    x = np.array(state["x"], float)
+    points = x[: K * n_x].reshape(K, n_x)
+    for k in range(K):
+        points[k, nlp.slices["dq"]] = pin.difference(nlp.model, nlp.guess.q[k], previous.q[k])
+    return np.clip(x, nlp.lbx, nlp.ubx), state["lam_x"], state["lam_g"]
 
 
 def free_variables(nlp: NLP) -> int:
@@ -345,11 +412,22 @@ def solve(
     threads: int | None = 1,
     x0: np.ndarray | None = None,
     derivatives: str = "assembled",
+    warm_start: Solution | None = None,
     **options: Any,
 ) -> Solution:
     """Create Ipopt for ``nlp`` and solve (:class:`IpoptSolver`); returns the :class:`Solution`
-    also when Ipopt fails. ``options`` are Ipopt options, e.g. ``max_iter=100``."""
-    return IpoptSolver(nlp, verbose=verbose, derivatives=derivatives, **options).solve(threads, x0)
+    also when Ipopt fails. ``options`` are Ipopt options, e.g. ``max_iter=100``. ``warm_start``:
+    a previous :class:`Solution` of an NLP of the same layout (:func:`warm_start_point`; then
+    ``x0`` must not be given)."""
+    multipliers = None
+    if warm_start is not None:
+        if x0 is not None:
+            raise ProblemError("give x0 or warm_start, not both", name="warm_start", value=warm_start.problem)
+        x0, *duals = warm_start_point(nlp, warm_start)
+        multipliers = tuple(duals)
+        options = {"warm_start_init_point": "yes", **options}
+    solver = IpoptSolver(nlp, verbose=verbose, derivatives=derivatives, **options)
+    return solver.solve(threads, x0, multipliers=multipliers)
 
 
 def to_solution(nlp: NLP, values: dict[str, Any], stats: dict[str, Any]) -> Solution:
@@ -398,9 +476,9 @@ def to_solution(nlp: NLP, values: dict[str, Any], stats: dict[str, Any]) -> Solu
             f"{s.contact}@{s.first}": values["footholds"][j].tolist()
             for j, s in enumerate(nlp.stances)
         },
-    )
         surfaces={
             f"{s.contact}@{s.first}": surface_record(nlp.problem.environment.surface(s.surface))
             for s in nlp.stances
             if s.surface != GROUND
         },
+    )

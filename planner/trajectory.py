@@ -102,6 +102,10 @@ class Solution:
     keyframes: list[dict[str, Any]] = field(default_factory=list)
     footholds: dict[str, list[float]] = field(default_factory=dict)
     surfaces: dict[str, dict[str, Any]] = field(default_factory=dict)
+    #: The solver's final state, for a warm start of a neighbouring problem: ``{"x", "lam_x",
+    #: "lam_g"}`` (Ipopt's primal variables and multipliers, in the NLP's own scaling) and
+    #: ``"layout"`` (digest of the NLP's variables and rows). In memory only: not saved.
+    solver_state: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
 
     @property
     def success(self) -> bool:

@@ -1,0 +1,79 @@
+"""Warm starts: a re-solve after a 1 cm keyframe change from the previous primal and multipliers
+reaches the cold solve's optimum in fewer Ipopt iterations; what cannot be warm-started is refused
+by name."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import planner
+import problems
+from planner.errors import ProblemError
+from planner.nlp import NLP
+from planner.solver import warm_start_point
+from planner.trajectory import Solution
+
+
+def sway(shift: float = 0.0, knots: int = 3) -> planner.Problem:
+    """talos_sway with the CoM target of its last keyframe moved by ``shift`` (m) along y."""
+    problem = problems.build("talos_sway", knots=knots)
+    i = max(j for j, kf in enumerate(problem.keyframes) if kf.com is not None)
+    com = np.array(problem.keyframes[i].com, float)
+    com[1] += shift
+    problem.keyframes[i] = dataclasses.replace(problem.keyframes[i], com=com)
+    return problem
+
+
+@pytest.fixture(scope="module")
+def previous() -> Solution:
+    solution = planner.solve(sway(), verbose=False)
+    assert solution.success, solution.stats["status"]
+    return solution
+
+
+def test_warm_resolve_takes_fewer_iterations_to_the_cold_optimum(previous: Solution) -> None:
+    cold = planner.solve(sway(0.01), verbose=False)
+    warm = planner.solve(sway(0.01), verbose=False, warm_start=previous)
+    assert cold.success and warm.success, (cold.stats["status"], warm.stats["status"])
+    # the change moves the optimum (else a warm start is trivially at it)
+    assert abs(cold.stats["objective"] - previous.stats["objective"]) > 1e-3 * previous.stats["objective"]
+    assert warm.stats["iterations"] < cold.stats["iterations"]
+    assert warm.stats["objective"] == pytest.approx(cold.stats["objective"], rel=1e-6)
+    assert warm.stats["max_violation"] <= 1e-6
+    report = planner.verify(warm)
+    assert report.ok, str(report)
+
+
+def test_start_point_is_the_previous_motion(previous: Solution) -> None:
+    """Mapped onto the new NLP's reference configurations, the start reproduces the previous
+    configurations (pinocchio's integrate of the new guess) and keeps the other variables."""
+    nlp = NLP(sway(0.01))
+    x0, lam_x, lam_g = warm_start_point(nlp, previous)
+    start = nlp.unpack(x0)
+    for k in range(nlp.n_points):
+        np.testing.assert_allclose(
+            pin.difference(nlp.model, previous.q[k], start["q"][k]), 0.0, atol=1e-12
+        )
+    np.testing.assert_array_equal(start["v"], previous.v)
+    np.testing.assert_array_equal(start["durations"], previous.phase_durations)
+    assert lam_x.shape == (nlp.n_variables,) and lam_g.shape == (len(nlp.lbg),)
+    np.testing.assert_array_equal(lam_g, previous.solver_state["lam_g"])
+
+
+def test_loaded_result_cannot_warm_start(previous: Solution, tmp_path: Path) -> None:
+    loaded = Solution.load(previous.save(tmp_path / "sway.npz"))
+    assert loaded.solver_state == {}
+    with pytest.raises(ProblemError) as error:
+        warm_start_point(NLP(sway(0.01)), loaded)
+    assert error.value.name == "warm_start"
+
+
+def test_other_layout_cannot_warm_start(previous: Solution) -> None:
+    with pytest.raises(ProblemError) as error:
+        warm_start_point(NLP(sway(knots=4)), previous)
+    assert error.value.name == "warm_start"
