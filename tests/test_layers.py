@@ -30,7 +30,7 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
         ),
     ),
     ("models", ("planner.contact", "planner.dynamics", "robots")),
-    ("data", ("planner.problem", "planner.gait", "planner.trajectory")),
+    ("data", ("planner.problem", "planner.trajectory")),
     ("problem builders", ("planner.gait",)),
     ("schedule", ("planner.schedule",)),
     ("guess", ("planner.guess",)),
