@@ -17,10 +17,11 @@ nonzeros scattered into the global sparse patterns by constant sparse
 matrices. The result feeds Ipopt through ``nlpsol``'s ``grad_f``, ``jac_g`` and
 ``hess_lag`` options.
 
-The block functions are created without common-subexpression elimination: on the
-Talos point block (a 9k-nonzero Lagrangian Hessian), ``cse=True`` took 3.4-7.8 s to
+The block functions are created without common-subexpression elimination by default: on
+the Talos point block (a 9k-nonzero Lagrangian Hessian), ``cse=True`` took 3.4-7.8 s to
 create the function for 5 % fewer instructions and no faster evaluation (4.2 vs 4.3 ms
-per call), and gave the same iterates.
+per call), and gave the same iterates (``BlockNLP(..., cse=True)`` is the previous path,
+kept for ``scripts/bench_solve.py``'s baseline).
 """
 
 from __future__ import annotations
@@ -75,8 +76,9 @@ def _scatter(n_rows: int, targets: np.ndarray) -> ca.DM:
 class BlockNLP:
     """Expressions and derivative functions of a block-structured NLP over ``x`` (n)."""
 
-    def __init__(self, n: int, blocks: list[Block]) -> None:
+    def __init__(self, n: int, blocks: list[Block], cse: bool = False) -> None:
         self.n = n
+        self.function_options = {"cse": cse}
         self.blocks = blocks
         self.x = ca.MX.sym("x", n)
         self.p = ca.MX.sym("p", 0)
@@ -116,13 +118,13 @@ class BlockNLP:
             row_offset += len(block.rows)
 
             grad_fn = ca.Function(
-                "block_gradient", [z_sym, p_sym], [ca.gradient(l_sym, z_sym)]
+                "block_gradient", [z_sym, p_sym], [ca.gradient(l_sym, z_sym)], self.function_options
             )
             grad_terms.append((ca.vec(grad_fn.map(n_inst)(Z, P)), block.index.ravel()))
 
             if m:
                 jac = ca.jacobian(g_sym, z_sym)
-                jac_fn = ca.Function("block_jacobian", [z_sym, p_sym], [jac])
+                jac_fn = ca.Function("block_jacobian", [z_sym, p_sym], [jac], self.function_options)
                 sp = jac.sparsity()
                 r_loc, c_loc = np.array(sp.get_triplet())
                 out = jac_fn.map(n_inst)(Z, P)
@@ -136,7 +138,9 @@ class BlockNLP:
             lagrangian = sigma * l_sym + (ca.dot(lam_sym, g_sym) if m else 0)
             hess = ca.hessian(lagrangian, z_sym)[0]
             if hess.nnz():
-                hess_fn = ca.Function("block_hessian", [z_sym, p_sym, lam_sym, sigma], [hess])
+                hess_fn = ca.Function(
+                    "block_hessian", [z_sym, p_sym, lam_sym, sigma], [hess], self.function_options
+                )
                 sp = hess.sparsity()
                 a_loc, b_loc = np.array(sp.get_triplet())
                 lam_index = np.where(global_row >= 0, global_row, self.n_g)

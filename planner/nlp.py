@@ -90,12 +90,14 @@ def orientation_error(target: ca.SX, rotation: ca.SX) -> ca.SX:
 class NLP:
     """The transcribed problem: variables, constraints, objective, bounds, guess."""
 
-    def __init__(self, problem: Problem, build: bool = True) -> None:
+    def __init__(self, problem: Problem, build: bool = True, cse: bool = False) -> None:
         """Work out the schedule (:func:`planner.schedule.schedule`), compute the initial guess
         (:func:`planner.guess.initial_guess`) and (unless ``build=False``) build the NLP;
-        ``transcription_time`` is the wall time (s) all this took."""
+        ``transcription_time`` is the wall time (s) all this took. ``cse``: the block derivative
+        functions with common-subexpression elimination (:class:`planner.assembly.BlockNLP`)."""
         start = time.perf_counter()
         self.problem = problem
+        self.cse = cse
         self.schedule: Schedule = schedule(problem)
         robot = problem.robot
         self.model = robot.model
@@ -291,7 +293,7 @@ class NLP:
             blocks.append(corners)
         if self.problem.weights["time"] > 0:
             blocks.append(self._time_block())
-        self.block_nlp = BlockNLP(self.n_variables, blocks)
+        self.block_nlp = BlockNLP(self.n_variables, blocks, cse=self.cse)
         self.x, self.f, self.g = self.block_nlp.x, self.block_nlp.f, self.block_nlp.g
         self.lbg, self.ubg = self.block_nlp.lbg, self.block_nlp.ubg
         self.row_names = self.block_nlp.names

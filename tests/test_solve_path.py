@@ -1,5 +1,5 @@
 """The solve path without scipy: the Bernoulli table of the SE(3) log series against the exact
-numbers, and no scipy module loaded by a transcription."""
+numbers, no scipy module loaded by a transcription; the CSE baseline of the block derivatives."""
 
 from __future__ import annotations
 
@@ -8,6 +8,10 @@ import subprocess
 import sys
 from fractions import Fraction
 
+import casadi as ca
+import numpy as np
+
+from planner.assembly import Block, BlockNLP
 from planner.symbolic import joints
 
 
@@ -45,3 +49,32 @@ def test_a_transcription_loads_no_scipy() -> None:
         [sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=600
     )
     assert out.stdout.strip() == "[]"
+
+
+
+def test_cse_baseline_has_the_same_derivatives() -> None:
+    """``BlockNLP(..., cse=True)`` (the previous path, the benchmark's baseline) evaluates the
+    same Jacobian and Hessian as the default, and both are CasADi's AD of the assembled NLP."""
+    z, p = ca.SX.sym("z", 3), ca.SX.sym("p", 1)
+    shared = ca.sin(z[0] * z[1]) + p
+    function = ca.Function("f", [z, p], [ca.vertcat(shared * z[2], shared**2), shared * z[0] ** 2])
+    rows = [(i, r) for i in range(3) for r in (0, 1)]
+    index, params = np.array([[0, 1, 2], [2, 3, 4], [4, 5, 0]]), np.array([[0.5], [1.0], [-2.0]])
+    block = Block(function, index, params, rows)
+    block.lb, block.ub = np.zeros(6), np.zeros(6)
+    x, lam = np.random.default_rng(0).normal(size=(2, 6))
+    results = []
+    for cse in (False, True):
+        nlp = BlockNLP(6, [block], cse=cse)
+        fns = nlp.functions()
+        jac = np.array(ca.densify(fns["jac_g"](x, [])[1]))
+        hess = np.array(ca.densify(fns["hess_lag"](x, [], 0.7, lam)))
+        ad = ca.Function(
+            "ad", [nlp.x], [ca.jacobian(nlp.g, nlp.x), ca.hessian(0.7 * nlp.f + ca.dot(lam, nlp.g), nlp.x)[0]]
+        )
+        jac_ad, hess_ad = (np.array(ca.densify(m)) for m in ad(x))
+        np.testing.assert_allclose(jac, jac_ad, rtol=1e-14, atol=1e-14)
+        np.testing.assert_allclose(hess, np.triu(hess_ad), rtol=1e-13, atol=1e-13)
+        results.append((jac, hess))
+    np.testing.assert_allclose(results[0][0], results[1][0], rtol=1e-15, atol=0)
+    np.testing.assert_allclose(results[0][1], results[1][1], rtol=1e-14, atol=1e-15)
