@@ -60,9 +60,14 @@ def initial_guess(
         for j, stance in enumerate(schedule.stances):
             if stance.first <= k <= stance.last:
                 surface = problem.environment.surface(stance.surface)
-                if footholds[j] is None:
+                if footholds[j] is None:  # where the sole is, moved onto the surface rectangle
                     oMf = data.oMf[model.getFrameId(frames[stance.contact])]
                     footholds[j] = in_plane_pose(surface, oMf)[0]
+                    sole = problem.robot.contacts[stance.contact]
+                    reach = np.array([surface.half_length, surface.half_width]) - np.hypot(
+                        sole.half_length, sole.half_width
+                    )
+                    footholds[j][:2] = np.clip(footholds[j][:2], -np.maximum(reach, 0), np.maximum(reach, 0))
                 soles[frames[stance.contact]] = surface_placement(surface, footholds[j])
         return soles
 

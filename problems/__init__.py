@@ -47,6 +47,9 @@ NAMES = (
     "talos_walk",
     "talos_turn",
     "talos_walk_fast",
+    "talos_stairs",
+    "talos_slope",
+    "talos_stepping_stones",
 )
 DEFAULT = "talos_step"
 

@@ -8,6 +8,7 @@ import numpy as np
 import pinocchio as pin
 
 import robots
+from planner.environment import Environment
 from planner.problem import Problem
 
 ROBOT = "talos"
@@ -43,9 +44,12 @@ class Options:
     cwc_scale: float = 0.9
 
 
-def talos_problem(options: Options, robot_name: str = ROBOT) -> tuple[Problem, np.ndarray, np.ndarray]:
-    """A Talos :class:`Problem` with ``options`` (on ``robot_name``: ``talos`` or ``talos_legs``),
-    and the left and right sole centres in ``q0`` (m)."""
+def talos_problem(
+    options: Options, robot_name: str = ROBOT, environment: Environment | None = None
+) -> tuple[Problem, np.ndarray, np.ndarray]:
+    """A Talos :class:`Problem` with ``options`` (on ``robot_name``: ``talos`` or ``talos_legs``;
+    in ``environment``, the ground alone by default), and the left and right sole centres in
+    ``q0`` (m)."""
     robot = robots.load(robot_name)
     data = robot.model.createData()
     pin.framesForwardKinematics(robot.model, data, robot.q0)
@@ -58,5 +62,6 @@ def talos_problem(options: Options, robot_name: str = ROBOT) -> tuple[Problem, n
         contact_model=options.contact_model,
         mu=options.mu,
         cwc_scale=options.cwc_scale,
+        environment=environment,
     )
     return problem, left, right

@@ -12,6 +12,7 @@ import pinocchio as pin
 import pytest
 
 import planner
+import problems
 import robots
 from planner.environment import Environment, Surface, rotation_rpy
 from planner.errors import ContactError, ProblemError
@@ -46,33 +47,40 @@ def _step_onto(robot: robots.Robot, environment: Environment, surface: str, knot
     return p
 
 
-def _check_on_surface(robot: robots.Robot, solution, surface: Surface) -> None:
-    """Every knot of the last phase: the right sole on the surface plane, normal along its
-    normal, its four corners inside the rectangle (pinocchio FK, the surface's own pose)."""
-    sole = robot.contacts["right_foot"]
-    corners = np.array(
-        [
-            [sx * sole.half_length, sy * sole.half_width, 0.0]
-            for sx, sy in ((1, 1), (1, -1), (-1, -1), (-1, 1))
-        ]
-    )
-    last = solution.phase_knots[-1]
-    for q in solution.q[last:]:
-        placement = _soles(robot, q)["right_foot"]
-        local = (
-            placement.translation + corners @ placement.rotation.T - surface.translation
-        ) @ surface.rotation
-        np.testing.assert_allclose(local[:, 2], 0.0, atol=1e-6)
-        np.testing.assert_allclose(placement.rotation[:, 2], surface.normal, atol=1e-6)
-        assert np.all(np.abs(local[:, 0]) <= surface.half_length + 1e-6)
-        assert np.all(np.abs(local[:, 1]) <= surface.half_width + 1e-6)
+def _check_stances_on_surfaces(robot: robots.Robot, solution, environment: Environment) -> int:
+    """Every knot of every stance off the ground: the sole on its surface's plane, its normal
+    along the surface's, its four corners inside the rectangle (pinocchio FK against the
+    environment's own surface pose). Returns the number of stances checked."""
+    for key, record in solution.surfaces.items():
+        contact, first = key.rsplit("@", 1)
+        surface = environment.surface(record["name"])
+        sole = robot.contacts[contact]
+        corners = np.array(
+            [
+                [sx * sole.half_length, sy * sole.half_width, 0.0]
+                for sx, sy in ((1, 1), (1, -1), (-1, -1), (-1, 1))
+            ]
+        )
+        k = int(first)
+        while k < len(solution.t) and solution.active[contact][k]:
+            data = robot.model.createData()
+            pin.framesForwardKinematics(robot.model, data, solution.q[k])
+            placement = data.oMf[robot.frame_id(sole.frame)]
+            world = placement.translation + corners @ placement.rotation.T
+            local = (world - surface.translation) @ surface.rotation
+            np.testing.assert_allclose(local[:, 2], 0.0, atol=1e-6)
+            np.testing.assert_allclose(placement.rotation[:, 2], surface.normal, atol=1e-6)
+            assert np.all(np.abs(local[:, 0]) <= surface.half_length + 1e-6), (key, k)
+            assert np.all(np.abs(local[:, 1]) <= surface.half_width + 1e-6), (key, k)
+            k += 1
+    return len(solution.surfaces)
 
 
 def test_step_up_onto_a_stair(talos: robots.Robot) -> None:
     environment = Environment.stairs(1, rise=0.1, run=0.4, width=0.8, mu=0.8, start_x=0.15)
     solution = planner.solve(_step_onto(talos, environment, "step_1"), verbose=False)
     assert solution.success, solution.stats
-    _check_on_surface(talos, solution, environment.surface("step_1"))
+    assert _check_stances_on_surfaces(talos, solution, environment) == 1
     report = planner.verify(solution)
     assert report.ok, report
     # the step's back edge is 0.15 m ahead of the start: the free foothold goes as near as the
@@ -86,7 +94,7 @@ def test_step_onto_a_ramp(talos: robots.Robot) -> None:
     environment = Environment.ramp(12.0, mu=0.8, start_x=0.12)
     solution = planner.solve(_step_onto(talos, environment, "ramp"), verbose=False)
     assert solution.success, solution.stats
-    _check_on_surface(talos, solution, environment.surface("ramp"))
+    assert _check_stances_on_surfaces(talos, solution, environment) == 1
     report = planner.verify(solution)
     assert report.ok, report
 
@@ -147,3 +155,13 @@ def test_bad_stances_are_named_before_any_solve(talos: robots.Robot) -> None:
         with pytest.raises(ProblemError, match=message) as bad:
             planner.initial_guess(p)
         assert bad.value.name == "frames[right_foot]"
+
+
+@pytest.mark.parametrize(("name", "stances"), [("talos_stairs", 3), ("talos_stepping_stones", 2)])
+def test_catalogue_terrain_problems(talos: robots.Robot, name: str, stances: int) -> None:
+    problem = problems.build(name)
+    solution = planner.solve(problem, verbose=False)
+    assert solution.success, solution.stats
+    assert _check_stances_on_surfaces(talos, solution, problem.environment) == stances
+    report = planner.verify(solution)
+    assert report.ok, report

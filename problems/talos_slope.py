@@ -1,0 +1,46 @@
+"""Talos steps with its right foot onto a ramp, friction-limited.
+
+The ramp (:meth:`planner.environment.Environment.ramp`) rises along +x from 0.12 m ahead of
+the feet in ``q0``; the right foot lands anywhere on it (a free foothold, its corners on the
+ramp), its sole normal along the ramp's. The planning friction coefficient ``mu`` (Talos
+option) is also the ramp's and the ground's: low enough that the friction rows of the cone on
+the ramp saturate (``planner verify`` lists the active rows).
+The parameters below, and the Talos :class:`problems._talos.Options` (knots, scheme,
+dynamics, contact_model, mu, cwc_scale).
+
+Parameters
+----------
+angle : deg
+    Slope of the ramp.
+clearance : m
+    Sole height at mid-swing above the higher surface.
+support, swing : s
+    Durations of each double-support and the swing phase.
+"""
+
+from __future__ import annotations
+
+from planner.environment import Environment
+from planner.problem import Problem
+from problems._talos import ROBOT, Options, talos_problem
+from problems._terrain import Foothold, add_footsteps
+
+__all__ = ["OPTIONS", "ROBOT", "build"]
+
+OPTIONS = Options(knots=3, mu=0.3)
+"""Default options of this problem (mu = 0.3 against tan 12 deg = 0.21 to stand on the slope)."""
+
+
+def build(
+    angle: float = 12.0,
+    clearance: float = 0.06,
+    support: float = 0.8,
+    swing: float = 0.9,
+    options: Options = OPTIONS,
+) -> Problem:
+    """See the module docstring; ``options`` are the :class:`problems._talos.Options`."""
+    environment = Environment.ramp(angle, mu=options.mu, start_x=0.12)
+    p, left, right = talos_problem(options, environment=environment)
+    start = {"left_foot": left, "right_foot": right}
+    add_footsteps(p, start, [Foothold("right_foot", "ramp")], support, swing, clearance, options.knots)
+    return p

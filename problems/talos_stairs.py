@@ -1,0 +1,53 @@
+"""Talos walks up two steps: right foot on step 1, left foot on step 2, right foot on step 2.
+
+The stairs (:meth:`planner.environment.Environment.stairs`) start 0.15 m ahead of the feet in
+``q0``; every landing is a fixed foothold at the centre of its tread, at the foot's own y.
+The parameters below, and the Talos :class:`problems._talos.Options` (knots, scheme,
+dynamics, contact_model, mu, cwc_scale).
+
+Parameters
+----------
+rise : m
+    Height of each step.
+run : m
+    Depth of each tread (along x).
+clearance : m
+    Sole height at mid-swing above the higher tread.
+support, swing : s
+    Durations of each double-support and each swing phase.
+"""
+
+from __future__ import annotations
+
+from planner.environment import Environment
+from planner.problem import Problem
+from problems._talos import ROBOT, Options, talos_problem
+from problems._terrain import Foothold, add_footsteps
+
+__all__ = ["OPTIONS", "ROBOT", "build"]
+
+OPTIONS = Options(knots=3)
+"""Default options of this problem."""
+
+
+def build(
+    rise: float = 0.12,
+    run: float = 0.3,
+    clearance: float = 0.06,
+    support: float = 0.8,
+    swing: float = 0.9,
+    options: Options = OPTIONS,
+) -> Problem:
+    """See the module docstring; ``options`` are the :class:`problems._talos.Options`."""
+    start_x = 0.15
+    environment = Environment.stairs(2, rise=rise, run=run, width=0.8, mu=options.mu, start_x=start_x)
+    p, left, right = talos_problem(options, environment=environment)
+    tread = [start_x + (k - 0.5) * run for k in (1, 2)]
+    steps = [
+        Foothold("right_foot", "step_1", [tread[0], right[1], rise]),
+        Foothold("left_foot", "step_2", [tread[1], left[1], 2 * rise]),
+        Foothold("right_foot", "step_2", [tread[1], right[1], 2 * rise]),
+    ]
+    start = {"left_foot": left, "right_foot": right}
+    add_footsteps(p, start, steps, support, swing, clearance, options.knots)
+    return p

@@ -1,0 +1,57 @@
+"""Talos crosses two tilted stepping stones: right foot on stone 1, left foot on stone 2.
+
+The stones (:meth:`planner.environment.Environment.stepping_stones`, with the ground under the
+start) are small (``half_length`` x ``half_width``, m) and tilted by a few degrees; each foot
+lands anywhere on its stone (a free foothold: x, y and yaw chosen by the optimizer, the
+sole's four corners inside the stone).
+The parameters below, and the Talos :class:`problems._talos.Options` (knots, scheme,
+dynamics, contact_model, mu, cwc_scale).
+
+Parameters
+----------
+half_length, half_width : m
+    Half sizes of every stone (the Talos sole is 0.104 x 0.062).
+tilt : deg
+    Roll and pitch of the stones (alternating signs).
+clearance : m
+    Sole height at mid-swing above the higher surface.
+support, swing : s
+    Durations of each double-support and each swing phase.
+"""
+
+from __future__ import annotations
+
+from planner.environment import Environment
+from planner.problem import Problem
+from problems._talos import ROBOT, Options, talos_problem
+from problems._terrain import Foothold, add_footsteps
+
+__all__ = ["OPTIONS", "ROBOT", "build"]
+
+OPTIONS = Options(knots=3)
+"""Default options of this problem."""
+
+
+def build(
+    half_length: float = 0.13,
+    half_width: float = 0.09,
+    tilt: float = 6.0,
+    clearance: float = 0.06,
+    support: float = 0.8,
+    swing: float = 0.9,
+    options: Options = OPTIONS,
+) -> Problem:
+    """See the module docstring; ``options`` are the :class:`problems._talos.Options`."""
+    _, left, right = talos_problem(options)
+    stones = [
+        (0.22, right[1], 0.05, tilt, -tilt),
+        (0.42, left[1], 0.08, -tilt, tilt),
+    ]
+    environment = Environment.stepping_stones(
+        stones, mu=options.mu, half_length=half_length, half_width=half_width, ground=True
+    )
+    p, left, right = talos_problem(options, environment=environment)
+    steps = [Foothold("right_foot", "stone_1"), Foothold("left_foot", "stone_2")]
+    start = {"left_foot": left, "right_foot": right}
+    add_footsteps(p, start, steps, support, swing, clearance, options.knots)
+    return p
