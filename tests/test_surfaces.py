@@ -7,6 +7,9 @@ surface's pose, not by the planner's rows), and the named errors of bad input.
 
 from __future__ import annotations
 
+import subprocess
+import sys
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -165,3 +168,16 @@ def test_catalogue_terrain_problems(talos: robots.Robot, name: str, stances: int
     assert _check_stances_on_surfaces(talos, solution, problem.environment) == stances
     report = planner.verify(solution)
     assert report.ok, report
+
+
+def test_the_runtime_does_not_import_cdd() -> None:
+    """pycddlib is an sdist in the test extra only: the runtime (the planner, the catalogue, the
+    command line, the viewer, the plots, the simulator) must not import it, nor planner.stability."""
+    code = (
+        "import sys, planner, planner.cli, planner.viz.meshcat_viewer, planner.viz.plots, "
+        "planner.simulate, problems\n"
+        "[problems.get(n) for n in problems.NAMES]\n"
+        "print(sorted(m for m in sys.modules if m == 'cdd' or m == 'planner.stability'))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"
