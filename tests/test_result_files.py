@@ -111,7 +111,7 @@ def test_solver_results_load_exactly(tmp_path):
     loaded = Solution.load(solution.save(tmp_path / "sway.npz"))
     saved = Solution(
         **{
-            **solution.__dict__,
+            **{k: v for k, v in solution.__dict__.items() if k != "solver_state"},  # in memory only
             **json.loads(
                 json.dumps(
                     {
