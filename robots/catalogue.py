@@ -16,14 +16,15 @@ Only the kinematic model, ``q0`` and the contacts are built on load; the geometr
 models (meshes) are read when first used (the viewer, the simulator): the visual
 meshes were 83 % of a Talos load. The built ``(model, q0, contacts)`` is cached as a
 pickle under ``$XDG_CACHE_HOME/cwc-planner/robots`` (default ``~/.cache``), keyed by
-the sha256 of the URDF and SRDF bytes, the pinocchio version and the robot's spec;
-an unreadable entry is rebuilt.
+the sha256 of the URDF and SRDF bytes, the code that builds the robot, the pinocchio
+version and the robot's spec; an unreadable entry is rebuilt.
 """
 
 from __future__ import annotations
 
 import functools
 import hashlib
+import inspect
 import os
 import pickle
 import sys
@@ -260,9 +261,12 @@ def _files(spec: RobotSpec, share: Path) -> tuple[Path, Path | None]:
 
 
 def _cache_key(spec: RobotSpec, urdf: Path, srdf: Path | None) -> str:
-    """sha256 of what the built robot depends on: the URDF and SRDF bytes, pinocchio, the spec."""
+    """sha256 of what the built robot depends on: the URDF and SRDF bytes, the code that builds
+    it (this module, the IK and the contact surfaces), pinocchio's version and the spec."""
     digest = hashlib.sha256()
-    for part in (urdf.read_bytes(), b"" if srdf is None else srdf.read_bytes()):
+    code = (Path(__file__), Path(inspect.getfile(solve_ik)), Path(inspect.getfile(ContactSurface)))
+    files = (urdf, *(() if srdf is None else (srdf,)), *code)
+    for part in (f.read_bytes() for f in files):
         digest.update(len(part).to_bytes(8, "little") + part)
     digest.update(f"{pin.__version__}|{spec!r}".encode())
     return digest.hexdigest()[:32]
