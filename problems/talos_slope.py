@@ -27,12 +27,12 @@ from problems._terrain import Foothold, add_footsteps
 
 __all__ = ["OPTIONS", "ROBOT", "build"]
 
-OPTIONS = Options(knots=3, mu=0.3)
-"""Default options of this problem (mu = 0.3 against tan 12 deg = 0.21 to stand on the slope)."""
+OPTIONS = Options(knots=3, mu=0.27)
+"""Default options of this problem (mu = 0.27 against tan 15 deg = 0.268 to stand on the slope)."""
 
 
 def build(
-    angle: float = 12.0,
+    angle: float = 15.0,
     clearance: float = 0.06,
     support: float = 0.8,
     swing: float = 0.9,

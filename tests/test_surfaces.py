@@ -160,7 +160,9 @@ def test_bad_stances_are_named_before_any_solve(talos: robots.Robot) -> None:
         assert bad.value.name == "frames[right_foot]"
 
 
-@pytest.mark.parametrize(("name", "stances"), [("talos_stairs", 3), ("talos_stepping_stones", 2)])
+@pytest.mark.parametrize(
+    ("name", "stances"), [("talos_stairs", 3), ("talos_slope", 1), ("talos_stepping_stones", 2)]
+)
 def test_catalogue_terrain_problems(talos: robots.Robot, name: str, stances: int) -> None:
     problem = problems.build(name)
     solution = planner.solve(problem, verbose=False)
@@ -181,3 +183,24 @@ def test_the_runtime_does_not_import_cdd() -> None:
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[]"
+
+
+def test_mujoco_scene_holds_the_surfaces_as_boxes(talos: robots.Robot) -> None:
+    import mujoco
+
+    from planner.sim.mjcf import SURFACE_THICKNESS, build_model
+
+    environment = Environment.stepping_stones([(0.3, -0.1, 0.05, 8.0, -5.0, 20.0)], mu=0.6)
+    stone = environment.surface("stone_1")
+    sim = build_model(talos, surfaces=[stone])
+    data = mujoco.MjData(sim.model)
+    mujoco.mj_forward(sim.model, data)
+    geom = sim.model.geom("surface_stone_1")
+    frame = data.geom_xmat[geom.id].reshape(3, 3)
+    # MuJoCo's own placement of the box: its top face is the stone's rectangle
+    np.testing.assert_allclose(
+        data.geom_xpos[geom.id] + frame[:, 2] * SURFACE_THICKNESS / 2, stone.translation, atol=1e-9
+    )
+    np.testing.assert_allclose(frame, stone.rotation, atol=1e-9)
+    np.testing.assert_allclose(geom.size, [stone.half_length, stone.half_width, SURFACE_THICKNESS / 2])
+    assert geom.friction[0] == pytest.approx(0.6)

@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import warnings
 import xml.etree.ElementTree as ET
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -48,6 +49,7 @@ import numpy as np
 import pinocchio as pin
 
 from planner.contact import ContactSurface
+from planner.environment import Surface
 from planner.sim.mapping import StateMap
 from robots import Robot
 
@@ -60,6 +62,7 @@ COMPILER = (
 )
 
 SOLE_THICKNESS = 0.01  # m, thickness of the sole boxes
+SURFACE_THICKNESS = 0.04  # m, thickness of the boxes of the environment's surfaces (below their plane)
 
 
 @dataclass(frozen=True)
@@ -128,6 +131,7 @@ def build_model(
     robot: Robot,
     options: SimOptions | None = None,
     soles: dict[str, ContactSurface] | None = None,
+    surfaces: Iterable[Surface] = (),
 ) -> SimModel:
     """Compile the MuJoCo model of ``robot``.
 
@@ -140,6 +144,9 @@ def build_model(
     soles:
         The physical soles, ``{contact: ContactSurface}`` (half sizes in m, true mu);
         defaults to ``robot.contacts``. Frames must be frames of ``robot.model``.
+    surfaces:
+        Contact surfaces besides the floor (:class:`planner.environment.Surface`): boxes
+        :data:`SURFACE_THICKNESS` thick whose top face is the surface rectangle.
 
     Raises
     ------
@@ -169,6 +176,20 @@ def build_model(
         conaffinity=1,
         **contact_params,
     )
+    for surface in surfaces:
+        quat = pin.Quaternion(surface.rotation).coeffs()  # x y z w
+        spec.worldbody.add_geom(
+            name=f"surface_{surface.name}",
+            type=mujoco.mjtGeom.mjGEOM_BOX,
+            size=[surface.half_length, surface.half_width, SURFACE_THICKNESS / 2],
+            pos=surface.translation - surface.normal * SURFACE_THICKNESS / 2,
+            quat=[quat[3], quat[0], quat[1], quat[2]],
+            friction=[surface.mu, 0.0, 0.0],
+            contype=0,
+            conaffinity=1,
+            rgba=[0.6, 0.6, 0.7, 1.0],
+            **contact_params,
+        )
     for name, sole in soles.items():
         frame = robot.model.frames[robot.frame_id(sole.frame)]
         body = spec.joint(robot.model.names[frame.parentJoint]).parent
