@@ -33,6 +33,9 @@ GROUND = "ground"
 GROUND_HALF_SIZE = 50.0
 """Half length and half width of the ground rectangle, m."""
 
+SURFACE_THICKNESS = 0.04
+"""Thickness (m) of the box below a surface's rectangle in the simulator and the viewer."""
+
 CONTACT_KINDS: tuple[str, ...] = ("foot", "hand")
 
 Expression = TypeVar("Expression")

@@ -32,7 +32,6 @@ import numpy as np
 
 import robots
 from planner.contact import ContactSurface
-from planner.environment import Surface, surface_from_record
 from planner.errors import SimulationError
 from planner.files import atomic_open, atomic_write
 from planner.sim.measure import Recording
@@ -125,12 +124,6 @@ def true_soles(solution: Solution, robot: Robot) -> dict[str, ContactSurface]:
     return soles
 
 
-def stance_surfaces(solution: Solution) -> list[Surface]:
-    """The surfaces (other than the ground) the solution's stances stand on, each once."""
-    records = {record["name"]: record for record in solution.surfaces.values()}
-    return [surface_from_record(record) for record in records.values()]
-
-
 def simulate(
     solution: Solution,
     speeds: Sequence[float] = (1.0,),
@@ -186,7 +179,7 @@ def simulate(
     pelvis_push(push, 1.0, push_direction)  # validates before any simulation
     robot = robot or robots.load(solution.robot)
     thresholds = thresholds or Thresholds()
-    sim = sim or build_model(robot, options, true_soles(solution, robot), stance_surfaces(solution))
+    sim = sim or build_model(robot, options, true_soles(solution, robot), solution.stance_surfaces())
     results = []
     for speed in speeds:
         reference = from_solution(solution, robot, speed)

@@ -30,9 +30,10 @@ import pinocchio as pin
 
 import robots
 from planner.contact import loaded_points
+from planner.environment import Surface, surface_from_record
 from planner.errors import ResultFileError
 from planner.files import atomic_write
-from planner.kinematics import QUATERNION_TOLERANCE, unit_norm_blocks
+from planner.kinematics import QUATERNION_TOLERANCE, foothold_placement, surface_placement, unit_norm_blocks
 from planner.schemes import SCHEMES, scheme_named
 
 FORMAT = "cwc-planner-solution"
@@ -125,6 +126,20 @@ class Solution:
         active there and at both neighbouring points). Where it lifts off or touches down
         (active, but not at a neighbour) the planner fixes its wrench to zero."""
         return loaded_points(self.active[contact])
+
+    def foothold_placement(self, key: str) -> pin.SE3:
+        """World placement of the sole of stance ``key`` (``"<contact>@<first point>"``): its
+        foothold (x, y, yaw) on the ground, or in the frame of its surface (``surfaces``)."""
+        pose = np.asarray(self.footholds[key], float)
+        record = self.surfaces.get(key)
+        if record is None:
+            return foothold_placement(pose)
+        return surface_placement(surface_from_record(record), pose)
+
+    def stance_surfaces(self) -> list[Surface]:
+        """The surfaces (other than the ground) the stances stand on, each once."""
+        records = {record["name"]: record for record in self.surfaces.values()}
+        return [surface_from_record(record) for record in records.values()]
 
     def active_at(self, contact: str, times: np.ndarray) -> np.ndarray:
         """(n,) bool: ``contact`` on the ground at ``times`` (s): at a knot where it is active

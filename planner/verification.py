@@ -16,8 +16,6 @@ import pinocchio as pin
 
 from planner.constants import GRAVITY
 from planner.contact import cone_from_spec
-from planner.environment import surface_from_record
-from planner.kinematics import foothold_placement, surface_placement
 from planner.trajectory import Solution
 from robots import Robot
 
@@ -183,15 +181,9 @@ def verify(solution: Solution, robot: Robot, tolerance: float = 1e-6) -> Report:
 def _footholds(solution: Solution) -> dict[str, list[tuple[int, pin.SE3]]]:
     """Per contact, (first point, world sole placement) of its stances, on their surfaces."""
     out: dict[str, list[tuple[int, pin.SE3]]] = {c: [] for c in solution.contacts}
-    for key, value in solution.footholds.items():
+    for key in solution.footholds:
         contact, first = key.rsplit("@", 1)
-        pose = np.asarray(value)
-        record = solution.surfaces.get(key)
-        if record is None:
-            placement = foothold_placement(pose)
-        else:
-            placement = surface_placement(surface_from_record(record), pose)
-        out[contact].append((int(first), placement))
+        out[contact].append((int(first), solution.foothold_placement(key)))
     for c in out:
         out[c].sort(key=lambda item: item[0])
     return out

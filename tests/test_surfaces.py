@@ -188,7 +188,8 @@ def test_the_runtime_does_not_import_cdd() -> None:
 def test_mujoco_scene_holds_the_surfaces_as_boxes(talos: robots.Robot) -> None:
     import mujoco
 
-    from planner.sim.mjcf import SURFACE_THICKNESS, build_model
+    from planner.environment import SURFACE_THICKNESS
+    from planner.sim.mjcf import build_model
 
     environment = Environment.stepping_stones([(0.3, -0.1, 0.05, 8.0, -5.0, 20.0)], mu=0.6)
     stone = environment.surface("stone_1")

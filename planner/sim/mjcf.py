@@ -49,7 +49,7 @@ import numpy as np
 import pinocchio as pin
 
 from planner.contact import ContactSurface
-from planner.environment import Surface
+from planner.environment import SURFACE_THICKNESS, Surface
 from planner.sim.mapping import StateMap
 from robots import Robot
 
@@ -62,7 +62,6 @@ COMPILER = (
 )
 
 SOLE_THICKNESS = 0.01  # m, thickness of the sole boxes
-SURFACE_THICKNESS = 0.04  # m, thickness of the boxes of the environment's surfaces (below their plane)
 
 
 @dataclass(frozen=True)
@@ -146,7 +145,7 @@ def build_model(
         defaults to ``robot.contacts``. Frames must be frames of ``robot.model``.
     surfaces:
         Contact surfaces besides the floor (:class:`planner.environment.Surface`): boxes
-        :data:`SURFACE_THICKNESS` thick whose top face is the surface rectangle.
+        :data:`planner.environment.SURFACE_THICKNESS` thick whose top face is the surface rectangle.
 
     Raises
     ------

@@ -52,8 +52,8 @@ from meshcat.animation import Animation
 from numpy.typing import ArrayLike, NDArray
 from pinocchio.visualize import MeshcatVisualizer
 
+from planner.environment import SURFACE_THICKNESS
 from planner.files import atomic_open
-from planner.kinematics import foothold_placement
 from planner.viz import geometry, server
 from planner.viz.static_html import recording_visualizer
 from planner.viz.wrench_metrics import smallest_margin, solution_cone
@@ -62,6 +62,7 @@ ROBOT_NODE = "robot"
 GHOSTS_NODE = "keyframes"
 OVERLAYS_NODE = "overlays"
 FOOTSTEPS_NODE = "footsteps"
+SURFACES_NODE = "surfaces"
 
 FPS = 30
 """Rate (Hz) at which the robot's motion is sampled between knots for the animation."""
@@ -301,10 +302,10 @@ def _add_footsteps(vis: meshcat.Visualizer, robot: Any, solution: Any) -> None:
     colours = [0x2CA02C, 0xD62728]
     colour = {c: colours[i % 2] for i, c in enumerate(robot.contacts)}
     numbers = geometry.stance_numbers(solution.footholds)
-    for key, foothold in solution.footholds.items():
+    for key in solution.footholds:
         contact = key.rpartition("@")[0]
         surface = robot.contacts[contact]
-        placement = foothold_placement(np.asarray(foothold, dtype=float)).homogeneous
+        placement = solution.foothold_placement(key).homogeneous
         node = vis[f"{FOOTSTEPS_NODE}/{key}"]
         node["outline"].set_object(
             _line_loop(geometry.rectangle(surface.half_length, surface.half_width) + [0.0, 0.0, 2e-3],
@@ -325,6 +326,21 @@ def _add_footsteps(vis: meshcat.Visualizer, robot: Any, solution: Any) -> None:
             vis[f"{FOOTSTEPS_NODE}/swing/{contact}/{j}"].set_object(
                 mg.Line(mg.PointsGeometry(centres[span].T), _xray(mg.LineBasicMaterial, colour[contact]))
             )
+
+
+def _add_surfaces(vis: meshcat.Visualizer, solution: Any) -> None:
+    """The surfaces the stances stand on besides the ground (stairs, ramps, stones): grey boxes
+    :data:`planner.environment.SURFACE_THICKNESS` thick whose top face is the surface rectangle."""
+    for surface in solution.stance_surfaces():
+        node = vis[f"{SURFACES_NODE}/{surface.name}"]
+        node.set_object(
+            mg.Box([2 * surface.half_length, 2 * surface.half_width, SURFACE_THICKNESS]),
+            mg.MeshLambertMaterial(color=0x9A9AA8, opacity=0.8, transparent=True),
+        )
+        pose = np.eye(4)
+        pose[:3, :3] = surface.rotation
+        pose[:3, 3] = surface.translation - surface.normal * SURFACE_THICKNESS / 2
+        node.set_transform(pose)
 
 
 # ------------------------------------------------------------------------- public
@@ -349,6 +365,7 @@ def draw_solution(
     for contact in solution.contacts:
         _add_contact(vis, tracks, robot, solution, contact, scale)
     _add_com(vis, tracks, robot, solution.t, solution.q)
+    _add_surfaces(vis, solution)
     if walk:
         _add_footsteps(vis, robot, solution)
     vis.set_animation(tracks.animation, play=True, repetitions=REPETITIONS)
