@@ -34,6 +34,7 @@ import robots
 from planner.contact import ContactSurface
 from planner.errors import SimulationError
 from planner.files import atomic_open, atomic_write
+from planner.kinematics import foothold_of
 from planner.sim.measure import Recording
 from planner.sim.mjcf import SimModel, SimOptions, build_model
 from planner.sim.qp_controller import QPGains, WholeBodyQP
@@ -308,7 +309,9 @@ def walk_reports(results: list[SimResult], solution: Solution) -> list[WalkRepor
     """The walk report of every replay (:func:`planner.sim.report.walk_report`), or ``None`` when
     the plan is not a walk (no sole lands again)."""
     mass = robots.load(solution.robot).mass
-    reports = [walk_report(r.recording, solution.footholds, r.speed, mass) for r in results]
+    # the world (x, y, heading) of every foothold, also of those on stairs, ramps and stones
+    footholds = {key: foothold_of(solution.foothold_placement(key)).tolist() for key in solution.footholds}
+    reports = [walk_report(r.recording, footholds, r.speed, mass) for r in results]
     return None if any(report is None for report in reports) else reports
 
 
