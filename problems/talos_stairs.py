@@ -33,7 +33,7 @@ OPTIONS = Options(knots=3)
 def build(
     rise: float = 0.12,
     run: float = 0.3,
-    clearance: float = 0.06,
+    clearance: float = 0.1,
     support: float = 0.8,
     swing: float = 0.9,
     options: Options = OPTIONS,
