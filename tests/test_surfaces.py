@@ -205,3 +205,41 @@ def test_mujoco_scene_holds_the_surfaces_as_boxes(talos: robots.Robot) -> None:
     np.testing.assert_allclose(frame, stone.rotation, atol=1e-9)
     np.testing.assert_allclose(geom.size, [stone.half_length, stone.half_width, SURFACE_THICKNESS / 2])
     assert geom.friction[0] == pytest.approx(0.6)
+
+
+class _Node:
+    """A meshcat node stub recording what the viewer sets (object, transform)."""
+
+    def __init__(self, scene: dict, path: str) -> None:
+        self.scene, self.path = scene, path
+
+    def __getitem__(self, name: str) -> _Node:
+        return _Node(self.scene, f"{self.path}/{name}")
+
+    def set_object(self, geometry, material=None) -> None:
+        self.scene.setdefault(self.path, {})["object"] = geometry
+
+    def set_transform(self, matrix) -> None:
+        self.scene.setdefault(self.path, {})["transform"] = np.asarray(matrix)
+
+
+def test_viewer_draws_each_stance_surface_once_as_a_box() -> None:
+    from planner.environment import SURFACE_THICKNESS, surface_record
+    from planner.trajectory import Solution
+    from planner.viz import meshcat_viewer
+
+    environment = Environment.stepping_stones([(0.3, -0.1, 0.05, 8.0, -5.0, 20.0)], mu=0.6)
+    stone = environment.surface("stone_1")
+    record = surface_record(stone)
+    solution = Solution.__new__(Solution)
+    solution.surfaces = {"right_foot@4": record, "right_foot@9": record}
+    scene: dict = {}
+    meshcat_viewer._add_surfaces(_Node(scene, ""), solution)
+    assert list(scene) == [f"/{meshcat_viewer.SURFACES_NODE}/stone_1"]
+    (drawn,) = scene.values()
+    np.testing.assert_allclose(
+        drawn["object"].lengths, [2 * stone.half_length, 2 * stone.half_width, SURFACE_THICKNESS]
+    )
+    top = drawn["transform"] @ np.array([0.0, 0.0, SURFACE_THICKNESS / 2, 1.0])
+    np.testing.assert_allclose(top[:3], stone.translation, atol=1e-12)
+    np.testing.assert_allclose(drawn["transform"][:3, :3], stone.rotation, atol=1e-12)
