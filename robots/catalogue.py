@@ -141,6 +141,9 @@ class Robot:
         ``{"left_foot": ContactSurface, "right_foot": ContactSurface}``.
     q0:
         Reference configuration (nq,), both soles flat at z = 0.
+    locked:
+        ``{joint: angle}`` (rad or m) of the URDF joints this model holds fixed (a reduced
+        model such as ``talos_legs``); empty when every URDF joint is a joint of ``model``.
     """
 
     name: str
@@ -149,6 +152,7 @@ class Robot:
     q0: np.ndarray
     urdf_path: Path
     package_dirs: tuple[Path, ...]
+    locked: dict[str, float] = field(default_factory=dict)
 
     @functools.cached_property
     def visual_model(self) -> pin.GeometryModel:
@@ -243,10 +247,10 @@ def _load(name: str) -> Robot:
     urdf, srdf = _files(spec, share)
     entry = cache_dir() / f"{name}-{_cache_key(spec, urdf, srdf)}.pickle"
     try:
-        model, q0, contacts = pickle.loads(entry.read_bytes())
+        model, q0, contacts, locked = pickle.loads(entry.read_bytes())
     except Exception:  # a missing, truncated or corrupt entry (unpickling raises many types): rebuild
         return _cached(build(name), entry)
-    return Robot(name, model, contacts, q0, urdf, (share,))
+    return Robot(name, model, contacts, q0, urdf, (share,), locked)
 
 
 def cache_dir() -> Path:
@@ -273,10 +277,10 @@ def _cache_key(spec: RobotSpec, urdf: Path, srdf: Path | None) -> str:
 
 
 def _cached(robot: Robot, entry: Path) -> Robot:
-    """Write ``robot``'s (model, q0, contacts) to the cache ``entry`` (atomically); an unwritable
-    cache is not an error (the next load builds again)."""
+    """Write ``robot``'s (model, q0, contacts, locked) to the cache ``entry`` (atomically); an
+    unwritable cache is not an error (the next load builds again)."""
     try:
-        atomic_write(entry, pickle.dumps((robot.model, robot.q0, robot.contacts)))
+        atomic_write(entry, pickle.dumps((robot.model, robot.q0, robot.contacts, robot.locked)))
     except OSError:
         pass
     return robot
@@ -295,8 +299,10 @@ def build(name: str) -> Robot:
         q = references.get("half_sitting", q)
     for joint, angle in spec.posture.items():
         q[model.idx_qs[model.getJointId(joint)]] = angle
+    locked_angles: dict[str, float] = {}
     if spec.kept_joints:
         locked = [j for j in range(2, model.njoints) if not model.names[j].startswith(spec.kept_joints)]
+        locked_angles = {model.names[j]: float(q[model.idx_qs[j]]) for j in locked}
         full = model
         model = pin.buildReducedModel(full, locked, q)
         q = np.concatenate([q[:7]] + [q[full.idx_qs[full.getJointId(n)]][None] for n in model.names[2:]])
@@ -309,7 +315,7 @@ def build(name: str) -> Robot:
         model.addFrame(pin.Frame(foot, sole.parentJoint, sole.placement * placement, pin.FrameType.OP_FRAME))
         contacts[foot] = ContactSurface(foot, half_length, half_width, spec.mu)
     q0 = _flatten_soles(model, q, FOOT_NAMES)
-    return Robot(name, model, contacts, q0, urdf, (share,))
+    return Robot(name, model, contacts, q0, urdf, (share,), locked_angles)
 
 
 _SOLE_GEOMETRY = (pin.GeometryType.COLLISION, pin.GeometryType.VISUAL)

@@ -119,7 +119,10 @@ def test_paper_time_scaling_breaks_the_planning_cone_at_once(paper: Solution) ->
 
 @pytest.mark.slow
 def test_paper_motion_in_mujoco_stays_flat_as_planned_and_tips_when_faster(paper: Solution) -> None:
-    results = simulate(paper, [1.0, 1.15])
+    """Joint PD (the tracker of the paper's kind of experiment) keeps the sole flat at the
+    planned speed and tips it 15 % faster; the QP balance controller keeps it flat at 1.15x
+    too, by leaving the plan (its CoM drifts from the planned one)."""
+    results = simulate(paper, [1.0, 1.15], controller="pd")
     print("\n" + report_table([r.report for r in results]))
     planned, faster = (r.report for r in results)
     weight = robots.load("talos").mass * GRAVITY
@@ -130,6 +133,10 @@ def test_paper_motion_in_mujoco_stays_flat_as_planned_and_tips_when_faster(paper
     assert not faster.flat
     assert faster.contacts["left_foot"].edge_time is not None
     assert "left_foot tilts onto an edge" in faster.summary()
+    balanced = simulate(paper, [1.15], controller="qp")[0].report
+    print(report_table([balanced]))
+    assert balanced.flat, balanced.summary()
+    assert balanced.max_com_error > planned.max_com_error  # flat by departing from the plan
 
 
 @pytest.mark.slow

@@ -263,6 +263,7 @@ def urdf_for_mujoco(robot: Robot) -> str:
     """The robot's URDF as MuJoCo can read it: absolute mesh paths, boxes for unreadable
     meshes, and the ``<mujoco><compiler .../></mujoco>`` extension."""
     root = ET.parse(robot.urdf_path).getroot()
+    _fix_locked_joints(root, robot.locked)
     loaded = {
         str(Path(geom.meshPath).resolve()): geom
         for geometry_model in (robot.collision_model, robot.visual_model)
@@ -286,6 +287,39 @@ def urdf_for_mujoco(robot: Robot) -> str:
         _mesh_to_box(element, geometry, mesh, loaded[str(path)])
     root.insert(0, ET.fromstring(COMPILER))
     return ET.tostring(root, encoding="unicode")
+
+
+def _fix_locked_joints(root: ET.Element, locked: dict[str, float]) -> None:
+    """Turn the URDF joints a reduced model holds fixed into fixed joints at their angle.
+
+    A revolute joint at angle q places its child at ``origin * Rot(axis, q)`` (a prismatic one
+    at ``origin * Trans(axis q)``), which is what ``pin.buildReducedModel`` folds into the
+    child's placement; the fixed joint takes that placement as its origin.
+    """
+    for joint in root.iter("joint"):
+        name = joint.get("name")
+        if name not in locked:
+            continue
+        origin = joint.find("origin")
+        if origin is None:
+            origin = ET.SubElement(joint, "origin")
+        xyz = np.array([float(x) for x in origin.get("xyz", "0 0 0").split()])
+        rpy = np.array([float(x) for x in origin.get("rpy", "0 0 0").split()])
+        axis_element = joint.find("axis")
+        axis_text = axis_element.get("xyz", "1 0 0") if axis_element is not None else "1 0 0"
+        axis = np.array([float(x) for x in axis_text.split()])
+        placement = pin.SE3(pin.rpy.rpyToMatrix(rpy), xyz)
+        if joint.get("type") == "prismatic":
+            motion = pin.SE3(np.eye(3), axis * locked[name])
+        else:
+            motion = pin.SE3(pin.exp3(axis / np.linalg.norm(axis) * locked[name]), np.zeros(3))
+        placement = placement * motion
+        origin.set("xyz", " ".join(f"{x:.17g}" for x in placement.translation))
+        origin.set("rpy", " ".join(f"{x:.17g}" for x in pin.rpy.matrixToRpy(placement.rotation)))
+        joint.set("type", "fixed")
+        for tag in ("axis", "limit", "dynamics", "mimic", "safety_controller", "calibration"):
+            for child in joint.findall(tag):
+                joint.remove(child)
 
 
 def inertia_errors(sim: SimModel) -> dict[str, float]:
