@@ -467,7 +467,7 @@ class _ResultFile:
                 "contacts", f"must list distinct contacts of {name} ({', '.join(robot.contacts)})", contacts
             )
         for key, known in (("scheme", SCHEMES), ("dynamics", DYNAMICS)):
-            if meta[key] not in known:
+            if not isinstance(meta[key], str) or meta[key] not in known:
                 raise self.bad(key, f"must be one of {', '.join(known)}", meta[key])
 
         expected = {"t", "q", "v", "a"} | {f"{kind}/{c}" for c in contacts for kind in ("wrench", "active")}
