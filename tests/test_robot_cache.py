@@ -74,7 +74,8 @@ def test_corrupt_entry_is_rebuilt(cache: Path) -> None:
         entry.write_bytes(garbage)
         catalogue._load.cache_clear()
         assert_same_robot(robots.load("talos"), reference)
-        model, q0, contacts = pickle.loads(entry.read_bytes())  # rewritten whole
+        model, q0 = pickle.loads(entry.read_bytes())[:2]  # rewritten whole
+        assert model == reference.model
         np.testing.assert_array_equal(q0, reference.q0)
 
 
