@@ -40,6 +40,7 @@ def assert_same_robot(a: robots.Robot, b: robots.Robot) -> None:
         np.testing.assert_array_equal(getattr(ma, limit), getattr(mb, limit))
     np.testing.assert_array_equal(a.q0, b.q0)
     assert a.contacts == b.contacts
+    assert a.locked == b.locked
     # same kinematics: the soles of q0 where pinocchio puts them in both models
     da, db = ma.createData(), mb.createData()
     pin.framesForwardKinematics(ma, da, a.q0)
