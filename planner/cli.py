@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import os
 import sys
 import time
 from collections.abc import Callable, Iterator, Sequence
@@ -439,7 +440,9 @@ def _cmd_solve(args: argparse.Namespace) -> int:
         from planner.solver import IpoptSolver, check_options
 
         check_options(ipopt)
-        name = problems.robot(args.problem)
+        # a problem with a ``robot`` parameter (talos_walk) loads the one asked for
+        takes_robot = "robot" in problems.parameters(args.problem)
+        name = params["robot"] if takes_robot and "robot" in params else problems.robot(args.problem)
         start = time.perf_counter()
         robot = robots.load(name)
         robot_time = time.perf_counter() - start
@@ -687,6 +690,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"planner {args.command}: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # `planner problems | head`: the reader left; say nothing more
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 1
 
 
 if __name__ == "__main__":

@@ -152,6 +152,36 @@ def test_time_limit_stops_ipopt(tmp_path) -> None:
     assert Solution.load(path).stats["status"] == "Maximum_WallTime_Exceeded"
 
 
+def test_the_robot_line_names_the_robot_a_problem_is_asked_to_use(tmp_path) -> None:
+    """talos_walk takes ``-p robot=``: the stage line and the saved result name that robot."""
+    path = tmp_path / "legs.npz"
+    argv = ["solve", "talos_walk", "-p", "robot=talos_legs", "-p", "steps=1", "-p", "knots=2",
+            "--max-iter", "1", "-q", "--out", str(path)]  # fmt: skip
+    code, out, err, _ = run(argv)
+    assert code in (0, 1), err
+    robot_line = next(line for line in out.splitlines() if "robot loaded" in line)
+    assert "talos_legs: nq 19, nv 18" in robot_line
+    assert Solution.load(path).robot == "talos_legs"
+
+
+def test_a_closed_pipe_ends_quietly() -> None:
+    """``planner problems | head -1``: no BrokenPipeError traceback once the reader has gone.
+
+    The reader closes the pipe before the child has printed anything (it is still importing),
+    so the child's first write (the listing is 17 kB, past one 8 kB buffer) meets a closed pipe."""
+    import subprocess
+    import sys
+
+    proc = subprocess.Popen(
+        [sys.executable, "-c", "import sys; from planner.cli import main; sys.exit(main(['problems']))"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+    )
+    proc.stdout.close()  # the reader leaves, as `head -1` does after its line
+    stderr = proc.stderr.read().decode()
+    proc.wait(timeout=60)
+    assert "Traceback" not in stderr and "BrokenPipeError" not in stderr, stderr
+
+
 def test_bad_ipopt_option_fails_before_any_stage(tmp_path) -> None:
     code, out, err, _ = run(["solve", *PROBLEM, "-p", "ipopt.no_such_option=3",
                              "--out", str(tmp_path / "x.npz")])
