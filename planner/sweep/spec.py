@@ -35,7 +35,7 @@ from typing import Any
 
 import numpy as np
 
-from planner.errors import SweepError
+from planner.errors import ProblemError, SweepError
 
 # the result columns of a sweep's table (planner.sweep.store): no parameter may take their names
 RESULT_COLUMNS = (
@@ -270,26 +270,18 @@ def make_spec(
 
 
 def _check_ipopt(fixed: dict[str, Any], axes: list[GridAxis | RandomAxis]) -> None:
-    """Let Ipopt itself accept every option value on a one-variable NLP (milliseconds)."""
-    if not fixed and not axes:
-        return
+    """Let Ipopt itself accept every option value (:func:`planner.solver.check_options`)."""
+    from planner.solver import check_options
+
     trials = [dict(fixed)]
     for axis in axes:
         values = axis.values if isinstance(axis, GridAxis) else (axis.low, axis.high)
         trials += [{**fixed, axis.name[len(IPOPT_PREFIX) :]: v} for v in values]
-    import casadi as ca
-
-    from planner.solver import ipopt_options
-
-    x = ca.SX.sym("x")
     for options in trials:
         try:
-            ca.nlpsol("check", "ipopt", {"x": x, "f": x**2}, {"ipopt": ipopt_options(False, options)})
-        except RuntimeError as exc:
-            reason = str(exc).strip().splitlines()[-1].split(": ", 1)[-1]
-            raise SweepError(
-                f"Ipopt rejects the options {options}: {reason}", name="ipopt", value=options
-            ) from None
+            check_options(options)
+        except ProblemError as exc:
+            raise SweepError(str(exc), name=exc.name, value=options) from None
 
 
 def _integer(text: str, known: dict[str, Any]) -> bool | None:
