@@ -36,6 +36,7 @@ import numpy as np
 import pinocchio as pin
 
 import robots
+from planner.cwc import FRICTION_MODELS
 from planner.dynamics import check_contact_model, check_dynamics
 from planner.environment import GROUND, Environment, check_support, fits
 from planner.errors import ContactError, PlannerError, ProblemError, RobotError
@@ -295,7 +296,7 @@ class Problem:
         self.scheme: Scheme = scheme_named(_name("scheme", scheme))
         self.knots_per_phase = self._intervals("knots_per_phase", knots_per_phase)
         self.contact_model = _choice("contact_model", contact_model, check_contact_model)
-        if friction not in ("pyramid", "inscribed"):
+        if friction not in FRICTION_MODELS:
             raise ProblemError(
                 f"friction must be 'pyramid' or 'inscribed', got {friction!r}",
                 name="friction",
