@@ -413,12 +413,14 @@ def solve(
     x0: np.ndarray | None = None,
     derivatives: str = "assembled",
     warm_start: Solution | None = None,
+    on_iteration: Callable[[Iteration], None] | None = None,
     **options: Any,
 ) -> Solution:
     """Create Ipopt for ``nlp`` and solve (:class:`IpoptSolver`); returns the :class:`Solution`
     also when Ipopt fails. ``options`` are Ipopt options, e.g. ``max_iter=100``. ``warm_start``:
     a previous :class:`Solution` of an NLP of the same layout (:func:`warm_start_point`; then
-    ``x0`` must not be given)."""
+    ``x0`` must not be given). ``on_iteration``: called with each :class:`Iteration` while Ipopt
+    runs (a progress display, as :class:`IpoptSolver`'s)."""
     multipliers = None
     if warm_start is not None:
         if x0 is not None:
@@ -426,7 +428,7 @@ def solve(
         x0, *duals = warm_start_point(nlp, warm_start)
         multipliers = tuple(duals)
         options = {"warm_start_init_point": "yes", **options}
-    solver = IpoptSolver(nlp, verbose=verbose, derivatives=derivatives, **options)
+    solver = IpoptSolver(nlp, verbose=verbose, on_iteration=on_iteration, derivatives=derivatives, **options)
     return solver.solve(threads, x0, multipliers=multipliers)
 
 
