@@ -1,12 +1,15 @@
-"""Contact surfaces: rectangular soles in contact with flat ground.
+"""Contact surfaces of a robot: rectangular soles and hand pads, or points.
 
 A :class:`ContactSurface` names a pinocchio frame whose origin is the centre of
-the sole rectangle and whose z axis is the sole normal (pointing out of the
-ground, into the foot). The rectangle spans ``[-X, X] x [-Y, Y]`` in that frame,
-where ``X = half_length`` (along the frame's x axis) and ``Y = half_width``
-(along its y axis) are **half** sizes in metres. The contact wrench
-``w = (fx, fy, fz, tx, ty, tz)`` (N, N m) is the wrench the ground exerts on the
-foot, expressed in this frame and taken at its origin.
+the contact rectangle and whose z axis is its normal (pointing out of the
+environment surface, into the robot: up into a foot standing on the ground). The
+rectangle spans ``[-X, X] x [-Y, Y]`` in that frame, where ``X = half_length``
+(along the frame's x axis) and ``Y = half_width`` (along its y axis) are **half**
+sizes in metres; both 0 make a **point contact** (a force in its friction cone, no
+torque about the point). The contact wrench ``w = (fx, fy, fz, tx, ty, tz)`` (N, N m)
+is the wrench the environment exerts on the robot, expressed in this frame and taken
+at its origin. ``kind`` is ``"foot"`` (may stand only on floors) or ``"hand"`` (may
+push on any surface: tables, walls; :func:`planner.environment.check_support`).
 """
 
 from __future__ import annotations
@@ -18,44 +21,71 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from planner.cwc import ContactWrenchCone, check_positive
+from planner.cwc import ContactWrenchCone, _is_zero, check_positive
+from planner.environment import CONTACT_KINDS
 from planner.errors import ContactError
 
 
 @dataclass(frozen=True)
 class ContactSurface:
-    """A rectangular sole.
+    """A rectangular sole or hand pad (a point when both half sizes are 0).
 
     Parameters
     ----------
     frame:
-        Name of the pinocchio frame at the centre of the rectangle (z = sole normal).
+        Name of the pinocchio frame at the centre of the rectangle (z = contact normal,
+        into the robot).
     half_length:
-        Half-length ``X`` of the rectangle along the frame's x axis, in m.
+        Half-length ``X`` of the rectangle along the frame's x axis, in m (0 with
+        ``half_width`` for a point contact).
     half_width:
         Half-width ``Y`` of the rectangle along the frame's y axis, in m.
     mu:
-        Friction coefficient of the sole on the ground (the *true* one).
+        Friction coefficient of the contact's material (the *true* one); the planner
+        uses the least of it and the surface's (:meth:`cone`).
+    kind:
+        ``"foot"`` or ``"hand"`` (:data:`planner.environment.CONTACT_KINDS`).
+
+    Raises
+    ------
+    ContactError
+        Naming the field: a frame that is not a name, a half size that is not finite and
+        positive (unless both are 0), mu <= 0, an unknown kind.
     """
 
     frame: str
     half_length: float
     half_width: float
     mu: float
+    kind: str = "foot"
 
     def __post_init__(self) -> None:
         if not isinstance(self.frame, str):
             raise ContactError(
                 f"frame must be a frame name, got {self.frame!r}", name="frame", value=self.frame
             )
-        object.__setattr__(self, "half_length", check_positive("half_length", self.half_length))
-        object.__setattr__(self, "half_width", check_positive("half_width", self.half_width))
+        if not (_is_zero(self.half_length) and _is_zero(self.half_width)):
+            object.__setattr__(self, "half_length", check_positive("half_length", self.half_length))
+            object.__setattr__(self, "half_width", check_positive("half_width", self.half_width))
+        else:
+            object.__setattr__(self, "half_length", 0.0)
+            object.__setattr__(self, "half_width", 0.0)
         object.__setattr__(self, "mu", check_positive("mu", self.mu))
+        if self.kind not in CONTACT_KINDS:
+            raise ContactError(
+                f"kind must be one of {CONTACT_KINDS}, got {self.kind!r}", name="kind", value=self.kind
+            )
+
+    @property
+    def is_point(self) -> bool:
+        """Whether this is a point contact (both half sizes 0)."""
+        return self.half_length == 0.0 and self.half_width == 0.0
 
     def cone(
         self, cwc_scale: float = 1.0, mu: float | None = None, friction: str = "pyramid"
     ) -> ContactWrenchCone:
-        """Contact wrench cone of this sole, optionally with safety margins.
+        """Contact wrench cone of this contact, optionally with safety margins (a point
+        contact's is :meth:`planner.cwc.ContactWrenchCone.point`: no torque).
 
         Parameters
         ----------
@@ -79,7 +109,8 @@ class ContactSurface:
         return ContactWrenchCone(X, Y, mu, friction=friction)
 
     def corners(self) -> list[tuple[float, float]]:
-        """Corners C1..C4 = (X, Y), (X, -Y), (-X, -Y), (-X, Y) in the sole frame, in m."""
+        """Corners C1..C4 = (X, Y), (X, -Y), (-X, -Y), (-X, Y) in the contact frame, in m (four
+        times the origin for a point contact)."""
         x, y = self.half_length, self.half_width
         return [(x, y), (x, -y), (-x, -y), (-x, y)]
 

@@ -144,7 +144,7 @@ def add_gait(
     Parameters
     ----------
     problem:
-        A problem with no phase yet, whose robot has two contacts (the feet); both start on
+        A problem with no phase yet, whose robot has two feet (``robot.feet``); both start on
         the ground at their placement in ``problem.q0``.
     footsteps:
         The steps in order (at least one).
@@ -166,7 +166,7 @@ def add_gait(
     Raises
     ------
     ProblemError
-        If the problem already has phases, the robot does not have two contacts, the list is
+        If the problem already has phases, the robot does not have two feet, the list is
         empty, a footstep names an unknown contact or has a negative height, or a knot count is
         not a positive integer.
     """
@@ -176,7 +176,7 @@ def add_gait(
             name="phases",
             value=len(problem.phases),
         )
-    contacts = list(problem.robot.contacts)
+    contacts = problem.robot.feet
     if len(contacts) != 2:
         raise ProblemError(
             f"a gait needs a robot with two feet; {problem.robot.name} has contacts {contacts}",

@@ -111,7 +111,8 @@ class NLP:
         self.contact_vars = {}
         for c in self.contacts:
             options = problem.contact_options(c)
-            self.cones[c] = robot.contacts[c].cone(options.cwc_scale, options.mu, problem.friction)
+            mu = problem.planning_mu(c)
+            self.cones[c] = robot.contacts[c].cone(options.cwc_scale, mu, problem.friction)
             self.contact_vars[c] = ContactVariables(problem.contact_model, self.cones[c])
         self.full = problem.dynamics == "full"
         self.n_tau = self.nv - 6 if self.full else 0

@@ -342,6 +342,19 @@ class Problem:
         scale, mu = self._default_contact
         return ContactOptions(scale, mu if mu is not None else self._surface(name).mu)
 
+    def planning_mu(self, name: str) -> float:
+        """Friction coefficient of a contact's planning cone: the least of its planning ``mu``
+        (:meth:`contact_options`), its material's (``robot.contacts[name].mu``) and the ``mu`` of
+        every surface it stands on in the phases so far (a pair of materials is taken to slip at
+        the lower coefficient: a rubber sole on ice slips like ice).
+
+        One cone per contact keeps every stance of it inside its own surface's Coulomb cone;
+        a contact that stands on surfaces of different friction plans with the lowest.
+        """
+        surfaces = {ph.surfaces[ph.contacts.index(name)] for ph in self.phases if name in ph.contacts}
+        own = [self.contact_options(name).mu, self._surface(name).mu]
+        return min([*own, *(self.environment.surface(s).mu for s in surfaces)])
+
     def phase(
         self,
         contacts: Sequence[str] | Mapping[str, str],
@@ -494,8 +507,9 @@ class Problem:
         sole = self._surface(contact)
         where = self.environment.surface(surface)
         try:
-            fits(where, sole)
-            check_support(where, "foot" if contact.endswith("foot") else "hand")
+            if not sole.is_point:
+                fits(where, sole)
+            check_support(where, sole.kind)
         except ContactError as exc:
             raise ContactError(f"{contact} on {surface!r}: {exc}", name=exc.name, value=exc.value) from exc
 

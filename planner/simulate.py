@@ -111,16 +111,18 @@ def pelvis_push(magnitude: float, duration: float, direction_deg: float = 0.0) -
 
 
 def true_soles(solution: Solution, robot: Robot) -> dict[str, ContactSurface]:
-    """The physical soles, one per robot contact (also those the solution does not use,
-    so that no foot passes through the floor): the solution's ``true_cones`` sizes and
-    mu where it has them, else the robot's own soles."""
+    """The physical soles, one per foot of the robot (also those the solution does not use,
+    so that no foot passes through the floor) and per other contact the solution uses (a hand):
+    the solution's ``true_cones`` sizes and mu where it has them, else the robot's own soles."""
     soles = {}
-    for name, surface in robot.contacts.items():
-        cone = solution.true_cones.get(name)
+    for name in [*robot.feet, *(c for c in solution.contacts if c not in robot.feet)]:
+        surface, cone = robot.contacts[name], solution.true_cones.get(name)
         soles[name] = (
             surface
             if cone is None
-            else ContactSurface(surface.frame, cone["half_length"], cone["half_width"], cone["mu"])
+            else ContactSurface(
+                surface.frame, cone["half_length"], cone["half_width"], cone["mu"], surface.kind
+            )
         )
     return soles
 

@@ -8,6 +8,8 @@ module finds them itself. Each robot gets:
 * one contact frame per foot, ``left_foot`` and ``right_foot``, added to the model
   at the centre of the sole rectangle measured from the URDF's collision geometry
   (the lowest face of the foot), oriented like the foot's sole frame;
+* for robots with hands in the spec (Talos), one contact frame per hand,
+  ``left_hand`` and ``right_hand`` (:func:`_measure_hand`);
 * a reference posture ``q0`` (the SRDF's ``half_sitting`` when there is one),
   corrected by a small inverse kinematics so that both soles lie flat on the
   ground plane z = 0.
@@ -41,6 +43,7 @@ from planner.files import atomic_write
 from planner.kinematics import foothold_of, foothold_placement, solve_ik
 
 FOOT_NAMES = ("left_foot", "right_foot")
+HAND_NAMES = ("left_hand", "right_hand")
 
 
 @dataclass(frozen=True)
@@ -49,6 +52,9 @@ class RobotSpec:
 
     ``sole_frames`` are existing frames of the URDF (or links) whose orientation
     is the sole's; the contact frames are placed below them on the sole face.
+    ``hand_frames`` (optional) are the last links of the arms, whose z axis points from
+    the hand back up the forearm; the hand contact frames are placed on the hand's end
+    face along their -z axis (:func:`_measure_hand`), with ``hand_mu``.
     """
 
     name: str
@@ -59,6 +65,8 @@ class RobotSpec:
     mu: float = 0.8
     posture: dict[str, float] = field(default_factory=dict)
     kept_joints: str = ""  # prefix of the joints kept; the others are locked at the reference posture
+    hand_frames: tuple[str, str] | None = None
+    hand_mu: float = 0.6  # the gripper's fingertips (an assumption: the URDF gives no friction)
 
 
 SPECS: dict[str, RobotSpec] = {
@@ -70,6 +78,7 @@ SPECS: dict[str, RobotSpec] = {
             "talos_data/robots/talos_reduced.urdf",
             "talos_data/srdf/talos.srdf",
             ("left_sole_link", "right_sole_link"),
+            hand_frames=("arm_left_7_link", "arm_right_7_link"),
         ),
         RobotSpec(
             "romeo",
@@ -138,7 +147,8 @@ class Robot:
     visual_model, collision_model:
         pinocchio geometry models, read from the URDF when first used.
     contacts:
-        ``{"left_foot": ContactSurface, "right_foot": ContactSurface}``.
+        ``{"left_foot": ContactSurface, "right_foot": ContactSurface}``, then
+        ``left_hand``/``right_hand`` (kind ``"hand"``) for robots with hands (Talos).
     q0:
         Reference configuration (nq,), both soles flat at z = 0.
     locked:
@@ -164,6 +174,11 @@ class Robot:
 
     def _geometry(self, kind: pin.GeometryType) -> pin.GeometryModel:
         return _geometry(self.model, self.urdf_path, kind, self.package_dirs)
+
+    @property
+    def feet(self) -> list[str]:
+        """Names of the contacts that are feet (``kind == "foot"``), in the robot's order."""
+        return [name for name, surface in self.contacts.items() if surface.kind == "foot"]
 
     @property
     def nq(self) -> int:
@@ -314,6 +329,13 @@ def build(name: str) -> Robot:
         sole = model.frames[model.getFrameId(sole_frame)]
         model.addFrame(pin.Frame(foot, sole.parentJoint, sole.placement * placement, pin.FrameType.OP_FRAME))
         contacts[foot] = ContactSurface(foot, half_length, half_width, spec.mu)
+    hands = spec.hand_frames or ()
+    collision = _geometry(model, urdf, pin.GeometryType.COLLISION, (share,)) if hands else None
+    for hand, hand_frame in zip(HAND_NAMES if hands else (), hands, strict=True):
+        placement, half_length, half_width = _measure_hand(model, collision, hand_frame)
+        link = model.frames[model.getFrameId(hand_frame)]
+        model.addFrame(pin.Frame(hand, link.parentJoint, link.placement * placement, pin.FrameType.OP_FRAME))
+        contacts[hand] = ContactSurface(hand, half_length, half_width, spec.hand_mu, kind="hand")
     q0 = _flatten_soles(model, q, FOOT_NAMES)
     return Robot(name, model, contacts, q0, urdf, (share,), locked_angles)
 
@@ -360,6 +382,70 @@ def _measure_sole(
     centre = np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, pts[:, 2].min()])
     half_length, half_width = (hi[0] - lo[0]) / 2, (hi[1] - lo[1]) / 2
     return pin.SE3(np.eye(3), centre), float(half_length), float(half_width)
+
+
+def _measure_hand(
+    model: pin.Model, geometry_model: pin.GeometryModel, hand_frame: str
+) -> tuple[pin.SE3, float, float]:
+    """Hand pad under ``hand_frame`` (the arm's last link), from the hand's collision geometry.
+
+    The contact normal is the link's z axis: on Talos the wrist F/T sensor, its tool flange
+    and the gripper hang along the link's -z axis, so a hand pressed on a surface along that
+    axis has its contact normal (out of the surface, into the robot) along +z. The wrist F/T
+    flange (``wrist_*_ft_tool_link``, a 2.5 cm radius disc 6.4 cm below the wrist) is not the
+    hand's end face: ``talos_reduced.urdf`` keeps the (locked) gripper, whose collision meshes
+    reach 18 cm further down (``gripper_*_fingertip_*_link``), so a pad at the flange would
+    put the gripper through the surface. The pad is therefore the end face of the whole hand:
+    the points of every collision mesh of the link's joint within 3 mm of the lowest one (the
+    three fingertip ends of the closed gripper), and the largest rectangle (axes along the
+    link's x and y) centred at their convex hull's centroid inside that hull (a tripod of
+    fingertips supports only wrenches whose centre of pressure is inside it).
+
+    Returns
+    -------
+    :
+        The placement of the pad centre in the link frame (translation only), and the pad's
+        half length and half width (m).
+    """
+    link = model.frames[model.getFrameId(hand_frame)]
+    points = [
+        _lowest_points(geom, link.placement)
+        for geom in geometry_model.geometryObjects
+        if geom.parentJoint == link.parentJoint
+    ]
+    points = [p for p in points if p is not None]
+    if not points:
+        raise RobotError(f"no geometry under hand frame {hand_frame!r}", name="hand_frame", value=hand_frame)
+    pts = np.vstack(points)
+    bottom = pts[pts[:, 2] < pts[:, 2].min() + 3e-3][:, :2]
+    centre, half_length, half_width = inscribed_rectangle(bottom)
+    return pin.SE3(np.eye(3), np.array([*centre, pts[:, 2].min()])), half_length, half_width
+
+
+def inscribed_rectangle(points: np.ndarray, ratios: int = 721) -> tuple[np.ndarray, float, float]:
+    """Largest axis-aligned rectangle centred at the centroid of the convex hull of ``points``
+    (N, 2) and inside that hull: its centre (2,) and half sizes (m).
+
+    Each hull edge ``n . p <= d`` bounds the corners ``c + (sx X, sy Y)`` by
+    ``|n_x| X + |n_y| Y <= d - n . c``; along the directions ``(X, Y) = s (cos a, sin a)``
+    (``ratios`` angles in (0, pi/2)) the largest ``s`` is the least of those bounds over the
+    edges, and the rectangle of largest area is kept.
+    """
+    from scipy.spatial import ConvexHull  # only building a robot needs it (not a cached load)
+
+    hull = ConvexHull(points)
+    vertices = points[hull.vertices]
+    shifted = np.roll(vertices, -1, axis=0)
+    cross = vertices[:, 0] * shifted[:, 1] - shifted[:, 0] * vertices[:, 1]
+    centre = ((vertices + shifted) * cross[:, None]).sum(axis=0) / (3 * cross.sum())
+    normals, offsets = hull.equations[:, :2], -hull.equations[:, 2]
+    room = offsets - normals @ centre
+    angles = np.linspace(0.0, np.pi / 2, ratios + 2)[1:-1]
+    directions = np.stack([np.cos(angles), np.sin(angles)], axis=1)
+    scale = np.min(room[None, :] / (directions @ np.abs(normals).T), axis=1)
+    best = int(np.argmax(scale**2 * directions[:, 0] * directions[:, 1]))
+    half_length, half_width = scale[best] * directions[best]
+    return centre, float(half_length), float(half_width)
 
 
 def _flatten_soles(model: pin.Model, q: np.ndarray, feet: tuple[str, ...]) -> np.ndarray:

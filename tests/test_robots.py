@@ -23,7 +23,8 @@ def test_catalogue_has_talos_first_and_three_more() -> None:
 def test_soles_are_level_at_ground_height(robot: robots.Robot) -> None:
     data = robot.model.createData()
     pin.framesForwardKinematics(robot.model, data, robot.q0)
-    for name, surface in robot.contacts.items():
+    for name in robot.feet:
+        surface = robot.contacts[name]
         placement = data.oMf[robot.frame_id(surface.frame)]
         assert abs(placement.translation[2]) < 1e-9, name
         np.testing.assert_allclose(placement.rotation[:, 2], [0, 0, 1], atol=1e-9)
@@ -41,16 +42,17 @@ def test_reference_posture_is_a_valid_configuration(robot: robots.Robot) -> None
     data = robot.model.createData()
     com = pin.centerOfMass(robot.model, data, q)
     pin.framesForwardKinematics(robot.model, data, q)
-    feet = [data.oMf[robot.frame_id(s.frame)].translation for s in robot.contacts.values()]
+    soles = [robot.contacts[c] for c in robot.feet]
+    feet = [data.oMf[robot.frame_id(s.frame)].translation for s in soles]
     # the CoM is above the support polygon's bounding box (the robot can stand)
-    lo = np.min(feet, axis=0) - max(s.half_length for s in robot.contacts.values())
-    hi = np.max(feet, axis=0) + max(s.half_length for s in robot.contacts.values())
+    lo = np.min(feet, axis=0) - max(s.half_length for s in soles)
+    hi = np.max(feet, axis=0) + max(s.half_length for s in soles)
     assert np.all(com[:2] > lo[:2]) and np.all(com[:2] < hi[:2]) and com[2] > 0.3
 
 
 def test_contact_surfaces_are_plausible_feet(robot: robots.Robot) -> None:
-    assert set(robot.contacts) == {"left_foot", "right_foot"}
-    for surface in robot.contacts.values():
+    assert robot.feet == ["left_foot", "right_foot"]
+    for surface in (robot.contacts[c] for c in robot.feet):
         assert 0.05 < surface.half_length < 0.2  # 10-40 cm long
         assert 0.02 < surface.half_width < 0.1  # 4-20 cm wide
         assert surface.half_length > surface.half_width

@@ -67,7 +67,7 @@ def test_model_matches_pinocchio(name):
         model.geom(i).name for i in range(model.ngeom) if model.geom_contype[i] or model.geom_conaffinity[i]
     ]
     assert sorted(colliding) == ["floor", "left_foot_sole", "right_foot_sole"]
-    for contact, sole in robot.contacts.items():
+    for contact, sole in ((c, robot.contacts[c]) for c in robot.feet):
         size = model.geom_size[sim.sole_geoms[contact]]
         np.testing.assert_allclose(size[:2], [sole.half_length, sole.half_width])
         assert model.geom_friction[sim.sole_geoms[contact]][0] == sole.mu
@@ -119,7 +119,7 @@ def _standing_checks(recording, robot):
     last = recording.t > recording.t[-1] - 0.5
     normal = sum(w[last, 2] for w in recording.wrench.values()).mean()
     assert abs(normal / weight - 1) < 0.01, normal / weight - 1
-    for contact in robot.contacts:
+    for contact in robot.feet:
         drift = np.linalg.norm(recording.position[contact] - recording.position[contact][0], axis=1)
         assert drift.max() < 1e-3
         tilt = np.degrees(np.arccos(np.clip(recording.rotation[contact][:, 2, 2], -1, 1)))

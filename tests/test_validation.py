@@ -108,7 +108,7 @@ def test_unknown_frames_joints_and_contacts_are_robot_errors(problem):
     named(
         RobotError, "joint", lambda: problem.keyframe(at="end", posture={"tail_joint": 0.1}), mentions="tail"
     )
-    named(RobotError, "contacts", lambda: problem.phase(["left_hand"], 1.0), mentions="left_hand")
+    named(RobotError, "contacts", lambda: problem.phase(["left_knee"], 1.0), mentions="left_knee")
     named(RobotError, "contacts", lambda: problem.phase([None], 1.0), mentions="None")
     named(RobotError, "contacts", lambda: problem.phase([["left_foot"]], 1.0), mentions="['left_foot']")
     named(RobotError, "contacts", lambda: problem.contact("nose"), mentions="nose")

@@ -142,7 +142,7 @@ def build_model(
         Simulation settings; defaults to :class:`SimOptions()`.
     soles:
         The physical soles, ``{contact: ContactSurface}`` (half sizes in m, true mu);
-        defaults to ``robot.contacts``. Frames must be frames of ``robot.model``.
+        defaults to the robot's feet. Frames must be frames of ``robot.model``.
     surfaces:
         Contact surfaces besides the floor (:class:`planner.environment.Surface`): boxes
         :data:`planner.environment.SURFACE_THICKNESS` thick whose top face is the surface rectangle.
@@ -154,7 +154,7 @@ def build_model(
         file), or if MuJoCo's inertias differ from pinocchio's.
     """
     options = options or SimOptions()
-    soles = dict(robot.contacts if soles is None else soles)
+    soles = {c: robot.contacts[c] for c in robot.feet} if soles is None else dict(soles)
     spec = mujoco.MjSpec.from_string(urdf_for_mujoco(robot))
     spec.option.timestep = options.timestep
     spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
