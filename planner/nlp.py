@@ -42,7 +42,7 @@ from planner.assembly import Block, BlockNLP
 from planner.constants import GRAVITY
 from planner.contact import wrench_unit
 from planner.dynamics import ContactVariables, centroidal_residual, whole_body_residual
-from planner.environment import GROUND
+from planner.environment import GROUND, Surface
 from planner.errors import ProblemError
 from planner.guess import InitialGuess, initial_guess
 from planner.problem import Problem
@@ -200,8 +200,9 @@ class NLP:
     ) -> tuple[ca.SX, ca.SX, ca.SX]:
         """Per contact: sole pose on its foothold ``target`` (x, y, yaw in the plane whose
         rotation and centre ``planes`` holds) plus the contact model's equalities; the contact
-        model's inequalities (CWC rows); the heights (m) of the sole's four corners (swing
-        clearance, kept >= 0 off the ground)."""
+        model's inequalities (CWC rows); the :func:`clearance` (m) of the contact's four corners
+        (its centre for a point contact) off each of :meth:`swing_surfaces` (kept >= 0 while
+        the contact is off the surfaces)."""
         equalities, inequalities, swing = [], [], []
         for i, c in enumerate(self.contacts):
             surface = self.problem.robot.contacts[c]
@@ -221,12 +222,23 @@ class NLP:
                 )
             )
             inequalities.append(self.contact_vars[c].inequalities(z[c]))
-            swing.append(
-                ca.vertcat(
-                    *[position[2] + ca.mtimes(rotation[2, :2], ca.DM(corner)) for corner in surface.corners()]
-                )
-            )
+            corners = surface.corners()[: 1 if surface.is_point else 4]
+            points = [position + ca.mtimes(rotation[:, :2], ca.DM(corner)) for corner in corners]
+            swing += [
+                clearance(self.problem.environment.surface(name), point)
+                for name in self.swing_surfaces(c)
+                for point in points
+            ]
         return ca.vertcat(*equalities), ca.vertcat(*inequalities), ca.vertcat(*swing)
+
+    def swing_surfaces(self, contact: str) -> list[str]:
+        """The surfaces whose clearance rows hold while ``contact`` is off them: those of its
+        stances, in order (the ground alone for a foot that only walks on it)."""
+        return list(dict.fromkeys(s.surface for s in self.stances if s.contact == contact))
+
+    def _swing_row_count(self, contact: str) -> int:
+        corners = 1 if self.problem.robot.contacts[contact].is_point else 4
+        return corners * len(self.swing_surfaces(contact))
 
     def _running_cost(self, q: ca.SX, v: ca.SX, a: ca.SX, w: dict[str, ca.SX], tau: ca.SX) -> ca.SX:
         """The integrand of the default costs (:data:`planner.problem.DEFAULT_WEIGHTS`) and the
@@ -340,22 +352,34 @@ class NLP:
         sizes = [dyn.shape[0], ceq.shape[0], cineq.shape[0], swing.shape[0]]
         offsets = np.cumsum([0, *sizes])
         dynamics_names = self._dynamics_names()
+        kinds = ("eq", "ineq", "swing")
+        row_names = {(c, kind): self._contact_row_names(c, kind) for c in self.contacts for kind in kinds}
+        starts = {
+            (c, kind): offsets[part] + sum(len(row_names[d, kind]) for d in self.contacts[:i])
+            for part, kind in enumerate(kinds, start=1)
+            for i, c in enumerate(self.contacts)
+        }
         for k in range(self.n_points):
             self._select(block, k, offsets[0], dynamics_names, 0.0, 0.0, k)
             for i, c in enumerate(self.contacts):
-                for part, (lb, ub, on_ground) in enumerate(
-                    ((0.0, 0.0, True), (-np.inf, 0.0, True), (0.0, np.inf, False)), start=1
+                for kind, (lb, ub, on_ground) in zip(
+                    kinds, ((0.0, 0.0, True), (-np.inf, 0.0, True), (0.0, np.inf, False)), strict=True
                 ):
                     if self.active[i, k] != on_ground:
                         continue
-                    per_contact = sizes[part] // nc
-                    names = [
-                        f"{n} of {c}" for n in self._contact_row_names(c, ("eq", "ineq", "swing")[part - 1])
-                    ]
+                    names = [f"{n} of {c}" for n in row_names[c, kind]]
                     if on_ground and not self.loaded[i, k]:  # wrench fixed to zero: sole pose only
-                        names = names[:6] if part == 1 else []
-                    self._select(block, k, offsets[part] + i * per_contact, names, lb, ub, k)
+                        names = names[:6] if kind == "eq" else []
+                    elif kind == "ineq" and self._point_wrench(c):
+                        names = names[:4]  # friction rows; the torque variables are bounded to 0
+                    self._select(block, k, starts[c, kind], names, lb, ub, k)
         return block
+
+    def _point_wrench(self, contact: str) -> bool:
+        """Whether a contact is a point with a 6-D wrench variable: its torque variables are
+        fixed to 0 by their bounds and only its 4 friction rows are kept (its other 12 CWC rows
+        would be the pairs +-t <= 0, degenerate constraints for the solver)."""
+        return self.cones[contact].is_point and self.contact_vars[contact].model == "wrench"
 
     @staticmethod
     def _select(
@@ -405,7 +429,12 @@ class NLP:
             return names
         if kind == "ineq":
             return self.contact_vars[contact].inequality_names()
-        return [f"swing clearance corner C{i}" for i in range(1, 5)]
+        corners = 1 if self.problem.robot.contacts[contact].is_point else 4
+        return [
+            f"swing clearance corner C{i} above {surface}"
+            for surface in self.swing_surfaces(contact)
+            for i in range(1, corners + 1)
+        ]
 
     def _keyframe_block(self, i: int) -> Block | None:
         """CoM and frame targets of keyframe i (postures are bounds): z = x_k."""
@@ -524,6 +553,8 @@ class NLP:
             sl = self.slices[c]
             lbx[~self.loaded[i], sl] = ubx[~self.loaded[i], sl] = 0.0
             x0[:, sl] = guess.z[c]
+            if self._point_wrench(c):
+                lbx[:, sl.start + 3 : sl.start + 6] = ubx[:, sl.start + 3 : sl.start + 6] = 0.0
         if self.full:
             lbx[:, self.slices["tau"]], ubx[:, self.slices["tau"]] = -1.0, 1.0
             x0[:, self.slices["tau"]] = np.clip(guess.tau / self.tau_scale, -1, 1)
@@ -576,6 +607,45 @@ class NLP:
         """A sentence naming constraint ``row``, e.g. 'CWC yaw-max 2 of right_foot at t = 1.23 s'."""
         name, k = self.row_names[row]
         return f"{name} at t = {times[k]:.3f} s (point {k})"
+
+
+CLEARANCE_DEPTH = 0.5
+"""Depth (m) below a surface (other than the ground) down to which its clearance rows reach."""
+
+CLEARANCE_EDGE = 0.01
+"""Width (m) of the smooth edge of a surface's clearance region."""
+
+
+def clearance(surface: Surface, point: ca.SX) -> ca.SX:
+    r"""Clearance (m, >= 0 required) of a world point (3,) off ``surface``: smooth, for swing rows.
+
+    With :math:`(u, v, h)` the point in the surface frame (in-plane, and height along the
+    outward normal), the row is :math:`h` for the ground (the point above z = 0), and for any
+    other surface, of half sizes :math:`(L, W)`, the height above the top of a block
+    :data:`CLEARANCE_DEPTH` deep under the rectangle, with smooth edges:
+
+    .. math::
+
+        h + D \, (1 - \sigma_L(u) \, \sigma_W(v)), \quad
+        \sigma_L(u) = \sigma\Big(\frac{L - \sqrt{u^2 + \epsilon^2}}{\epsilon}\Big)
+
+    (:math:`\sigma` the logistic function, :math:`\epsilon` = :data:`CLEARANCE_EDGE`). Over the
+    rectangle (:math:`\sigma_L \sigma_W \approx 1`) the point stays above it; a few
+    :math:`\epsilon` outside its edges the row lets the point go down to :math:`D` below the
+    plane (beside a step, below a table's edge). Unlike a clearance above the plane alone (which
+    would keep a foot stepping up above the step's plane from lift-off on) or a max over
+    surfaces of the height above each (not differentiable), it is smooth in :math:`q`.
+    """
+    local = ca.mtimes(ca.DM(surface.rotation.T), point - ca.DM(surface.translation))
+    if surface.name == GROUND:
+        return local[2]
+    eps = CLEARANCE_EDGE
+
+    def inside(coordinate: ca.SX, half: float) -> ca.SX:
+        return 1 / (1 + ca.exp(-(half - ca.sqrt(coordinate**2 + eps**2)) / eps))
+
+    window = inside(local[0], surface.half_length) * inside(local[1], surface.half_width)
+    return local[2] + CLEARANCE_DEPTH * (1 - window)
 
 
 def _rate(values: list[ca.SX], step: ca.SX) -> ca.SX:
