@@ -549,6 +549,9 @@ class NLP:
         for end, flag in ((0, self.problem.start_at_rest), (K - 1, self.problem.end_at_rest)):
             if flag:
                 lbx[end, self.slices["v"]] = ubx[end, self.slices["v"]] = 0.0
+        if self.problem.end_static:  # held in static equilibrium at the last point
+            for part in ("v", "a"):
+                lbx[K - 1, self.slices[part]] = ubx[K - 1, self.slices[part]] = 0.0
         for i, c in enumerate(self.contacts):
             sl = self.slices[c]
             lbx[~self.loaded[i], sl] = ubx[~self.loaded[i], sl] = 0.0

@@ -251,6 +251,10 @@ class Problem:
         Hold the joints at ``q0`` at t = 0 (unless a keyframe at the start sets a posture).
     start_at_rest, end_at_rest:
         Zero velocity at the first / last point.
+    end_static:
+        Zero velocity and acceleration at the last point: the final configuration is held in
+        static equilibrium by the contact wrenches there (``end_at_rest`` alone lets the
+        robot end at rest but falling, e.g. with its CoM beyond its toes).
     name:
         Problem name recorded in the solution.
     environment:
@@ -275,6 +279,7 @@ class Problem:
         end_at_rest: bool = True,
         name: str = "",
         environment: Environment | None = None,
+        end_static: bool = False,
     ) -> None:
         if isinstance(robot, str):
             robot = robots.load(robot)
@@ -319,6 +324,7 @@ class Problem:
         self.start_posture = _flag("start_posture", start_posture)
         self.start_at_rest = _flag("start_at_rest", start_at_rest)
         self.end_at_rest = _flag("end_at_rest", end_at_rest)
+        self.end_static = _flag("end_static", end_static)
         self.name = _name("name", name)
         self.parameters: dict[str, Any] = {}
         self.phases: list[Phase] = []

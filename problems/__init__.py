@@ -50,6 +50,7 @@ NAMES = (
     "talos_stairs",
     "talos_slope",
     "talos_stepping_stones",
+    "talos_hand_support",
 )
 DEFAULT = "talos_step"
 
