@@ -578,6 +578,39 @@ def _add_solve(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_cmd_solve)
 
 
+def _cmd_live(args: argparse.Namespace) -> int:
+    from planner.live.server import HEARTBEAT_S, serve
+    from planner.live.session import Session
+
+    params = _parse_params(args.param)
+    print(f"planner live {args.problem}: starting the meshcat viewer and the solver ...", flush=True)
+    session = Session(args.problem, params)
+
+    def announce(url: str) -> None:
+        print(f"planner live {args.problem}: open {url}  (Ctrl-C to stop)", flush=True)
+
+    serve(session, args.port, args.heartbeat or HEARTBEAT_S, announce)
+    return 0
+
+
+def _add_live(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "live", help="interactive planning page: edit parameters and keyframes, re-solve warm-started",
+        description="Serves one page on 127.0.0.1 (the meshcat view beside controls generated from the "
+        "problem: its build() parameters, keyframe targets, Ipopt options). A change re-solves from the "
+        "previous solution when the NLP layout allows; the page keeps a history to overlay and save. "
+        "Stops on Ctrl-C or when the page has been closed for --heartbeat seconds.",
+    )
+    p.add_argument("problem", nargs="?", default="talos_step",
+                   help="catalogued problem (see `planner problems`)")
+    p.add_argument("-p", "--param", action="append", default=[], metavar="KEY=VALUE",
+                   help="a build() parameter to start from, e.g. knots=4 (repeatable)")
+    p.add_argument("--port", type=int, default=0, help="port on 127.0.0.1 (default: a free one)")
+    p.add_argument("--heartbeat", type=_positive(float), metavar="SECONDS",
+                   help="stop once the page has sent no heartbeat for SECONDS (default: 15)")
+    p.set_defaults(func=_cmd_live)
+
+
 def _cmd_sweep(args: argparse.Namespace) -> int:
     from planner.sweep import make_spec, run_sweep
 
@@ -659,6 +692,7 @@ COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [
     _add_problems,
     _add_solve,
     _add_preview,
+    _add_live,
     _add_view,
     _add_plot,
     _add_simulate,

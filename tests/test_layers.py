@@ -24,6 +24,7 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
             "planner.schemes",
             "planner.symbolic",
             "planner.assembly",
+            "planner.codegen",
             "planner.kinematics",
             "planner.environment",
             "planner.stability",
@@ -41,7 +42,7 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
         ("planner.verification", "planner.timescaling", "planner.viz", "planner.sim", "planner.simulate"),
     ),
     ("catalogue", ("problems", "planner.sweep")),
-    ("entry points", ("planner.api", "planner.cli", "planner")),
+    ("entry points", ("planner.api", "planner.cli", "planner.live", "planner")),
 ]
 
 

@@ -1,0 +1,464 @@
+"""The live page's state: one solve at a time, its progress, the history, the meshcat scene.
+
+A :class:`Session` holds one catalogued problem. :meth:`Session.submit` reads a request from the
+page (:mod:`planner.live.controls`: a bad value raises the planner's named error at once, before
+anything runs), cancels the solve under way (its child process is terminated: see
+:mod:`planner.live.worker`) and starts the new one, warm from the last successful solution when
+the NLP layout is unchanged. Every request ends as an :class:`Entry` of the history: solved,
+failed (Ipopt's status and its worst violated constraint), refused by the planner (its named
+error), cancelled, or crashed.
+
+The meshcat scene (a :func:`planner.viz.start_server` on 127.0.0.1) always shows the last
+successful motion: a failed solve leaves it there, and the page greys it. Two entries of the
+history can be overlaid as ghosts (``compare/<slot>``: their keyframe postures as coloured
+collision meshes and their CoM paths); any entry with a motion is saved with
+:meth:`Solution.save` (atomic; ``planner view`` and :meth:`Solution.load` read it).
+
+Margins are the smallest normalized CWC margin of each foot over its loaded points
+(:func:`planner.viz.wrench_metrics.smallest_margin`: 1 at the cone's centre line, 0 on a face,
+negative outside), in the planning cone.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import subprocess
+import threading
+import time
+import traceback
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import meshcat.geometry as mg
+import numpy as np
+from pinocchio.visualize import MeshcatVisualizer
+
+import robots
+from planner.constants import GRAVITY
+from planner.errors import OutputError, PlannerError, ProblemError
+from planner.files import check_writable
+from planner.live import controls, worker
+from planner.live.controls import Request
+from planner.solver import DEFAULT_OPTIONS, Iteration
+from planner.trajectory import Solution
+from planner.viz import geometry
+from planner.viz.meshcat_viewer import draw_solution, start_server
+from planner.viz.wrench_metrics import smallest_margin, solution_cone
+
+COMPARE_NODE = "compare"
+GHOST_COLOURS = ((0.95, 0.55, 0.15, 0.35), (0.60, 0.30, 0.85, 0.35))
+"""RGBA of the two compared entries' ghosts (orange, purple)."""
+CANCEL_GRACE_S = 5.0  # s a terminated solve process may take to exit before SIGKILL
+LOADED_SHARE = 0.05
+"""Share of the robot's weight above which a sole's margin counts (:func:`margins`)."""
+PROGRESS_KEPT = 200  # iterations of the running solve kept for the page
+
+
+@dataclass
+class Entry:
+    """One request of the history and how it ended.
+
+    ``outcome``: ``running``, ``solved``, ``failed`` (Ipopt did not converge), ``refused`` (the
+    planner's named error), ``cancelled`` (a newer request came) or ``crashed``; ``start``:
+    ``"warm"`` or ``"cold: <why>"``; ``duration`` T (s); ``margins`` ``{contact: smallest normalized
+    CWC margin}``; ``message``: the worst violated constraint, the error or the crash, in words.
+    """
+
+    id: int
+    request: Request
+    changes: str
+    outcome: str = "running"
+    status: str = ""
+    start: str = ""
+    iterations: int | None = None
+    duration: float | None = None
+    objective: float | None = None
+    margins: dict[str, float] = field(default_factory=dict)
+    build_time: float | None = None
+    solve_time: float | None = None
+    wall_time: float | None = None
+    stages: dict[str, float] = field(default_factory=dict)
+    message: str = ""
+    error_name: str | None = None
+    solution: Solution | None = None
+    com: list[list[float]] = field(default_factory=list)
+
+    def row(self) -> dict[str, Any]:
+        """The entry as the page's history shows it (JSON)."""
+        return {
+            "id": self.id,
+            "changes": self.changes,
+            "outcome": self.outcome,
+            "status": self.status,
+            "start": self.start,
+            "iterations": self.iterations,
+            "duration": self.duration,
+            "objective": self.objective,
+            "margins": self.margins,
+            "build_time": self.build_time,
+            "solve_time": self.solve_time,
+            "wall_time": self.wall_time,
+            "stages": self.stages,
+            "message": self.message,
+            "error_name": self.error_name,
+            "saved": self.solution is not None,
+        }
+
+
+def _finite(value: Any) -> float | None:
+    return float(value) if value is not None and np.isfinite(value) else None
+
+
+def margins(solution: Solution, weight: float) -> dict[str, float]:
+    """``{contact: smallest normalized CWC margin}`` over the points where the contact carries at
+    least :data:`LOADED_SHARE` of the robot's ``weight`` (N) in its planning cone (below that the
+    ratio is set by a vanishing normal force: a sole unloading before lift-off). A contact never so
+    loaded is left out."""
+    out = {}
+    for contact in solution.cones:
+        wrenches = solution.wrenches[contact]
+        loaded = wrenches[solution.loaded(contact) & (wrenches[:, 2] >= LOADED_SHARE * weight)]
+        if len(loaded):
+            out[contact] = float(np.min(smallest_margin(solution_cone(solution, contact), loaded)))
+    return out
+
+
+class _Job:
+    """A solve process and the thread reading its pipe."""
+
+    def __init__(self, session: Session, entry: Entry, previous: Solution | None) -> None:
+        self.entry = entry
+        self.stage = "starting"
+        self.marks: list[tuple[str, float]] = []  # (stage, s since the request) as they begin
+        self.iterations: list[Iteration] = []
+        self.started = time.perf_counter()
+        self.cancelled = False
+        receiver, sender = session.context.Pipe(duplex=False)
+        self.process = session.context.Process(
+            target=worker.run, args=(sender, session.name, entry.request, previous), daemon=True
+        )
+        self.process.start()
+        sender.close()  # the child holds the only write end: its end is our EOF
+        self._receiver = receiver
+        self._session = session
+        self.thread = threading.Thread(target=self._read, name=f"live-solve-{entry.id}", daemon=True)
+        self.thread.start()
+
+    def _read(self) -> None:
+        outcome: tuple[Any, ...] | None = None
+        with contextlib.suppress(EOFError, OSError):
+            while True:
+                message = self._receiver.recv()
+                if message[0] == "stage":
+                    self.stage = message[1]
+                    self.marks.append((self.stage, time.perf_counter() - self.started))
+                elif message[0] == "iteration":
+                    self.iterations = [*self.iterations[-PROGRESS_KEPT + 1 :], message[1]]
+                else:
+                    outcome = message
+                    break
+        self._receiver.close()
+        self.process.join(CANCEL_GRACE_S)
+        self._session._finish(self, outcome)
+
+    def cancel(self) -> None:
+        """Terminate the solve process (SIGTERM, then SIGKILL after :data:`CANCEL_GRACE_S`) and
+        wait until it is gone and its entry recorded."""
+        self.cancelled = True
+        with contextlib.suppress(OSError, ValueError):
+            self.process.terminate()
+        self.process.join(CANCEL_GRACE_S)
+        if self.process.is_alive():
+            self.process.kill()
+            self.process.join()
+        self.thread.join()
+
+    def progress(self) -> dict[str, Any]:
+        return {
+            "id": self.entry.id,
+            "stage": self.stage,
+            "elapsed": time.perf_counter() - self.started,
+            "iterations": [
+                {"iteration": it.number, "objective": _finite(it.objective),
+                 "inf_pr": _finite(it.primal_infeasibility), "inf_du": _finite(it.dual_infeasibility),
+                 "restoration": it.restoration}
+                for it in self.iterations[-20:]
+            ],
+            "count": self.iterations[-1].number if self.iterations else 0,
+        }
+
+
+class Session:
+    """The live state of problem ``name`` built with ``params`` (the command line's ``-p``).
+
+    ``viewer=False`` runs without a meshcat server (tests of the request handling).
+
+    Raises
+    ------
+    PlannerError
+        For an unknown problem or a parameter that does not fit.
+    ViewerError
+        If the meshcat server cannot start.
+    """
+
+    def __init__(self, name: str, params: dict[str, Any] | None = None, viewer: bool = True) -> None:
+        self.name = name
+        self.params = dict(params or {})
+        self.controls = controls.describe(name, self.params)
+        self.context = worker.context()
+        self._lock = threading.Lock()  # guards the state below; never held while waiting
+        self._submit_lock = threading.Lock()  # one submit or cancel at a time
+        self._draw_lock = threading.Lock()
+        self._history: list[Entry] = []
+        self._job: _Job | None = None
+        self._shown: Entry | None = None
+        self._ghosts: list[int] = []
+        self._robot: robots.Robot | None = None
+        self.vis = start_server() if viewer else None
+        self.viewer_url = self.vis.url() if self.vis is not None else None
+
+    # ------------------------------------------------------------------ requests
+    def submit(self, body: Any) -> Entry:
+        """Start solving the page's request ``body`` (see :func:`controls.read_request`),
+        cancelling the solve under way; returns its entry.
+
+        Raises
+        ------
+        PlannerError
+            The planner's named error for a bad value (nothing is started; the entry is in the
+            history as ``refused``).
+        """
+        with self._submit_lock:
+            with self._lock:
+                entry = Entry(len(self._history) + 1, Request(), "")
+            try:
+                request = controls.read_request(body)
+                request = replace(request, params={**self.params, **request.params})
+                entry.request, entry.changes = request, self._changes(request)
+                controls.build(self.name, request)
+            except PlannerError as exc:
+                entry.changes = entry.changes or f"bad {exc.name or 'request'}"
+                entry.outcome, entry.status, entry.message = "refused", type(exc).__name__, str(exc)
+                entry.error_name = exc.name
+                with self._lock:
+                    self._history.append(entry)
+                raise
+            with self._lock:
+                self._history.append(entry)
+                job, self._job = self._job, None
+            if job is not None:
+                job.cancel()  # its thread records it (under self._lock): not held here
+            with self._lock:
+                previous = self._shown.solution if self._shown is not None else None
+                self._job = _Job(self, entry, previous)
+            return entry
+
+    def _refuse(self, entry: Entry, exc: ValueError) -> None:
+        entry.outcome, entry.status, entry.message = "refused", type(exc).__name__, str(exc)
+        entry.error_name = getattr(exc, "name", None)
+        self._history.append(entry)
+
+    def cancel(self) -> bool:
+        """Cancel the solve under way; whether there was one."""
+        with self._submit_lock:
+            with self._lock:
+                job, self._job = self._job, None
+            if job is None:
+                return False
+            job.cancel()
+            return True
+
+    def _changes(self, request: Request) -> str:
+        """The request's differences from the problem's defaults, in words (for the history)."""
+        defaults = {p["name"]: p["default"] for p in self.controls["parameters"]}
+        parts = [f"{k}={v!r}" for k, v in request.params.items() if defaults.get(k) != v]
+        for index, targets in sorted(request.keyframes.items()):
+            original = self.controls["keyframes"][index] if index < len(self.controls["keyframes"]) else {}
+            if targets["com"] is not None and targets["com"] != original.get("com"):
+                parts.append(f"keyframes[{index}].com={_point_text(targets['com'])}")
+            for frame, point in targets["frames"].items():
+                if point != original.get("frames", {}).get(frame):
+                    parts.append(f"keyframes[{index}].frames[{frame}]={_point_text(point)}")
+        parts += [f"ipopt.{k}={v!r}" for k, v in request.ipopt.items() if DEFAULT_OPTIONS.get(k) != v]
+        return ", ".join(parts) or "defaults"
+
+    def _finish(self, job: _Job, outcome: tuple[Any, ...] | None) -> None:
+        """Record how ``job`` ended (called by its reading thread), draw a successful motion."""
+        entry = job.entry
+        entry.wall_time = time.perf_counter() - job.started
+        entry.stages = {stage: round(at, 3) for stage, at in job.marks}
+        entry.iterations = job.iterations[-1].number if job.iterations else None
+        if job.cancelled:
+            entry.outcome, entry.status = "cancelled", "cancelled by a newer request"
+        elif outcome is None:
+            code = job.process.exitcode
+            entry.outcome = "crashed"
+            signalled = code is not None and code < 0
+            entry.status = f"crashed (signal {-code})" if signalled else f"crashed (exit code {code})"
+        elif outcome[0] == "error":
+            _, kind, message, name = outcome
+            entry.outcome, entry.status, entry.message, entry.error_name = "refused", kind, message, name
+        elif outcome[0] == "crash":
+            print(f"planner live: solve {entry.id} crashed:\n{outcome[1]}", flush=True)
+            entry.outcome, entry.status = "crashed", "crashed"
+            entry.message = outcome[1].strip().splitlines()[-1]
+        else:
+            self._record(entry, outcome[1], outcome[2])
+        with self._lock:
+            if self._job is job:
+                self._job = None
+        if entry.outcome == "solved":
+            self._draw()
+
+    def _record(self, entry: Entry, solution: Solution, start: str) -> None:
+        stats = solution.stats
+        entry.solution, entry.start = solution, start
+        entry.status = str(stats.get("status", ""))
+        entry.iterations = int(stats.get("iterations", 0))
+        entry.duration = solution.duration
+        entry.objective = _finite(stats.get("objective"))
+        entry.build_time = _finite(stats.get("build_time"))
+        entry.solve_time = _finite(stats.get("solve_time"))
+        robot = self.robot(solution)
+        entry.margins = margins(solution, robot.mass * GRAVITY)
+        com = geometry.com_positions(robot.model, solution.q)
+        entry.com = [[float(t), *map(float, c)] for t, c in zip(solution.t, com, strict=True)]
+        if solution.success:
+            entry.outcome = "solved"
+            with self._lock:
+                self._shown = entry
+        else:
+            entry.outcome = "failed"
+            entry.message = (f"{entry.status}: worst violated constraint {stats.get('worst_violation', '?')} "
+                             f"({stats.get('max_violation', float('nan')):.2e})")
+
+    def robot(self, solution: Solution) -> robots.Robot:
+        """The robot of ``solution`` (loaded once)."""
+        if self._robot is None or self._robot.name != solution.robot:
+            self._robot = robots.load(solution.robot)
+        return self._robot
+
+    # ------------------------------------------------------------------ scene
+    def _draw(self) -> None:
+        """The shown motion and the ghosts into the meshcat scene (no-op without a viewer)."""
+        if self.vis is None or self._shown is None:
+            return
+        with self._draw_lock:
+            try:
+                solution = self._shown.solution
+                self.vis.delete()
+                draw_solution(self.vis, solution, self.robot(solution))
+                self._draw_ghosts()
+            except Exception:  # noqa: BLE001 - the page goes on; the server's terminal says why
+                print(f"planner live: drawing failed:\n{traceback.format_exc()}", flush=True)
+
+    def _draw_ghosts(self) -> None:
+        self.vis[COMPARE_NODE].delete()
+        for slot, entry_id in enumerate(self._ghosts):
+            entry = self.entry(entry_id)
+            solution = entry.solution
+            robot = self.robot(solution)
+            colour = GHOST_COLOURS[slot]
+            for i, keyframe in enumerate(solution.keyframes):
+                ghost = MeshcatVisualizer(robot.model, None, robot.collision_model)
+                ghost.initViewer(viewer=self.vis)
+                node = f"{COMPARE_NODE}/{slot}/keyframe_{i}"
+                ghost.loadViewerModel(rootNodeName=node, visual_color=list(colour))
+                ghost.display(np.asarray(keyframe["q"], float))
+            path = np.array([c[1:] for c in entry.com]).T
+            rgb = int(colour[0] * 255) << 16 | int(colour[1] * 255) << 8 | int(colour[2] * 255)
+            self.vis[f"{COMPARE_NODE}/{slot}/com"].set_object(
+                mg.Line(mg.PointsGeometry(path), mg.LineBasicMaterial(color=rgb, linewidth=3))
+            )
+
+    def set_ghosts(self, ids: Any) -> list[int]:
+        """Overlay at most two entries with a motion as ghosts (an empty list removes them).
+
+        Raises
+        ------
+        ProblemError
+            Naming ``ghosts`` for more than two ids or an entry without a motion.
+        """
+        if not isinstance(ids, list) or len(ids) > 2 or not all(isinstance(i, int) for i in ids):
+            raise ProblemError(f"ghosts must be a list of at most two entry ids, got {ids!r}",
+                               name="ghosts", value=ids)
+        for entry_id in ids:
+            if self.entry(entry_id).solution is None:
+                raise ProblemError(f"entry {entry_id} has no motion to overlay", name="ghosts",
+                                   value=entry_id)
+        with self._lock:
+            self._ghosts = list(ids)
+        if self.vis is not None:
+            with self._draw_lock:
+                self._draw_ghosts()
+        return self._ghosts
+
+    def save(self, entry_id: Any, path: Any) -> Path:
+        """Save the motion of entry ``entry_id`` to ``path`` (``.npz``; :meth:`Solution.save`,
+        atomic); returns the path written.
+
+        Raises
+        ------
+        OutputError
+            For a path that is not a writable ``.npz`` file.
+        ProblemError
+            For an entry without a motion.
+        """
+        entry = self.entry(entry_id)
+        if entry.solution is None:
+            raise ProblemError(f"entry {entry_id} has no motion to save ({entry.outcome})",
+                               name="id", value=entry_id)
+        if not isinstance(path, str) or not path.strip():
+            raise OutputError(f"path must be a file name ending in .npz, got {path!r}", name="path",
+                              value=path)
+        target = Path(path.strip()).expanduser()
+        if target.suffix != ".npz":
+            raise OutputError(f"path {target}: a result file name ends in .npz", name="path", value=path)
+        check_writable(target, "file", option="path")
+        return entry.solution.save(target).resolve()
+
+    def entry(self, entry_id: Any) -> Entry:
+        """The history's entry ``entry_id`` (raises :class:`ProblemError` naming ``id``)."""
+        with self._lock:
+            found = [e for e in self._history if e.id == entry_id and not isinstance(entry_id, bool)]
+        if not found:
+            raise ProblemError(f"no entry {entry_id!r} in the history", name="id", value=entry_id)
+        return found[0]
+
+    def default_path(self, entry_id: int) -> str:
+        return f"results/live-{self.name}-{entry_id}.npz"
+
+    # ------------------------------------------------------------------ state
+    def state(self) -> dict[str, Any]:
+        """What the page polls: the solve under way, the history, what the scene shows."""
+        with self._lock:
+            job, shown, history = self._job, self._shown, list(self._history)
+            ghosts = list(self._ghosts)
+        finished = [e for e in history if e.outcome not in ("running", "cancelled")]
+        latest = finished[-1] if finished else None
+        return {
+            "running": job.progress() if job is not None else None,
+            "history": [e.row() for e in history],
+            "shown": None if shown is None else {"id": shown.id, "com": shown.com},
+            "stale": shown is not None and latest is not None and latest.outcome != "solved",
+            "ghosts": ghosts,
+        }
+
+    def close(self) -> None:
+        """Cancel the solve under way and stop the meshcat server."""
+        self.cancel()
+        if self.vis is not None:
+            process = self.vis.window.server_proc
+            if process.stdin is not None and not process.stdin.closed:
+                process.stdin.close()
+            try:
+                process.wait(timeout=CANCEL_GRACE_S)
+            except subprocess.TimeoutExpired:
+                process.kill()
+                process.wait()
+            self.vis = None
+
+
+def _point_text(point: list[float | None]) -> str:
+    return "(" + ", ".join("free" if x is None else f"{x:g}" for x in point) + ")"
