@@ -24,7 +24,7 @@ from typing import Any, Literal, Protocol, TypeVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from planner.cwc import _CORNER_SIGNS, _as_placement, check_positive
+from planner.cwc import _CORNER_SIGNS, _as_placement, _is_zero, check_positive
 from planner.errors import ContactError
 
 GROUND = "ground"
@@ -252,10 +252,14 @@ def corners_rows(surface: Surface, sole_half_length: float, sole_half_width: flo
     """Rows keeping a sole of these half sizes (m) inside ``surface`` (see :class:`CornerRows`).
 
     Row ``4 k + j`` is corner ``C_{k+1}`` of the sole against the surface edge +x, -x,
-    +y, -y (j = 0..3), in the surface frame.
+    +y, -y (j = 0..3), in the surface frame. A point contact (both half sizes 0) has its four
+    corners at its origin.
     """
-    a = check_positive("sole_half_length", sole_half_length)
-    b = check_positive("sole_half_width", sole_half_width)
+    if _is_zero(sole_half_length) and _is_zero(sole_half_width):
+        a = b = 0.0
+    else:
+        a = check_positive("sole_half_length", sole_half_length)
+        b = check_positive("sole_half_width", sole_half_width)
     L, W = surface.half_length, surface.half_width
     A, rhs = [], []
     for sx, sy in _CORNER_SIGNS:
