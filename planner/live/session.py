@@ -177,6 +177,7 @@ class _Job:
     def progress(self) -> dict[str, Any]:
         return {
             "id": self.entry.id,
+            "pid": self.process.pid,
             "stage": self.stage,
             "elapsed": time.perf_counter() - self.started,
             "iterations": [

@@ -230,7 +230,12 @@ function historyRow(row, shownId) {
   const outcome = row.message ? `${row.outcome}: ${row.status}` : `${row.outcome}${row.status ? ": " + row.status : ""}`;
   const cells = [row.id, row.changes, outcome, row.start || "–", row.iterations ?? "–", fmt(row.duration),
                  fmt(row.objective), margins(row) || "–", fmt(row.solve_time, 3)];
-  tr.append(first, ...cells.map((c, i) => element("td", i === 2 && row.message ? { title: row.message } : {}, String(c))));
+  const names = ["id", "changes", "outcome", "start", "iterations", "duration", "objective", "margins", "solve"];
+  tr.append(first, ...cells.map((c, i) => {
+    const attributes = { class: names[i] };
+    if (i === 2 && row.message) attributes.title = row.message;
+    return element("td", attributes, String(c));
+  }));
   const save = element("button", { type: "button", class: "save", "data-id": row.id }, "save");
   save.disabled = !row.saved;
   save.addEventListener("click", () => saveEntry(row.id));

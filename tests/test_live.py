@@ -1,0 +1,366 @@
+"""The live planning page (``planner live``): its request handling over HTTP, its solves
+(cancellation, warm starts, failures), and the real page in Debian's chromium.
+
+Oracles: the planner's own errors for the same values (``problems.build``), the kernel's view of
+processes and listening sockets (``/proc``), pinocchio's CoM of the saved result file, and the
+problem's keyframe targets. Tiny problem: ``talos_sway`` with 3 knots per phase. The browser test
+fails when chromium or Playwright is missing under ``CI=true`` and skips otherwise.
+"""
+
+from __future__ import annotations
+
+import http.client
+import json
+import os
+import re
+import select
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from test_browser import require_browser
+from test_loopback import alive, descendants, is_loopback, listening_of
+
+import problems
+import robots
+from planner.errors import PlannerError
+from planner.live.server import LiveServer
+from planner.live.session import Session
+from planner.schemes import SCHEMES
+from planner.sweep.spec import parse_value
+from planner.trajectory import Solution
+from planner.viz import browser, geometry
+
+PROBLEM = "talos_sway"
+PARAMS = {"knots": 3}
+SOLVE_TIMEOUT_S = 300.0
+
+
+def call(server: LiveServer, method: str, path: str, body: Any = None,
+         headers: dict[str, str] | None = None, raw: bytes | None = None) -> tuple[int, Any]:
+    """One request to ``server`` as the page makes it (JSON); returns the status and the JSON."""
+    connection = http.client.HTTPConnection("127.0.0.1", server.server_address[1], timeout=60)
+    data = raw if raw is not None else None if body is None else json.dumps(body).encode()
+    sent = {"Content-Type": "application/json", **(headers or {})}
+    connection.request(method, path, body=data, headers=sent)
+    response = connection.getresponse()
+    payload = response.read()
+    connection.close()
+    return response.status, json.loads(payload)
+
+
+@pytest.fixture(scope="module")
+def served():
+    """A page server without a meshcat viewer, in this process."""
+    session = Session(PROBLEM, PARAMS, viewer=False)
+    server = LiveServer(session)
+    thread = threading.Thread(target=server.serve_forever, daemon=True)
+    thread.start()
+    yield server
+    server.shutdown()
+    server.server_close()
+    session.close()
+
+
+def test_the_controls_are_the_problems_parameters_and_keyframe_targets(served):
+    status, controls = call(served, "GET", "/api/controls")
+    assert status == 200
+    described = problems.describe(PROBLEM)
+    assert [p["name"] for p in controls["parameters"]] == [p.name for p in described]
+    assert [p["unit"] for p in controls["parameters"]] == [p.unit for p in described]
+    values = {p["name"]: p["value"] for p in controls["parameters"]}
+    assert values["knots"] == 3 and values["mu"] == problems.parameters(PROBLEM)["mu"]
+    choices = {p["name"]: p["choices"] for p in controls["parameters"]}
+    assert choices["scheme"] == list(SCHEMES)
+    problem = problems.build(PROBLEM, **PARAMS)
+    assert len(controls["keyframes"]) == len(problem.keyframes)
+    for shown, keyframe in zip(controls["keyframes"], problem.keyframes, strict=True):
+        expected = [None if np.isnan(x) else x for x in keyframe.com]
+        assert shown["com"] == pytest.approx(expected) if None not in expected else shown["com"] == expected
+        assert set(shown["frames"]) == set(keyframe.frames)
+
+
+@pytest.mark.parametrize(
+    "params",
+    [{"knots": "0"}, {"mu": "abc"}, {"mu": "-0.5"}, {"cwc_scale": "1.5"}, {"nope": "1"}, {"knots": "2.5"}],
+)
+def test_a_bad_parameter_gets_the_planners_named_error(served, params):
+    with pytest.raises(PlannerError) as expected:  # the same values given to the catalogue directly
+        problems.build(PROBLEM, **{**PARAMS, **{k: parse_value(v) for k, v in params.items()}})
+    before = len(call(served, "GET", "/api/state")[1]["history"])
+    status, answer = call(served, "POST", "/api/solve", {"params": params})
+    assert status == 400
+    assert answer["kind"] == type(expected.value).__name__
+    assert answer["name"] == expected.value.name
+    assert answer["error"] == str(expected.value)
+    state = call(served, "GET", "/api/state")[1]
+    assert state["running"] is None, "a refused request started a solve"
+    assert state["history"][-1]["outcome"] == "refused" and len(state["history"]) == before + 1
+
+
+@pytest.mark.parametrize(
+    ("body", "name"),
+    [
+        ({"keyframes": {"1": {"com": ["", "abc", ""]}}}, "keyframes[1].com.y"),
+        ({"keyframes": {"0": {"com": ["", "inf", ""]}}}, "keyframes[0].com.y"),
+        ({"keyframes": {"7": {"com": ["", "0", ""]}}}, "keyframes[7]"),
+        ({"keyframes": {"0": {"frames": {"head": ["0", "0", "1"]}}}}, "keyframes[0].frames"),
+        ({"keyframes": {"0": {"com": ["", "0"]}}}, "keyframes[0].com"),
+        ({"ipopt": {"bogus_option": "1"}}, "ipopt.bogus_option"),
+        ({"ipopt": {"max_iter": "-3"}}, "ipopt.max_iter"),
+        ({"colour": "red"}, "colour"),
+    ],
+)
+def test_a_bad_field_gets_a_named_error_not_a_traceback(served, body, name):
+    status, answer = call(served, "POST", "/api/solve", body)
+    assert status == 400
+    assert answer["name"] == name
+    assert answer["kind"] == "ProblemError"
+    assert name.split(".")[0].split("[")[0] in answer["error"] and "Traceback" not in answer["error"]
+
+
+def test_a_body_that_is_not_json_is_refused_by_name(served):
+    status, answer = call(served, "POST", "/api/solve", raw=b"{not json")
+    assert status == 400 and answer["kind"] == "JSON" and "not JSON" in answer["error"]
+
+
+def test_requests_for_other_hosts_other_origins_or_without_json_are_refused(served):
+    before = call(served, "GET", "/api/state")[1]["history"]
+    assert call(served, "GET", "/api/state", headers={"Host": "evil.example"})[0] == 403  # DNS rebinding
+    status, _ = call(served, "POST", "/api/solve", {}, headers={"Origin": "http://evil.example"})
+    assert status == 403
+    status, _ = call(served, "POST", "/api/solve", {}, headers={"Content-Type": "text/plain"})
+    assert status == 415  # what a cross-site form can send without a preflight
+    assert call(served, "GET", "/api/state")[1]["history"] == before, "a refused request was recorded"
+
+
+def test_the_page_and_its_files_are_served_from_the_package(served):
+    connection = http.client.HTTPConnection("127.0.0.1", served.server_address[1], timeout=30)
+    for path, marker in (("/", b"/static/live.js"), ("/static/live.js", b"/api/solve"),
+                         ("/static/live.css", b"#viewer")):
+        connection.request("GET", path)
+        response = connection.getresponse()
+        assert response.status == 200 and marker in response.read()
+    connection.request("GET", "/static/../server.py")
+    response = connection.getresponse()
+    assert response.status == 404
+    response.read()
+    connection.close()
+
+
+def _wait(session: Session, timeout_s: float = SOLVE_TIMEOUT_S) -> dict[str, Any]:
+    """The last entry once no solve runs."""
+    deadline = time.monotonic() + timeout_s
+    while session.state()["running"] is not None:
+        assert time.monotonic() < deadline, "the solve did not end"
+        time.sleep(0.2)
+    return session.state()["history"][-1]
+
+
+def _moved(index: int, axis: int, delta: float) -> dict[str, Any]:
+    """A request moving one axis of keyframe ``index``'s CoM target by ``delta`` (m)."""
+    com = problems.build(PROBLEM, **PARAMS).keyframes[index].com
+    texts = ["" if np.isnan(x) else repr(float(x) + (delta if i == axis else 0.0)) for i, x in enumerate(com)]
+    return {"keyframes": {str(index): {"com": texts}}}
+
+
+def test_a_newer_request_cancels_the_older_solve_then_warm_and_cold_restarts():
+    session = Session(PROBLEM, PARAMS, viewer=False)
+    try:
+        session.submit({"params": {"mu": "0.7"}})
+        deadline = time.monotonic() + SOLVE_TIMEOUT_S
+        while not (running := session.state()["running"] or {}).get("stage", "").startswith("solving"):
+            assert running or session.state()["running"], session.state()["history"][-1]
+            assert time.monotonic() < deadline
+            time.sleep(0.1)
+        older = running["pid"]
+        assert alive(older)
+        session.submit({})  # cancels the older one before it returns
+        assert not alive(older), "the cancelled solve process still runs"
+        first, second = session.state()["history"][-2:]
+        assert first["outcome"] == "cancelled" and second["outcome"] == "running"
+        cold = _wait(session)
+        assert cold["outcome"] == "solved" and cold["start"] == "cold: first solve"
+
+        session.submit(_moved(0, 1, 0.01))  # the CoM target of the first keyframe 1 cm further
+        warm = _wait(session)
+        assert warm["outcome"] == "solved" and warm["start"] == "warm"
+        assert warm["iterations"] < cold["iterations"]
+        solution = session.entry(warm["id"]).solution
+        keyframe = solution.keyframes[0]
+        com = geometry.com_positions(robots.load(solution.robot).model, np.array([keyframe["q"]]))[0]
+        assert abs(com[1] - keyframe["com"][1]) <= keyframe["tolerance"] + 1e-6
+
+        # more knots: another NLP, solved cold and said so; 2 iterations cannot converge: a failure
+        session.submit({"params": {"knots": "4"}, "ipopt": {"max_iter": "2"}})
+        failed = _wait(session)
+        assert failed["outcome"] == "failed" and failed["start"].startswith("cold: the NLP changed")
+        assert failed["status"] == "Maximum_Iterations_Exceeded"
+        assert "worst violated constraint" in failed["message"]
+        state = session.state()
+        assert state["stale"] and state["shown"]["id"] == warm["id"], "the last good motion is not kept"
+    finally:
+        session.close()
+
+
+# ---------------------------------------------------------------------------- the real page
+def _read_url(process: subprocess.Popen, timeout_s: float) -> str:
+    out, deadline = b"", time.monotonic() + timeout_s
+    while time.monotonic() < deadline and process.poll() is None:
+        if select.select([process.stdout], [], [], 1.0)[0]:
+            chunk = os.read(process.stdout.fileno(), 4096)
+            out += chunk
+            found = re.search(rb"open (http://\S+)", out)
+            if found:
+                return found.group(1).decode()
+    pytest.fail(f"`planner live` printed no URL (exit code {process.poll()}): {out.decode()}")
+
+
+def _row(page: Any, entry: int, outcome: str = "solved") -> dict[str, str]:
+    """The history row of ``entry`` once it reads ``outcome`` (its cells by class)."""
+    selector = f"#history tr[data-id='{entry}']"
+    page.wait_for_function(
+        "([s, o]) => { const r = document.querySelector(s); return r && r.classList.contains(o); }",
+        arg=[selector, outcome], timeout=SOLVE_TIMEOUT_S * 1e3,
+    )
+    return page.eval_on_selector(selector, _CELLS)
+
+
+_CELLS = "r => Object.fromEntries([...r.cells].map(c => [c.className, c.textContent]))"
+
+_COMPARED_MESHES = """() => {
+  const node = viewer.scene_tree.find(["meshcat", "compare"]);
+  let n = 0;
+  node.object.traverse((o) => { if (o.isMesh) n++; });
+  return n;
+}"""
+
+
+def test_the_page_in_chromium_warm_resolve_named_error_save_ghosts_loopback(tmp_path):
+    require_browser()
+    from playwright.sync_api import sync_playwright
+
+    heartbeat = 4.0
+    command = [sys.executable, "-m", "planner.cli", "live", PROBLEM, "-p", "knots=3",
+               "--heartbeat", str(heartbeat)]
+    cli = subprocess.Popen(command, stdout=subprocess.PIPE, env=dict(os.environ, OMP_NUM_THREADS="1"))
+    started: list[int] = []
+    try:
+        url = _read_url(cli, SOLVE_TIMEOUT_S)
+        with sync_playwright() as playwright:
+            chromium = playwright.chromium.launch(executable_path=str(browser.CHROMIUM), headless=True,
+                                                  args=list(browser.CHROMIUM_ARGS))
+            page = chromium.new_page(viewport={"width": 1280, "height": 900})
+            page.goto(url)
+            page.wait_for_selector("#kf-0-com-y")
+            page.click("#solve")
+            cold = _row(page, 1)
+            before = json.loads(page.get_attribute("#com-plot", "data-com"))
+            started = descendants(cli.pid)
+            listening = listening_of([cli.pid, *started])  # page, meshcat HTTP and ZeroMQ
+            port = int(url.rsplit(":", 1)[1].strip("/"))
+            assert ("127.0.0.1", port) in listening and len(listening) >= 3, listening
+            assert [a for a, _ in listening if not is_loopback(a)] == [], listening
+
+            target = float(page.input_value("#kf-0-com-y")) + 0.01  # the CoM 1 cm further out
+            page.fill("#kf-0-com-y", repr(target))
+            page.click("#solve")
+            warm = _row(page, 2)
+            assert warm["start"] == "warm" and cold["start"].startswith("cold")
+            assert int(warm["iterations"]) < int(cold["iterations"])
+            page.wait_for_function("(old) => document.querySelector('#com-plot').dataset.com !== old",
+                                   arg=json.dumps(before))
+            after = json.loads(page.get_attribute("#com-plot", "data-com"))
+            assert len(after) == len(before)
+            assert max(abs(a[2] - b[2]) for a, b in zip(after, before, strict=True)) > 0.005  # CoM y, m
+
+            page.fill("#param-knots", "two")
+            page.click("#solve")
+            page.wait_for_selector("#error:not([hidden])")
+            error = page.inner_text("#error")
+            assert "ProblemError (knots)" in error and "must be an integer" in error
+            assert "Traceback" not in error
+            assert "bad" in page.get_attribute("#param-knots", "class")
+            page.fill("#param-knots", "3")
+
+            saved = tmp_path / "live.npz"
+            page.fill("#save-path", str(saved))
+            page.click("#history tr[data-id='2'] button.save")
+            page.wait_for_function("() => document.querySelector('#saved').textContent.startsWith('saved')")
+            solution = Solution.load(saved)
+            assert solution.stats["iterations"] == int(warm["iterations"])
+            keyframe = solution.keyframes[0]
+            com = geometry.com_positions(robots.load(solution.robot).model, np.array([keyframe["q"]]))[0]
+            assert abs(com[1] - target) <= keyframe["tolerance"] + 1e-6  # pinocchio: the moved target holds
+
+            for entry in (1, 2):
+                ghost = f"#history tr[data-id='{entry}'] input.ghost"
+                page.check(ghost)
+                page.wait_for_function("(s) => document.querySelector(s).checked", arg=ghost)
+            viewer = next(f for f in page.frames if f != page.main_frame and "/static/" in f.url)
+            viewer.wait_for_function(f"() => ({_COMPARED_MESHES})() > 0", timeout=60e3)
+            chromium.close()  # the page is gone: its heartbeat stops
+        cli.wait(timeout=heartbeat + 30)
+        deadline = time.monotonic() + 15
+        while any(alive(p) for p in started) and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert [p for p in started if alive(p)] == [], "processes outlived the closed page"
+    finally:
+        if cli.poll() is None:
+            cli.send_signal(signal.SIGKILL)
+            cli.wait()
+        for pid in started:
+            if alive(pid):
+                os.kill(pid, signal.SIGKILL)
+
+
+def test_ctrl_c_stops_the_page_server_and_everything_it_started():
+    command = [sys.executable, "-m", "planner.cli", "live", PROBLEM, "-p", "knots=3"]
+    cli = subprocess.Popen(command, stdout=subprocess.PIPE, env=dict(os.environ, OMP_NUM_THREADS="1"))
+    started: list[int] = []
+    try:
+        url = _read_url(cli, SOLVE_TIMEOUT_S)
+        port = int(url.rsplit(":", 1)[1].strip("/"))
+        connection = http.client.HTTPConnection("127.0.0.1", port, timeout=60)
+        connection.request("POST", "/api/solve", body=b"{}", headers={"Content-Type": "application/json"})
+        assert connection.getresponse().status == 200
+        deadline = time.monotonic() + SOLVE_TIMEOUT_S
+        while len(started := descendants(cli.pid)) < 3:  # meshcat server, fork server, solve process
+            assert time.monotonic() < deadline, started
+            time.sleep(0.2)
+        cli.send_signal(signal.SIGINT)
+        assert cli.wait(timeout=60) == 0
+        deadline = time.monotonic() + 15
+        while any(alive(p) for p in started) and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert [p for p in started if alive(p)] == []
+    finally:
+        if cli.poll() is None:
+            cli.kill()
+            cli.wait()
+        for pid in started:
+            if alive(pid):
+                os.kill(pid, signal.SIGKILL)
+
+
+def test_path_of_a_saved_entry_must_be_an_npz_file(tmp_path):
+    session = Session(PROBLEM, PARAMS, viewer=False)
+    try:
+        with pytest.raises(PlannerError) as refused:
+            session.submit({"params": {"knots": "0"}})
+        entry = session.state()["history"][-1]["id"]
+        with pytest.raises(PlannerError) as no_motion:
+            session.save(entry, str(tmp_path / "x.npz"))
+        assert no_motion.value.name == "id" and refused.value.name == "knots_per_phase"
+        with pytest.raises(PlannerError) as unknown:
+            session.save(99, str(tmp_path / "x.npz"))
+        assert unknown.value.name == "id"
+        assert not Path(tmp_path / "x.npz").exists()
+    finally:
+        session.close()
