@@ -1,0 +1,244 @@
+"""Hand contacts (issue 15): the Talos hand pads, talos_hand_support with and without the hand,
+friction per surface, swing clearance above surfaces, named errors."""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+import pinocchio as pin
+import pytest
+from scipy.optimize import linprog
+from scipy.spatial import ConvexHull
+
+import planner
+import problems
+import robots
+from planner.contact import ContactSurface, cone_from_spec
+from planner.environment import Environment, Surface
+from planner.errors import ContactError, RobotError
+from planner.nlp import CLEARANCE_DEPTH, CLEARANCE_EDGE, clearance
+from planner.problem import Problem
+
+TALOS = robots.load("talos")
+HANDS = ("left_hand", "right_hand")
+
+
+# ------------------------------------------------------------------ the hand pads
+@pytest.mark.parametrize("hand", HANDS)
+def test_hand_pad_is_the_end_face_of_the_hand(hand):
+    """Against the collision meshes placed by pinocchio in the world (q0): no point of the hand
+    is beyond the pad's plane, the lowest ones are on it, and the pad's corners lie in the
+    convex hull of those (the fingertips' ends)."""
+    model, geometry = TALOS.model, TALOS.collision_model
+    data, gdata = model.createData(), geometry.createData()
+    pin.forwardKinematics(model, data, TALOS.q0)
+    pin.updateFramePlacements(model, data)
+    pin.updateGeometryPlacements(model, data, geometry, gdata)
+    pad = TALOS.contacts[hand]
+    oMc = data.oMf[TALOS.frame_id(pad.frame)]
+    joint = model.frames[TALOS.frame_id(pad.frame)].parentJoint
+    local = []
+    for i, geom in enumerate(geometry.geometryObjects):
+        if geom.parentJoint == joint and hasattr(geom.geometry, "vertices"):
+            oMg = gdata.oMg[i]
+            world = np.asarray(geom.geometry.vertices()) @ oMg.rotation.T + oMg.translation
+            local.append((world - oMc.translation) @ oMc.rotation)
+    points = np.vstack(local)
+    assert points[:, 2].min() == pytest.approx(0.0, abs=1e-9)  # nothing through the surface
+    face = points[points[:, 2] < 3e-3, :2]
+    hull = ConvexHull(face)
+    corners = np.array(pad.corners())
+    assert np.all(hull.equations[:, :2] @ corners.T + hull.equations[:, 2:] <= 1e-9)
+    assert np.any(hull.equations[:, :2] @ (1.02 * corners).T + hull.equations[:, 2:] > 0)  # largest
+    # the normal points from the surface back up the arm: the wrist F/T flange is above the pad
+    flange = oMc.actInv(data.oMf[TALOS.frame_id(f"wrist_{hand.split('_')[0]}_ft_tool_link")])
+    assert flange.translation[2] > 0.1 and np.linalg.norm(flange.translation[:2]) < 0.03
+    assert pad.kind == "hand" and 0 < pad.mu
+
+
+def test_feet_and_hands():
+    assert TALOS.feet == ["left_foot", "right_foot"]
+    assert [c for c in TALOS.contacts if c not in TALOS.feet] == list(HANDS)
+
+
+def test_point_contact_has_a_point_cone():
+    point = ContactSurface("right_hand", 0, 0, 0.5, kind="hand")
+    cone = point.cone(0.9)
+    assert point.is_point and cone.is_point
+    assert cone.contains([1.0, -2.0, 10.0, 0, 0, 0]) and not cone.contains([0, 0, 10.0, 0.01, 0, 0])
+
+
+# ------------------------------------------------------------------ hand support
+@pytest.fixture(scope="module")
+def with_hand():
+    return planner.solve(problems.build("talos_hand_support"), verbose=False)
+
+
+@pytest.fixture(scope="module")
+def without_hand():
+    return planner.solve(problems.build("talos_hand_support", use_hand=False), verbose=False)
+
+
+def _placement(solution, contact, k):
+    data = TALOS.model.createData()
+    pin.framesForwardKinematics(TALOS.model, data, solution.q[k])
+    return data.oMf[TALOS.frame_id(TALOS.contacts[contact].frame)]
+
+
+def _static_lp(solution, contacts, k, com_xy=None):
+    """Static equilibrium at point k, an LP over corner forces in the planning friction pyramids
+    at the contacts' placements (pinocchio FK of the solved q): with ``com_xy`` (world, m),
+    whether the contacts can hold the robot's weight with its CoM there; without, the largest
+    CoM x they can hold (m), or None."""
+    weight = TALOS.mass * 9.81
+    columns = []
+    for c in contacts:
+        oMc, cone = _placement(solution, c, k), cone_from_spec(solution.cones[c])
+        X, Y, mu = cone.half_length, cone.half_width, cone.friction_slope
+        for sx, sy in ((1, 1), (1, -1), (-1, -1), (-1, 1)):
+            corner = oMc.act(np.array([sx * X, sy * Y, 0.0]))
+            for ex, ey in ((mu, mu), (mu, -mu), (-mu, -mu), (-mu, mu)):
+                force = oMc.rotation @ np.array([ex, ey, 1.0])
+                columns.append(np.r_[force, np.cross(corner, force)] / weight)
+    G = np.array(columns).T  # world wrench at the origin per unit force, over m g
+    # sum of contact wrenches = (0, 0, 1, y, -x, 0): the weight at the CoM (x, y), over m g
+    if com_xy is not None:
+        target = np.array([0.0, 0.0, 1.0, com_xy[1], -com_xy[0], 0.0])
+        return linprog(np.zeros(G.shape[1]), A_eq=G, b_eq=target, bounds=(0, None)).status == 0
+    A = np.hstack([G, np.array([[0, 0, 0, 0, 1.0, 0]]).T, np.array([[0, 0, 0, -1.0, 0, 0]]).T])
+    cost = np.r_[np.zeros(G.shape[1]), -1.0, 0.0]
+    bounds = [(0, None)] * G.shape[1] + [(None, None)] * 2
+    result = linprog(cost, A_eq=A, b_eq=[0, 0, 1.0, 0, 0, 0], bounds=bounds)
+    return float(result.x[-2]) if result.status == 0 else None
+
+
+def _com(solution, k):
+    return pin.centerOfMass(TALOS.model, TALOS.model.createData(), solution.q[k])
+
+
+def test_hand_support_solves_and_verifies(with_hand):
+    assert with_hand.success, with_hand.stats
+    report = planner.verify(with_hand)
+    assert report.ok, report
+    com = _com(with_hand, -1)
+    target = problems.build("talos_hand_support").keyframes[-1].com[0]
+    assert com[0] == pytest.approx(target, abs=1e-6)
+    assert with_hand.wrenches["right_hand"][-1, 2] > 10.0  # the hand pushes on the wall
+
+
+def test_the_hand_is_what_holds_the_com_beyond_the_toes(with_hand, without_hand):
+    """Static equilibrium at the last point (v = a = 0), by an LP over contact forces: the feet
+    alone cannot hold the CoM at the target, the feet and the hand can; the failed plan's CoM
+    stops where the feet's static region ends."""
+    feet = ["left_foot", "right_foot"]
+    com = _com(with_hand, -1)
+    assert _static_lp(with_hand, [*feet, "right_hand"], -1, com[:2])
+    assert not _static_lp(with_hand, feet, -1, com[:2])
+    front = _static_lp(with_hand, feet, -1)
+    assert com[0] - front > 0.05  # 5 cm beyond what the feet hold
+
+    assert not without_hand.success
+    assert "Infeasible" in without_hand.stats["status"], without_hand.stats
+    assert f"t = {without_hand.t[-1]:.3f} s" in without_hand.stats["worst_violation"]
+    reached = _com(without_hand, -1)
+    assert reached[0] == pytest.approx(_static_lp(without_hand, feet, -1), abs=5e-3)
+
+
+def test_unknown_contact_and_a_hand_that_cannot_fit_are_named():
+    p = Problem(
+        TALOS, environment=Environment(0.8, [Surface("post", np.eye(3), [0.4, 0, 0.9], 0.01, 0.01, 0.5)])
+    )
+    with pytest.raises(RobotError) as info:
+        p.phase({"left_foot": "ground", "left_knee": "ground"}, 1.0)
+    assert info.value.name == "contacts" and "left_knee" in str(info.value)
+    with pytest.raises(ContactError) as info:
+        p.phase({"left_foot": "ground", "right_foot": "ground", "right_hand": "post"}, 1.0)
+    assert info.value.name == "post" and "right_hand" in str(info.value)
+    with pytest.raises(ContactError) as info:
+        Surface("shelf", np.eye(3), [0.4, 0.0, 0.9], 0.0, 0.2, 0.5)
+    assert info.value.name == "shelf.half_length" and "zero area" in str(info.value)
+
+
+# ------------------------------------------------------------------ friction per surface
+def _in_corner_cone(wrench, half_length, half_width, mu):
+    """LP: four corner forces in friction pyramids of slope mu that sum to the wrench."""
+    columns = []
+    for sx, sy in ((1, 1), (1, -1), (-1, -1), (-1, 1)):
+        corner = np.array([sx * half_length, sy * half_width, 0.0])
+        for ex, ey in ((mu, mu), (mu, -mu), (-mu, -mu), (-mu, mu)):
+            force = np.array([ex, ey, 1.0])
+            columns.append(np.r_[force, np.cross(corner, force)])
+    G = np.array(columns).T
+    scale = max(abs(wrench[2]), 1.0)
+    result = linprog(np.zeros(16), A_eq=G / scale, b_eq=np.asarray(wrench) / scale, bounds=(0, None))
+    return result.status == 0
+
+
+def _friction_ratio(wrenches):
+    loaded = wrenches[wrenches[:, 2] > 1.0]
+    return loaded, np.abs(loaded[:, :2]).max(axis=1) / loaded[:, 2]
+
+
+def test_a_low_friction_surface_sets_its_stance_cone(with_hand):
+    """The wall of mu 0.4 (the hand's material 0.6, the planning mu 0.8): every loaded hand wrench
+    is in the corner-force cone of the wall's mu (LP), and the friction rows saturate at it, where
+    on the default wall (mu 0.6) the plan uses more."""
+    solution = planner.solve(problems.build("talos_hand_support", wall_mu=0.4), verbose=False)
+    assert solution.success, solution.stats
+    pad = TALOS.contacts["right_hand"]
+    scale = problems.build("talos_hand_support").contact_options("right_hand").cwc_scale
+    X, Y = scale * pad.half_length, scale * pad.half_width
+    loaded, ratio = _friction_ratio(solution.wrenches["right_hand"])
+    assert len(loaded) >= 2
+    for w in loaded:  # fz raised by 1e-3 relative: Ipopt's tolerance on the rows
+        assert _in_corner_cone(w + np.array([0, 0, 1e-3 * w[2], 0, 0, 0]), X, Y, 0.4)
+    assert ratio.max() == pytest.approx(0.4, abs=1e-4)
+    assert not _in_corner_cone(loaded[np.argmax(ratio)], X, Y, 0.39)  # the LP tells 0.4 from less
+    assert _friction_ratio(with_hand.wrenches["right_hand"])[1].max() > 0.5
+
+
+# ------------------------------------------------------------------ swing clearance
+def test_clearance_row_is_the_height_above_a_block_under_the_rectangle():
+    step = Surface("step", np.eye(3), [0.3, 0.0, 0.12], 0.15, 0.4, 0.8)
+    point = ca.SX.sym("p", 3)
+    row = ca.Function("row", [point], [clearance(step, point)])
+    rng = np.random.default_rng(3)
+    for p in rng.uniform([-0.2, -0.6, -0.2], [0.8, 0.6, 0.4], size=(2000, 3)):
+        value = float(row(p))
+        u, v, h = p - step.translation
+        inside = (
+            abs(u) < step.half_length - 8 * CLEARANCE_EDGE and abs(v) < step.half_width - 8 * CLEARANCE_EDGE
+        )
+        outside = (
+            abs(u) > step.half_length + 8 * CLEARANCE_EDGE or abs(v) > step.half_width + 8 * CLEARANCE_EDGE
+        )
+        if inside:
+            assert value == pytest.approx(h, abs=1e-3)  # over the tread: the height above it
+        elif outside:
+            assert value == pytest.approx(h + CLEARANCE_DEPTH, abs=1e-3)  # beside it: no bound above -D
+
+
+def test_swinging_foot_stays_above_the_stairs():
+    """talos_stairs: pinocchio FK of the solved q, at every point where a foot swings, puts each
+    sole corner that is over a tread (3 edge widths inside) above that tread's plane."""
+    p = problems.build("talos_stairs")
+    solution = planner.solve(p, verbose=False)
+    assert solution.success, solution.stats
+    treads = [p.environment.surface(name) for name in ("step_1", "step_2")]
+    checked = 0
+    data = TALOS.model.createData()
+    for contact in ("left_foot", "right_foot"):
+        sole = TALOS.contacts[contact]
+        for k in np.flatnonzero(~solution.active[contact]):
+            pin.framesForwardKinematics(TALOS.model, data, solution.q[k])
+            oMf = data.oMf[TALOS.frame_id(sole.frame)]
+            for x, y in sole.corners():
+                corner = oMf.act(np.array([x, y, 0.0]))
+                assert corner[2] >= -1e-6
+                for tread in treads:
+                    u, v, h = tread.rotation.T @ (corner - tread.translation)
+                    margin = 3 * CLEARANCE_EDGE
+                    if abs(u) < tread.half_length - margin and abs(v) < tread.half_width - margin:
+                        assert h >= -1e-6, (contact, k, tread.name, h)
+                        checked += 1
+    assert checked > 0  # some swinging corner was over a tread
