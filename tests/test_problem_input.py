@@ -20,7 +20,7 @@ def test_infeasible_keyframe_is_reported_before_solving() -> None:
 @pytest.mark.parametrize(
     ("build", "message"),
     [
-        (lambda p: p.phase(["left_hand"], 1.0), "unknown contact 'left_hand'"),
+        (lambda p: p.phase(["left_knee"], 1.0), "unknown contact 'left_knee'"),
         (lambda p: p.phase(["left_foot"], -1.0), "duration must be a positive"),
         (lambda p: p.phase(["left_foot"], 1.0, knots=0), "knots must be a positive integer"),
         (lambda p: p.phase(["left_foot"], (2.0, 1.0)), "T_min <= T_max"),

@@ -207,7 +207,7 @@ def test_metadata_that_is_not_ours(stored, tmp_path):
         ("robot", "hrp4", "robot", "catalogued robot"),
         ("robot", 7, "robot", "catalogued robot"),
         ("contacts", ["left_foot", "left_foot"], "contacts", "distinct"),
-        ("contacts", ["left_hand"], "contacts", "contacts of talos"),
+        ("contacts", ["left_knee"], "contacts", "contacts of talos"),
         ("scheme", "bogus", "scheme", "trapezoidal, hermite-simpson"),
         ("dynamics", "bogus", "dynamics", "centroidal, full"),
         ("phase_knots", [0, 14, 6], "phase_knots", "increase"),
