@@ -167,8 +167,7 @@ class Solution:
             k = starts[i]
             h = self.t[k + stride] - self.t[k]
             s = 0.0 if h <= 0 else float(np.clip((time - self.t[k]) / h, 0.0, 1.0))
-            delta = pin.difference(model, self.q[k], self.q[k + stride])
-            point = scheme.interpolate(delta, self.v, self.a, k, h, s)
+            point = scheme.interpolate(self.v, self.a, k, h, s)
             out["q"].append(pin.integrate(model, self.q[k], point.dq))
             out["v"].append(point.v)
             out["a"].append(point.a)

@@ -1,6 +1,7 @@
 """Collocation schemes against closed forms: each scheme's defects vanish on the polynomials
 it integrates exactly, its quadrature integrates them exactly, and its interpolant
-reproduces them between the points (on a vector space, where ``difference(a, b) = b - a``)."""
+reproduces them between the points and satisfies the defects (on a vector space, where
+``difference(a, b) = b - a``); a coordinate pinned at every point leaves the rows independent."""
 
 from __future__ import annotations
 
@@ -11,10 +12,9 @@ import pytest
 from planner.errors import ProblemError
 from planner.schemes import SCHEMES, scheme_named
 
-# the degree of q(t) each scheme is exact for: trapezoidal for a quadratic q (the trapezoid
-# integrates the linear v and the constant a exactly); Hermite-Simpson for a cubic q (its
-# midpoint rows are cubic Hermite interpolants, its end rows Simpson's rule)
-EXACT_DEGREE = {"trapezoidal": 2, "hermite-simpson": 3}
+# the degree of q(t) each scheme is exact for: the acceleration linear (trapezoidal) or
+# quadratic (Hermite-Simpson) through its points, integrated exactly twice
+EXACT_DEGREE = {"trapezoidal": 3, "hermite-simpson": 4}
 H = 0.37
 
 
@@ -28,8 +28,8 @@ def polynomial(coefficients: np.ndarray, t: float) -> tuple[np.ndarray, np.ndarr
     return q, v + np.zeros(n), a + np.zeros(n)
 
 
-def difference() -> ca.Function:
-    x0, x1 = ca.SX.sym("x0", 3), ca.SX.sym("x1", 3)
+def difference(n: int = 3) -> ca.Function:
+    x0, x1 = ca.SX.sym("x0", n), ca.SX.sym("x1", n)
     return ca.Function("difference", [x0, x1], [x1 - x0])
 
 
@@ -39,26 +39,25 @@ def interval(name: str, coefficients: np.ndarray, t0: float = 0.2) -> tuple[list
     return [p[0] for p in points], [p[1] for p in points], [p[2] for p in points]
 
 
+def defects(name: str, q: list, v: list, a: list) -> np.ndarray:
+    dm = [[ca.DM(x) for x in points] for points in (q, v, a)]
+    return np.array(SCHEMES[name].defects(difference(), *dm, H)).ravel()
+
+
 @pytest.mark.parametrize("name", SCHEMES)
 def test_defects_vanish_on_exact_polynomials(name: str) -> None:
     rng = np.random.default_rng(1)
-    degree = EXACT_DEGREE[name]
-    coefficients = rng.normal(size=(degree + 1, 3))
-    q, v, a = interval(name, coefficients)
-    defects = SCHEMES[name].defects(difference(), [ca.DM(x) for x in q], [ca.DM(x) for x in v],
-                                    [ca.DM(x) for x in a], H)  # fmt: skip
-    assert defects.shape[0] == len(SCHEMES[name].defect_parts) * 3
-    np.testing.assert_allclose(np.array(defects).ravel(), 0.0, atol=1e-12)
+    coefficients = rng.normal(size=(EXACT_DEGREE[name] + 1, 3))
+    residual = defects(name, *interval(name, coefficients))
+    assert residual.shape[0] == len(SCHEMES[name].defect_parts) * 3
+    np.testing.assert_allclose(residual, 0.0, atol=1e-12)
 
 
 @pytest.mark.parametrize("name", SCHEMES)
 def test_defects_see_a_polynomial_one_degree_too_high(name: str) -> None:
     coefficients = np.zeros((EXACT_DEGREE[name] + 2, 3))
     coefficients[-1] = 1.0
-    q, v, a = interval(name, coefficients)
-    defects = SCHEMES[name].defects(difference(), [ca.DM(x) for x in q], [ca.DM(x) for x in v],
-                                    [ca.DM(x) for x in a], H)  # fmt: skip
-    assert np.abs(np.array(defects)).max() > 1e-6
+    assert np.abs(defects(name, *interval(name, coefficients))).max() > 1e-6
 
 
 @pytest.mark.parametrize("name", SCHEMES)
@@ -80,12 +79,62 @@ def test_interpolant_reproduces_exact_polynomials(name: str) -> None:
     coefficients = rng.normal(size=(EXACT_DEGREE[name] + 1, 3))
     q, v, a = interval(name, coefficients, t0=0.0)
     for s in (0.0, 0.25, 0.5, 0.9, 1.0):
-        point = scheme.interpolate(q[-1] - q[0], np.array(v), np.array(a), 0, H, s)
+        point = scheme.interpolate(np.array(v), np.array(a), 0, H, s)
         q_s, v_s, a_s = polynomial(coefficients, s * H)
         np.testing.assert_allclose(q[0] + point.dq, q_s, atol=1e-12)
         np.testing.assert_allclose(point.v, v_s, atol=1e-12)
         np.testing.assert_allclose(point.a, a_s, atol=1e-12)
         assert sum(w for _, w in point.weights) == pytest.approx(1.0, abs=1e-14)
+
+
+@pytest.mark.parametrize("name", SCHEMES)
+def test_interpolant_satisfies_the_defects(name: str) -> None:
+    """Any accelerations at the points and a start (q, v): the interpolant's values at the
+    other points make every defect vanish (the defects are the interpolant's own)."""
+    rng = np.random.default_rng(3)
+    scheme = SCHEMES[name]
+    s = scheme.points_per_interval
+    q0, start, a = rng.normal(size=3), np.zeros((s + 1, 3)), rng.normal(size=(s + 1, 3))
+    start[0] = rng.normal(size=3)  # the interpolant reads v at the interval's left point only
+    points = [scheme.interpolate(start, a, 0, H, j / s) for j in range(s + 1)]
+    np.testing.assert_allclose([p.a for p in points], a, atol=1e-14)
+    q, v = [q0 + p.dq for p in points], [p.v for p in points]
+    np.testing.assert_allclose(defects(name, q, v, list(a)), 0.0, atol=1e-12)
+
+
+def pinned_jacobian(rule, points_per_interval: int, intervals: int) -> np.ndarray:
+    """Jacobian of the rows ``q_k = 0`` at every point and ``rule``'s defects of every
+    interval, for one coordinate at rest at both ends (v_0 = v_K-1 = 0 are not variables),
+    with respect to the variables (q, inner v, a); intervals of 0.1 s."""
+    K = points_per_interval * intervals + 1
+    q, v, a = ca.SX.sym("q", K), ca.SX.sym("v", K), ca.SX.sym("a", K)
+    rows = [q]
+    for i in range(intervals):
+        j = range(points_per_interval * i, points_per_interval * (i + 1) + 1)
+        rows.append(rule(difference(1), [q[k] for k in j], [v[k] for k in j], [a[k] for k in j], 0.1))
+    jacobian = ca.jacobian(ca.vertcat(*rows), ca.vertcat(q, v[1 : K - 1], a))
+    return np.array(ca.Function("jacobian", [q, v, a], [jacobian])(0, 0, 0))
+
+
+def former_trapezoid(difference, q, v, a, h):
+    """The trapezoidal rule of q from v (the planner's q-defect before session 4)."""
+    return ca.vertcat(difference(q[0], q[1]) - h / 2 * (v[0] + v[1]), v[1] - v[0] - h / 2 * (a[0] + a[1]))
+
+
+@pytest.mark.parametrize("name", SCHEMES)
+def test_a_coordinate_pinned_at_every_point_leaves_the_rows_independent(name: str) -> None:
+    """A sole fixed at every point: the pose rows and the defects have full row rank, and the
+    smallest singular value does not shrink with the number of intervals (no neutral mode);
+    the former trapezoidal q-defect fails this (its rows are dependent)."""
+    scheme = SCHEMES[name]
+    smallest = []
+    for intervals in (6, 24):
+        jacobian = pinned_jacobian(scheme.defects, scheme.points_per_interval, intervals)
+        assert np.linalg.matrix_rank(jacobian) == jacobian.shape[0]
+        smallest.append(np.linalg.svd(jacobian, compute_uv=False).min())
+    assert smallest[1] > 0.9 * smallest[0]
+    former = pinned_jacobian(former_trapezoid, 1, 6)
+    assert np.linalg.matrix_rank(former) == former.shape[0] - 1
 
 
 def test_row_names_follow_the_defects() -> None:
