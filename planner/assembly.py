@@ -31,6 +31,8 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from planner import codegen
+
 
 @dataclass
 class Block:
@@ -74,11 +76,14 @@ def _scatter(n_rows: int, targets: np.ndarray) -> ca.DM:
 
 
 class BlockNLP:
-    """Expressions and derivative functions of a block-structured NLP over ``x`` (n)."""
+    """Expressions and derivative functions of a block-structured NLP over ``x`` (n).
+
+    ``f`` and ``g`` are built at once; the derivatives when first asked for
+    (:meth:`derivatives`, :meth:`functions`), interpreted or compiled."""
 
     def __init__(self, n: int, blocks: list[Block], cse: bool = False) -> None:
         self.n = n
-        self.function_options = {"cse": cse}
+        self.cse = cse
         self.blocks = blocks
         self.x = ca.MX.sym("x", n)
         self.p = ca.MX.sym("p", 0)
@@ -89,6 +94,9 @@ class BlockNLP:
         self.lbg = np.concatenate([b.lb for b in blocks]) if blocks else np.zeros(0)
         self.ubg = np.concatenate([b.ub for b in blocks]) if blocks else np.zeros(0)
         self.names = [name for b in blocks for name in b.names]
+        #: Blocks whose derivatives came compiled from the cache (:meth:`derivatives`).
+        self.compiled_blocks = 0
+        self._derivatives: dict[bool, tuple[ca.MX, ca.MX, ca.MX]] = {}
         self._assemble()
 
     def _local(self, block: Block) -> ca.MX:
@@ -96,15 +104,14 @@ class BlockNLP:
         return ca.reshape(self.x[block.index.ravel().tolist()], n_local, n_inst)
 
     def _assemble(self) -> None:
+        """``f``, ``g`` and, per block, the mapped arguments of its derivative functions."""
         f_terms, g_terms = [], []
-        grad_terms, jac_nz, jac_triplets, hess_nz, hess_triplets = [], [], [], [], []
+        self._arguments = []  # per block: local variables, parameters, multipliers, global rows
         lam_aug = ca.vertcat(self.lam_g, 0)
         row_offset = 0
         for block in self.blocks:
             fn, n_inst = block.function, block.n_instances
-            z_sym, p_sym = ca.SX.sym("z", fn.size1_in(0)), ca.SX.sym("p", fn.size1_in(1))
-            g_sym, l_sym = fn(z_sym, p_sym)
-            m = g_sym.shape[0]
+            m = fn.size1_out(0)
             Z, P = self._local(block), ca.DM(block.params.T)
             G, L = fn.map(n_inst)(Z, P)
             f_terms.append(ca.sum2(L))
@@ -116,49 +123,72 @@ class BlockNLP:
             for j, (i, r) in enumerate(block.rows):
                 global_row[i, r] = row_offset + j
             row_offset += len(block.rows)
-
-            grad_fn = ca.Function(
-                "block_gradient", [z_sym, p_sym], [ca.gradient(l_sym, z_sym)], self.function_options
-            )
-            grad_terms.append((ca.vec(grad_fn.map(n_inst)(Z, P)), block.index.ravel()))
-
-            if m:
-                jac = ca.jacobian(g_sym, z_sym)
-                jac_fn = ca.Function("block_jacobian", [z_sym, p_sym], [jac], self.function_options)
-                sp = jac.sparsity()
-                r_loc, c_loc = np.array(sp.get_triplet())
-                out = jac_fn.map(n_inst)(Z, P)
-                jac_nz.append(ca.vec(out.nz[:]) if out.nnz() else ca.MX(0, 1))
-                rows = global_row[:, r_loc].ravel()
-                cols = block.index[:, c_loc].ravel()
-                jac_triplets.append((rows, cols))
-
-            lam_sym = ca.SX.sym("lam", m)
-            sigma = ca.SX.sym("sigma")
-            lagrangian = sigma * l_sym + (ca.dot(lam_sym, g_sym) if m else 0)
-            hess = ca.hessian(lagrangian, z_sym)[0]
-            if hess.nnz():
-                hess_fn = ca.Function(
-                    "block_hessian", [z_sym, p_sym, lam_sym, sigma], [hess], self.function_options
-                )
-                sp = hess.sparsity()
-                a_loc, b_loc = np.array(sp.get_triplet())
-                lam_index = np.where(global_row >= 0, global_row, self.n_g)
-                Lam = ca.reshape(lam_aug[lam_index.ravel().tolist()], m, n_inst) if m else ca.MX(0, n_inst)
-                out = hess_fn.map(n_inst)(Z, P, Lam, self.lam_f)
-                hess_nz.append(ca.vec(out.nz[:]))
-                rows = block.index[:, a_loc].ravel()
-                cols = block.index[:, b_loc].ravel()
-                hess_triplets.append((rows, cols))
-
+            lam_index = np.where(global_row >= 0, global_row, self.n_g)
+            Lam = ca.reshape(lam_aug[lam_index.ravel().tolist()], m, n_inst) if m else ca.MX(0, n_inst)
+            self._arguments.append((Z, P, Lam, global_row))
         self.f = sum(f_terms[1:], f_terms[0]) if f_terms else ca.MX(0)
         self.g = ca.vertcat(*g_terms) if g_terms else ca.MX(0, 1)
+
+    def _block_derivatives(self, compiled: bool) -> list[tuple[ca.Function, ca.Function, ca.Function]]:
+        """(gradient, Jacobian, Hessian) functions of every block: from the compiled cache when
+        ``compiled`` (:mod:`planner.codegen`; a miss is interpreted and queued for compiling)."""
+        functions = [block.function for block in self.blocks]
+        on = compiled and codegen.available()
+        cached = [codegen.load(fn) if on else None for fn in functions]
+        missing = [fn for fn, found in zip(functions, cached, strict=True) if found is None]
+        if on and missing:
+            codegen.compile_later(missing)
+        self.compiled_blocks = sum(found is not None for found in cached)
+        return [
+            found if found is not None else codegen.derivative_functions(fn, self.cse)
+            for fn, found in zip(functions, cached, strict=True)
+        ]
+
+    def derivatives(self, compiled: bool = False) -> tuple[ca.MX, ca.MX, ca.MX]:
+        """The objective gradient (n), the constraint Jacobian (n_g x n) and the upper triangle
+        of the Lagrangian Hessian (n x n) in ``x``, ``lam_f``, ``lam_g``, assembled from the
+        block functions (built once per ``compiled``)."""
+        if compiled not in self._derivatives:
+            self._derivatives[compiled] = self._assemble_derivatives(self._block_derivatives(compiled))
+        return self._derivatives[compiled]
+
+    def _assemble_derivatives(self, derivatives: list) -> tuple[ca.MX, ca.MX, ca.MX]:
+        grad_terms, jac_nz, jac_triplets, hess_nz, hess_triplets = [], [], [], [], []
+        for block, (Z, P, Lam, global_row), (grad_fn, jac_fn, hess_fn) in zip(
+            self.blocks, self._arguments, derivatives, strict=True
+        ):
+            n_inst = block.n_instances
+            grad_terms.append((ca.vec(grad_fn.map(n_inst)(Z, P)), block.index.ravel()))
+            if jac_fn.sparsity_out(0).nnz():
+                r_loc, c_loc = np.array(jac_fn.sparsity_out(0).get_triplet())
+                jac_nz.append(ca.vec(jac_fn.map(n_inst)(Z, P).nz[:]))
+                jac_triplets.append((global_row[:, r_loc].ravel(), block.index[:, c_loc].ravel()))
+            if hess_fn.sparsity_out(0).nnz():
+                a_loc, b_loc = np.array(hess_fn.sparsity_out(0).get_triplet())
+                hess_nz.append(ca.vec(hess_fn.map(n_inst)(Z, P, Lam, self.lam_f).nz[:]))
+                hess_triplets.append((block.index[:, a_loc].ravel(), block.index[:, b_loc].ravel()))
         grad = 0
         for values, targets in grad_terms:
             grad = grad + ca.mtimes(_scatter(self.n, targets), values)
-        self.grad_f = grad if isinstance(grad, ca.MX) else ca.MX(self.n, 1)
-        self.jac_g = self._sparse(self.n_g, jac_nz, jac_triplets, upper=False)
-        self.hess_lag = self._sparse(self.n, hess_nz, hess_triplets, upper=True)
+        grad_f = grad if isinstance(grad, ca.MX) else ca.MX(self.n, 1)
+        jac_g = self._sparse(self.n_g, jac_nz, jac_triplets, upper=False)
+        hess_lag = self._sparse(self.n, hess_nz, hess_triplets, upper=True)
+        return grad_f, jac_g, hess_lag
+
+    @property
+    def grad_f(self) -> ca.MX:
+        """Objective gradient (interpreted block derivatives)."""
+        return self.derivatives()[0]
+
+    @property
+    def jac_g(self) -> ca.MX:
+        """Constraint Jacobian (interpreted block derivatives)."""
+        return self.derivatives()[1]
+
+    @property
+    def hess_lag(self) -> ca.MX:
+        """Upper triangle of the Lagrangian Hessian (interpreted block derivatives)."""
+        return self.derivatives()[2]
 
     def _sparse(self, n_rows: int, nz: list[ca.MX], triplets, upper: bool) -> ca.MX:
         """Global sparse matrix from local nonzeros (duplicates summed)."""
@@ -179,11 +209,13 @@ class BlockNLP:
         values = ca.mtimes(_scatter(len(keys), targets), ca.vertcat(*nz))
         return ca.MX(sp, values)
 
-    def functions(self) -> dict[str, ca.Function]:
-        """``grad_f``, ``jac_g`` and ``hess_lag`` functions in ``nlpsol``'s signatures."""
+    def functions(self, compiled: bool = False) -> dict[str, ca.Function]:
+        """``grad_f``, ``jac_g`` and ``hess_lag`` functions in ``nlpsol``'s signatures, from
+        interpreted or (``compiled``, where cached) compiled block derivatives."""
         x, p = self.x, self.p
+        grad_f, jac_g, hess_lag = self.derivatives(compiled)
         return {
-            "grad_f": ca.Function("nlp_grad_f", [x, p], [self.f, self.grad_f]),
-            "jac_g": ca.Function("nlp_jac_g", [x, p], [self.g, self.jac_g]),
-            "hess_lag": ca.Function("nlp_hess_l", [x, p, self.lam_f, self.lam_g], [self.hess_lag]),
+            "grad_f": ca.Function("nlp_grad_f", [x, p], [self.f, grad_f]),
+            "jac_g": ca.Function("nlp_jac_g", [x, p], [self.g, jac_g]),
+            "hess_lag": ca.Function("nlp_hess_l", [x, p, self.lam_f, self.lam_g], [hess_lag]),
         }

@@ -22,7 +22,8 @@ early is such a failure (``Maximum_Iterations_Exceeded``, ``Maximum_WallTime_Exc
 
 Times in ``Solution.stats`` (wall clock, s), one definition everywhere:
 ``transcription_time`` (:class:`planner.nlp.NLP`: validation, initial guess, symbolic
-blocks and their derivatives), ``solver_creation_time`` (``nlpsol``), ``build_time`` =
+blocks), ``solver_creation_time`` (the block derivatives, compiled from the cache or built
+interpreted, and ``nlpsol``), ``build_time`` =
 their sum, ``solve_time`` (Ipopt); ``robot_time`` (loading the robot model) and
 ``problem_time`` (the problem script) when the caller measured them (the CLI does).
 """
@@ -216,8 +217,11 @@ class IpoptSolver:
         Called with each :class:`Iteration` instead of printing the table (a progress
         display); Ipopt's other output is dropped.
     derivatives:
-        ``"assembled"`` (per-block SX derivatives, :mod:`planner.assembly`) or ``"casadi"``
-        (CasADi's own AD of the mapped expressions; slower, kept as a baseline).
+        ``"compiled"`` (per-block derivatives compiled to C, from the disk cache of
+        :mod:`planner.codegen`; a block not cached yet is interpreted this time and compiled
+        in the background for the next run; ``PLANNER_COMPILE=0`` or no gcc: interpreted),
+        ``"assembled"`` (per-block SX derivatives interpreted, :mod:`planner.assembly`) or
+        ``"casadi"`` (CasADi's own AD of the mapped expressions; slower, kept as a baseline).
     options:
         Ipopt options, e.g. ``max_iter=100``, ``max_wall_time=60.0`` (s),
         ``linear_solver="ma57"``.
@@ -233,12 +237,12 @@ class IpoptSolver:
         nlp: NLP,
         verbose: bool = True,
         on_iteration: Callable[[Iteration], None] | None = None,
-        derivatives: str = "assembled",
+        derivatives: str = "compiled",
         **options: Any,
     ) -> None:
-        if derivatives not in ("assembled", "casadi"):
+        if derivatives not in ("compiled", "assembled", "casadi"):
             raise ProblemError(
-                f"derivatives must be 'assembled' or 'casadi', got {derivatives!r}",
+                f"derivatives must be 'compiled', 'assembled' or 'casadi', got {derivatives!r}",
                 name="derivatives",
                 value=derivatives,
             )
@@ -252,7 +256,7 @@ class IpoptSolver:
                 "ipopt",
                 {"x": nlp.x, "f": nlp.f, "g": nlp.g},
                 {
-                    **(nlp.block_nlp.functions() if derivatives == "assembled" else {}),
+                    **(nlp.block_nlp.functions(derivatives == "compiled") if derivatives != "casadi" else {}),
                     "ipopt": ipopt_options(self.printing, options),
                     "print_time": False,
                     "error_on_fail": False,
@@ -411,7 +415,7 @@ def solve(
     verbose: bool = True,
     threads: int | None = 1,
     x0: np.ndarray | None = None,
-    derivatives: str = "assembled",
+    derivatives: str = "compiled",
     warm_start: Solution | None = None,
     on_iteration: Callable[[Iteration], None] | None = None,
     **options: Any,

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 
 import robots
@@ -17,6 +19,7 @@ SWAYING_JOINTS = {
     "head_1_joint": 0.4,
 }
 PLANNING = {"scale": 0.7, "mu": 0.4}  # planning cone: sole half sizes times 0.7, mu 0.4
+os.environ["PLANNER_COMPILE"] = "0"  # no background compiles (2 cores); tests/test_codegen.py turns it on
 
 
 def synthetic_solution(

@@ -1,0 +1,475 @@
+"""Compiled block derivatives: C code of SX functions, split into small C functions.
+
+CasADi's own code generator writes an SX function as **one** C function with one local
+variable per work-vector slot; for the Talos point block's Lagrangian Hessian that is 514k
+statements over 13.6k locals, which gcc -O1 compiles in minutes (its register allocation and
+scheduling are superlinear in the size of a function). :func:`c_source` writes the same
+instructions as a sequence of ``chunk``-instruction C functions: a value used only inside
+its chunk is a local, a value used later lives in the work vector ``w``; both keep CasADi's
+slot numbers (``a12``, ``w[12]``), so that values alive at the same time never share one and
+the code touches as little memory as CasADi's. The file exports CasADi's external-function
+interface (``NAME``, ``NAME_n_in``, ``NAME_sparsity_in``, ``NAME_work``, …), so
+``casadi.external(NAME, library)`` loads it.
+
+The cache: :func:`load` returns the compiled (gradient, Jacobian, Lagrangian Hessian) of a
+block function from ``$XDG_CACHE_HOME/cwc-planner/codegen/KEY.so`` (default ``~/.cache``),
+``KEY`` a hash of the function's serialized expression, the CasADi version, the compiler and
+its flags, and this module's source. On a miss the caller uses the interpreted functions and
+:func:`compile_later` queues the block (``KEY.casadi``) for **one** detached, niced background
+process (a lock file, ``compile.lock``, lets one run at a time) that compiles every queued
+block, checks the library against the SX functions at a random point and moves it into place
+with ``os.replace``; it outlives the process that started it. A failure is logged in
+``compile.log`` and leaves ``KEY.failed`` (not retried; delete it to retry). A library is
+loaded only when its bytes match the SHA-256 its compiler recorded (``KEY.sha256``: the dynamic
+loader would crash on a truncated file) and it carries its key; else it is deleted and queued
+again. Nothing here raises for a
+cache or compiler problem: the interpreted functions are always the fallback.
+``PLANNER_COMPILE=0`` turns it all off; without gcc the derivatives stay interpreted (a note
+says so once).
+
+This module imports only casadi and the standard library: the background process loads it by
+file path, without the ``planner`` package.
+"""
+
+from __future__ import annotations
+
+import _ctypes
+import contextlib
+import ctypes
+import fcntl
+import hashlib
+import math
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Iterator, Sequence
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+#: gcc flags (chosen by measurement: see :data:`CHUNK` and the README's lever table).
+FLAGS = ("-O1",)
+#: Instructions per C function of the generated code.
+CHUNK = 2000
+#: Queued blocks beyond which no more are queued (a sweep of structurally different cases
+#: would otherwise queue minutes of compiling that no later run reuses).
+MAX_QUEUED = 8
+DERIVATIVES = ("gradient", "jacobian", "hessian")
+
+#: C expressions of CasADi's scalar operations ({0}, {1}: operand names, never expressions).
+_OPERATIONS: dict[int, str] = {
+    ca.OP_ASSIGN: "{0}",
+    ca.OP_ADD: "{0}+{1}",
+    ca.OP_SUB: "{0}-{1}",
+    ca.OP_MUL: "{0}*{1}",
+    ca.OP_DIV: "{0}/{1}",
+    ca.OP_NEG: "-{0}",
+    ca.OP_TWICE: "2.*{0}",
+    ca.OP_SQ: "{0}*{0}",
+    ca.OP_INV: "1./{0}",
+    ca.OP_SQRT: "sqrt({0})",
+    ca.OP_EXP: "exp({0})",
+    ca.OP_LOG: "log({0})",
+    ca.OP_POW: "pow({0},{1})",
+    ca.OP_CONSTPOW: "pow({0},{1})",
+    ca.OP_SIN: "sin({0})",
+    ca.OP_COS: "cos({0})",
+    ca.OP_TAN: "tan({0})",
+    ca.OP_ASIN: "asin({0})",
+    ca.OP_ACOS: "acos({0})",
+    ca.OP_ATAN: "atan({0})",
+    ca.OP_ATAN2: "atan2({0},{1})",
+    ca.OP_SINH: "sinh({0})",
+    ca.OP_COSH: "cosh({0})",
+    ca.OP_TANH: "tanh({0})",
+    ca.OP_ASINH: "asinh({0})",
+    ca.OP_ACOSH: "acosh({0})",
+    ca.OP_ATANH: "atanh({0})",
+    ca.OP_ERF: "erf({0})",
+    ca.OP_LOG1P: "log1p({0})",
+    ca.OP_EXPM1: "expm1({0})",
+    ca.OP_FABS: "fabs({0})",
+    ca.OP_FLOOR: "floor({0})",
+    ca.OP_CEIL: "ceil({0})",
+    ca.OP_FMIN: "fmin({0},{1})",
+    ca.OP_FMAX: "fmax({0},{1})",
+    ca.OP_FMOD: "fmod({0},{1})",
+    ca.OP_HYPOT: "hypot({0},{1})",
+    ca.OP_COPYSIGN: "copysign({0},{1})",
+    ca.OP_SIGN: "({0}<0?-1.:{0}>0?1.:{0})",
+    ca.OP_LT: "{0}<{1}",
+    ca.OP_LE: "{0}<={1}",
+    ca.OP_EQ: "{0}=={1}",
+    ca.OP_NE: "{0}!={1}",
+    ca.OP_NOT: "!{0}",
+    ca.OP_AND: "{0}&&{1}",
+    ca.OP_OR: "{0}||{1}",
+    ca.OP_IF_ELSE_ZERO: "{0}?{1}:0.",
+}
+
+_HEADER = """#include <math.h>
+typedef double casadi_real;
+typedef long long int casadi_int;
+#define EXPORT __attribute__((visibility("default")))
+"""
+
+
+def _literal(value: float) -> str:
+    """A C literal of ``value`` (exact: hexadecimal floating point)."""
+    if math.isnan(value):
+        return "NAN"
+    if math.isinf(value):
+        return "INFINITY" if value > 0 else "-INFINITY"
+    return float(value).hex()
+
+
+def _sparsity(sp: ca.Sparsity) -> str:
+    """CasADi's external sparsity format: nrow, ncol, column starts, row indices."""
+    return ", ".join(str(i) for i in [sp.size1(), sp.size2(), *sp.colind(), *sp.row()])
+
+
+class UnsupportedFunction(ValueError):
+    """An SX function with an operation :func:`c_source` does not write (a call, a parameter)."""
+
+
+def _chunks(fn: ca.Function, name: str, chunk: int) -> list[str]:
+    """C functions ``static void NAME_cI(arg, res, w)``, each running ``chunk`` instructions."""
+    n = fn.n_instructions()
+    ops = [fn.instruction_id(k) for k in range(n)]
+    ins = [fn.instruction_input(k) for k in range(n)]
+    outs = [fn.instruction_output(k) for k in range(n)]
+    # values in SSA form: value k is the output of instruction k; operands[k]: values read
+    slot_value: dict[int, int] = {}
+    operands: list[list[int]] = []
+    last_chunk = [-1] * n  # last chunk reading each value
+    for k, op in enumerate(ops):
+        if op in (ca.OP_INPUT, ca.OP_CONST):
+            read = []
+        elif op == ca.OP_OUTPUT or op in _OPERATIONS:
+            read = [slot_value[s] for s in ins[k]]
+        else:
+            raise UnsupportedFunction(f"{fn.name()}: operation {op} has no C form here")
+        operands.append(read)
+        for v in read:
+            last_chunk[v] = k // chunk
+        if op != ca.OP_OUTPUT:
+            slot_value[outs[k][0]] = k
+
+    def ref(v: int) -> str:
+        return f"a{outs[v][0]}" if last_chunk[v] <= v // chunk else f"w[{outs[v][0]}]"
+
+    functions = []
+    for start in range(0, n, chunk):
+        lines, local = [], set()
+        for k in range(start, min(start + chunk, n)):
+            op = ops[k]
+            if op == ca.OP_OUTPUT:
+                i, nz = outs[k]
+                lines.append(f"if (res[{i}]) res[{i}][{nz}] = {ref(operands[k][0])};")
+                continue
+            if op == ca.OP_INPUT:
+                i, nz = ins[k]
+                expr = f"arg[{i}] ? arg[{i}][{nz}] : 0."
+            elif op == ca.OP_CONST:
+                expr = _literal(fn.instruction_constant(k))
+            else:
+                expr = _OPERATIONS[op].format(*(ref(v) for v in operands[k]))
+            if last_chunk[k] < 0:
+                continue  # never read (CasADi drops such values too)
+            target = ref(k)
+            if target[0] == "a":
+                local.add(target)
+            lines.append(f"{target} = {expr};")
+        names = sorted(local)
+        declarations = [f"casadi_real {', '.join(names[i:i + 12])};" for i in range(0, len(names), 12)]
+        body = "\n  ".join(declarations + lines)
+        functions.append(
+            f"static void {name}_c{start // chunk}(const casadi_real** arg, casadi_real** res, "
+            f"casadi_real* restrict w) {{\n  {body}\n}}\n"
+        )
+    return functions
+
+
+def c_source(functions: Sequence[ca.Function], chunk: int = 2000, tag: str = "") -> str:
+    """One C file exporting every SX function of ``functions`` under its own name (CasADi's
+    external interface), each split into functions of ``chunk`` instructions. ``tag`` is
+    returned by the exported ``cwc_codegen_tag()`` (the cache key, checked when loading).
+
+    Raises :class:`UnsupportedFunction` for an operation without a C form here."""
+    parts = [_HEADER, f'EXPORT const char* cwc_codegen_tag(void) {{ return "{tag}"; }}\n']
+    for fn in functions:
+        name = fn.name()
+        chunks = _chunks(fn, name, chunk)
+        parts.extend(chunks)
+        calls = "\n  ".join(f"{name}_c{i}(arg, res, w);" for i in range(len(chunks)))
+        sparsity_in = "\n".join(
+            f"static const casadi_int {name}_si{i}[] = {{{_sparsity(fn.sparsity_in(i))}}};"
+            for i in range(fn.n_in())
+        )
+        sparsity_out = "\n".join(
+            f"static const casadi_int {name}_so{i}[] = {{{_sparsity(fn.sparsity_out(i))}}};"
+            for i in range(fn.n_out())
+        )
+        cases_in = " ".join(f"case {i}: return {name}_si{i};" for i in range(fn.n_in()))
+        cases_out = " ".join(f"case {i}: return {name}_so{i};" for i in range(fn.n_out()))
+        parts.append(
+            f"""{sparsity_in}
+{sparsity_out}
+EXPORT int {name}(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {{
+  {calls}
+  return 0;
+}}
+EXPORT casadi_int {name}_n_in(void) {{ return {fn.n_in()}; }}
+EXPORT casadi_int {name}_n_out(void) {{ return {fn.n_out()}; }}
+EXPORT const casadi_int* {name}_sparsity_in(casadi_int i) {{
+  switch (i) {{ {cases_in} default: return 0; }}
+}}
+EXPORT const casadi_int* {name}_sparsity_out(casadi_int i) {{
+  switch (i) {{ {cases_out} default: return 0; }}
+}}
+EXPORT int {name}_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w) {{
+  if (sz_arg) *sz_arg = {fn.n_in()};
+  if (sz_res) *sz_res = {fn.n_out()};
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = {max(fn.sz_w(), 1)};
+  return 0;
+}}
+"""
+        )
+    return "\n".join(parts)
+
+
+def derivative_functions(
+    fn: ca.Function, cse: bool = False, names: Sequence[str] = tuple(f"block_{d}" for d in DERIVATIVES)
+) -> tuple[ca.Function, ca.Function, ca.Function]:
+    """SX (gradient, Jacobian, Lagrangian Hessian) of a block function ``fn(z, p) -> (g, l)``:
+    ``(z, p) -> dl/dz``, ``(z, p) -> dg/dz`` and ``(z, p, lam, sigma) -> d²(sigma l + lam·g)/dz²``
+    (both triangles), named ``names``; ``cse``: common-subexpression elimination when creating them."""
+    z, p = ca.SX.sym("z", fn.size1_in(0)), ca.SX.sym("p", fn.size1_in(1))
+    g, objective = fn(z, p)
+    lam, sigma = ca.SX.sym("lam", g.shape[0]), ca.SX.sym("sigma")
+    lagrangian = sigma * objective + (ca.dot(lam, g) if g.shape[0] else 0)
+    options = {"cse": cse}
+    gradient, jacobian, hessian = names
+    return (
+        ca.Function(gradient, [z, p], [ca.gradient(objective, z)], options),
+        ca.Function(jacobian, [z, p], [ca.jacobian(g, z)], options),
+        ca.Function(hessian, [z, p, lam, sigma], [ca.hessian(lagrangian, z)[0]], options),
+    )
+
+
+def cache_dir() -> Path:
+    """``$XDG_CACHE_HOME/cwc-planner/codegen`` (``~/.cache`` by default)."""
+    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(base) / "cwc-planner" / "codegen"
+
+
+_noted: list[str] = []
+
+
+def available() -> bool:
+    """Whether compiled derivatives are on: ``PLANNER_COMPILE`` is not ``0`` and gcc is found
+    (else a one-line note on stderr, once per process)."""
+    if os.environ.get("PLANNER_COMPILE", "1") == "0":
+        return False
+    if shutil.which("gcc") is None:
+        if not _noted:
+            _noted.append("gcc")
+            print("note: gcc not found: the block derivatives stay interpreted (PLANNER_COMPILE=0: no note)",
+                  file=sys.stderr)
+        return False
+    return True
+
+
+
+def _source_hash() -> str:
+    return hashlib.sha256(Path(__file__).read_bytes()).hexdigest()
+
+
+def key(fn: ca.Function) -> str:
+    """Cache key of a block function: a hash of its serialized expression, the CasADi
+    version, the compiler, :data:`FLAGS`, :data:`CHUNK` and this module's source."""
+    h = hashlib.sha256(fn.serialize().encode())
+    h.update(f"{ca.__version__} gcc {' '.join(FLAGS)} chunk {CHUNK} {_source_hash()}".encode())
+    return h.hexdigest()[:32]
+
+
+def _names(k: str) -> list[str]:
+    return [f"cwc_{k}_{d}" for d in DERIVATIVES]
+
+
+def _log(directory: Path, message: str) -> None:
+    with contextlib.suppress(OSError), open(directory / "compile.log", "a", encoding="utf-8") as f:
+        f.write(f"{time.strftime('%Y-%m-%d %H:%M:%S')} [{os.getpid()}] {message}\n")
+
+
+def _digest(library: Path) -> str:
+    return hashlib.sha256(library.read_bytes()).hexdigest()
+
+
+def _load_library(library: Path, k: str, digest: str | None = None) -> tuple[ca.Function, ...]:
+    """The three externals of ``library`` after checking its bytes against ``digest`` (the
+    SHA-256 its compiler recorded in ``KEY.sha256`` when None: a truncated library would crash
+    the dynamic loader) and that it carries key ``k`` (OSError, RuntimeError or ValueError
+    otherwise)."""
+    recorded = digest or library.with_suffix(".sha256").read_text().strip()
+    if _digest(library) != recorded:
+        raise ValueError(f"{library.name} does not match its recorded SHA-256")
+    handle = ctypes.CDLL(str(library))
+    tag_fn = handle.cwc_codegen_tag
+    tag_fn.restype = ctypes.c_char_p
+    tag = tag_fn()
+    if tag != k.encode():
+        # unloaded, else the dynamic loader would hand this library out again for this path
+        _ctypes.dlclose(handle._handle)
+        raise ValueError(f"{library.name} carries key {tag!r}")
+    return tuple(ca.external(name, str(library)) for name in _names(k))
+
+
+def load(fn: ca.Function) -> tuple[ca.Function, ...] | None:
+    """The compiled (gradient, Jacobian, Hessian) of ``fn`` (as :func:`derivative_functions`)
+    from the cache, or ``None`` on a miss. A library that does not load, carries another key
+    or does not fit ``fn``'s inputs is deleted (and logged): a miss."""
+    directory, k = cache_dir(), key(fn)
+    library = directory / f"{k}.so"
+    if not library.exists():
+        return None
+    try:
+        functions = _load_library(library, k)
+        sizes = [f.size1_in(0) for f in functions] + [f.size1_in(1) for f in functions]
+        if sizes != [fn.size1_in(0)] * 3 + [fn.size1_in(1)] * 3:
+            raise ValueError(f"{library.name} has inputs of sizes {sizes}")
+        return functions
+    except (OSError, RuntimeError, ValueError, AttributeError) as error:
+        _log(directory, f"{library.name} ignored and deleted: {error}")
+        for path in (library, library.with_suffix(".sha256")):
+            with contextlib.suppress(OSError):
+                path.unlink()
+        return None
+
+
+@contextlib.contextmanager
+def _lock(directory: Path) -> Iterator[bool]:
+    """``compile.lock`` held (True) or held by another process (False)."""
+    with open(directory / "compile.lock", "a") as f:
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            yield False
+            return
+        try:
+            yield True
+        finally:
+            fcntl.flock(f, fcntl.LOCK_UN)
+
+
+def compile_later(functions: Sequence[ca.Function]) -> bool:
+    """Queue the derivatives of block ``functions`` for compiling and start the background
+    compiler unless one runs; returns whether it was started. A block already compiled,
+    queued or failed before is not queued again; nothing raises (a cache problem is logged)."""
+    directory = cache_dir()
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+        queued = len(list(directory.glob("*.casadi")))
+        for fn in functions:
+            k = key(fn)
+            if queued >= MAX_QUEUED:
+                break
+            if any((directory / f"{k}{suffix}").exists() for suffix in (".so", ".casadi", ".failed")):
+                continue
+            fd, tmp = tempfile.mkstemp(dir=directory, prefix=f".{k}.", suffix=".tmp")
+            with os.fdopen(fd, "w") as f:
+                f.write(fn.serialize())
+            os.replace(tmp, directory / f"{k}.casadi")
+            queued += 1
+        if not queued:
+            return False
+        with _lock(directory) as free:
+            if not free:
+                return False  # the running compiler takes the queue too
+        # sh runs the compiler in the background and exits at once (reaped here); the
+        # compiler starts its own session, so neither Ctrl-C nor the end of this process stops it
+        loader = (
+            "import importlib.util as u, sys; s = u.spec_from_file_location('cwc_codegen', sys.argv[1]); "
+            "m = u.module_from_spec(s); s.loader.exec_module(m); m.compile_queue(sys.argv[2])"
+        )
+        subprocess.run(
+            ["sh", "-c", '"$@" </dev/null >/dev/null 2>&1 &', "sh", sys.executable, "-c", loader,
+             __file__, str(directory)],
+            check=True, timeout=30,
+        )  # fmt: skip
+        return True
+    except (OSError, subprocess.SubprocessError) as error:
+        _log(directory, f"not queued: {error}")
+        return False
+
+
+def compile_queue(directory: str | os.PathLike) -> None:
+    """The background compiler: holding ``compile.lock`` (else return at once), at nice 19,
+    compile the queued blocks of ``directory`` oldest first until none is left."""
+    directory = Path(directory)
+    with contextlib.suppress(OSError):
+        os.setsid()
+    with contextlib.suppress(OSError):
+        os.nice(19)
+    with _lock(directory) as mine:
+        if not mine:
+            return
+        while True:
+            queue = sorted(directory.glob("*.casadi"), key=lambda path: path.stat().st_mtime)
+            if not queue:
+                return
+            _compile_one(queue[0])
+
+
+def _compile_one(source: Path) -> None:
+    """Compile the block serialized in ``source`` (``KEY.casadi``) to ``KEY.so``, checked at a
+    random point against its SX derivatives; a failure leaves ``KEY.failed`` with the reason."""
+    directory, k = source.parent, source.stem
+    start = time.perf_counter()
+    try:
+        fn = ca.Function.deserialize(source.read_text())
+        if key(fn) != k:
+            raise ValueError(f"{source.name} holds the block of key {key(fn)}")
+        functions = derivative_functions(fn, names=_names(k))
+        with tempfile.TemporaryDirectory(dir=directory, prefix=f".{k}.") as tmp:
+            c_file, library = Path(tmp) / f"{k}.c", Path(tmp) / f"{k}.so"
+            c_file.write_text(c_source(functions, CHUNK, tag=k))
+            before = os.times()
+            subprocess.run(
+                ["gcc", "-shared", "-fPIC", *FLAGS, "-o", str(library), str(c_file)],
+                check=True, capture_output=True, text=True,
+            )
+            after = os.times()
+            digest = _digest(library)
+            _check(functions, _load_library(library, k, digest))
+            (Path(tmp) / f"{k}.sha256").write_text(digest + "\n")
+            os.replace(Path(tmp) / f"{k}.sha256", directory / f"{k}.sha256")
+            os.replace(library, directory / f"{k}.so")
+            gcc = after.children_user - before.children_user + after.children_system - before.children_system
+            size = c_file.stat().st_size / 1e6
+            _log(directory, f"{k}.so compiled: {size:.1f} MB of C, gcc {gcc:.1f} s CPU, "
+                 f"{time.perf_counter() - start:.1f} s in all")
+    except Exception as error:  # noqa: BLE001 - a background failure is logged, never raised
+        detail = getattr(error, "stderr", None) or ""
+        message = f"{type(error).__name__}: {error} {detail}".strip()[-2000:]
+        _log(directory, f"{k} failed: {message}")
+        with contextlib.suppress(OSError):
+            (directory / f"{k}.failed").write_text(message + "\n")
+    finally:
+        source.unlink(missing_ok=True)
+
+
+def _check(functions: Sequence[ca.Function], compiled: Sequence[ca.Function]) -> None:
+    """Compiled and SX functions agree at a random point (ValueError otherwise)."""
+    rng = np.random.default_rng(0)
+    for fn, ext in zip(functions, compiled, strict=True):
+        args = [rng.normal(size=fn.sparsity_in(i).nnz()) for i in range(fn.n_in())]
+        for mine, theirs in zip(ext.call(args), fn.call(args), strict=True):
+            a, b = np.array(mine.nonzeros()), np.array(theirs.nonzeros())
+            if a.shape != b.shape or not np.allclose(a, b, rtol=1e-9, atol=1e-12, equal_nan=True):
+                raise ValueError(f"{ext.name()} differs from the SX function at a random point")

@@ -1,0 +1,222 @@
+"""Compiled block derivatives (planner.codegen): the C code against CasADi's own SX virtual
+machine, the disk cache (hits, corrupt and foreign files, keys), the background compiler, and a
+solve with compiled derivatives against the interpreted one. Tiny blocks only: each compiles
+in well under a second."""
+
+from __future__ import annotations
+
+import fcntl
+import os
+import shutil
+import time
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from planner import codegen
+from planner.assembly import Block, BlockNLP
+
+
+@pytest.fixture(autouse=True)
+def cache(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    """Compiling on (tests/conftest.py turns it off), into an empty cache of this test."""
+    if shutil.which("gcc") is None:
+        if os.environ.get("CI") == "true":
+            pytest.fail("gcc is missing (Debian package gcc)")
+        pytest.skip("gcc is missing")
+    monkeypatch.setenv("PLANNER_COMPILE", "1")
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    yield codegen.cache_dir()
+    _wait(codegen.cache_dir())  # leave no compiler running
+
+
+def _wait(directory: Path, timeout: float = 120.0) -> None:
+    """Until the queue of ``directory`` is empty and no compiler holds its lock."""
+    deadline = time.monotonic() + timeout
+    while directory.exists() and time.monotonic() < deadline:
+        with open(directory / "compile.lock", "a") as f:
+            try:
+                fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:
+                time.sleep(0.05)
+                continue
+            fcntl.flock(f, fcntl.LOCK_UN)
+        if not list(directory.glob("*.casadi")):
+            return
+        time.sleep(0.05)
+    assert time.monotonic() < deadline, f"the background compiler did not finish in {timeout} s"
+
+
+def _function(shift: float = 0.3) -> ca.Function:
+    """A block ``(z, p) -> (g, l)`` using every kind of operation the code generator writes."""
+    z, p = ca.SX.sym("z", 5), ca.SX.sym("p", 2)
+    g = ca.vertcat(
+        ca.sin(z[0] * z[1]) + ca.cos(z[2]) * p[0],
+        ca.exp(0.1 * z[3]) - ca.log(1 + z[4] ** 2) + ca.sqrt(2 + z[0] ** 2),
+        ca.atan2(z[1], z[2]) + ca.tanh(z[3]) + ca.acos(0.5 * ca.tanh(z[4])) + ca.asin(0.3 * ca.tanh(z[0])),
+        ca.fmin(z[0], z[1]) * ca.fmax(z[2], z[3]) + ca.fabs(z[4]) * ca.sign(z[0]),
+        ca.if_else(z[0] > z[1], z[2] ** 3, -z[3] / (1 + z[4] ** 2)) + ca.if_else(z[2] <= 0, 1, z[4]),
+        ca.sinh(0.2 * z[0]) + ca.cosh(0.2 * z[1]) + ca.atan(z[2]) + ca.tan(0.1 * z[3]),
+        (1 + z[4] ** 2) ** p[1] + ca.floor(z[0]) + ca.ceil(z[1]) * ca.erf(z[2]) + 1 / z[3] ** 2,
+        shift * ca.fmod(z[0], 0.7) + ca.hypot(z[1], z[2]) + ca.log1p(z[3] ** 2) + ca.expm1(0.1 * z[4]),
+    )
+    objective = (z[0] - p[0]) ** 2 * z[2] + ca.exp(0.1 * z[1] * z[3]) + shift * z[4] ** 4
+    return ca.Function("tiny", [z, p], [g, objective])
+
+
+def _random_args(fn: ca.Function, rng: np.random.Generator) -> list[np.ndarray]:
+    args = [rng.normal(size=fn.sparsity_in(i).nnz()) for i in range(fn.n_in())]
+    args[1] = np.abs(args[1]) + 0.5  # p (the second input of every derivative function): z ** p, p > 0
+    return args
+
+
+def _compile(fn: ca.Function) -> Path:
+    """Compile ``fn`` in the background, wait, return its library (not loaded in this process)."""
+    assert codegen.compile_later([fn])
+    _wait(codegen.cache_dir())
+    library = codegen.cache_dir() / f"{codegen.key(fn)}.so"
+    assert library.exists(), (codegen.cache_dir() / "compile.log").read_text()
+    return library
+
+
+def _compiled(fn: ca.Function) -> tuple[ca.Function, ...]:
+    _compile(fn)
+    loaded = codegen.load(fn)
+    assert loaded is not None, (codegen.cache_dir() / "compile.log").read_text()
+    return loaded
+
+
+def test_compiled_derivatives_agree_with_the_interpreted_ones() -> None:
+    fn = _function()
+    compiled = _compiled(fn)
+    interpreted = codegen.derivative_functions(fn)
+    rng = np.random.default_rng(0)
+    for ext, sx in zip(compiled, interpreted, strict=True):
+        assert ext.sparsity_out(0) == sx.sparsity_out(0)
+        for _ in range(20):
+            args = _random_args(sx, rng)
+            mine, theirs = np.array(ext.call(args)[0].nonzeros()), np.array(sx.call(args)[0].nonzeros())
+            assert np.all(np.isfinite(theirs))
+            np.testing.assert_allclose(mine, theirs, rtol=1e-10, atol=1e-12 * np.abs(theirs).max())
+
+
+def test_a_cache_hit_loads_without_compiling() -> None:
+    fn = _function()
+    _compiled(fn)
+    library = codegen.cache_dir() / f"{codegen.key(fn)}.so"
+    before = library.stat()
+    log = (codegen.cache_dir() / "compile.log").read_text()
+    block = Block(fn, np.array([[0, 1, 2, 3, 4], [3, 4, 5, 6, 7]]), np.array([[0.1, 1.5], [0.2, 2.0]]))
+    nlp = BlockNLP(8, [block])
+    nlp.functions(compiled=True)
+    assert nlp.compiled_blocks == 1
+    assert not list(codegen.cache_dir().glob("*.casadi"))  # nothing queued
+    _wait(codegen.cache_dir())
+    after = library.stat()
+    assert (after.st_ino, after.st_mtime_ns) == (before.st_ino, before.st_mtime_ns)
+    assert (codegen.cache_dir() / "compile.log").read_text() == log
+
+
+@pytest.mark.parametrize("damage", ["garbage", "truncated", "foreign"])
+def test_a_corrupt_or_foreign_library_is_rebuilt(damage: str) -> None:
+    fn, other = _function(0.3), _function(0.4)
+    library = codegen.cache_dir() / f"{codegen.key(fn)}.so"
+    if damage == "foreign":  # a valid library of another block under this block's name
+        shutil.copy(_compile(other), library)
+    else:  # the library's file replaced (a library loaded by a process is never written in place)
+        data = _compile(fn).read_bytes()
+        library.unlink()
+        library.write_bytes(b"not an ELF file" * 100 if damage == "garbage" else data[: len(data) // 3])
+    assert codegen.load(fn) is None
+    assert not library.exists()
+    assert "ignored and deleted" in (codegen.cache_dir() / "compile.log").read_text()
+    rebuilt = _compiled(fn)
+    args = _random_args(rebuilt[2], np.random.default_rng(1))
+    reference = codegen.derivative_functions(fn)[2].call(args)[0]
+    np.testing.assert_allclose(np.array(rebuilt[2].call(args)[0].nonzeros()), np.array(reference.nonzeros()),
+                               rtol=1e-10)  # fmt: skip
+
+
+def test_the_key_follows_the_expression(monkeypatch: pytest.MonkeyPatch) -> None:
+    assert codegen.key(_function(0.3)) == codegen.key(_function(0.3))  # built twice, same expression
+    assert codegen.key(_function(0.3)) != codegen.key(_function(0.3 + 1e-12))
+    z, p = ca.SX.sym("z", 5), ca.SX.sym("p", 2)
+    g, objective = _function(0.3)(z, p)
+    assert codegen.key(ca.Function("tiny", [z, p], [g, objective + z[0]])) != codegen.key(_function(0.3))
+    before = codegen.key(_function())
+    monkeypatch.setattr(codegen, "FLAGS", ("-O2",))
+    assert codegen.key(_function()) != before
+
+
+def test_the_background_compiler_is_alone_and_logs_failures() -> None:
+    directory = codegen.cache_dir()
+    directory.mkdir(parents=True)
+    fn = _function()
+    with open(directory / "compile.lock", "a") as held:  # as if a compiler were running
+        fcntl.flock(held, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        assert not codegen.compile_later([fn])  # queued, not started
+        assert (directory / f"{codegen.key(fn)}.casadi").exists()
+        codegen.compile_queue(directory)  # a second compiler returns at once
+        assert (directory / f"{codegen.key(fn)}.casadi").exists()
+    broken = directory / ("0" * 32 + ".casadi")
+    broken.write_text("not a serialized function")
+    codegen.compile_queue(directory)  # both queued blocks, in this process
+    assert codegen.load(fn) is not None
+    assert (directory / ("0" * 32 + ".failed")).exists()
+    assert "failed" in (directory / "compile.log").read_text()
+    assert not list(directory.glob("*.casadi"))
+    assert not codegen.compile_later([ca.Function.deserialize(fn.serialize())])  # compiled: not queued
+
+
+def test_off_switch_and_missing_gcc(monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture) -> None:
+    block = Block(_function(), np.array([[0, 1, 2, 3, 4]]), np.array([[0.1, 1.5]]))
+    monkeypatch.setenv("PLANNER_COMPILE", "0")
+    BlockNLP(5, [block]).functions(compiled=True)
+    assert not codegen.cache_dir().exists()
+    monkeypatch.setenv("PLANNER_COMPILE", "1")
+    monkeypatch.setenv("PATH", "")
+    monkeypatch.setattr(codegen, "_noted", [])
+    for _ in range(2):
+        nlp = BlockNLP(5, [block])
+        nlp.functions(compiled=True)
+        assert nlp.compiled_blocks == 0
+    assert capsys.readouterr().err.count("gcc not found") == 1
+    assert not codegen.cache_dir().exists()
+
+
+def _chain() -> tuple[BlockNLP, np.ndarray, np.ndarray, np.ndarray]:
+    """A hanging chain of 8 links of length 0.3 between (0, 0) and (2, 0): points (x, y) as
+    variables, one block per link (length row, potential energy), the ends fixed by bounds."""
+    z, p = ca.SX.sym("z", 4), ca.SX.sym("p", 1)
+    length = ca.sqrt((z[2] - z[0]) ** 2 + (z[3] - z[1]) ** 2)
+    fn = ca.Function("link", [z, p], [length - p[0], p[0] * (z[1] + z[3]) / 2])
+    links = 8
+    index = np.array([[2 * i, 2 * i + 1, 2 * i + 2, 2 * i + 3] for i in range(links)])
+    block = Block(fn, index, np.full((links, 1), 0.3), [(i, 0) for i in range(links)])
+    block.lb, block.ub = np.zeros(links), np.zeros(links)
+    n = 2 * (links + 1)
+    lbx, ubx = np.full(n, -np.inf), np.full(n, np.inf)
+    lbx[[0, 1, n - 2, n - 1]] = ubx[[0, 1, n - 2, n - 1]] = [0.0, 0.0, 2.0, 0.0]
+    x0 = np.stack([np.linspace(0, 2, links + 1), -0.5 * np.sin(np.linspace(0, np.pi, links + 1))], 1).ravel()
+    return BlockNLP(n, [block]), x0, lbx, ubx
+
+
+def test_a_solve_with_compiled_derivatives_matches_the_interpreted_one() -> None:
+    solutions = []
+    for compiled in (False, True, True):  # the first compiled solve misses and queues the block
+        nlp, x0, lbx, ubx = _chain()
+        functions = nlp.functions(compiled=compiled)
+        assert nlp.compiled_blocks == (1 if compiled and solutions[1:] else 0)
+        options = {**functions, "print_time": False, "ipopt": {"print_level": 0, "tol": 1e-10}}
+        solver = ca.nlpsol("chain", "ipopt", {"x": nlp.x, "f": nlp.f, "g": nlp.g}, options)
+        result = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=nlp.lbg, ubg=nlp.ubg)
+        assert solver.stats()["success"]
+        solutions.append(np.array(result["x"]).ravel())
+        _wait(codegen.cache_dir())
+    points = solutions[0].reshape(-1, 2)
+    np.testing.assert_allclose(np.linalg.norm(np.diff(points, axis=0), axis=1), 0.3, atol=1e-8)
+    assert np.all(points[1:-1, 1] < 0)  # it hangs
+    np.testing.assert_allclose(points[:, 0] + points[::-1, 0], 2.0, atol=1e-7)  # symmetric about x = 1
+    np.testing.assert_allclose(solutions[2], solutions[0], rtol=0, atol=1e-9)
