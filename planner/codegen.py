@@ -41,6 +41,7 @@ import hashlib
 import math
 import os
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
@@ -354,17 +355,35 @@ def load(fn: ca.Function) -> tuple[ca.Function, ...] | None:
 
 @contextlib.contextmanager
 def _lock(directory: Path) -> Iterator[bool]:
-    """``compile.lock`` held (True) or held by another process (False)."""
-    with open(directory / "compile.lock", "a") as f:
+    """``compile.lock`` held (True; the file then holds this process's id) or held by another
+    process (False)."""
+    with open(directory / "compile.lock", "a+") as f:
         try:
             fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
             yield False
             return
         try:
+            f.truncate(0)
+            f.write(f"{os.getpid()}\n")
+            f.flush()
             yield True
         finally:
             fcntl.flock(f, fcntl.LOCK_UN)
+
+
+def compiler_running(directory: str | os.PathLike | None = None) -> int | None:
+    """Process id of the background compiler of ``directory`` (default :func:`cache_dir`)
+    while one runs (its session id too: ``os.killpg`` stops it with its gcc), else None."""
+    path = Path(directory or cache_dir()) / "compile.lock"
+    if not path.exists():
+        return None
+    with _lock(path.parent) as free:
+        if free:
+            return None
+    with contextlib.suppress(ValueError, OSError, IndexError):
+        return int(path.read_text().split()[0])
+    return None
 
 
 def compile_later(functions: Sequence[ca.Function]) -> bool:
@@ -395,7 +414,7 @@ def compile_later(functions: Sequence[ca.Function]) -> bool:
         # compiler starts its own session, so neither Ctrl-C nor the end of this process stops it
         loader = (
             "import importlib.util as u, sys; s = u.spec_from_file_location('cwc_codegen', sys.argv[1]); "
-            "m = u.module_from_spec(s); s.loader.exec_module(m); m.compile_queue(sys.argv[2])"
+            "m = u.module_from_spec(s); s.loader.exec_module(m); m.background_compiler(sys.argv[2])"
         )
         subprocess.run(
             ["sh", "-c", '"$@" </dev/null >/dev/null 2>&1 &', "sh", sys.executable, "-c", loader,
@@ -408,19 +427,29 @@ def compile_later(functions: Sequence[ca.Function]) -> bool:
         return False
 
 
-def compile_queue(directory: str | os.PathLike) -> None:
-    """The background compiler: holding ``compile.lock`` (else return at once), at nice 19,
-    compile the queued blocks of ``directory`` oldest first until none is left."""
-    directory = Path(directory)
+def background_compiler(directory: str) -> None:
+    """The detached process :func:`compile_later` starts: its own session, nice 19, SIGTERM
+    unwinding (temporary files removed, the block left queued), then :func:`compile_queue`."""
     with contextlib.suppress(OSError):
         os.setsid()
     with contextlib.suppress(OSError):
         os.nice(19)
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(1))
+    compile_queue(directory)
+
+
+def compile_queue(directory: str | os.PathLike) -> None:
+    """Holding ``compile.lock`` (else return at once), compile the queued blocks of
+    ``directory``, smallest first, until none is left."""
+    directory = Path(directory)
     with _lock(directory) as mine:
         if not mine:
             return
+        for stale in directory.glob(".*.*"):  # left by a compiler that was killed
+            if stale.is_dir():
+                shutil.rmtree(stale, ignore_errors=True)
         while True:
-            queue = sorted(directory.glob("*.casadi"), key=lambda path: path.stat().st_mtime)
+            queue = sorted(directory.glob("*.casadi"), key=lambda path: path.stat().st_size)
             if not queue:
                 return
             _compile_one(queue[0])

@@ -8,15 +8,25 @@ does); the parent measures its wall time, the child each stage. Per problem and 
   meshes (no cache), scipy imported (Bernoulli numbers, sparse patterns), the block derivative
   functions created with CSE (``NLP(problem, cse=True)``);
 * ``cold``: today's path with an empty cache directory (``XDG_CACHE_HOME`` a new temporary
-  directory: the robot is built and cached);
-* ``cached``: today's path with the cache of a previous run.
+  directory): the robot is built and cached, the block derivatives are interpreted and queued
+  for the background compiler (:mod:`planner.codegen`), which runs meanwhile, as on a user's
+  first run (after each cold run but the first, its compiler is stopped);
+* ``cached``: the robot cache of a previous run, derivatives interpreted (``PLANNER_COMPILE=0``:
+  session 3's path);
+* ``compiled``: the robot cache and the compiled derivatives of the first cold run, once its
+  background compile finished (how long that took is printed, with ``compile.log``).
 
-Times are wall clock (s), medians of ``--repeat`` runs; the ratios are base / cold and
-base / cached. The last table is a warm start: talos_step solved, its last CoM keyframe moved
-1 cm along its first free axis, then solved cold and warm-started from the first solution.
+Times are wall clock (s), medians of ``--repeat`` runs; the ratios are base / mode. Per mode
+also the solve's cost per iteration: the Lagrangian Hessian, the constraint Jacobian, the other
+functions (CPU ms, CasADi's ``t_proc_*``) and the rest (Ipopt itself, almost all MUMPS: solve
+wall time less the functions' wall time). For talos_step (trapezoidal) the goals of issue 13
+are checked: ``compiled`` wall ≤ 1.5 s (second run), ``cold`` wall ≤ 4 s (first run), solve ≤
+0.5 s. ``--cli`` also times ``planner solve PROBLEM`` itself, twice, with the compiled cache.
+The last table is a warm start: talos_step solved, its last CoM keyframe moved 1 cm along its
+first free axis, then solved cold and warm-started from the first solution.
 
     python scripts/bench_solve.py [--repeat 3] [--problems talos_step,...] [--schemes ...]
-        [-p knots=3] [--no-baseline] [--no-warm]
+        [-p knots=3] [--no-baseline] [--no-warm] [--cli]
 """
 
 from __future__ import annotations
@@ -24,6 +34,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import signal
 import statistics
 import subprocess
 import sys
@@ -32,11 +43,18 @@ import time
 from pathlib import Path
 
 STAGES = ("imports", "robot", "transcription", "creation", "solve", "save", "total")
+MODES = ("base", "cold", "cached", "compiled")
+PER_ITERATION = ("hessian", "jacobian", "functions", "ipopt")
+GOALS = {  # issue 13, talos_step: (mode, column, seconds)
+    "second run (compiled) wall": ("compiled", "wall", 1.5),
+    "first run (cold) wall": ("cold", "wall", 4.0),
+    "solver (compiled solve)": ("compiled", "solve", 0.5),
+}
 
 
 def run_once(name: str, scheme: str, mode: str, out: Path, params: dict) -> dict:
-    """One solve in this process, timed stage by stage (``mode``: base, cold or cached; the
-    caller points ``XDG_CACHE_HOME`` at an empty directory for base and cold)."""
+    """One solve in this process, timed stage by stage (``mode``: one of :data:`MODES`; the
+    caller points ``XDG_CACHE_HOME`` at the mode's cache and sets ``PLANNER_COMPILE``)."""
     start = time.perf_counter()
     if mode == "base":
         import scipy.sparse  # noqa: F401 - the previous solve path imported both
@@ -54,10 +72,18 @@ def run_once(name: str, scheme: str, mode: str, out: Path, params: dict) -> dict
     times["robot"] = time.perf_counter() - tick
     nlp = NLP(problems.build(name, scheme=scheme, **params), cse=mode == "base")
     times["transcription"] = nlp.transcription_time
-    solver = IpoptSolver(nlp, verbose=False)
+    solver = IpoptSolver(nlp, verbose=False, derivatives="assembled" if mode == "base" else "compiled")
     times["creation"] = solver.creation_time
     solution = solver.solve()
     times["solve"] = solution.stats["solve_time"]
+    stats, iterations = solver._solver.stats(), max(solution.stats["iterations"], 1)
+    cpu = {name: stats.get(f"t_proc_nlp_{name}", 0.0) for name in ("hess_l", "jac_g", "grad_f", "f", "g")}
+    per_iteration = {
+        "hessian": cpu["hess_l"],
+        "jacobian": cpu["jac_g"],
+        "functions": cpu["grad_f"] + cpu["f"] + cpu["g"],
+        "ipopt": solution.stats["solve_time"] - solution.stats["function_time"],
+    }
     tick = time.perf_counter()
     solution.save(out)
     times["save"] = time.perf_counter() - tick
@@ -67,6 +93,8 @@ def run_once(name: str, scheme: str, mode: str, out: Path, params: dict) -> dict
         "status": solution.stats["status"],
         "iterations": solution.stats["iterations"],
         "objective": solution.stats["objective"],
+        "compiled_blocks": f"{nlp.block_nlp.compiled_blocks}/{len(nlp.block_nlp.blocks)}",
+        **{k: 1000 * v / iterations for k, v in per_iteration.items()},
     }
 
 
@@ -99,9 +127,10 @@ def warm_once(name: str, scheme: str) -> dict:
     }
 
 
-def child(args: list[str], cache: Path) -> dict:
+def child(args: list[str], cache: Path, compile_: bool = True) -> dict:
     """Run this script with ``args`` in a fresh process with ``XDG_CACHE_HOME=cache``."""
-    env = {**os.environ, "XDG_CACHE_HOME": str(cache), "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
+    env = {**os.environ, "XDG_CACHE_HOME": str(cache), "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1",
+           "PLANNER_COMPILE": "1" if compile_ else "0"}  # fmt: skip
     tick = time.perf_counter()
     out = subprocess.run(
         [sys.executable, __file__, "--child", *args], env=env, capture_output=True, text=True, check=True
@@ -114,24 +143,79 @@ def child(args: list[str], cache: Path) -> dict:
 def median(runs: list[dict]) -> dict:
     first = runs[0]
     return {
-        **{k: statistics.median(r[k] for r in runs) for k in (*STAGES, "wall")},
-        **{k: first[k] for k in ("status", "iterations", "objective")},
+        **{k: statistics.median(r[k] for r in runs) for k in (*STAGES, "wall", *PER_ITERATION)},
+        **{k: first[k] for k in ("status", "iterations", "objective", "compiled_blocks")},
         "same": all(r["iterations"] == first["iterations"] for r in runs),
     }
 
 
+def codegen_dir(cache: Path) -> Path:
+    return cache / "cwc-planner" / "codegen"
+
+
+def wait_for_compiler(cache: Path, timeout: float = 3600.0) -> float:
+    """Wall seconds until the background compiler of ``cache`` has emptied its queue."""
+    from planner import codegen
+
+    start = time.perf_counter()
+    directory = codegen_dir(cache)
+    while time.perf_counter() - start < timeout:
+        if codegen.compiler_running(directory) is None and not list(directory.glob("*.casadi")):
+            break
+        time.sleep(1.0)
+    return time.perf_counter() - start
+
+
+def stop_compiler(cache: Path) -> None:
+    """Stop the background compiler a cold run of this benchmark started in ``cache`` (its
+    session: the compiler and its gcc)."""
+    from planner import codegen
+
+    pid = codegen.compiler_running(codegen_dir(cache))
+    if pid is not None:
+        try:
+            os.killpg(pid, signal.SIGTERM)
+        except ProcessLookupError:
+            pass
+
+
 def measure(name: str, scheme: str, params: str, repeat: int, baseline: bool, work: Path) -> dict[str, dict]:
-    """Median runs of each mode; ``cached`` reuses the cache the ``cold`` runs filled."""
+    """Median runs of each mode; ``cached`` and ``compiled`` reuse the cache the first ``cold``
+    run filled, ``compiled`` once its background compile has finished."""
     out = str(work / "result.npz")
     modes = ("base", "cold") if baseline else ("cold",)
-    runs: dict[str, list[dict]] = {m: [] for m in (*modes, "cached")}
-    cached = Path(tempfile.mkdtemp(dir=work))
-    for _ in range(repeat):  # interleaved, so that a change of load hits every mode alike
+    runs: dict[str, list[dict]] = {m: [] for m in (*modes, "cached", "compiled")}
+    shared = Path(tempfile.mkdtemp(dir=work))
+    info = {}
+    for round_ in range(repeat):  # interleaved, so that a change of load hits every mode alike
         for mode in modes:
-            cache = cached if mode == "cold" and not runs["cold"] else Path(tempfile.mkdtemp(dir=work))
-            runs[mode].append(child([name, scheme, mode, out, params], cache))
-        runs["cached"].append(child([name, scheme, "cached", out, params], cached))
-    return {mode: median(r) for mode, r in runs.items()}
+            cache = shared if mode == "cold" and round_ == 0 else Path(tempfile.mkdtemp(dir=work))
+            runs[mode].append(child([name, scheme, mode, out, params], cache, compile_=mode == "cold"))
+            if mode == "cold" and round_ == 0:
+                info["compile_wall"] = wait_for_compiler(shared)
+                log = codegen_dir(shared) / "compile.log"
+                info["compile_log"] = log.read_text() if log.exists() else ""
+            elif mode == "cold":
+                stop_compiler(cache)
+        runs["cached"].append(child([name, scheme, "cached", out, params], shared, compile_=False))
+        runs["compiled"].append(child([name, scheme, "compiled", out, params], shared))
+    return {mode: median(r) for mode, r in runs.items()}, info
+
+
+def cli_runs(name: str, work: Path) -> list[float]:
+    """Wall seconds of ``planner solve NAME`` run twice in a row: the cache empty, then warm
+    (after the background compile the first run started)."""
+    cache = Path(tempfile.mkdtemp(dir=work))
+    env = {**os.environ, "XDG_CACHE_HOME": str(cache), "PLANNER_COMPILE": "1"}
+    out = str(work / "cli.npz")
+    command = [str(Path(sys.executable).with_name("planner")), "solve", name, "--out", out, "-q"]
+    walls = []
+    for _ in range(2):
+        tick = time.perf_counter()
+        subprocess.run(command, env=env, capture_output=True, check=False)
+        walls.append(time.perf_counter() - tick)
+        wait_for_compiler(cache)
+    return walls
 
 
 def main() -> None:
@@ -142,6 +226,7 @@ def main() -> None:
     parser.add_argument("-p", "--param", action="append", default=[], help="problem parameter key=value")
     parser.add_argument("--no-baseline", action="store_true")
     parser.add_argument("--no-warm", action="store_true")
+    parser.add_argument("--cli", action="store_true", help="also time `planner solve` of the first problem")
     parser.add_argument("--child", nargs="+", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.child:
@@ -154,25 +239,41 @@ def main() -> None:
 
     labels = {"transcription": "transcr", "creation": "create"}
     columns = "".join(f"{labels.get(s, s):>9}" for s in (*STAGES, "wall"))
-    header = f"{'problem':<27} {'scheme':<15} {'mode':<7} {'status':<26} {'iters':>5}{columns}"
+    per_iteration = "".join(f"{k:>10}" for k in PER_ITERATION)
+    header = (f"{'problem':<27} {'scheme':<15} {'mode':<8} {'status':<26} {'iters':>5}{columns}"
+              f"  blocks  {per_iteration} (ms/iteration)")  # fmt: skip
     print(header)
     print("-" * len(header))
     params = json.dumps({k: json.loads(v) for k, v in (item.split("=", 1) for item in args.param)})
     with tempfile.TemporaryDirectory() as tmp:
         for name in args.problems.split(","):
             for scheme in args.schemes.split(","):
-                result = measure(name, scheme, params, args.repeat, not args.no_baseline, Path(tmp))
+                result, info = measure(name, scheme, params, args.repeat, not args.no_baseline, Path(tmp))
                 for mode, r in result.items():
                     iters = f"{r['iterations']}{'' if r['same'] else '*'}"
                     times = "".join(f"{r[s]:>9.2f}" for s in (*STAGES, "wall"))
-                    print(f"{name:<27} {scheme:<15} {mode:<7} {r['status']:<26} {iters:>5}{times}")
+                    costs = "".join(f"{r[k]:>10.1f}" for k in PER_ITERATION)
+                    print(f"{name:<27} {scheme:<15} {mode:<8} {r['status']:<26} {iters:>5}{times}"
+                          f"  {r['compiled_blocks']:>6}  {costs}")  # fmt: skip
                 if "base" in result:
-                    for mode in ("cold", "cached"):
+                    for mode in ("cold", "cached", "compiled"):
                         base, ours = result["base"], result[mode]
                         ratios = "".join(f"{base[s] / max(ours[s], 1e-9):>8.1f}x" for s in (*STAGES, "wall"))
                         label = f"base/{mode}"
-                        print(f"{'':<27} {'':<15} {label:<7} {'':<26} {'':>5}{ratios}")
+                        print(f"{'':<27} {'':<15} {label:<8} {'':<26} {'':>5}{ratios}")
+                print(f"background compile after the first cold run: {info['compile_wall']:.0f} s wall, log:")
+                print("".join(f"  {line}" for line in info["compile_log"].splitlines(keepends=True)), end="")
+                if name == "talos_step" and scheme == "trapezoidal":
+                    for goal, (mode, column, limit) in GOALS.items():
+                        value = result[mode][column]
+                        verdict = "met" if value <= limit else f"missed by {value - limit:.2f} s"
+                        print(f"goal {goal}: {value:.2f} s (<= {limit} s): {verdict}")
                 print(flush=True)
+        if args.cli:
+            name = args.problems.split(",")[0]
+            first, second = cli_runs(name, Path(tmp))
+            print(f"planner solve {name}: {first:.2f} s wall the first time (nothing cached), "
+                  f"{second:.2f} s the second (robot and compiled derivatives cached)\n")  # fmt: skip
         if not args.no_warm:
             warm = child(["warm", "talos_step", "trapezoidal"], Path(tmp) / "cache")
             print("warm start, talos_step trapezoidal, last CoM keyframe moved 1 cm:")
@@ -188,7 +289,9 @@ def main() -> None:
             )
     print(
         "wall: the process from start to saved result, seen by the parent; * iterations differ "
-        "between runs; base: previous path (meshes, scipy, CSE'd derivatives), cold: empty caches"
+        "between runs; base: previous path (meshes, scipy, CSE'd derivatives), cold: empty caches, "
+        "cached: robot cached, derivatives interpreted, compiled: robot and compiled derivatives cached; "
+        "blocks: blocks with compiled derivatives"
     )
 
 

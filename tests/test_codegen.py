@@ -154,14 +154,19 @@ def test_the_background_compiler_is_alone_and_logs_failures() -> None:
     directory = codegen.cache_dir()
     directory.mkdir(parents=True)
     fn = _function()
+    assert codegen.compiler_running() is None
     with open(directory / "compile.lock", "a") as held:  # as if a compiler were running
         fcntl.flock(held, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        held.write(f"{os.getpid()}\n")
+        held.flush()
+        assert codegen.compiler_running() == os.getpid()
         assert not codegen.compile_later([fn])  # queued, not started
         assert (directory / f"{codegen.key(fn)}.casadi").exists()
         codegen.compile_queue(directory)  # a second compiler returns at once
         assert (directory / f"{codegen.key(fn)}.casadi").exists()
     broken = directory / ("0" * 32 + ".casadi")
     broken.write_text("not a serialized function")
+    assert codegen.compiler_running() is None
     codegen.compile_queue(directory)  # both queued blocks, in this process
     assert codegen.load(fn) is not None
     assert (directory / ("0" * 32 + ".failed")).exists()
