@@ -17,6 +17,11 @@ nonzeros scattered into the global sparse patterns by constant sparse
 matrices. The result feeds Ipopt through ``nlpsol``'s ``grad_f``, ``jac_g`` and
 ``hess_lag`` options.
 
+The derivative functions are built when the solver asks for them (:meth:`BlockNLP.functions`):
+interpreted by CasADi's SX virtual machine, or compiled (``compiled=True``: the shared
+libraries of :mod:`planner.codegen`, cached on disk by a hash of the block; a block not
+cached yet is interpreted this time and compiled in the background for the next run).
+
 The block functions are created without common-subexpression elimination by default: on
 the Talos point block (a 9k-nonzero Lagrangian Hessian), ``cse=True`` took 3.4-7.8 s to
 create the function for 5 % fewer instructions and no faster evaluation (4.2 vs 4.3 ms

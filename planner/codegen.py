@@ -287,15 +287,15 @@ def available() -> bool:
 
 
 
-def _source_hash() -> str:
-    return hashlib.sha256(Path(__file__).read_bytes()).hexdigest()
+#: Hash of this module's source as imported (a compiler started before an upgrade keeps its own).
+_SOURCE = hashlib.sha256(Path(__file__).read_bytes()).hexdigest()
 
 
 def key(fn: ca.Function) -> str:
     """Cache key of a block function: a hash of its serialized expression, the CasADi
     version, the compiler, :data:`FLAGS`, :data:`CHUNK` and this module's source."""
     h = hashlib.sha256(fn.serialize().encode())
-    h.update(f"{ca.__version__} gcc {' '.join(FLAGS)} chunk {CHUNK} {_source_hash()}".encode())
+    h.update(f"{ca.__version__} gcc {' '.join(FLAGS)} chunk {CHUNK} {_SOURCE}".encode())
     return h.hexdigest()[:32]
 
 
@@ -462,8 +462,9 @@ def _compile_one(source: Path) -> None:
     start = time.perf_counter()
     try:
         fn = ca.Function.deserialize(source.read_text())
-        if key(fn) != k:
-            raise ValueError(f"{source.name} holds the block of key {key(fn)}")
+        if key(fn) != k:  # queued by another version of this module: the next run queues it again
+            _log(directory, f"{source.name} dropped: queued by another version of planner/codegen.py")
+            return
         functions = derivative_functions(fn, names=_names(k))
         with tempfile.TemporaryDirectory(dir=directory, prefix=f".{k}.") as tmp:
             c_file, library = Path(tmp) / f"{k}.c", Path(tmp) / f"{k}.so"
