@@ -605,7 +605,7 @@ def _add_live(sub: argparse._SubParsersAction) -> None:
                    help="catalogued problem (see `planner problems`)")
     p.add_argument("-p", "--param", action="append", default=[], metavar="KEY=VALUE",
                    help="a build() parameter to start from, e.g. knots=4 (repeatable)")
-    p.add_argument("--port", type=int, default=0, help="port on 127.0.0.1 (default: a free one)")
+    p.add_argument("--port", type=int, default=0, help="port on 127.0.0.1, 0 for a free one")
     p.add_argument("--heartbeat", type=_positive(float), metavar="SECONDS",
                    help="stop once the page has sent no heartbeat for SECONDS (default: 15)")
     p.set_defaults(func=_cmd_live)

@@ -15,6 +15,7 @@ import os
 import re
 import select
 import signal
+import socket
 import subprocess
 import sys
 import threading
@@ -29,8 +30,8 @@ from test_loopback import alive, descendants, is_loopback, listening_of
 
 import problems
 import robots
-from planner.errors import PlannerError
-from planner.live.server import LiveServer
+from planner.errors import PlannerError, ViewerError
+from planner.live.server import LiveServer, serve
 from planner.live.session import Session
 from planner.schemes import SCHEMES
 from planner.sweep.spec import parse_value
@@ -232,6 +233,10 @@ def _row(page: Any, entry: int, outcome: str = "solved") -> dict[str, str]:
     return page.eval_on_selector(selector, _CELLS)
 
 
+_PROGRESS = (
+    "() => /iteration \\d+ +inf_pr \\S+ +inf_du \\S+/"
+    ".test(document.querySelector('#progress').textContent)"
+)
 _CELLS = "r => Object.fromEntries([...r.cells].map(c => [c.className, c.textContent]))"
 
 _COMPARED_MESHES = """() => {
@@ -260,7 +265,10 @@ def test_the_page_in_chromium_warm_resolve_named_error_save_ghosts_loopback(tmp_
             page.goto(url)
             page.wait_for_selector("#kf-0-com-y")
             page.click("#solve")
+            page.wait_for_function(_PROGRESS, timeout=SOLVE_TIMEOUT_S * 1e3)  # Ipopt's, while it runs
             cold = _row(page, 1)
+            status = page.inner_text("#status")
+            assert f"{cold['iterations']} iterations" in status and "CWC margin left" in status, status
             before = json.loads(page.get_attribute("#com-plot", "data-com"))
             started = descendants(cli.pid)
             listening = listening_of([cli.pid, *started])  # page, meshcat HTTP and ZeroMQ
@@ -305,6 +313,15 @@ def test_the_page_in_chromium_warm_resolve_named_error_save_ghosts_loopback(tmp_
                 page.wait_for_function("(s) => document.querySelector(s).checked", arg=ghost)
             viewer = next(f for f in page.frames if f != page.main_frame and "/static/" in f.url)
             viewer.wait_for_function(f"() => ({_COMPARED_MESHES})() > 0", timeout=60e3)
+
+            page.fill("#kf-0-com-y", repr(target + 0.02))  # 2 cm more, and 1 iteration: a failure
+            page.check("#auto")  # a change re-solves by itself
+            page.fill("#ipopt-max_iter", "1")
+            page.press("#ipopt-max_iter", "Tab")
+            failed = _row(page, 4, "failed")  # entry 3 was the refused "two"
+            assert failed["start"] == "warm" and failed["iterations"] == "1"
+            page.wait_for_selector("#scene.stale")  # the last good motion, greyed
+            assert "worst violated constraint" in page.inner_text("#status")
             chromium.close()  # the page is gone: its heartbeat stops
         cli.wait(timeout=heartbeat + 30)
         deadline = time.monotonic() + 15
@@ -364,3 +381,13 @@ def test_path_of_a_saved_entry_must_be_an_npz_file(tmp_path):
         assert not Path(tmp_path / "x.npz").exists()
     finally:
         session.close()
+
+
+def test_a_busy_port_is_a_named_error():
+    with socket.socket() as busy:
+        busy.bind(("127.0.0.1", 0))
+        busy.listen()
+        port = busy.getsockname()[1]
+        with pytest.raises(ViewerError) as refused:
+            serve(Session(PROBLEM, PARAMS, viewer=False), port=port)
+    assert refused.value.name == "--port" and str(port) in str(refused.value)

@@ -8,7 +8,8 @@ the NLP layout is unchanged. Every request ends as an :class:`Entry` of the hist
 failed (Ipopt's status and its worst violated constraint), refused by the planner (its named
 error), cancelled, or crashed.
 
-The meshcat scene (a :func:`planner.viz.start_server` on 127.0.0.1) always shows the last
+The meshcat scene (a :func:`planner.viz.start_server` on 127.0.0.1) shows the problem's keyframes
+and initial guess (as ``planner preview``) until a first solve succeeds, then the last
 successful motion: a failed solve leaves it there, and the page greys it. Two entries of the
 history can be overlaid as ghosts (``compare/<slot>``: their keyframe postures as coloured
 collision meshes and their CoM paths); any entry with a motion is saved with
@@ -34,7 +35,9 @@ import meshcat.geometry as mg
 import numpy as np
 from pinocchio.visualize import MeshcatVisualizer
 
+import problems
 import robots
+from planner.api import initial_guess
 from planner.constants import GRAVITY
 from planner.errors import OutputError, PlannerError, ProblemError
 from planner.files import check_writable
@@ -43,7 +46,7 @@ from planner.live.controls import Request
 from planner.solver import DEFAULT_OPTIONS, Iteration
 from planner.trajectory import Solution
 from planner.viz import geometry
-from planner.viz.meshcat_viewer import draw_solution, start_server
+from planner.viz.meshcat_viewer import draw_preview, draw_solution, start_server
 from planner.viz.wrench_metrics import smallest_margin, solution_cone
 
 COMPARE_NODE = "compare"
@@ -218,6 +221,10 @@ class Session:
         self._robot: robots.Robot | None = None
         self.vis = start_server() if viewer else None
         self.viewer_url = self.vis.url() if self.vis is not None else None
+        if self.vis is not None:  # until a first solve: the keyframes and the initial guess
+            problem = problems.build(name, **self.params)
+            t, q, keyframes = initial_guess(problem)
+            draw_preview(self.vis, problem.robot, keyframes, t, q)
 
     # ------------------------------------------------------------------ requests
     def submit(self, body: Any) -> Entry:

@@ -6,13 +6,14 @@ the transcription (about 1 s on ``talos_step``, before Ipopt starts) nor a long 
 CasADi sends Ipopt's output to the process-wide ``sys.stdout``, which the server's own threads
 share; and a killed process leaves nothing half-done behind. The cost: the problem is rebuilt and
 transcribed in the child (as a callback solve would have to do for a changed target anyway), the
-warm-start state is pickled to it, and the result back (:mod:`planner.live` gives the figures).
+warm-start state is pickled to it, and the result back (``scripts/bench_live.py`` measures it).
 
-Children come from a ``forkserver`` that preloads this module (CasADi, pinocchio, the catalogue:
-about 2 s of imports done once); one BLAS thread each (:func:`planner.sweep.executor.limit_threads`).
-A child ignores SIGINT (Ctrl-C reaches only the server, which ends it) and asks the kernel to
-kill it when its fork server exits (``PR_SET_PDEATHSIG``), which the fork server does when the
-server's process ends, however it ends.
+Children come from a ``forkserver`` that preloads this module and the session's (CasADi,
+pinocchio, the catalogue, the viewer: about 2 s of imports done once, not once per solve); one
+BLAS thread each (:func:`planner.sweep.executor.limit_threads`). A child ignores SIGINT (Ctrl-C
+reaches only the server, which ends it) and asks the kernel to kill it when its fork server exits
+(``PR_SET_PDEATHSIG``), which the fork server does when the server's process ends, however it
+ends.
 
 Messages on the pipe, in order: ``("stage", text)``, ``("iteration", Iteration)`` per Ipopt
 iteration, then one of ``("done", Solution, start)`` (``start``: ``"warm"`` or why it is
@@ -41,10 +42,13 @@ _PR_SET_PDEATHSIG = 1
 
 
 def context() -> multiprocessing.context.BaseContext:
-    """The fork server context whose children run :func:`run` (preloads this module)."""
+    """The fork server context whose children run :func:`run`."""
     limit_threads()
     ctx = multiprocessing.get_context("forkserver")
-    ctx.set_forkserver_preload([__name__])  # has effect until the fork server starts
+    # each child runs the main module again (multiprocessing's preparation of a child, CPython
+    # 3.11); what a main module importing the session imports is then loaded already (1.3 s per
+    # solve otherwise, here)
+    ctx.set_forkserver_preload([__name__, "planner.live.session"])  # until the fork server starts
     return ctx
 
 
