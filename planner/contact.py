@@ -149,7 +149,10 @@ def wrench_unit(half_length: float, half_width: float) -> np.ndarray:
     """Units (6,) that make a wrench ``(fx, fy, fz, tx, ty, tz)`` in m g comparable across
     components: 1 for the forces, the sole's ``Y``, ``X`` and ``X + Y`` (m) for ``tx, ty, tz``,
     so that a torque weighs what the CoP shift it causes weighs (and a CoP at the edge of the
-    sole as much as a tangential force of m g)."""
+    sole as much as a tangential force of m g). A point contact (both 0), which takes no
+    torque, gets 1 m for its torques."""
+    if half_length == 0.0 and half_width == 0.0:
+        return np.ones(6)
     return np.array([1.0, 1.0, 1.0, half_width, half_length, half_length + half_width])
 
 

@@ -3,6 +3,8 @@ friction per surface, swing clearance above surfaces, named errors."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import casadi as ca
 import numpy as np
 import pinocchio as pin
@@ -242,3 +244,17 @@ def test_swinging_foot_stays_above_the_stairs():
                         assert h >= -1e-6, (contact, k, tread.name, h)
                         checked += 1
     assert checked > 0  # some swinging corner was over a tread
+
+
+def test_a_point_hand_pushes_a_force_in_its_friction_cone():
+    """talos_hand_support with the hand a point contact (a friction cone, no torque): solved and
+    verified, the hand's torques zero, its force in the pyramid of mu 0.6 (closed form)."""
+    point = ContactSurface("right_hand", 0, 0, 0.6, kind="hand")
+    problem = problems.build("talos_hand_support")
+    problem.robot = dataclasses.replace(TALOS, contacts={**TALOS.contacts, "right_hand": point})
+    solution = planner.solve(problem, verbose=False)
+    assert solution.success, solution.stats
+    assert planner.verify(solution).ok
+    w = solution.wrenches["right_hand"]
+    assert np.all(w[:, 3:] == 0.0) and w[:, 2].max() > 10.0
+    assert np.all(np.abs(w[:, :2]) <= 0.6 * w[:, 2:3] * (1 + 1e-6) + 1e-6)
