@@ -22,8 +22,8 @@ with ``os.replace``; it outlives the process that started it. A failure is logge
 ``compile.log`` and leaves ``KEY.failed`` (not retried; delete it to retry). A library is
 loaded only when its bytes match the SHA-256 its compiler recorded (``KEY.sha256``: the dynamic
 loader would crash on a truncated file) and it carries its key; else it is deleted and queued
-again. Nothing here raises for a
-cache or compiler problem: the interpreted functions are always the fallback.
+again. Nothing here raises for a cache or compiler problem: the interpreted functions are
+always the fallback.
 ``PLANNER_COMPILE=0`` turns it all off; without gcc the derivatives stay interpreted (a note
 says so once).
 
@@ -284,7 +284,6 @@ def available() -> bool:
                   file=sys.stderr)
         return False
     return True
-
 
 
 #: Hash of this module's source as imported (a compiler started before an upgrade keeps its own).

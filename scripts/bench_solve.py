@@ -34,6 +34,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shutil
 import signal
 import statistics
 import subprocess
@@ -186,7 +187,7 @@ def measure(name: str, scheme: str, params: str, repeat: int, baseline: bool, wo
     modes = ("base", "cold") if baseline else ("cold",)
     runs: dict[str, list[dict]] = {m: [] for m in (*modes, "cached", "compiled")}
     shared = Path(tempfile.mkdtemp(dir=work))
-    info = {}
+    info: dict = {"cache": shared}
     for round_ in range(repeat):  # interleaved, so that a change of load hits every mode alike
         for mode in modes:
             cache = shared if mode == "cold" and round_ == 0 else Path(tempfile.mkdtemp(dir=work))
@@ -202,19 +203,23 @@ def measure(name: str, scheme: str, params: str, repeat: int, baseline: bool, wo
     return {mode: median(r) for mode, r in runs.items()}, info
 
 
-def cli_runs(name: str, work: Path) -> list[float]:
-    """Wall seconds of ``planner solve NAME`` run twice in a row: the cache empty, then warm
-    (after the background compile the first run started)."""
+def cli_runs(name: str, work: Path, filled: Path) -> list[float]:
+    """Wall seconds of ``planner solve NAME`` run twice: with an empty cache (its background
+    compiler stopped after it), then with the cache ``filled`` by :func:`measure` copied in
+    (robot and compiled derivatives: the same as after the first run's compile)."""
     cache = Path(tempfile.mkdtemp(dir=work))
     env = {**os.environ, "XDG_CACHE_HOME": str(cache), "PLANNER_COMPILE": "1"}
     out = str(work / "cli.npz")
     command = [str(Path(sys.executable).with_name("planner")), "solve", name, "--out", out, "-q"]
     walls = []
-    for _ in range(2):
+    for run in range(2):
         tick = time.perf_counter()
         subprocess.run(command, env=env, capture_output=True, check=False)
         walls.append(time.perf_counter() - tick)
-        wait_for_compiler(cache)
+        if run == 0:
+            stop_compiler(cache)
+            wait_for_compiler(cache)
+            shutil.copytree(filled / "cwc-planner", cache / "cwc-planner", dirs_exist_ok=True)
     return walls
 
 
@@ -226,7 +231,8 @@ def main() -> None:
     parser.add_argument("-p", "--param", action="append", default=[], help="problem parameter key=value")
     parser.add_argument("--no-baseline", action="store_true")
     parser.add_argument("--no-warm", action="store_true")
-    parser.add_argument("--cli", action="store_true", help="also time `planner solve` of the first problem")
+    parser.add_argument("--cli", action="store_true",
+                        help="also time `planner solve` of the first problem (default scheme: list it first)")
     parser.add_argument("--child", nargs="+", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.child:
@@ -245,10 +251,12 @@ def main() -> None:
     print(header)
     print("-" * len(header))
     params = json.dumps({k: json.loads(v) for k, v in (item.split("=", 1) for item in args.param)})
+    caches = {}
     with tempfile.TemporaryDirectory() as tmp:
         for name in args.problems.split(","):
             for scheme in args.schemes.split(","):
                 result, info = measure(name, scheme, params, args.repeat, not args.no_baseline, Path(tmp))
+                caches[name] = caches.get(name, info["cache"])
                 for mode, r in result.items():
                     iters = f"{r['iterations']}{'' if r['same'] else '*'}"
                     times = "".join(f"{r[s]:>9.2f}" for s in (*STAGES, "wall"))
@@ -271,7 +279,7 @@ def main() -> None:
                 print(flush=True)
         if args.cli:
             name = args.problems.split(",")[0]
-            first, second = cli_runs(name, Path(tmp))
+            first, second = cli_runs(name, Path(tmp), caches[name])
             print(f"planner solve {name}: {first:.2f} s wall the first time (nothing cached), "
                   f"{second:.2f} s the second (robot and compiled derivatives cached)\n")  # fmt: skip
         if not args.no_warm:
