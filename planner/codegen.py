@@ -55,10 +55,11 @@ import numpy as np
 #: gcc flags. Measured on the Talos point block's Hessian (514k instructions, 13.7 MB of C;
 #: gcc CPU s / evaluation speed-up over CasADi's SX virtual machine): CasADi's one-function C
 #: at -O0 34 s / 1.3-1.5x, at -O1 4-5 min; chunks of 2000 at -O0 45 s / 0.8x, -O1 95 s / 3.4x,
-#: **-Og 47 s / 3.5x** (the Jacobian, 70k instructions: -Og 7 s / 6.7x).
+#: -Og 47 s / 3.5x; -Og in chunks of 200 / 500: 44 s / 35 s, the same speed-up (the Jacobian,
+#: 70k instructions, -Og: 7 s / 6.7x).
 FLAGS = ("-Og",)
 #: Instructions per C function of the generated code.
-CHUNK = 2000
+CHUNK = 500
 #: Queued blocks beyond which no more are queued (a sweep of structurally different cases
 #: would otherwise queue minutes of compiling that no later run reuses).
 MAX_QUEUED = 8
@@ -198,7 +199,7 @@ def _chunks(fn: ca.Function, name: str, chunk: int) -> list[str]:
     return functions
 
 
-def c_source(functions: Sequence[ca.Function], chunk: int = 2000, tag: str = "") -> str:
+def c_source(functions: Sequence[ca.Function], chunk: int = CHUNK, tag: str = "") -> str:
     """One C file exporting every SX function of ``functions`` under its own name (CasADi's
     external interface), each split into functions of ``chunk`` instructions. ``tag`` is
     returned by the exported ``cwc_codegen_tag()`` (the cache key, checked when loading).
