@@ -15,6 +15,8 @@ Decision variables (scaled, see :mod:`planner.dynamics.contacts`):
 The sole pose rows put the contact frame at the surface placement of its foothold (the
 surface's rotation and centre are parameters of the per-point block, so the block is the
 same function for every surface); the CWC rows act on the wrench in the contact frame.
+Where a stance begins and ends with the velocity free (touch-down, lift-off), the sole's
+velocity is zero too (:meth:`NLP._touchdown_liftoff_points`).
 
 Every point carries the same variables: the wrench variables of contacts that
 are off the ground are fixed to zero by their bounds (also at the phase boundary
@@ -157,13 +159,16 @@ class NLP:
         w = {c: self.contact_vars[c].wrench(z[c]) for c in self.contacts}
         dynamics = self._dynamics_rows(q, v, a, w, tau)
         equalities, inequalities, swing = self._contact_rows(q, z, target, planes)
+        velocities = ca.vertcat(
+            *[self.sym.frame_velocity(self.problem.robot.contacts[c].frame)(q, v) for c in self.contacts]
+        )
         running = self._running_cost(q, v, a, w, tau)
         return ca.Function(
             "point",
             [x, qref, target, planes],
-            [dynamics, equalities, inequalities, swing, running],
+            [dynamics, equalities, inequalities, swing, velocities, running],
             ["x", "qref", "target", "planes"],
-            ["dynamics", "contact_eq", "contact_ineq", "swing", "running"],
+            ["dynamics", "contact_eq", "contact_ineq", "swing", "sole_velocity", "running"],
             {"cse": True},
         )
 
@@ -330,11 +335,11 @@ class NLP:
         qref = ca.SX.sym("qref", self.nq)
         weights = ca.SX.sym("quadrature", 2)
         planes = ca.SX.sym("planes", 12 * nc)
-        dyn, ceq, cineq, swing, running = self.point_function(x, qref, footholds, planes)
+        dyn, ceq, cineq, swing, velocity, running = self.point_function(x, qref, footholds, planes)
         function = ca.Function(
             "point_block",
             [ca.vertcat(x, footholds, durations), ca.vertcat(qref, weights, planes)],
-            [ca.vertcat(dyn, ceq, cineq, swing), ca.dot(weights, durations) * running],
+            [ca.vertcat(dyn, ceq, cineq, swing, velocity), ca.dot(weights, durations) * running],
         )
         quadrature = self.grid.quadrature_matrix()
         index, params = [], []
@@ -373,7 +378,27 @@ class NLP:
                     elif kind == "ineq" and self._point_wrench(c):
                         names = names[:4]  # friction rows; the torque variables are bounded to 0
                     self._select(block, k, starts[c, kind], names, lb, ub, k)
+        for i, c, k in self._touchdown_liftoff_points():
+            names = [f"sole {kind} velocity {a} of {c}" for kind in ("linear", "angular") for a in "xyz"]
+            self._select(block, k, offsets[-1] + 6 * i, names, 0.0, 0.0, k)
         return block
+
+    def _touchdown_liftoff_points(self) -> list[tuple[int, str, int]]:
+        """(contact index, contact, point) of each stance's first and last points where the
+        velocity is a variable (not fixed by ``start_at_rest``, ``end_at_rest``, ``end_static``):
+        the sole is at rest there (LOCAL velocity rows, m/s and rad/s). With the pose rows at
+        every point of the stance and the schemes' defects this holds the sole at rest at every
+        point (:mod:`planner.schemes`); without them it could slide as it touches down or lifts
+        off, its velocity decaying geometrically into the stance."""
+        fixed = {0} if self.problem.start_at_rest else set()
+        if self.problem.end_at_rest or self.problem.end_static:
+            fixed.add(self.n_points - 1)
+        return [
+            (self.contacts.index(st.contact), st.contact, k)
+            for st in self.stances
+            for k in dict.fromkeys((st.first, st.last))
+            if k not in fixed
+        ]
 
     def _point_wrench(self, contact: str) -> bool:
         """Whether a contact is a point with a 6-D wrench variable: its torque variables are

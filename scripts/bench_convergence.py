@@ -11,7 +11,8 @@ decides on the knots, which do not use it).
 Tables (wall s, one solve each, in this process, Ipopt's defaults: tol 1e-6):
 
 * per catalogue problem and scheme, both paths: Ipopt's status, iterations, solve time,
-  objective, verification;
+  objective, duration (s: the time-optimal problems' T*), verification (decided at the
+  knots), and the largest drift of a sole between knots (m or rad, on the interpolant);
 * the sweep: talos_sway and talos_step (trapezoidal, their default knots) over
   mu in {0.3, 0.5, 0.8} x cwc_scale in {0.5, 0.7, 0.9, 1.0}: how many of the 24 cases converge
   (``Solve_Succeeded``), per path.
@@ -78,12 +79,17 @@ def solve_case(name: str, path: str, time_limit: float, **params) -> dict:
         problem.scheme = FORMER[problem.scheme.name]
     solution = planner.solve(problem, verbose=False, max_wall_time=time_limit)
     stats = solution.stats
+    report = planner.verify(solution)
     return {
         "status": stats["status"],
         "iterations": stats["iterations"],
         "solve": stats["solve_time"],
         "objective": stats["objective"],
-        "verified": planner.verify(solution).ok,
+        "duration": solution.duration,
+        "verified": report.ok,
+        "drift": max(
+            check.worst for check in report.checks if check.name.startswith("contact drift between knots")
+        ),
     }
 
 
@@ -91,13 +97,15 @@ def catalogue(
     names: list[str], schemes: list[str], paths: list[str], knots: int | None, limit: float
 ) -> None:
     print(f"{'problem':28s} {'scheme':16s} {'defects':8s} {'status':30s} {'iters':>5s} {'solve s':>8s} "
-          f"{'objective':>12s} verified", flush=True)  # fmt: skip
+          f"{'objective':>12s} {'T s':>7s} verified {'drift':>7s}", flush=True)  # fmt: skip
     for name, scheme in itertools.product(names, schemes):
         params = {"scheme": scheme} if knots is None else {"scheme": scheme, "knots": knots}
         for path in paths:
             r = solve_case(name, path, limit, **params)
             print(f"{name:28s} {scheme:16s} {path:8s} {r['status']:30s} {r['iterations']:5d} "
-                  f"{r['solve']:8.1f} {r['objective']:12.8f} {r['verified']}", flush=True)  # fmt: skip
+                  f"{r['solve']:8.1f} {r['objective']:12.8f} {r['duration']:7.4f} {r['verified']!s:8s} "
+                  f"{r['drift']:.1e}",
+                  flush=True)  # fmt: skip
 
 
 def sweep(paths: list[str], limit: float) -> None:
