@@ -34,8 +34,9 @@ pose rows and the defects are then linearly dependent wherever ``J`` is constant
 rows' multipliers are ill-determined (they alternated ±14.5 and ±1481 on ``talos_sway``) and
 Ipopt stalled on a dual-infeasibility plateau. With the rows above the recurrence has the
 eigenvalues ``-2 ± √3`` (trapezoidal) and ``4 ± √15`` (Hermite–Simpson), one growing and
-one decaying: pinned at both ends, the sole's velocity and acceleration are zero at every
-point and the rows are independent.
+one decaying: with the sole at rest at both ends of its stance (the velocity bounds at the
+ends of the motion, the NLP's sole velocity rows where it touches down and lifts off) its
+velocity and acceleration are zero at every point and the rows are independent.
 """
 
 from __future__ import annotations
