@@ -4,8 +4,10 @@ The closed-form contact wrench cone (:mod:`planner.cwc`) tells whether one conta
 exert a wrench. With several contacts that are not coplanar (stairs, ramps, a hand on a
 wall) the question is whether they can exert **together** the wrench the motion needs.
 That set is the Minkowski sum of the contact cones moved to a common point: the
-gravito-inertial wrench cone (GIWC) of [Caron2015b]_, computed here by double description
-(pycddlib) from the contacts' span generators.
+gravito-inertial wrench cone (GIWC) of [Caron2015b]_, computed here from the contacts' span
+generators as the facets through the apex of a convex hull (Qhull, through scipy, imported
+only when a cone is computed: nothing on the solve path needs it). The tests check it
+against double description (pycddlib) and linear programs over the contact forces.
 
 Conventions: SI units, world z up, gravity :math:`g = (0, 0, -9.81)` m/s². A wrench
 :math:`w = (f, \tau)` is expressed in the world frame and taken at a point :math:`O`
@@ -25,7 +27,6 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-import cdd
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -52,69 +53,6 @@ def _as_point(name: str, value: ArrayLike, size: int = 3) -> NDArray[np.float64]
     return point
 
 
-ROW_ORDERS = (
-    cdd.RowOrderType.MAX_INDEX,
-    cdd.RowOrderType.MIN_INDEX,
-    cdd.RowOrderType.LEX_MIN,
-    cdd.RowOrderType.RANDOM_ROW,
-)
-"""Orders in which cdd adds the generators (see :meth:`WrenchCone.spanned_by`): the first
-two are the fastest on contact generators, the third is cdd's default."""
-
-RAY_TOLERANCE = 1e-8
-"""An extreme ray of the face form matches a generator when 1 - cos(angle) <= this."""
-
-
-def _generators(mat: cdd.Matrix) -> cdd.Matrix:
-    """Generators of the polyhedron of an inequality matrix, retrying row orders when cdd gives up."""
-    for order in ROW_ORDERS[:-1]:
-        try:
-            return cdd.copy_generators(cdd.polyhedron_from_matrix(mat, order))
-        except RuntimeError:  # cdd: "numerical inconsistency"
-            continue
-    return cdd.copy_generators(cdd.polyhedron_from_matrix(mat, ROW_ORDERS[-1]))
-
-
-def _unit_face_rows(H: cdd.Matrix) -> NDArray[np.float64]:
-    """Unit rows U (U w <= 0) of a cdd cone inequality matrix, equalities as pairs, duplicates removed."""
-    # cdd's inequality rows (b, a) mean b + a.x >= 0, with b = 0 for a cone: (-a).x <= 0
-    array = np.array(H.array, dtype=float).reshape(-1, 7)
-    rows = -array[:, 1:]
-    rows = np.vstack([rows, -rows[sorted(H.lin_set)]])
-    rows = rows[np.linalg.norm(rows, axis=1) > 0.0]
-    rows /= np.linalg.norm(rows, axis=1, keepdims=True)
-    return rows[_first_unique(rows, DUPLICATE_TOLERANCE)]
-
-
-def _same_rows(a: NDArray[np.float64], b: NDArray[np.float64]) -> bool:
-    """Whether two sets of unit rows are equal up to order (1 - cos(angle) <= RAY_TOLERANCE)."""
-    if a.shape != b.shape:
-        return False
-    return len(a) == 0 or bool(np.all((a @ b.T).max(axis=1) >= 1.0 - RAY_TOLERANCE))
-
-
-def _is_complete(rows: NDArray[np.float64], unit_generators: NDArray[np.float64]) -> bool:
-    """Whether every extreme ray of {w : rows w <= 0} is one of the (unit) generators.
-
-    Each face row is checked against the generators elsewhere; this catches the faces that
-    floating-point double description may drop, which leave extreme rays of the face form
-    that no generator makes. A cone with lines (or no faces) is accepted unchecked.
-    """
-    if len(rows) == 0:
-        return True
-    mat = cdd.matrix_from_array(np.hstack([np.zeros((len(rows), 1)), -rows]), rep_type=cdd.RepType.INEQUALITY)
-    try:
-        G = cdd.copy_generators(cdd.polyhedron_from_matrix(mat))
-    except RuntimeError:
-        return False
-    if G.lin_set:
-        return True
-    array = np.array(G.array, dtype=float).reshape(-1, 7)
-    rays = array[array[:, 0] == 0.0, 1:]  # the other generator is the apex, w = 0
-    rays /= np.linalg.norm(rays, axis=1, keepdims=True)
-    return bool(np.all((rays @ unit_generators).max(axis=1, initial=-1.0) >= 1.0 - RAY_TOLERANCE))
-
-
 def _first_unique(rows: NDArray[np.float64], tolerance: float) -> NDArray[np.bool_]:
     """Mask of the rows farther than ``tolerance`` (Euclidean) from every earlier row."""
     squares = np.einsum("ij,ij->i", rows, rows)
@@ -126,6 +64,153 @@ def _first_unique(rows: NDArray[np.float64], tolerance: float) -> NDArray[np.boo
     duplicate = np.zeros(len(rows), dtype=bool)
     duplicate[second[np.linalg.norm(rows[first] - rows[second], axis=1) <= tolerance]] = True
     return ~duplicate
+
+
+RANK_TOLERANCE = 1e-10
+"""Singular values below this times the largest span no direction (unit generators, unit rows)."""
+
+APEX_TOLERANCE = 1e-7
+"""A facet of Qhull's hull of the apex and the unit generators is a candidate face of the cone
+when its plane passes within this distance of the apex (Qhull joggles its input by ~1e-11)."""
+
+FACET_TOLERANCE = 1e-9
+"""A unit generator lies on a face of the cone when its distance to the face's plane is below
+this; no generator may lie farther than this outside any face."""
+
+
+def _cone_faces(unit: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Unit face rows U (U w <= 0) of the cone spanned by unit generators (6, N), no duplicates.
+
+    In the generators' span (rank r, orthonormal basis B) the cone's facets are the facets
+    of the hull of the apex and the generators whose plane holds the apex (a facet of a
+    cone is a face of every polytope that contains the apex and spans the cone); the
+    complement of the span gives the equalities, as pairs of opposite rows. The hull is
+    Qhull's of joggled input (option QJ: contact cones are highly degenerate, many
+    generators on each facet), and each candidate facet is then fitted again to the exact
+    generators it holds (:func:`_fitted_face`), so the rows do not carry the joggle.
+    """
+    basis, singular, _ = np.linalg.svd(unit)
+    rank = int(np.sum(singular > RANK_TOLERANCE * singular[0]))
+    span_basis, complement = basis[:, :rank], basis[:, rank:]
+    coordinates = span_basis.T @ unit  # (r, N)
+    if rank == 1:  # a ray (one sign) or a line (both signs)
+        signs = np.sign(coordinates[0])
+        inequalities = -signs[0] * span_basis.T if np.all(signs == signs[0]) else np.zeros((0, 6))
+    else:
+        inequalities = _hull_faces(coordinates) @ span_basis.T
+    rows = np.vstack([inequalities, complement.T, -complement.T])
+    rows /= np.linalg.norm(rows, axis=1, keepdims=True)
+    return rows[_first_unique(rows, DUPLICATE_TOLERANCE)]
+
+
+def _hull_faces(points: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Unit normals (K, r) of the facets of the full-dimensional cone spanned by points (r, N), r >= 2.
+
+    A pointed cone (some unit ``c`` with ``c . p > 0`` for every point) is cut by the plane
+    ``c . x = 1``: its facets are those of the (r-1)-dimensional polytope of the cut points
+    (Qhull, merging coplanar facets), each kept when every point is on its negative side and
+    r - 1 of them on it (:data:`FACET_TOLERANCE`). When Qhull's merging fails or gives a facet
+    that is not one (nearly degenerate input), the cut goes again through Qhull on joggled
+    input (option QJ), each candidate then fitted again to the exact points it holds
+    (:func:`_fitted_face`). A cone with lines goes that way through the hull of the apex and
+    the points (without a cut the apex is a vertex of huge degree).
+    """
+    from scipy.spatial import ConvexHull, QhullError
+
+    rank = len(points)
+    direction = _inside_direction(points)
+    try:
+        if direction is None:
+            hull = ConvexHull(np.vstack([np.zeros(rank), points.T]), qhull_options="QJ")
+            return _fitted_faces(hull.equations[np.abs(hull.equations[:, -1]) <= APEX_TOLERANCE, :-1], points)
+        if rank == 2:  # the cut is a segment: its ends are the cone's two edges
+            across = np.array([-direction[1], direction[0]]) @ points / (direction @ points)
+            edges = points[:, [across.argmin(), across.argmax()]].T
+            candidates = np.stack([edges[:, 1], -edges[:, 0]], axis=1)  # normal to each edge
+            return _fitted_faces(candidates * -np.sign(candidates @ direction)[:, None], points)  # outward
+        cut_basis = np.linalg.svd(direction[:, None])[0][:, 1:]  # (r, r-1), orthogonal to c
+        cut = (cut_basis.T @ points / (direction @ points)).T
+
+        def normals(hull: ConvexHull) -> NDArray[np.float64]:
+            rows = hull.equations[:, :-1] @ cut_basis.T + hull.equations[:, -1:] * direction
+            return _distinct(rows / np.linalg.norm(rows, axis=1, keepdims=True))
+
+        try:
+            candidates = normals(ConvexHull(cut))
+        except QhullError:
+            candidates = None
+        if candidates is not None:
+            distances = candidates @ points
+            on_face = (np.abs(distances) <= FACET_TOLERANCE).sum(axis=1)
+            if np.all((distances.max(axis=1) <= FACET_TOLERANCE) & (on_face >= rank - 1)):
+                return candidates
+        return _fitted_faces(normals(ConvexHull(cut, qhull_options="QJ")), points)
+    except QhullError as exc:
+        message = f"Qhull failed on the cone of these {points.shape[1]} generators: {exc}"
+        raise ContactError(message, name="span", value=points) from exc
+
+
+def _fitted_faces(candidates: NDArray[np.float64], points: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The candidate normals (K, r) that :func:`_fitted_face` fits to facets, fitted, each once."""
+    fitted = [_fitted_face(normal, points) for normal in _distinct(candidates)]
+    return np.array([normal for normal in fitted if normal is not None]).reshape(-1, len(points))
+
+
+def _distinct(rows: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The rows once each (Qhull repeats a merged facet's plane on each simplex of it)."""
+    return rows[np.sort(np.unique(np.round(rows, 12), axis=0, return_index=True)[1])]
+
+
+POINTED_MARGIN = 0.05
+"""The unit generators' mean direction cuts the cone well when every unit generator makes at
+least this cosine with it; otherwise a linear program looks for the best direction."""
+
+
+def _inside_direction(points: NDArray[np.float64]) -> NDArray[np.float64] | None:
+    """A unit ``c`` with ``c . p > 0`` for every unit point (r, N), or None if the cone has lines.
+
+    The points' mean direction when it makes a cosine of at least :data:`POINTED_MARGIN` with
+    each; else the maximiser of ``min_i c . p_i`` over ``|c|_inf <= 1`` (HiGHS).
+    """
+    from scipy.optimize import linprog
+
+    mean = points.sum(axis=1)
+    if np.linalg.norm(mean) > 0.0 and (mean @ points).min() >= POINTED_MARGIN * np.linalg.norm(mean):
+        return mean / np.linalg.norm(mean)
+    rank, count = points.shape
+    # variables (c, s): maximise s with s - p_i . c <= 0, -1 <= c <= 1, s <= 1
+    result = linprog(
+        np.r_[np.zeros(rank), -1.0],
+        A_ub=np.hstack([-points.T, np.ones((count, 1))]),
+        b_ub=np.zeros(count),
+        bounds=[(-1.0, 1.0)] * rank + [(None, 1.0)],
+        method="highs",
+    )
+    if result.status != 0 or -result.fun <= RANK_TOLERANCE:
+        return None
+    c = result.x[:rank]
+    return c / np.linalg.norm(c)
+
+
+def _fitted_face(normal: NDArray[np.float64], points: NDArray[np.float64]) -> NDArray[np.float64] | None:
+    """The facet through the apex near ``normal`` fitted to the points (r, N) it holds, or None.
+
+    The points within :data:`APEX_TOLERANCE` of the candidate plane, then within
+    :data:`FACET_TOLERANCE` of the fitted one, must span a hyperplane (rank r - 1: the
+    facet's normal is their null direction) that leaves every point on its negative side.
+    """
+    rank = len(normal)
+    for tolerance in (APEX_TOLERANCE, FACET_TOLERANCE):  # the candidate carries Qhull's joggle
+        on_face = points[:, np.abs(normal @ points) <= tolerance]
+        if on_face.shape[1] < rank - 1:
+            return None
+        _, singular, vt = np.linalg.svd(on_face.T)
+        if singular[rank - 2] <= RANK_TOLERANCE * singular[0] or (
+            len(singular) == rank and singular[-1] > FACET_TOLERANCE
+        ):
+            return None  # not rank r - 1
+        normal = vt[-1] if vt[-1] @ normal > 0.0 else -vt[-1]
+    return normal if (normal @ points).max() <= FACET_TOLERANCE else None
 
 
 class WrenchCone:
@@ -158,7 +243,12 @@ class WrenchCone:
 
     @classmethod
     def spanned_by(cls, span: ArrayLike, origin: ArrayLike = (0.0, 0.0, 0.0)) -> WrenchCone:
-        r"""Face form of the cone :math:`\{V \lambda, \lambda \geq 0\}` by double description.
+        r"""Face form of the cone :math:`\{V \lambda, \lambda \geq 0\}`.
+
+        The generators are scaled to unit norm; the cone's faces are the facets through the
+        apex of the convex hull of the apex and the unit generators (Qhull, through
+        ``scipy.spatial.ConvexHull``), computed in the generators' linear span, whose
+        orthogonal complement gives the equalities.
 
         Parameters
         ----------
@@ -175,17 +265,7 @@ class WrenchCone:
         Raises
         ------
         ContactError
-            If ``span`` is not a finite (6, N) array with N >= 1; or if cdd's floating-point
-            double description is incomplete in every row order of :data:`ROW_ORDERS`.
-
-        Notes
-        -----
-        cdd works in floating point and can drop a face on nearly degenerate inputs (about
-        one random stance in 25, in any row order). The face form is therefore computed in
-        two row orders of :data:`ROW_ORDERS`, and accepted when both agree; otherwise a
-        result is accepted only once checked by the converse double description (every
-        extreme ray of the face form must be a generator, :data:`RAY_TOLERANCE`), which
-        costs some 20 times more.
+            If ``span`` is not a finite (6, N) array with N >= 1, or Qhull fails on it.
         """
         try:
             V = np.array(span, dtype=float)
@@ -199,30 +279,7 @@ class WrenchCone:
         V = V[:, norms > 0.0]
         if V.shape[1] == 0:
             return cls(np.vstack([np.eye(6), -np.eye(6)]), np.zeros((6, 1)), origin)
-        unit = V / np.linalg.norm(V, axis=0)
-        # cdd's generator rows are (t, x): t = 0 for a ray
-        mat = cdd.matrix_from_array(
-            np.hstack([np.zeros((unit.shape[1], 1)), unit.T]), rep_type=cdd.RepType.GENERATOR
-        )
-        results = []
-        for order in ROW_ORDERS:
-            try:
-                results.append(_unit_face_rows(cdd.copy_inequalities(cdd.polyhedron_from_matrix(mat, order))))
-            except RuntimeError:  # cdd: "numerical inconsistency"
-                continue
-            if len(results) == 2 and _same_rows(*results):
-                return cls(results[0], V, origin)
-            if len(results) > 2 and _is_complete(results[-1], unit):
-                return cls(results[-1], V, origin)
-        for rows in results[:2]:
-            if _is_complete(rows, unit):
-                return cls(rows, V, origin)
-        raise ContactError(
-            f"the double description of the cone of these {V.shape[1]} generators failed in floating "
-            f"point for every row order {[order.name for order in ROW_ORDERS]}",
-            name="span",
-            value=V,
-        )
+        return cls(_cone_faces(V / np.linalg.norm(V, axis=0)), V, origin)
 
     @property
     def faces(self) -> NDArray[np.float64]:
@@ -452,17 +509,138 @@ def static_com_region(contacts: Sequence[Contact] | WrenchCone) -> NDArray[np.fl
         raise unbounded
     A = np.stack([-F[:, 4], F[:, 3]], axis=1)
     b = -F[:, 2] + F[:, 3] * oy - F[:, 4] * ox
-    # cdd inequality rows (b, -A): b - A x >= 0
-    mat = cdd.matrix_from_array(np.hstack([b[:, None], -A]), rep_type=cdd.RepType.INEQUALITY)
-    V = _generators(mat)
-    array = np.array(V.array, dtype=float).reshape(-1, 3)
-    if V.lin_set or np.any(array[:, 0] == 0.0):
-        raise unbounded
-    points = array[:, 1:] / array[:, :1]
-    if len(points) == 0:
+    return _polygon(A, b, unbounded)
+
+
+FEASIBILITY_TOLERANCE = 1e-9
+"""A point satisfies ``a.x <= b`` when ``a.x - b <= this * (1 + |x|)`` (rows of norm <= 1, m)."""
+
+ROUNDOFF = 1e-14
+"""Relative rounding of a cross product of points: three points whose cross product is below
+this times the squared size of the polygon are on one line."""
+
+PAIR_CHUNK = 4096
+"""Candidate vertices checked against all half-planes at once (memory bound)."""
+
+
+def _polygon(A: NDArray[np.float64], b: NDArray[np.float64], unbounded: ContactError) -> NDArray[np.float64]:
+    """Vertices (N, 2), counter-clockwise, of the polygon ``A x <= b`` (rows of norm <= 1).
+
+    Every vertex is where two boundary lines cross: the crossings of all pairs of lines that
+    satisfy every half-plane are the vertices, and their convex hull the polygon (also when
+    it is a segment or a point). Only the lines :func:`_irredundant` keeps are crossed. When
+    two lines cross, a non-empty polygon has a vertex, so no feasible crossing means empty.
+    Raises ``unbounded`` for a non-empty polygon with a direction of recession (the normals
+    in one closed half-plane: the largest angle between neighbouring normals is at least pi)
+    or made of parallel lines only.
+    """
+    norms = np.linalg.norm(A, axis=1)
+    lines = norms > RANK_TOLERANCE
+    angles = np.sort(np.arctan2(A[lines, 1], A[lines, 0]))
+    gaps = np.diff(np.r_[angles, angles[:1] + 2.0 * np.pi]) if len(angles) else np.array([2.0 * np.pi])
+    recedes = gaps.max() >= np.pi - RANK_TOLERANCE
+    candidates = lines if recedes else _irredundant(A, b, lines)
+    if candidates is None:
         return np.zeros((0, 2))
+    i, j = np.triu_indices(len(A), 1)
+    i, j = i[candidates[i] & candidates[j]], j[candidates[i] & candidates[j]]
+    det = A[i, 0] * A[j, 1] - A[i, 1] * A[j, 0]
+    crossing = np.abs(det) > RANK_TOLERANCE
+    i, j, det = i[crossing], j[crossing], det[crossing]
+    vertices = []
+    for start in range(0, len(i), PAIR_CHUNK):
+        chunk = slice(start, start + PAIR_CHUNK)
+        a, c, d = i[chunk], j[chunk], det[chunk]
+        x = np.stack([(b[a] * A[c, 1] - b[c] * A[a, 1]) / d, (A[a, 0] * b[c] - A[c, 0] * b[a]) / d], axis=1)
+        slack = (x @ A.T - b).max(axis=1)
+        vertices.append(x[slack <= FEASIBILITY_TOLERANCE * (1.0 + np.abs(x).max(axis=1))])
+    points = np.concatenate(vertices) if vertices else np.zeros((0, 2))
+    if len(points) == 0:
+        if len(i) == 0 and _parallel_strip_is_feasible(A, b, lines):
+            raise unbounded
+        return points
+    if recedes:
+        raise unbounded
     scale = max(1.0, float(np.abs(points).max()))
-    points = points[_first_unique(points, DUPLICATE_TOLERANCE * scale)]
-    centre = points.mean(axis=0)
-    order = np.argsort(np.arctan2(points[:, 1] - centre[1], points[:, 0] - centre[0]))
-    return points[order]
+    return _convex_hull_2d(points[_first_unique(points, DUPLICATE_TOLERANCE * scale)])
+
+
+def _irredundant(
+    A: NDArray[np.float64], b: NDArray[np.float64], lines: NDArray[np.bool_]
+) -> NDArray[np.bool_] | None:
+    """Mask of the lines that may bound the bounded polygon ``A x <= b``; None if it is empty.
+
+    With a point x0 at distance r > 0 inside every half-plane (Chebyshev centre, HiGHS) the
+    polygon is the polar of the hull of the dual points ``a_k / (b_k - a_k . x0)`` (about x0):
+    its edges lie on the lines whose dual points are hull vertices (Qhull). A polygon
+    without interior (r = 0: a segment, a point) keeps every line.
+    """
+    from scipy.optimize import linprog
+    from scipy.spatial import ConvexHull, QhullError
+
+    # variables (x, y, r): maximise r with a_k . x + r |a_k| <= b_k, r <= 1
+    result = linprog(
+        [0.0, 0.0, -1.0],
+        A_ub=np.c_[A, np.linalg.norm(A, axis=1)],
+        b_ub=b,
+        bounds=[(None, None), (None, None), (None, 1.0)],
+        method="highs",
+    )
+    if result.status != 0:
+        return lines
+    radius, centre = -result.fun, result.x[:2]
+    if radius < -FEASIBILITY_TOLERANCE:
+        return None
+    if radius <= FEASIBILITY_TOLERANCE:
+        return lines
+    index = np.flatnonzero(lines)
+    try:
+        hull = ConvexHull(A[index] / (b[index] - A[index] @ centre)[:, None])
+    except QhullError:
+        return lines
+    mask = np.zeros(len(A), dtype=bool)
+    mask[index[hull.vertices]] = True
+    return mask
+
+
+def _parallel_strip_is_feasible(
+    A: NDArray[np.float64], b: NDArray[np.float64], lines: NDArray[np.bool_]
+) -> bool:
+    """Whether ``A x <= b`` holds somewhere when its boundary lines are all parallel (or none).
+
+    Along the lines' common normal u the polygon is then the interval
+    ``max(b_k / s_k, s_k < 0) <= t <= min(b_k / s_k, s_k > 0)`` with ``s_k = a_k . u``
+    (a strip, a half-plane, a line or the plane, if not empty).
+    """
+    if np.any(b[~lines] < -FEASIBILITY_TOLERANCE):
+        return False
+    if not np.any(lines):
+        return True
+    first = A[np.flatnonzero(lines)[0]]
+    s = A[lines] @ (first / np.linalg.norm(first))
+    bound = b[lines] / s
+    low, high = bound[s < 0].max(initial=-np.inf), bound[s > 0].min(initial=np.inf)
+    return bool(low <= high + FEASIBILITY_TOLERANCE)
+
+
+def _convex_hull_2d(points: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Counter-clockwise hull vertices of distinct points (Andrew's monotone chain); collinear
+    points give the two ends of their segment, one point itself."""
+    if len(points) < 3:
+        return points
+    points = points[np.lexsort((points[:, 1], points[:, 0]))]
+    scale = float(np.ptp(points, axis=0).max()) ** 2
+
+    def chain(sequence: NDArray[np.float64]) -> list[NDArray[np.float64]]:
+        out: list[NDArray[np.float64]] = []
+        for p in sequence:
+            while len(out) >= 2:
+                (ax, ay), (bx, by) = out[-1] - out[-2], p - out[-2]
+                if ax * by - ay * bx > ROUNDOFF * scale:
+                    break
+                out.pop()
+            out.append(p)
+        return out
+
+    lower, upper = chain(points), chain(points[::-1])
+    return np.array(lower[:-1] + upper[:-1])

@@ -4,7 +4,9 @@ The oracles never use the cones' face or span matrices: a linear program (scipy'
 over the corner forces of every contact, each in its friction pyramid, built from the
 contacts' sizes and placements only; the convex hull of the sole corners
 (``scipy.spatial.ConvexHull``) for coplanar feet; Newton-Euler sums over point masses.
-Many independent LPs are solved as the blocks of one block-diagonal LP.
+Many independent LPs are solved as the blocks of one block-diagonal LP. The faces and the
+regions are also computed by double description (pycddlib, a test-only dependency: it
+compiles) from the same generators, independently of the runtime's Qhull path.
 """
 
 import math
@@ -17,17 +19,19 @@ import scipy.sparse as sp
 from scipy.optimize import linprog
 from scipy.spatial import ConvexHull
 
-try:
-    import cdd  # noqa: F401  (planner.stability needs it)
-except ImportError as exc:  # pragma: no cover - depends on the installed extras
-    if os.environ.get("CI") == "true":
-        raise
-    pytest.skip(f"pycddlib is not installed: {exc}", allow_module_level=True)
-
 from planner.cwc import ContactWrenchCone
 from planner.environment import Environment, rotation_rpy
 from planner.errors import ContactError
 from planner.stability import GRAVITY, WrenchCone, giwc, gravito_inertial_wrench, static_com_region
+
+try:
+    import cdd
+except ImportError as exc:  # pragma: no cover - depends on the installed extras
+    if os.environ.get("CI") == "true":
+        raise
+    cdd, CDD_MISSING = None, f"pycddlib is not installed: {exc}"
+else:
+    CDD_MISSING = ""
 
 LP_OPTIONS = {"primal_feasibility_tolerance": 1e-10, "dual_feasibility_tolerance": 1e-10}
 LP_BATCH = 50  # independent LPs per block-diagonal LP (fastest size here)
@@ -386,6 +390,133 @@ def test_giwc_faces_are_facets(sample):
         assert gaps.min() > 1e-6
 
 
+# ----------------------------------------------------------------------------
+# Double description (pycddlib) oracle
+# ----------------------------------------------------------------------------
+
+CDD_ORDERS = ("MAX_INDEX", "MIN_INDEX", "LEX_MIN", "LEX_MAX")
+"""Orders in which cdd adds the generators; floating-point double description sometimes
+drops a face, differently in different orders."""
+
+
+def _unique_rows(rows: np.ndarray) -> np.ndarray:
+    keep = []
+    for row in rows:
+        if all(np.linalg.norm(row - other) > 1e-9 for other in keep):
+            keep.append(row)
+    return np.array(keep).reshape(-1, rows.shape[1])
+
+
+def _same_rows(a: np.ndarray, b: np.ndarray, tolerance: float = 1e-7) -> bool:
+    if a.shape != b.shape:
+        return False
+    return len(a) == 0 or np.abs(a[:, None] - b[None]).max(axis=-1).min(axis=1).max() < tolerance
+
+
+def cdd_faces(span: np.ndarray) -> np.ndarray | None:
+    """Unit face rows of the cone of ``span`` (6, N) by double description, or None.
+
+    A face form is accepted once two row orders of :data:`CDD_ORDERS` give the same rows;
+    None when no two agree (cdd's floating point failed on the stance).
+    """
+    unit = span / np.linalg.norm(span, axis=0)
+    rays = np.hstack([np.zeros((unit.shape[1], 1)), unit.T])  # cdd's generator rows (t, x), t = 0
+    mat = cdd.matrix_from_array(rays, rep_type=cdd.RepType.GENERATOR)
+    results = []
+    for order in CDD_ORDERS:
+        try:
+            H = cdd.copy_inequalities(cdd.polyhedron_from_matrix(mat, getattr(cdd.RowOrderType, order)))
+        except RuntimeError:  # cdd: "numerical inconsistency"
+            continue
+        array = np.array(H.array, dtype=float).reshape(-1, 7)
+        rows = -array[:, 1:]  # (0, a): a.x >= 0
+        rows = np.vstack([rows, -rows[sorted(H.lin_set)]])
+        rows = _unique_rows(rows / np.linalg.norm(rows, axis=1, keepdims=True))
+        if any(_same_rows(rows, other) for other in results):
+            return rows
+        results.append(rows)
+    return None
+
+
+def cdd_region(faces: np.ndarray, origin: np.ndarray) -> np.ndarray:
+    """Static CoM region (vertices, any order) of a GIWC's faces at ``origin``, by cdd."""
+    A = np.stack([-faces[:, 4], faces[:, 3]], axis=1)
+    b = -faces[:, 2] + faces[:, 3] * origin[1] - faces[:, 4] * origin[0]
+    mat = cdd.matrix_from_array(np.hstack([b[:, None], -A]), rep_type=cdd.RepType.INEQUALITY)
+    V = cdd.copy_generators(cdd.polyhedron_from_matrix(mat))
+    array = np.array(V.array, dtype=float).reshape(-1, 3)
+    assert not V.lin_set and np.all(array[:, 0] == 1.0), "bounded regions only"
+    return array[:, 1:]
+
+
+def distance_to_polygon(points: np.ndarray, vertices: np.ndarray) -> np.ndarray:
+    """Euclidean distance (m) of points (n, 2) to a convex counter-clockwise polygon (0 inside)."""
+    if len(vertices) == 1:
+        return np.linalg.norm(points - vertices[0], axis=1)
+    a, b = vertices, np.roll(vertices, -1, axis=0)
+    edge = b - a
+    along = np.einsum("pkj,kj->pk", points[:, None] - a[None], edge) / np.einsum("kj,kj->k", edge, edge)
+    s = np.clip(along, 0.0, 1.0)
+    nearest = np.linalg.norm(points[:, None] - (a[None] + s[..., None] * edge[None]), axis=-1).min(axis=1)
+    inside = in_polygon(vertices, points) if len(vertices) >= 3 else np.zeros(len(points), dtype=bool)
+    return np.where(inside, 0.0, nearest)
+
+
+@pytest.mark.skipif(cdd is None, reason=CDD_MISSING)
+def test_giwc_and_static_region_agree_with_double_description(sample):
+    """Qhull's faces (the runtime) equal cdd's up to order, face for face; the regions coincide."""
+    faces_agree, region_gap, failed, counts = [], [], [], {kind: [] for kind in KINDS}
+    for index, (kind, cone, region) in enumerate(
+        zip(sample.kinds, sample.cones, sample.regions, strict=True)
+    ):
+        faces = cdd_faces(cone.span)
+        if faces is None:
+            failed.append(index)
+            continue
+        faces_agree.append(_same_rows(cone.faces, faces))
+        counts[kind].append(cone.face_count)
+        expected = cdd_region(faces, cone.origin)
+        gap = max(
+            distance_to_polygon(region, expected).max(initial=0.0),
+            distance_to_polygon(expected, region).max(initial=0.0),
+        )
+        region_gap.append(gap if len(expected) and len(region) else float(len(expected) != len(region)))
+    faces_agree, region_gap = np.array(faces_agree), np.array(region_gap)
+    summary = ", ".join(f"{k} {min(c)}-{max(c)} (median {int(np.median(c))})" for k, c in counts.items())
+    print(
+        f"cdd: {len(faces_agree)} stances, faces agree {faces_agree.mean():.2%}, region gap max "
+        f"{region_gap.max():.1e} m; cdd failed on {len(failed)}; face counts {summary}"
+    )
+    assert len(faces_agree) >= 0.98 * N_STANCES  # cdd itself fails now and then (checked by the LP)
+    assert faces_agree.all(), np.flatnonzero(~faces_agree)[:10]
+    assert region_gap.max() < 1e-7, np.argsort(region_gap)[-10:]
+
+
+@pytest.mark.skipif(cdd is None, reason=CDD_MISSING)
+def test_degenerate_cones_agree_with_double_description():
+    """Cones that are not full-dimensional (point contacts): the same cone in both face forms."""
+    rng = np.random.default_rng(8)
+    for count in (1, 2, 3):
+        for _ in range(20):
+            contacts = [
+                (
+                    ContactWrenchCone.point(rng.uniform(0.3, 1.0)),
+                    rotation_rpy(*rng.uniform(-0.4, 0.4, 3)),
+                    rng.uniform(-0.3, 0.3, 3),
+                )
+                for _ in range(count)
+            ]
+            cone = giwc(contacts)
+            faces = cdd_faces(cone.span)
+            assert faces is not None
+            assert cone.face_count == len(faces), count
+            W = ForceModel.of(contacts).random_wrenches(rng, 200)
+            tolerance = -1e-9 * np.linalg.norm(W, axis=1)
+            expected = -(W @ faces.T).max(axis=1) >= tolerance
+            assert ((cone.margin(W) >= tolerance) == expected).all()
+            assert expected.any() and not expected.all()  # both sides exercised
+
+
 def test_margin_is_the_distance_to_the_boundary():
     rng = np.random.default_rng(3)
     env = Environment.wall(0.6, 0.7)
@@ -572,3 +703,52 @@ def test_wrench_cone_bad_input_is_named():
         cone.margin(np.zeros(5))
     with pytest.raises(ContactError, match="tol"):
         cone.contains(np.zeros(6), tol=-1.0)
+
+
+# ----------------------------------------------------------------------------
+# Per-stance stability of a solution
+# ----------------------------------------------------------------------------
+
+
+def test_stance_margins_are_those_of_the_rnea_base_wrench_and_agree_with_lp():
+    """The margin of each stance is that of the total contact wrench pinocchio's RNEA asks the
+    floating base for (moved to the stance's origin), and its sign is the LP's feasibility."""
+    import pinocchio as pin
+    from conftest import synthetic_solution
+
+    import robots
+    from planner.stance_stability import stance_stability
+
+    robot = robots.load("talos")
+    solution = synthetic_solution(robot, 21, 2.0, [0, 6, 14])
+    report = stance_stability(solution, robot)
+    data = robot.model.createData()
+    models, wrenches, margins = [], [], []
+    for stance in report.stances:
+        pin.framesForwardKinematics(robot.model, data, solution.q[stance.points[0]])
+        contacts = []
+        for contact, key in zip(stance.contacts, stance.keys, strict=True):
+            placement = (
+                solution.foothold_placement(key)
+                if key in solution.footholds
+                else data.oMf[robot.model.getFrameId(robot.contacts[contact].frame)]
+            )
+            spec = solution.true_cones[contact]
+            cone = ContactWrenchCone(spec["half_length"], spec["half_width"], spec["mu"])
+            contacts.append((cone, placement.rotation, placement.translation))
+        for k, margin in zip(stance.points, stance.margin, strict=True):
+            base = pin.rnea(robot.model, data, solution.q[k], solution.v[k], solution.a[k])[:6]
+            oMb = data.oMi[1]  # the free flyer, placed by the RNEA's forward pass
+            force = oMb.rotation @ base[:3]
+            torque = oMb.rotation @ base[3:] + np.cross(oMb.translation - stance.origin, force)
+            w = np.r_[force, torque]
+            assert giwc(contacts, stance.origin).margin(w) == pytest.approx(margin, abs=1e-6)
+            models.append(ForceModel.of(contacts, stance.origin))
+            wrenches.append(w)
+            margins.append(margin)
+    delta, margins = lp_margin(models, wrenches), np.array(margins)
+    clear = np.abs(margins) > 1e-6
+    assert ((delta >= 0) == (margins >= 0))[clear].all()
+    assert (margins < 0).any() and (margins > 0).any()  # both sides exercised
+    smallest, when = report.smallest_margin
+    assert smallest == margins.min() and when in solution.t

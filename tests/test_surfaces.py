@@ -174,12 +174,17 @@ def test_catalogue_terrain_problems(talos: robots.Robot, name: str, stances: int
 
 def test_the_runtime_does_not_import_cdd() -> None:
     """pycddlib is an sdist in the test extra only: the runtime (the planner, the catalogue, the
-    command line, the viewer, the plots, the simulator) must not import it, nor planner.stability."""
+    command line, the viewer, the plots, the simulator, and a GIWC with its static region) must
+    not import it."""
     code = (
         "import sys, planner, planner.cli, planner.viz.meshcat_viewer, planner.viz.plots, "
         "planner.simulate, problems\n"
+        "from planner.cwc import ContactWrenchCone\n"
+        "from planner.stability import giwc, static_com_region\n"
         "[problems.get(n) for n in problems.NAMES]\n"
-        "print(sorted(m for m in sys.modules if m == 'cdd' or m == 'planner.stability'))"
+        "import numpy as np\n"
+        "static_com_region(giwc([(ContactWrenchCone(0.1, 0.05, 0.8), np.eye(3), np.zeros(3))]))\n"
+        "print(sorted(m for m in sys.modules if m == 'cdd' or m.startswith('cdd.')))"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[]"
