@@ -148,6 +148,7 @@ def _add_plot(sub: argparse._SubParsersAction) -> None:
 def _cmd_verify(args: argparse.Namespace) -> int:
     import robots
     from planner.api import verify
+    from planner.stance_stability import stance_stability
     from planner.timescaling import saturation, time_scaling
     from planner.trajectory import Solution
 
@@ -161,6 +162,7 @@ def _cmd_verify(args: argparse.Namespace) -> int:
     report = verify(solution, robot)
     print(report)
     print(saturation(solution, robot))
+    print(stance_stability(solution, robot))
     if factors:
         print(time_scaling(solution, robot, factors, args.samples))
     return 0 if report.ok else 1
@@ -489,12 +491,14 @@ def _cmd_solve(args: argparse.Namespace) -> int:
         print(f"worst violated constraint: {stats['worst_violation']} ({stats['max_violation']:.2e})")
     from planner.api import verify
     from planner.contact import cone_from_spec
+    from planner.stance_stability import stance_stability
 
     for contact, spec in solution.cones.items():
         margins = cone_from_spec(spec).margins(solution.wrenches[contact][solution.loaded(contact)])
         print(f"smallest CWC margin of {contact}: {margins.min():.4g} (N or N m)")
     report = verify(solution, robot)
     print(report)
+    print(stance_stability(solution, robot))
     path, error = _save_result(solution, out)
     if error is not None:
         print(f"planner solve: error: cannot write --out {out} ({error}); the result is saved in {path}",

@@ -39,7 +39,14 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
     ("solver", ("planner.solver",)),
     (
         "analysis",
-        ("planner.verification", "planner.timescaling", "planner.viz", "planner.sim", "planner.simulate"),
+        (
+            "planner.verification",
+            "planner.timescaling",
+            "planner.stance_stability",
+            "planner.viz",
+            "planner.sim",
+            "planner.simulate",
+        ),
     ),
     ("catalogue", ("problems", "planner.sweep")),
     ("entry points", ("planner.api", "planner.cli", "planner.live", "planner")),

@@ -342,13 +342,121 @@ def test_save_plots_writes_png_and_pdf(solution, robot, tmp_path):
     files = plots.save_plots(solution, tmp_path / "plots", robot, time_scaling=table)
     names = sorted(p.name for p in files)
     assert names == sorted(
-        f"{n}.{e}" for n in ("cwc", "centroidal", "torques", "time_scaling") for e in ("png", "pdf")
+        f"{n}.{e}"
+        for n in ("cwc", "centroidal", "stability", "torques", "time_scaling")
+        for e in ("png", "pdf")
     )
     for path in files:
         head = path.read_bytes()[:8]
         assert head.startswith(b"\x89PNG" if path.suffix == ".png" else b"%PDF")
         assert path.stat().st_mode & 0o044, "plots should be readable like any new file"
     assert sorted(p.name for p in (tmp_path / "plots").iterdir()) == names, "temporary files left"
+
+
+# ------------------------------------------------------------------ whole-stance stability
+def sole_placements(robot: robots.Robot, solution: Solution, stance) -> list[pin.SE3]:
+    """World placements of a stance's soles: its footholds, or pinocchio's at its first point."""
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, solution.q[stance.points[0]])
+    return [
+        solution.foothold_placement(key)
+        if key in solution.footholds
+        else data.oMf[robot.model.getFrameId(robot.contacts[key].frame)]
+        for key in stance.keys
+    ]
+
+
+def support_polygon(robot: robots.Robot, contacts, placements) -> np.ndarray:
+    """Convex hull (x, y) of the sole corners: the static region of coplanar flat feet."""
+    from scipy.spatial import ConvexHull
+
+    corners = [
+        M.act(np.array([sx * robot.contacts[c].half_length, sy * robot.contacts[c].half_width, 0.0]))[:2]
+        for c, M in zip(contacts, placements, strict=True)
+        for sx, sy in ((1, 1), (1, -1), (-1, -1), (-1, 1))
+    ]
+    hull = ConvexHull(np.array(corners))
+    return hull.points[hull.vertices]
+
+
+def polygon_gap(a: np.ndarray, b: np.ndarray) -> float:
+    """Largest distance (m) of a vertex of either convex polygon to the other polygon's edges."""
+
+    def to_edges(points, polygon):
+        start, end = polygon, np.roll(polygon, -1, axis=0)
+        edge = end - start
+        s = np.clip(np.einsum("pkj,kj->pk", points[:, None] - start, edge) / (edge**2).sum(axis=1), 0, 1)
+        return np.linalg.norm(points[:, None] - (start + s[..., None] * edge), axis=-1).min(axis=1).max()
+
+    return max(to_edges(a, b), to_edges(b, a))
+
+
+@pytest.fixture(scope="module")
+def stability(robot, solution):
+    from planner.stance_stability import stance_stability
+
+    return stance_stability(solution, robot)
+
+
+def test_stances_partition_the_loaded_points(solution, stability):
+    loaded = np.array([solution.loaded(c) for c in solution.contacts])
+    covered = np.concatenate([s.points for s in stability.stances])
+    assert sorted(covered) == list(np.flatnonzero(loaded.any(axis=0)))
+    for stance in stability.stances:
+        for k in stance.points:
+            assert {c for c in solution.contacts if solution.loaded(c)[k]} == set(stance.contacts)
+    assert [s.contacts for s in stability.stances] == [
+        ("left_foot", "right_foot"),
+        ("left_foot",),
+        ("left_foot", "right_foot"),
+    ]
+
+
+def test_static_regions_are_drawn_while_their_stance_lasts(robot, solution, stability, commands, clips):
+    """Flat coplanar feet: each stance's outline is its support polygon, shown during the stance."""
+    objects = {c["path"]: c["object"] for c in commands if c["type"] == "set_object"}
+    t = solution.t - solution.t[0]
+    for i, stance in enumerate(stability.stances):
+        path = f"/meshcat/{meshcat_viewer.STABILITY_NODE}/region/{i}"
+        array = objects[path]["geometries"][0]["data"]["attributes"]["position"]["array"]
+        drawn = np.frombuffer(array.data, np.float32).reshape(-1, 3)  # meshcat's Float32Array
+        placements = sole_placements(robot, solution, stance)
+        assert polygon_gap(drawn[:, :2], support_polygon(robot, stance.contacts, placements)) < 1e-7
+        height = max(M.translation[2] for M in placements) + 3e-3
+        np.testing.assert_allclose(drawn[:, 2], height, atol=1e-7)
+        shown = [track_value(clips[path][".visible"], time) for time in t]
+        assert shown == [k in stance.points for k in range(len(t))]
+
+
+def test_giwc_margin_shell_and_bar_follow_the_margin(robot, solution, stability, clips):
+    base = f"/meshcat/{meshcat_viewer.STABILITY_NODE}/margin"
+    t = solution.t - solution.t[0]
+    margin = np.full(len(t), np.nan)
+    for stance in stability.stances:
+        margin[stance.points] = stance.margin / (robot.mass * 9.81)
+    levels = meshcat_viewer.margin_level(margin, meshcat_viewer.GIWC_MARGIN_COLOURS)
+    for i in range(len(meshcat_viewer.GIWC_MARGIN_COLOURS)):
+        shown = [track_value(clips[f"{base}/level{i}"][".visible"], time) for time in t]
+        assert shown == list(~np.isnan(margin) & (levels == i))
+    assert len(set(levels[~np.isnan(margin)])) > 1, "the synthetic motion should use several colours"
+    bar = [track_value(clips[f"{base}/bar"][".scale"], time)[2] for time in t]
+    expected = np.clip(np.nan_to_num(margin) * meshcat_viewer.GIWC_BAR_LENGTH, 1e-4, None)
+    np.testing.assert_allclose(bar, expected)
+    com = geometry.com_positions(robot.model, solution.q)
+    np.testing.assert_allclose([track_value(clips[base][".position"], time) for time in t], com, atol=1e-12)
+
+
+def test_stability_plot_shows_margins_regions_and_the_com(robot, solution, stability):
+    fig = plots.plot_stability(solution, robot)
+    lines = lines_by_gid(fig)
+    for i, stance in enumerate(stability.stances):
+        np.testing.assert_allclose(lines[f"giwc_margin:{i}"], stance.margin / (robot.mass * 9.81))
+        line = next(x for ax in fig.axes for x in ax.lines if x.get_gid() == f"static_region:{i}")
+        outline = np.asarray(line.get_xydata())[:-1]
+        placements = sole_placements(robot, solution, stance)
+        assert polygon_gap(outline, support_polygon(robot, stance.contacts, placements)) < 1e-9
+    com = next(x for ax in fig.axes for x in ax.lines if x.get_gid() == "com").get_xydata()
+    np.testing.assert_allclose(com, geometry.com_positions(robot.model, solution.q)[:, :2])
 
 
 # ------------------------------------------------------------------ preview, server

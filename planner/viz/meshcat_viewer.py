@@ -21,6 +21,14 @@ quaternion tracks. Scene nodes, under meshcat's root ``/meshcat``:
     cone (:func:`planner.viz.wrench_metrics.smallest_margin`): see :data:`MARGIN_COLOURS`.
 ``overlays/com``, ``overlays/com_ground``
     the centre of mass (red ball) and its projection on the ground (red disk).
+``stability/margin``
+    the GIWC margin of the planned gravito-inertial wrench
+    (:func:`planner.stance_stability.stance_stability`): a translucent shell around the CoM
+    coloured by the margin in units of m g (:data:`GIWC_MARGIN_COLOURS`), and a vertical bar
+    above it ``GIWC_BAR_LENGTH`` m long per m g of margin; hidden where no contact is loaded.
+``stability/region/<i>``
+    the static-equilibrium CoM region of stance i (a polygon, world x, y), drawn on the
+    plane of the stance's highest contact (under the CoM) while the stance lasts.
 ``footsteps/<contact>@<point>``, ``footsteps/swing/<contact>/<j>``
     for a walk (a sole lands again), the footstep plan: every foothold's sole rectangle and
     step number (seven-segment digits on the ground), and the swing paths of the sole centres;
@@ -54,6 +62,7 @@ from pinocchio.visualize import MeshcatVisualizer
 
 from planner.environment import SURFACE_THICKNESS
 from planner.files import atomic_open
+from planner.stance_stability import stance_stability
 from planner.viz import geometry, server
 from planner.viz.static_html import recording_visualizer
 from planner.viz.wrench_metrics import smallest_margin, solution_cone
@@ -63,6 +72,7 @@ GHOSTS_NODE = "keyframes"
 OVERLAYS_NODE = "overlays"
 FOOTSTEPS_NODE = "footsteps"
 SURFACES_NODE = "surfaces"
+STABILITY_NODE = "stability"
 
 FPS = 30
 """Rate (Hz) at which the robot's motion is sampled between knots for the animation."""
@@ -82,14 +92,30 @@ MARGIN_COLOURS: tuple[tuple[float, int], ...] = (
 
 The red bound leaves room for the solver's tolerance: a saturated row is orange."""
 
+GIWC_MARGIN_COLOURS: tuple[tuple[float, int], ...] = (
+    (-1e-3, 0xD62728),  # outside the GIWC: red
+    (0.05, 0xFF7F0E),  # within 5% of m g of a face: orange
+    (0.15, 0xF2C80F),  # within 15%: yellow
+    (np.inf, 0x2CA02C),  # comfortably inside: green
+)
+"""``(upper bound of the GIWC margin in m g, colour)`` of the shell around the CoM, in order."""
+
+GIWC_BAR_LENGTH = 1.0
+"""Length (m) of the margin bar above the CoM per m g of GIWC margin."""
+
+REGION_COLOUR = 0x9467BD
+"""Colour of the static CoM region's outline (purple)."""
+
 _ROT_Y_TO_Z = np.array([[1.0, 0, 0, 0], [0, 0, -1.0, 0], [0, 1.0, 0, 0], [0, 0, 0, 1.0]])
 """Rotation about x by +90 degrees: takes three.js's cylinder axis (y) onto z."""
 
 
-def margin_level(margin: ArrayLike) -> NDArray[np.int_]:
-    """Index in :data:`MARGIN_COLOURS` of each smallest normalized margin (NaN: 0, red)."""
+def margin_level(
+    margin: ArrayLike, colours: tuple[tuple[float, int], ...] = MARGIN_COLOURS
+) -> NDArray[np.int_]:
+    """Index in ``colours`` (default :data:`MARGIN_COLOURS`) of each margin (NaN: 0, red)."""
     m = np.nan_to_num(np.asarray(margin, dtype=float), nan=-np.inf)
-    bounds = [bound for bound, _ in MARGIN_COLOURS]
+    bounds = [bound for bound, _ in colours]
     return np.searchsorted(bounds, m, side="right").clip(0, len(bounds) - 1)
 
 
@@ -244,6 +270,42 @@ def _add_com(vis: meshcat.Visualizer, tracks: _Tracks, robot: Any, t: ArrayLike,
     tracks.pose(f"{OVERLAYS_NODE}/com_ground", t - t[0], ground, identity)
 
 
+def _add_stability(vis: meshcat.Visualizer, tracks: _Tracks, robot: Any, solution: Any) -> None:
+    """The GIWC margin at the CoM (coloured shell and bar) and each stance's static CoM region."""
+    report = stance_stability(solution, robot)
+    times = solution.t - solution.t[0]
+    com = geometry.com_positions(robot.model, solution.q)
+    margin = np.full(len(times), np.nan)
+    for stance in report.stances:
+        margin[stance.points] = stance.margin / stance.weight
+    shown = ~np.isnan(margin)
+    base = f"{STABILITY_NODE}/margin"
+    identity = np.tile([0.0, 0.0, 0.0, 1.0], (len(times), 1))
+    tracks.pose(base, times, com, identity)
+    tracks.visible(base, times, shown)
+    levels = margin_level(margin, GIWC_MARGIN_COLOURS)
+    for i, (_, colour) in enumerate(GIWC_MARGIN_COLOURS):
+        material = mg.MeshLambertMaterial(color=colour, transparent=True, opacity=0.35, depthTest=False)
+        vis[f"{base}/level{i}"].set_object(mg.Sphere(0.045), material)
+        tracks.visible(f"{base}/level{i}", times, shown & (levels == i))
+    bar = vis[f"{base}/bar"]
+    bar["shape"].set_object(mg.Cylinder(1.0, 0.008), _xray(mg.MeshLambertMaterial, 0x333333))
+    bar["shape"].set_transform(_translation(0.0, 0.0, 0.5) @ _ROT_Y_TO_Z)  # from z = 0 to 1
+    length = np.clip(np.nan_to_num(margin) * GIWC_BAR_LENGTH, 1e-4, None)
+    tracks.add(f"{base}/bar", times, "scale", "vector3", [(1.0, 1.0, s) for s in length])
+    tracks.pose(f"{base}/bar", times, np.tile([0.0, 0.0, 0.06], (len(times), 1)), identity)
+    for i, stance in enumerate(report.stances):
+        if stance.region is None or len(stance.region) == 0:
+            continue
+        height = stance.positions[:, 2].max() + 3e-3
+        outline = np.c_[stance.region, np.full(len(stance.region), height)]
+        node = f"{STABILITY_NODE}/region/{i}"
+        vis[node].set_object(_line_loop(outline, REGION_COLOUR))
+        inside = np.zeros(len(times), dtype=bool)
+        inside[stance.points] = True
+        tracks.visible(node, times, inside)
+
+
 def _set_camera(vis: meshcat.Visualizer, target: ArrayLike) -> None:
     """Look at ``target`` (world, m) from the robot's front left, slightly above.
 
@@ -365,6 +427,7 @@ def draw_solution(
     for contact in solution.contacts:
         _add_contact(vis, tracks, robot, solution, contact, scale)
     _add_com(vis, tracks, robot, solution.t, solution.q)
+    _add_stability(vis, tracks, robot, solution)
     _add_surfaces(vis, solution)
     if walk:
         _add_footsteps(vis, robot, solution)

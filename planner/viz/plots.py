@@ -1,4 +1,4 @@
-"""Matplotlib plots of a planned motion: CWC usage, torques, centroidal quantities.
+"""Matplotlib plots of a planned motion: CWC usage, torques, centroidal quantities, GIWC margins.
 
 Every function returns a ``matplotlib.figure.Figure`` built without pyplot, so nothing
 depends on a GUI backend (files are rendered with Agg) and figures are not kept alive
@@ -25,6 +25,7 @@ from matplotlib.figure import Figure
 
 from planner.errors import ResultFileError
 from planner.files import atomic_open
+from planner.stance_stability import stance_stability
 from planner.viz import geometry
 from planner.viz.wrench_metrics import (
     normalized_components,
@@ -210,6 +211,36 @@ def plot_centroidal(solution: Any, robot: Any = None) -> Figure:
     return fig
 
 
+def plot_stability(solution: Any, robot: Any = None) -> Figure:
+    """Whole-stance stability (:func:`planner.stance_stability.stance_stability`): the GIWC
+    margin of the planned gravito-inertial wrench over time (m g, one line per stance), and,
+    seen from above (world x, y in m), each stance's static CoM region with the CoM's path."""
+    robot = _robot_of(solution) if robot is None else robot
+    report = stance_stability(solution, robot)
+    fig = Figure(figsize=(10.0, 4.5), layout="constrained")
+    ax_m, ax_r = fig.subplots(1, 2, width_ratios=(3, 2))
+    t0 = float(solution.t[0])
+    for i, stance in enumerate(report.stances):
+        label = f"{i}: {'+'.join(stance.contacts)} ({stance.face_count} faces)"
+        _line(ax_m, stance.t - t0, stance.margin / stance.weight, f"giwc_margin:{i}", color=f"C{i % 10}",
+              marker=".", ms=3, label=label)  # fmt: skip
+        margin, when = stance.smallest_margin
+        ax_m.plot([when - t0], [margin / stance.weight], "v", color=f"C{i % 10}", ms=6)
+        if stance.region is not None and len(stance.region):
+            outline = np.vstack([stance.region, stance.region[:1]])
+            _line(ax_r, outline[:, 0], outline[:, 1], f"static_region:{i}", color=f"C{i % 10}", lw=1.5)
+    ax_m.axhline(0.0, color="k", lw=0.8)
+    _shade_phases(ax_m, solution, None)
+    ax_m.set(xlabel="time (s)", ylabel="GIWC margin (m g)", title="margin of the gravito-inertial wrench")
+    ax_m.legend(loc="upper right", fontsize="small")
+    com = geometry.com_positions(robot.model, solution.q)
+    _line(ax_r, com[:, 0], com[:, 1], "com", color="C3", lw=2, label="CoM")
+    ax_r.plot(com[:1, 0], com[:1, 1], "o", color="C3", ms=5)
+    ax_r.set(xlabel="x (m)", ylabel="y (m)", aspect="equal", title="static CoM regions and the CoM")
+    ax_r.legend(loc="upper right", fontsize="small")
+    return fig
+
+
 def plot_time_scaling(table: Sequence[Mapping[str, float]]) -> Figure:
     """Worst violation of the planning and the true cone against the time-scaling factor.
 
@@ -251,12 +282,16 @@ def save_plots(
 ) -> list[Path]:
     """Write every plot that applies as PNG and PDF into ``out_dir``; returns the files.
 
-    ``cwc``, ``centroidal``, ``torques`` (full dynamics only), ``time_scaling`` (when a
-    table is given, see :func:`plot_time_scaling`) and ``footsteps`` (when a sole lands again,
-    see :func:`plot_footsteps`).
+    ``cwc``, ``centroidal``, ``stability`` (:func:`plot_stability`), ``torques`` (full dynamics
+    only), ``time_scaling`` (when a table is given, see :func:`plot_time_scaling`) and
+    ``footsteps`` (when a sole lands again, see :func:`plot_footsteps`).
     """
     robot = _robot_of(solution) if robot is None else robot
-    figures = {"cwc": plot_cwc(solution), "centroidal": plot_centroidal(solution, robot)}
+    figures = {
+        "cwc": plot_cwc(solution),
+        "centroidal": plot_centroidal(solution, robot),
+        "stability": plot_stability(solution, robot),
+    }
     if solution.tau is not None:
         figures["torques"] = plot_torques(solution, robot)
     if time_scaling:
