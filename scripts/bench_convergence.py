@@ -6,7 +6,8 @@ The planner's schemes integrate the piecewise-polynomial acceleration exactly, t
 trapezoid ``difference(q_k, q_k+1) = h/2 (v_k + v_k+1)`` and Hermite–Simpson's Hermite cubic of
 ``q`` from ``v`` at the ends; it is defined here only, as scheme subclasses put on the problem
 before transcription (same names, so a result's interpolant is today's; ``planner.verify``
-decides on the knots, which do not use it).
+decides on the knots, which do not use it), and without the sole velocity rows the NLP now has
+where a stance begins and ends (``FormerNLP``).
 
 Tables (wall s, one solve each, in this process, Ipopt's defaults: tol 1e-6):
 
@@ -37,7 +38,9 @@ import casadi as ca  # noqa: E402
 
 import planner  # noqa: E402
 import problems  # noqa: E402
+from planner.nlp import NLP  # noqa: E402
 from planner.schemes import HermiteSimpson, Scheme, Trapezoidal  # noqa: E402
+from planner.solver import solve  # noqa: E402
 
 SWEEP_PROBLEMS = ("talos_sway", "talos_step")
 SWEEP_MU = (0.3, 0.5, 0.8)
@@ -71,13 +74,25 @@ class FormerHermiteSimpson(HermiteSimpson):
 FORMER: dict[str, Scheme] = {s.name: s for s in (FormerTrapezoidal(), FormerHermiteSimpson())}
 
 
+class FormerNLP(NLP):
+    """The former rows: no sole velocity rows where a stance begins and ends (with the former
+    defects they are linearly dependent on the pose rows)."""
+
+    def _touchdown_liftoff_points(self) -> list[tuple[int, str, int]]:
+        return []
+
+
 def solve_case(name: str, path: str, time_limit: float, **params) -> dict:
-    """Build ``name`` with ``params``, put the former scheme on it for ``path == "former"``,
-    solve (Ipopt's ``max_wall_time`` = ``time_limit`` s) and verify."""
+    """Build ``name`` with ``params``; for ``path == "former"`` put the former scheme on it and
+    transcribe it with the former rows; solve (Ipopt's ``max_wall_time`` = ``time_limit`` s) and
+    verify."""
     problem = problems.build(name, **params)
     if path == "former":
         problem.scheme = FORMER[problem.scheme.name]
-    solution = planner.solve(problem, verbose=False, max_wall_time=time_limit)
+        nlp = FormerNLP(problem)
+    else:
+        nlp = NLP(problem)
+    solution = solve(nlp, verbose=False, max_wall_time=time_limit)
     stats = solution.stats
     report = planner.verify(solution)
     return {
