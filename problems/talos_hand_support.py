@@ -36,7 +36,7 @@ from problems._talos import ROBOT, Options, talos_problem
 
 __all__ = ["OPTIONS", "ROBOT", "build"]
 
-OPTIONS = Options(knots=4)
+OPTIONS = Options(knots=3)
 """Default options of this problem."""
 
 FEET = ("left_foot", "right_foot")
