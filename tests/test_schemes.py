@@ -1,14 +1,19 @@
 """Collocation schemes against closed forms: each scheme's defects vanish on the polynomials
 it integrates exactly, its quadrature integrates them exactly, and its interpolant
 reproduces them between the points and satisfies the defects (on a vector space, where
-``difference(a, b) = b - a``); a coordinate pinned at every point leaves the rows independent."""
+``difference(a, b) = b - a``); a coordinate pinned at every point leaves the rows independent;
+on a solved step (pinocchio), the soles stay put at touch-down and lift-off and between knots."""
 
 from __future__ import annotations
 
 import casadi as ca
 import numpy as np
+import pinocchio as pin
 import pytest
 
+import planner
+import problems
+import robots
 from planner.errors import ProblemError
 from planner.schemes import SCHEMES, scheme_named
 
@@ -147,3 +152,28 @@ def test_unknown_scheme_is_a_named_error() -> None:
     with pytest.raises(ProblemError, match="unknown scheme 'euler'; choose one of trapezoidal, hermite"):
         scheme_named("euler")
     assert scheme_named("hermite-simpson").points_per_interval == 2
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("scheme", SCHEMES)
+def test_a_sole_neither_slides_at_touch_down_nor_at_lift_off(scheme: str) -> None:
+    """talos_step, 4 knots per phase: the swinging sole's velocity (pinocchio, LOCAL) is zero
+    where it lifts off and touches down, and on the interpolant no active sole leaves its
+    foothold by more than 1 mm between knots (without the touch-down and lift-off velocity
+    rows the trapezoidal sole slid 3.3 mm there, its velocity growing by 2 + sqrt(3) per
+    point towards lift-off)."""
+    solution = planner.solve(problems.build("talos_step", knots=4, scheme=scheme), verbose=False)
+    assert solution.success, solution.stats
+    robot = robots.load(solution.robot)
+    model, data = robot.model, robot.model.createData()
+    active = solution.active["right_foot"]
+    changes = np.flatnonzero(active[1:] != active[:-1])
+    ends = [changes[0], changes[-1] + 1]  # the last point before the swing, the first after it
+    for k in ends:
+        pin.forwardKinematics(model, data, solution.q[k], solution.v[k])
+        velocity = pin.getFrameVelocity(model, data, robot.frame_id("right_foot"), pin.LOCAL)
+        assert np.abs(velocity.vector).max() < 1e-6, (k, velocity)
+    report = planner.verify(solution)
+    assert report.ok, str(report)
+    between = [c.worst for c in report.checks if c.name.startswith("contact drift between knots")]
+    assert len(between) == 2 and max(between) < 1e-3
