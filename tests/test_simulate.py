@@ -3,6 +3,7 @@ tracking of a synthetic single-support motion, time scaling, report and CLI."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import warnings
 
@@ -19,7 +20,7 @@ from planner.errors import SimulationError
 from planner.sim.measure import Recording
 from planner.sim.mjcf import build_model, inertia_errors, urdf_for_mujoco
 from planner.sim.reference import from_solution, inverse_dynamics, static_reference
-from planner.sim.report import plot_cop, plot_tilt, report_table, summarize
+from planner.sim.report import plot_cop, plot_tilt, report_table, summarize, tilt_deg
 from planner.sim.tracking import track
 from planner.simulate import simulate
 from planner.trajectory import Solution
@@ -133,6 +134,33 @@ def test_talos_stands_still(standing, talos_sim):
     print(f"talos standing: normal force / mg - 1 = {error:.1e}")
     report = summarize(standing, talos_sim.soles, 1.0, robot.mass)
     assert report.flat, report.summary()
+
+
+def test_tilt_is_measured_from_the_planned_sole(standing, talos_sim):
+    """The planned sole rotations are pinocchio's at the reference; tilt is the angle between the
+    simulated and the planned sole normals: a sole standing as planned on a slope reads 0."""
+    robot = talos_sim.robot
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, robot.q0)
+    for contact in robot.feet:
+        planned = data.oMf[robot.model.getFrameId(robot.contacts[contact].frame)].rotation
+        expected = np.broadcast_to(planned, (len(standing.t), 3, 3))
+        np.testing.assert_allclose(standing.expected_rotation[contact], expected)
+        measured = standing.rotation[contact]
+        world = np.degrees(np.arccos(np.clip(measured[:, 2, 2], -1, 1)))  # planned normal = world z here
+        np.testing.assert_allclose(tilt_deg(standing, contact), world, atol=1e-5)
+    slope = pin.rpy.rpyToMatrix(0.0, np.radians(12.0), 0.3)  # both on a 12 deg slope: still flat
+    tilted = dataclasses.replace(
+        standing,
+        rotation={c: slope @ r for c, r in standing.rotation.items()},
+        expected_rotation={c: slope @ r for c, r in standing.expected_rotation.items()},
+    )
+    for contact in robot.feet:
+        np.testing.assert_allclose(tilt_deg(tilted, contact), tilt_deg(standing, contact), atol=1e-5)
+        assert tilt_deg(tilted, contact).max() < 0.5
+    rolled = dataclasses.replace(tilted, rotation=standing.rotation)  # the sole stayed level instead
+    for contact in robot.feet:
+        np.testing.assert_allclose(tilt_deg(rolled, contact), 12.0, atol=0.5)
 
 
 @pytest.mark.parametrize("name", [n for n in robots.available() if n != "talos"])

@@ -70,6 +70,9 @@ class Recording:
         Length of the tracked motion, s (the samples after it hold its last knot).
     expected_com:
         (n, 3) the reference's centre of mass at the same times (m, world), or ``None``.
+    expected_rotation:
+        ``{contact: (n, 3, 3)}`` the reference's sole rotation (world) at the same times: the
+        planned contact frame, whose z axis is the surface normal where the sole stands.
     """
 
     t: np.ndarray
@@ -88,6 +91,7 @@ class Recording:
     active: dict[str, np.ndarray] = field(default_factory=dict)
     duration: float = 0.0
     expected_com: np.ndarray | None = None
+    expected_rotation: dict[str, np.ndarray] = field(default_factory=dict)
 
 
 class Recorder:

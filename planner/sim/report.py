@@ -3,8 +3,8 @@
 Events are looked for from the start of the motion (``t >= 0``), for each sole only while
 the reference has it active (between two active knots):
 
-* **tilt**: the angle between the sole's z axis and the world's z axis exceeds
-  ``tilt_deg``;
+* **tilt**: the angle between the sole's z axis and the planned sole's z axis (the normal
+  of the surface it stands on: a sole on a ramp is meant to be tilted) exceeds ``tilt_deg``;
 * **edge**: for at least ``edge_duration`` s, fewer than three of the sole's contact
   points carry a normal force or they lie on one line: the foot rotates about an edge
   or a corner, or lifts off; counted while the plan has the sole carry at least
@@ -190,7 +190,7 @@ def summarize(
         if not active.any():
             continue
         rotation = recording.rotation[name]
-        tilt = np.degrees(np.arccos(np.clip(rotation[:, 2, 2], -1.0, 1.0)))
+        tilt = tilt_deg(recording, name)
         heading = np.arctan2(rotation[:, 1, 0], rotation[:, 0, 0])
         start = _run_starts(active)
         position = recording.position[name]
@@ -302,19 +302,27 @@ def plot_cop(
 
 
 def plot_tilt(recordings: dict[float, Recording], threshold_deg: float = 2.0) -> Figure:
-    """Tilt of each sole (deg) over time while it is active, one line per speed and sole."""
+    """Tilt of each sole from its planned orientation (deg, :func:`tilt_deg`) over time while it
+    is active, one line per speed and sole."""
     fig = Figure(figsize=(8, 4), layout="constrained")
     ax = fig.subplots()
     for speed, recording in recordings.items():
-        for name, rotation in recording.rotation.items():
+        for name in recording.rotation:
             if not recording.active[name].any():
                 continue
-            tilt = np.degrees(np.arccos(np.clip(rotation[:, 2, 2], -1.0, 1.0)))
+            tilt = tilt_deg(recording, name)
             ax.plot(recording.t, np.where(recording.active[name], tilt, np.nan), label=f"x{speed:g} {name}")
     ax.axhline(threshold_deg, color="k", ls=":", label="threshold")
     ax.set(xlabel="time from motion start (s)", ylabel="sole tilt (deg)", ylim=(0, None))
     ax.legend(fontsize="small")
     return fig
+
+
+def tilt_deg(recording: Recording, contact: str) -> np.ndarray:
+    """(n,) angle (deg) between the simulated sole's z axis and the planned sole's
+    (``Recording.expected_rotation``), both in the world frame."""
+    measured, planned = recording.rotation[contact][:, :, 2], recording.expected_rotation[contact][:, :, 2]
+    return np.degrees(np.arccos(np.clip(np.einsum("ni,ni->n", measured, planned), -1.0, 1.0)))
 
 
 def _run_starts(active: np.ndarray) -> np.ndarray:
@@ -413,7 +421,7 @@ def walk_report(
         begins = np.flatnonzero(active & ~np.concatenate([[False], active[:-1]]))
         ends = np.flatnonzero(active & ~np.concatenate([active[1:], [False]]))
         rotation, position = recording.rotation[contact], recording.position[contact]
-        tilt = np.degrees(np.arccos(np.clip(rotation[:, 2, 2], -1.0, 1.0)))
+        tilt = tilt_deg(recording, contact)
         heading = np.arctan2(rotation[:, 1, 0], rotation[:, 0, 0])
         heavy = recording.expected[contact][:, 2] >= thresholds.edge_load * mass * GRAVITY
         edges = _persistent(active & recording.line[contact] & heavy, edge_steps)

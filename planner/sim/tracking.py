@@ -145,8 +145,17 @@ def track(
     recording.expected = {c: reference.wrench(c, start + recording.t) for c in sim.soles}
     recording.active = {c: reference.is_active(c, start + recording.t) for c in sim.soles}
     recording.duration = reference.duration
-    model, com_data = robot.model, robot.model.createData()
-    planned_com = np.array([pin.centerOfMass(model, com_data, q) for q in reference.q])
+    model, planned = robot.model, robot.model.createData()
+    frames = {c: model.getFrameId(robot.contacts[c].frame) for c in sim.soles}
+    planned_com, planned_rotation = [], {c: [] for c in sim.soles}
+    for q in reference.q:
+        planned_com.append(pin.centerOfMass(model, planned, q).copy())
+        pin.updateFramePlacements(model, planned)
+        for c, frame in frames.items():
+            planned_rotation[c].append(planned.oMf[frame].rotation.copy())
+    planned_com = np.array(planned_com)
     times = np.clip(start + recording.t, reference.t[0], reference.t[-1])
     recording.expected_com = np.stack([np.interp(times, reference.t, planned_com[:, i]) for i in range(3)], 1)
+    nearest = np.clip(np.searchsorted(reference.t, times), 0, len(reference.t) - 1)
+    recording.expected_rotation = {c: np.array(rot)[nearest] for c, rot in planned_rotation.items()}
     return recording
