@@ -1,27 +1,30 @@
 """Talos leans on a wall with its right hand to hold its CoM ahead of its toes.
 
-A vertical wall (:meth:`planner.environment.Environment.wall`) stands ``distance`` ahead of
-the world origin, facing the robot. In a first phase on both feet the right hand reaches the
-wall (its pad, :data:`robots.catalogue.HAND_NAMES`, lands flat on it at ``hand``); in a
-second phase the hand pushes on the wall while the CoM moves forward to ``com_x``, where the
-robot ends in static equilibrium (``Problem(end_static=True)``: zero velocity and
-acceleration at the last point). ``com_x`` lies beyond the front edge of the soles, outside the static CoM
-region of the feet alone (their support polygon, :func:`planner.stability.static_com_region`):
-with ``use_hand=False`` the hand still reaches the wall but does not touch it (no contact),
-and the same target is infeasible (Ipopt reports it, naming the worst violated row).
+A vertical wall panel (oriented like :meth:`planner.environment.Environment.wall`) stands
+``distance`` ahead of the world origin, facing the robot. In a first phase on both feet the
+right hand reaches the wall: its pad (``right_hand``, :func:`robots.catalogue._measure_hand`)
+lands flat on it at (``distance``, ``hand_y``, ``hand_z``). In a second phase the hand pushes
+on the wall while the CoM moves forward to ``com_x``, where the robot ends in static
+equilibrium (``Problem(end_static=True)``: zero velocity and acceleration at the last point).
+``com_x`` lies beyond the front edge of the soles, outside the static CoM region of the feet
+alone (their support polygon): with ``use_hand=False`` (the hand still reaches the wall but
+makes no contact) the same target is infeasible, and Ipopt says so, naming the worst violated
+row at the last point.
 The parameters below, and the Talos :class:`problems._talos.Options` (knots, scheme,
 dynamics, contact_model, mu, cwc_scale).
 
 Parameters
 ----------
 com_x : m
-    CoM target along x (world) at the end, at rest.
+    CoM target along x (world) at the end, in static equilibrium.
 distance : m
     Distance of the wall from the world z axis, along +x.
 hand_y, hand_z : m
     World y and z of the hand pad's centre on the wall.
 wall_mu : -
     Friction coefficient of the wall.
+panel : m
+    Half size of the square wall panel, centred where the hand lands.
 use_hand : -
     Whether the right hand holds on the wall in the second phase (False: feet only).
 reach, lean : s
@@ -30,7 +33,7 @@ reach, lean : s
 
 from __future__ import annotations
 
-from planner.environment import Environment
+from planner.environment import Environment, Surface
 from planner.problem import Problem
 from problems._talos import ROBOT, Options, talos_problem
 
@@ -49,13 +52,16 @@ def build(
     hand_y: float = -0.3,
     hand_z: float = 1.15,
     wall_mu: float = 0.6,
+    panel: float = 0.4,
     use_hand: bool = True,
     reach: float = 1.0,
     lean: float = 1.2,
     options: Options = OPTIONS,
 ) -> Problem:
     """See the module docstring; ``options`` are the :class:`problems._talos.Options`."""
-    environment = Environment.wall(distance, mu=wall_mu, height=hand_z)
+    facing = Environment.wall(distance, mu=wall_mu).surface("wall").rotation  # normal -x, y up
+    wall = Surface("wall", facing, [distance, hand_y, hand_z], panel, panel, wall_mu)
+    environment = Environment(options.mu, [wall])
     p, _, _ = talos_problem(options, environment=environment)
     p.end_static = True
     reaching = p.phase(list(FEET), reach)
