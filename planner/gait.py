@@ -24,16 +24,20 @@ and a last double support, with these keyframes:
 The swing halves share the swing's duration bounds (each gets half of them), so a free swing
 may come out asymmetric. Generators give the usual patterns as footstep lists:
 :func:`straight` (n steps of length l), :func:`turn` (in place by an angle) and :func:`arc`
-(along a circle). Footholds start from the robot's reference posture ``problem.q0``.
+(along a circle); :func:`walk` lays one of them out from the feet in ``problem.q0`` and adds it.
+Footholds start from the robot's reference posture ``problem.q0``.
 
-Terrain surfaces (stairs, ramps) are not supported: the NLP keeps every sole on z = 0.
+Footsteps here land on the ground; the terrain problems (stairs, ramps, stones) step from surface
+to surface with ``problems/_terrain.py``.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -250,6 +254,34 @@ def add_gait(
         middle = [(a[0] + b[0]) / 2, (a[1] + b[1]) / 2, None]
         final.append(problem.keyframe(at="end", com=middle, tolerance=com_tolerance))
     return Gait(tuple(steps), last, first, tuple(final))
+
+
+def walk(
+    problem: Problem,
+    pattern: Callable[..., list[Footstep]],
+    *args: Any,
+    double: Duration,
+    swing: Duration,
+    height: float,
+    start: Duration,
+    settle: Duration,
+) -> Gait:
+    """:func:`add_gait` of the footsteps ``pattern(*args, half_width=, start=, ...)`` (:func:`straight`,
+    :func:`turn`, :func:`arc`) laid out from the feet in ``problem.q0``: the centreline through the
+    midpoint of the soles, half their distance apart (m); each double support lasts ``double``, each
+    swing ``swing`` (s or bounds), the sole ``height`` (m) above the ground at mid-swing; the first
+    double support lasts ``start`` and the last one ``settle``."""
+    left, right = (start_footholds(problem, problem.robot.feet)[c] for c in problem.robot.feet)
+    footsteps = pattern(
+        *args,
+        half_width=float(left[1] - right[1]) / 2,
+        start=(float(left[0] + right[0]) / 2, float(left[1] + right[1]) / 2),
+        double_support=double,
+        single_support=swing,
+        height=height,
+    )
+    footsteps[0] = dataclasses.replace(footsteps[0], double_support=start)
+    return add_gait(problem, footsteps, settle=settle)
 
 
 def _lateral(yaw: float) -> np.ndarray:

@@ -31,7 +31,6 @@ knots : -
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
 from planner import gait
@@ -55,16 +54,16 @@ def build(
     options: Options = OPTIONS,
 ) -> Problem:
     """See the module docstring; ``options`` are the :class:`problems._talos.Options`."""
-    p, left, right = talos_problem(options)
-    footsteps = gait.turn(
+    p, _, _ = talos_problem(options)
+    gait.walk(
+        p,
+        gait.turn,
         math.radians(angle),
         steps,
-        half_width=(left[1] - right[1]) / 2,
-        start=((left[0] + right[0]) / 2, (left[1] + right[1]) / 2),
-        double_support=double,
-        single_support=swing,
+        double=double,
+        swing=swing,
         height=clearance,
+        start=start,
+        settle=settle,
     )
-    footsteps[0] = dataclasses.replace(footsteps[0], double_support=start)
-    gait.add_gait(p, footsteps, settle=settle)
     return p

@@ -35,8 +35,6 @@ knots : -
 
 from __future__ import annotations
 
-import dataclasses
-
 from planner import gait
 from planner.problem import Problem
 from problems._talos import ROBOT, Options, talos_problem
@@ -59,16 +57,16 @@ def build(
     options: Options = OPTIONS,
 ) -> Problem:
     """See the module docstring; ``options`` are the :class:`problems._talos.Options`."""
-    p, left, right = talos_problem(options, robot)
-    footsteps = gait.straight(
+    p, _, _ = talos_problem(options, robot)
+    gait.walk(
+        p,
+        gait.straight,
         steps,
         step_length,
-        half_width=(left[1] - right[1]) / 2,
-        start=((left[0] + right[0]) / 2, (left[1] + right[1]) / 2),
-        double_support=double,
-        single_support=swing,
+        double=double,
+        swing=swing,
         height=clearance,
+        start=start,
+        settle=settle,
     )
-    footsteps[0] = dataclasses.replace(footsteps[0], double_support=start)
-    gait.add_gait(p, footsteps, settle=settle)
     return p
