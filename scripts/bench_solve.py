@@ -16,7 +16,8 @@ does); the parent measures its wall time, the child each stage. Per problem and 
 * ``compiled``: the robot cache and the compiled derivatives of the first cold run, once its
   background compile finished (how long that took is printed, with ``compile.log``).
 
-Times are wall clock (s), medians of ``--repeat`` runs; the ratios are base / mode. Per mode
+Times are wall clock (s), medians of ``--repeat`` runs, and the child process's CPU time (s);
+the ratios are base / mode. Per mode
 also the solve's cost per iteration: the Lagrangian Hessian, the constraint Jacobian, the other
 functions (CPU ms, CasADi's ``t_proc_*``) and the rest (Ipopt itself, almost all MUMPS: solve
 wall time less the functions' wall time). For talos_step (trapezoidal) the goals of issue 13
@@ -132,19 +133,22 @@ def child(args: list[str], cache: Path, compile_: bool = True) -> dict:
     """Run this script with ``args`` in a fresh process with ``XDG_CACHE_HOME=cache``."""
     env = {**os.environ, "XDG_CACHE_HOME": str(cache), "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1",
            "PLANNER_COMPILE": "1" if compile_ else "0"}  # fmt: skip
-    tick = time.perf_counter()
+    tick, before = time.perf_counter(), os.times()
     out = subprocess.run(
         [sys.executable, __file__, "--child", *args], env=env, capture_output=True, text=True, check=True
     )
+    after = os.times()
     result = json.loads(out.stdout.strip().splitlines()[-1])
     result["wall"] = time.perf_counter() - tick
+    # CPU of the child (not of the detached background compiler): what a loaded machine inflates least
+    result["cpu"] = sum(after[i] - before[i] for i in (2, 3))  # children's user + system
     return result
 
 
 def median(runs: list[dict]) -> dict:
     first = runs[0]
     return {
-        **{k: statistics.median(r[k] for r in runs) for k in (*STAGES, "wall", *PER_ITERATION)},
+        **{k: statistics.median(r[k] for r in runs) for k in (*STAGES, "wall", "cpu", *PER_ITERATION)},
         **{k: first[k] for k in ("status", "iterations", "objective", "compiled_blocks")},
         "same": all(r["iterations"] == first["iterations"] for r in runs),
     }
@@ -244,7 +248,7 @@ def main() -> None:
         return
 
     labels = {"transcription": "transcr", "creation": "create"}
-    columns = "".join(f"{labels.get(s, s):>9}" for s in (*STAGES, "wall"))
+    columns = "".join(f"{labels.get(s, s):>9}" for s in (*STAGES, "wall", "cpu"))
     per_iteration = "".join(f"{k:>10}" for k in PER_ITERATION)
     header = (f"{'problem':<27} {'scheme':<15} {'mode':<8} {'status':<26} {'iters':>5}{columns}"
               f"  blocks  {per_iteration} (ms/iteration)")  # fmt: skip
@@ -259,14 +263,16 @@ def main() -> None:
                 caches[name] = caches.get(name, info["cache"])
                 for mode, r in result.items():
                     iters = f"{r['iterations']}{'' if r['same'] else '*'}"
-                    times = "".join(f"{r[s]:>9.2f}" for s in (*STAGES, "wall"))
+                    times = "".join(f"{r[s]:>9.2f}" for s in (*STAGES, "wall", "cpu"))
                     costs = "".join(f"{r[k]:>10.1f}" for k in PER_ITERATION)
                     print(f"{name:<27} {scheme:<15} {mode:<8} {r['status']:<26} {iters:>5}{times}"
                           f"  {r['compiled_blocks']:>6}  {costs}")  # fmt: skip
                 if "base" in result:
                     for mode in ("cold", "cached", "compiled"):
                         base, ours = result["base"], result[mode]
-                        ratios = "".join(f"{base[s] / max(ours[s], 1e-9):>8.1f}x" for s in (*STAGES, "wall"))
+                        ratios = "".join(
+                            f"{base[s] / max(ours[s], 1e-9):>8.1f}x" for s in (*STAGES, "wall", "cpu")
+                        )
                         label = f"base/{mode}"
                         print(f"{'':<27} {'':<15} {label:<8} {'':<26} {'':>5}{ratios}")
                 print(f"background compile after the first cold run: {info['compile_wall']:.0f} s wall, log:")
@@ -275,7 +281,8 @@ def main() -> None:
                     for goal, (mode, column, limit) in GOALS.items():
                         value = result[mode][column]
                         verdict = "met" if value <= limit else f"missed by {value - limit:.2f} s"
-                        print(f"goal {goal}: {value:.2f} s (<= {limit} s): {verdict}")
+                        cpu = f" (process CPU {result[mode]['cpu']:.2f} s)" if column == "wall" else ""
+                        print(f"goal {goal}: {value:.2f} s (<= {limit} s): {verdict}{cpu}")
                 print(flush=True)
         if args.cli:
             name = args.problems.split(",")[0]
