@@ -103,8 +103,8 @@ GIWC_MARGIN_COLOURS: tuple[tuple[float, int], ...] = (
 GIWC_BAR_LENGTH = 1.0
 """Length (m) of the margin bar above the CoM per m g of GIWC margin."""
 
-REGION_COLOUR = 0x9467BD
-"""Colour of the static CoM region's outline (purple)."""
+REGION_COLOUR = 0xFFD700
+"""Colour of the static CoM region's outline (gold)."""
 
 _ROT_Y_TO_Z = np.array([[1.0, 0, 0, 0], [0, 0, -1.0, 0], [0, 1.0, 0, 0], [0, 0, 0, 1.0]])
 """Rotation about x by +90 degrees: takes three.js's cylinder axis (y) onto z."""

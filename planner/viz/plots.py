@@ -217,7 +217,7 @@ def plot_stability(solution: Any, robot: Any = None) -> Figure:
     seen from above (world x, y in m), each stance's static CoM region with the CoM's path."""
     robot = _robot_of(solution) if robot is None else robot
     report = stance_stability(solution, robot)
-    fig = Figure(figsize=(10.0, 4.5), layout="constrained")
+    fig = Figure(figsize=(10.0, 5.5), layout="constrained")
     ax_m, ax_r = fig.subplots(1, 2, width_ratios=(3, 2))
     t0 = float(solution.t[0])
     for i, stance in enumerate(report.stances):
@@ -232,7 +232,7 @@ def plot_stability(solution: Any, robot: Any = None) -> Figure:
     ax_m.axhline(0.0, color="k", lw=0.8)
     _shade_phases(ax_m, solution, None)
     ax_m.set(xlabel="time (s)", ylabel="GIWC margin (m g)", title="margin of the gravito-inertial wrench")
-    ax_m.legend(loc="upper right", fontsize="small")
+    ax_m.legend(loc="upper center", bbox_to_anchor=(0.5, -0.15), ncol=2, fontsize="small")
     com = geometry.com_positions(robot.model, solution.q)
     _line(ax_r, com[:, 0], com[:, 1], "com", color="C3", lw=2, label="CoM")
     ax_r.plot(com[:1, 0], com[:1, 1], "o", color="C3", ms=5)
