@@ -158,14 +158,15 @@ def codegen_dir(cache: Path) -> Path:
     return cache / "cwc-planner" / "codegen"
 
 
-def wait_for_compiler(cache: Path, timeout: float = 3600.0) -> float:
-    """Wall seconds until the background compiler of ``cache`` has emptied its queue."""
+def wait_for_compiler(cache: Path, queue: bool = True, timeout: float = 3600.0) -> float:
+    """Wall seconds until no background compiler of ``cache`` runs (and, with ``queue``, its
+    queue is empty)."""
     from planner import codegen
 
     start = time.perf_counter()
     directory = codegen_dir(cache)
     while time.perf_counter() - start < timeout:
-        if codegen.compiler_running(directory) is None and not list(directory.glob("*.casadi")):
+        if codegen.compiler_running(directory) is None and not (queue and list(directory.glob("*.casadi"))):
             break
         time.sleep(1.0)
     return time.perf_counter() - start
@@ -222,7 +223,7 @@ def cli_runs(name: str, work: Path, filled: Path) -> list[float]:
         walls.append(time.perf_counter() - tick)
         if run == 0:
             stop_compiler(cache)
-            wait_for_compiler(cache)
+            wait_for_compiler(cache, queue=False)  # a stopped compiler leaves its block queued
             shutil.copytree(filled / "cwc-planner", cache / "cwc-planner", dirs_exist_ok=True)
     return walls
 
