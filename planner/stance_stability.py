@@ -2,8 +2,9 @@
 
 For each stance of a :class:`~planner.trajectory.Solution` (a run of points with the same
 loaded contacts on the same footholds) this computes the gravito-inertial wrench cone of
-its contacts (:func:`planner.stability.giwc`, the physical soles' cones ``true_cones``
-placed at their footholds on their surfaces), the margin of the planned gravito-inertial
+its contacts (:func:`planner.stability.giwc`: the physical soles' sizes ``true_cones`` with
+the smallest of the soles', the plan's and the surfaces' friction, placed at their footholds
+on their surfaces), the margin of the planned gravito-inertial
 wrench in it at every point (pinocchio's centroidal momentum rate of the planned
 ``q, v, a``, not the planned contact wrenches), and the static-equilibrium CoM region of the
 stance with the CoM's distance to its boundary.
@@ -22,6 +23,7 @@ import pinocchio as pin
 
 from planner.constants import GRAVITY
 from planner.contact import cone_from_spec
+from planner.cwc import ContactWrenchCone
 from planner.errors import ContactError
 from planner.stability import giwc, gravito_inertial_wrench, static_com_region
 from planner.trajectory import Solution
@@ -125,7 +127,8 @@ class StabilityReport:
 
     def __str__(self) -> str:
         lines = [
-            "whole-stance stability (GIWC of the physical soles; margin of the planned m(a_G - g), dL_G):"
+            "whole-stance stability (GIWC of the true soles, least friction;"
+            " margin of the planned m(a_G - g), dL_G):"
         ]
         lines += [f"  {s.line()}" for s in self.stances]
         return "\n".join(lines)
@@ -149,7 +152,6 @@ def stance_stability(solution: Solution, robot: Robot) -> StabilityReport:
     """
     model, data = robot.model, robot.model.createData()
     mass = robot.mass
-    cones = {c: cone_from_spec((solution.true_cones or solution.cones)[c]) for c in solution.contacts}
     loaded = {c: solution.loaded(c) for c in solution.contacts}
     firsts = {
         c: sorted(int(key.rsplit("@", 1)[1]) for key in solution.footholds if key.rsplit("@", 1)[0] == c)
@@ -182,7 +184,8 @@ def stance_stability(solution: Solution, robot: Robot) -> StabilityReport:
             else:  # no foothold recorded: where the configuration puts the sole
                 pin.framesForwardKinematics(model, data, solution.q[points[0]])
                 placement = data.oMf[model.getFrameId(robot.contacts[key].frame)]
-            contacts.append((cones[key.rsplit("@", 1)[0]], placement.rotation, placement.translation.copy()))
+            cone = _physical_cone(solution, key.rsplit("@", 1)[0], key)
+            contacts.append((cone, placement.rotation, placement.translation.copy()))
         origin = np.mean([p for _, _, p in contacts], axis=0)
         cone = giwc(contacts, origin)
         wrenches, com = [], []
@@ -216,6 +219,18 @@ def stance_stability(solution: Solution, robot: Robot) -> StabilityReport:
             )
         )
     return StabilityReport(stances)
+
+
+def _physical_cone(solution: Solution, contact: str, key: str) -> ContactWrenchCone:
+    """The contact's physical cone for a stance: the true sole's sizes (``true_cones``, else the
+    planning cone's) with the smallest friction of the sole, the plan (the problem's ``mu``)
+    and the stance's surface (``Solution.surfaces``, when not the ground)."""
+    spec = dict((solution.true_cones or solution.cones)[contact])
+    frictions = [spec["mu"], solution.cones[contact]["mu"]]
+    if key in solution.surfaces:
+        frictions.append(solution.surfaces[key]["mu"])
+    spec["mu"] = min(frictions)
+    return cone_from_spec(spec)
 
 
 def _signed_distance(points: np.ndarray, polygon: np.ndarray | None) -> np.ndarray:

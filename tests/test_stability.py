@@ -400,11 +400,9 @@ drops a face, differently in different orders."""
 
 
 def _unique_rows(rows: np.ndarray) -> np.ndarray:
-    keep = []
-    for row in rows:
-        if all(np.linalg.norm(row - other) > 1e-9 for other in keep):
-            keep.append(row)
-    return np.array(keep).reshape(-1, rows.shape[1])
+    """The rows farther than 1e-9 from every earlier row."""
+    distances = np.linalg.norm(rows[:, None] - rows[None], axis=-1)
+    return rows[~np.any(np.tril(distances <= 1e-9, -1), axis=1)]
 
 
 def _same_rows(a: np.ndarray, b: np.ndarray, tolerance: float = 1e-7) -> bool:
@@ -733,8 +731,9 @@ def test_stance_margins_are_those_of_the_rnea_base_wrench_and_agree_with_lp():
                 if key in solution.footholds
                 else data.oMf[robot.model.getFrameId(robot.contacts[contact].frame)]
             )
-            spec = solution.true_cones[contact]
-            cone = ContactWrenchCone(spec["half_length"], spec["half_width"], spec["mu"])
+            spec = solution.true_cones[contact]  # the true sole, with the least friction (no surface)
+            mu = min(spec["mu"], solution.cones[contact]["mu"])
+            cone = ContactWrenchCone(spec["half_length"], spec["half_width"], mu)
             contacts.append((cone, placement.rotation, placement.translation))
         for k, margin in zip(stance.points, stance.margin, strict=True):
             base = pin.rnea(robot.model, data, solution.q[k], solution.v[k], solution.a[k])[:6]
