@@ -18,9 +18,9 @@ does); the parent measures its wall time, the child each stage. Per problem and 
 
 Times are wall clock (s), medians of ``--repeat`` runs, and the child process's CPU time (s);
 the ratios are base / mode. Per mode
-also the solve's cost per iteration: the Lagrangian Hessian, the constraint Jacobian, the other
-functions (CPU ms, CasADi's ``t_proc_*``) and the rest (Ipopt itself, almost all MUMPS: solve
-wall time less the functions' wall time). For talos_step (trapezoidal) the goals of issue 13
+also the solve's CPU cost per iteration: the Lagrangian Hessian, the constraint Jacobian, the
+other functions (CasADi's ``t_proc_*``) and the rest (Ipopt itself, almost all MUMPS: the
+solve's process CPU time less the functions'). For talos_step (trapezoidal) the goals of issue 13
 are checked: ``compiled`` wall ≤ 1.5 s (second run), ``cold`` wall ≤ 4 s (first run), solve ≤
 0.5 s. ``--cli`` also times ``planner solve PROBLEM`` itself, twice, with the compiled cache.
 The last table is a warm start: talos_step solved, its last CoM keyframe moved 1 cm along its
@@ -76,7 +76,9 @@ def run_once(name: str, scheme: str, mode: str, out: Path, params: dict) -> dict
     times["transcription"] = nlp.transcription_time
     solver = IpoptSolver(nlp, verbose=False, derivatives="assembled" if mode == "base" else "compiled")
     times["creation"] = solver.creation_time
+    cpu_start = time.process_time()
     solution = solver.solve()
+    solve_cpu = time.process_time() - cpu_start
     times["solve"] = solution.stats["solve_time"]
     stats, iterations = solver._solver.stats(), max(solution.stats["iterations"], 1)
     cpu = {name: stats.get(f"t_proc_nlp_{name}", 0.0) for name in ("hess_l", "jac_g", "grad_f", "f", "g")}
@@ -84,7 +86,7 @@ def run_once(name: str, scheme: str, mode: str, out: Path, params: dict) -> dict
         "hessian": cpu["hess_l"],
         "jacobian": cpu["jac_g"],
         "functions": cpu["grad_f"] + cpu["f"] + cpu["g"],
-        "ipopt": solution.stats["solve_time"] - solution.stats["function_time"],
+        "ipopt": solve_cpu - sum(cpu.values()),
     }
     tick = time.perf_counter()
     solution.save(out)
