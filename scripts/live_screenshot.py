@@ -21,6 +21,14 @@ from playwright.sync_api import sync_playwright
 from planner.viz import browser
 
 SOLVE_TIMEOUT_MS = 600e3
+GHOSTS_SHOWN = """() => {
+  let n = 0;
+  viewer.scene_tree.find(["meshcat", "compare", "1"]).object.traverse((o) => { if (o.isMesh) n++; });
+  return n > 0;
+}"""
+LAST_FIXED_AXIS = (  # the id of the last keyframe field with a value (a fixed axis)
+    "() => [...document.querySelectorAll('[data-kind=keyframe]')].filter((i) => i.value).pop().id"
+)
 
 
 def main() -> None:
@@ -48,14 +56,16 @@ def main() -> None:
             done = "(n) => document.querySelectorAll('#history tr.solved').length >= n"
             page.click("#solve")
             page.wait_for_function(done, arg=1, timeout=SOLVE_TIMEOUT_MS)
-            field = page.locator("[data-kind=keyframe]").last  # the last keyframe's last fixed axis
-            field.fill(repr(float(field.input_value() or 0.0) + 0.03))
+            field = page.locator("#" + page.evaluate(LAST_FIXED_AXIS))
+            field.fill(repr(float(field.input_value()) + 0.03))  # 3 cm further
             page.click("#solve")
             page.wait_for_function(done, arg=2, timeout=SOLVE_TIMEOUT_MS)
             for entry in (1, 2):
-                page.check(f"#history tr[data-id='{entry}'] input.ghost")
-                time.sleep(2.0)
-            time.sleep(3.0)  # the ghosts' meshes reach the viewer
+                page.click(f"#history tr[data-id='{entry}'] input.ghost")
+                time.sleep(1.0)
+            viewer = next(f for f in page.frames if f != page.main_frame and "/static/" in f.url)
+            viewer.wait_for_function(GHOSTS_SHOWN, timeout=SOLVE_TIMEOUT_MS)
+            time.sleep(5.0)  # the last ghost's meshes
             png = page.screenshot()
             chromium.close()
         image = Image.open(io.BytesIO(png))

@@ -20,6 +20,7 @@ import subprocess
 import sys
 import threading
 import time
+import urllib.request
 from pathlib import Path
 from typing import Any
 
@@ -223,6 +224,11 @@ def _read_url(process: subprocess.Popen, timeout_s: float) -> str:
     pytest.fail(f"`planner live` printed no URL (exit code {process.poll()}): {out.decode()}")
 
 
+def _state(url: str) -> dict[str, Any]:
+    with urllib.request.urlopen(url + "api/state", timeout=60) as response:
+        return json.loads(response.read())
+
+
 def _row(page: Any, entry: int, outcome: str = "solved") -> dict[str, str]:
     """The history row of ``entry`` once it reads ``outcome`` (its cells by class)."""
     selector = f"#history tr[data-id='{entry}']"
@@ -251,7 +257,7 @@ def test_the_page_in_chromium_warm_resolve_named_error_save_ghosts_loopback(tmp_
     require_browser()
     from playwright.sync_api import sync_playwright
 
-    heartbeat = 4.0
+    heartbeat = 20.0
     command = [sys.executable, "-m", "planner.cli", "live", PROBLEM, "-p", "knots=3",
                "--heartbeat", str(heartbeat)]
     cli = subprocess.Popen(command, stdout=subprocess.PIPE, env=dict(os.environ, OMP_NUM_THREADS="1"))
@@ -307,12 +313,16 @@ def test_the_page_in_chromium_warm_resolve_named_error_save_ghosts_loopback(tmp_
             com = geometry.com_positions(robots.load(solution.robot).model, np.array([keyframe["q"]]))[0]
             assert abs(com[1] - target) <= keyframe["tolerance"] + 1e-6  # pinocchio: the moved target holds
 
-            for entry in (1, 2):
-                ghost = f"#history tr[data-id='{entry}'] input.ghost"
-                page.check(ghost)
+            for picked in ([1], [1, 2]):
+                ghost = f"#history tr[data-id='{picked[-1]}'] input.ghost"
+                page.click(ghost)  # a click (the table is redrawn as the state changes)
+                deadline = time.monotonic() + SOLVE_TIMEOUT_S
+                while _state(url)["ghosts"] != picked:
+                    assert time.monotonic() < deadline, _state(url)["ghosts"]
+                    time.sleep(0.5)
                 page.wait_for_function("(s) => document.querySelector(s).checked", arg=ghost)
             viewer = next(f for f in page.frames if f != page.main_frame and "/static/" in f.url)
-            viewer.wait_for_function(f"() => ({_COMPARED_MESHES})() > 0", timeout=60e3)
+            viewer.wait_for_function(f"() => ({_COMPARED_MESHES})() > 0", timeout=SOLVE_TIMEOUT_S * 1e3)
 
             page.fill("#kf-0-com-y", repr(target + 0.02))  # 2 cm more, and 1 iteration: a failure
             page.check("#auto")  # a change re-solves by itself

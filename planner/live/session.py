@@ -262,11 +262,6 @@ class Session:
                 self._job = _Job(self, entry, previous)
             return entry
 
-    def _refuse(self, entry: Entry, exc: ValueError) -> None:
-        entry.outcome, entry.status, entry.message = "refused", type(exc).__name__, str(exc)
-        entry.error_name = getattr(exc, "name", None)
-        self._history.append(entry)
-
     def cancel(self) -> bool:
         """Cancel the solve under way; whether there was one."""
         with self._submit_lock:

@@ -9,6 +9,8 @@ const AUTO_DELAY_MS = 500;
 let controls = null;
 let autoTimer = null;
 let ghosts = [];
+let ghostsPending = 0; // ghost requests in flight: the page shows what was asked meanwhile
+let ghostsAsked = 0; // the latest ghost request: only its answer is taken
 let lastHistory = "";
 
 const $ = (selector) => document.querySelector(selector);
@@ -248,11 +250,17 @@ function historyRow(row, shownId) {
 async function toggleGhost(id, on) {
   let next = ghosts.filter((g) => g !== id);
   if (on) next = [...next, id].slice(-2);
+  ghosts = next;
+  ghostsPending++;
+  const asked = ++ghostsAsked;
   try {
-    ghosts = (await call("POST", "/api/ghosts", { ids: next })).ghosts;
+    const answer = await call("POST", "/api/ghosts", { ids: next });
+    if (asked === ghostsAsked) ghosts = answer.ghosts;
     showError(null);
   } catch (error) {
     showError(error);
+  } finally {
+    ghostsPending--;
   }
   lastHistory = "";
   poll();
@@ -294,8 +302,8 @@ function showState(state) {
   }
   $("#scene").classList.toggle("stale", state.stale);
   $("#stale-note").hidden = !state.stale;
-  ghosts = state.ghosts;
-  const key = JSON.stringify([history, state.ghosts, state.shown && state.shown.id]);
+  if (!ghostsPending) ghosts = state.ghosts;
+  const key = JSON.stringify([history, ghosts, state.shown && state.shown.id]);
   if (key !== lastHistory) {
     lastHistory = key;
     const body = $("#history tbody");
