@@ -528,7 +528,26 @@ def test_cli_plot_and_html(result_file, tmp_path, capsys):
     assert main(["view", str(result_file), "--html", str(tmp_path / "view.html")]) == 0
     assert "new MeshCat.Viewer" in (tmp_path / "view.html").read_text()
     out = capsys.readouterr().out
-    assert "sway_plots/cwc.png" in out and "view.html" in out
+    assert "sway_plots/cwc.png" in out and "view.html" in out and "sway_plots/stability.png" in out
+
+
+def test_cli_verify_prints_one_stability_line_per_stance(robot, solution, stability, tmp_path, capsys):
+    import dataclasses
+
+    # planner verify needs a foothold for every stance: the right sole's first, where it stands
+    (sole,) = geometry.frame_placements(robot.model, solution.q[:1], robot.contacts["right_foot"].frame)
+    yaw = float(np.arctan2(sole[1, 0], sole[0, 0]))
+    footholds = {**solution.footholds, "right_foot@0": [*sole[:2, 3], yaw]}
+    path = dataclasses.replace(solution, footholds=footholds).save(tmp_path / "sway.npz")
+    main(["verify", str(path)])  # the synthetic motion does not verify: the lines are printed anyway
+    out = capsys.readouterr().out.splitlines()
+    start = next(i for i, line in enumerate(out) if line.startswith("whole-stance stability"))
+    lines = out[start + 1 : start + 1 + len(stability.stances)]
+    for line, stance in zip(lines, stability.stances, strict=True):
+        margin, when = stance.smallest_margin
+        assert "+".join(stance.contacts) in line and f"GIWC {stance.face_count:4d} faces" in line
+        assert f"{margin / stance.weight:+.4f} m g" in line and f"at {when:.3f} s" in line
+        assert f"static region {len(stance.region)} vertices" in line
 
 
 @pytest.mark.parametrize("command", ["view", "plot"])
