@@ -432,7 +432,8 @@ def compile_later(functions: Sequence[ca.Function]) -> bool:
 
 def background_compiler(directory: str) -> None:
     """The detached process :func:`compile_later` starts: its own session, nice 19, SIGTERM
-    unwinding (temporary files removed, the block left queued), then :func:`compile_queue`."""
+    unwinding (temporary files removed; the next run queues the block again), then
+    :func:`compile_queue`."""
     with contextlib.suppress(OSError):
         os.setsid()
     with contextlib.suppress(OSError):

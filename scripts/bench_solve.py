@@ -225,7 +225,7 @@ def cli_runs(name: str, work: Path, filled: Path) -> list[float]:
         walls.append(time.perf_counter() - tick)
         if run == 0:
             stop_compiler(cache)
-            wait_for_compiler(cache, queue=False)  # a stopped compiler leaves its block queued
+            wait_for_compiler(cache, queue=False)  # the stopped compiler's blocks may stay queued
             shutil.copytree(filled / "cwc-planner", cache / "cwc-planner", dirs_exist_ok=True)
     return walls
 
