@@ -421,6 +421,7 @@ def test_line_contact_breaks_flatness_only_on_a_loaded_sole(
         expected={"left_foot": expected},
         active={"left_foot": np.ones(n, bool)},
         duration=0.2,
+        expected_rotation={"left_foot": np.tile(np.eye(3), (n, 1, 1))},  # planned flat on the ground
     )
     report = summarize(recording, {"left_foot": sole}, 1.0, robot.mass)
     contact = report.contacts["left_foot"]
