@@ -357,15 +357,21 @@ def load(fn: ca.Function) -> tuple[ca.Function, ...] | None:
 
 
 @contextlib.contextmanager
-def _lock(directory: Path) -> Iterator[bool]:
+def _lock(directory: Path, patience: float = 0.0) -> Iterator[bool]:
     """``compile.lock`` held (True; the file then holds this process's id) or held by another
-    process (False)."""
+    process for ``patience`` seconds (False). The compiler is patient: a process probing the
+    lock (:func:`compiler_running`, :func:`compile_later`) holds it for microseconds."""
+    deadline = time.monotonic() + patience
     with open(directory / "compile.lock", "a+") as f:
-        try:
-            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            yield False
-            return
+        while True:
+            try:
+                fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                break
+            except OSError:
+                if time.monotonic() >= deadline:
+                    yield False
+                    return
+                time.sleep(0.05)
         try:
             f.truncate(0)
             f.write(f"{os.getpid()}\n")
@@ -446,7 +452,7 @@ def compile_queue(directory: str | os.PathLike) -> None:
     """Holding ``compile.lock`` (else return at once), compile the queued blocks of
     ``directory``, smallest first, until none is left."""
     directory = Path(directory)
-    with _lock(directory) as mine:
+    with _lock(directory, patience=2.0) as mine:
         if not mine:
             return
         for stale in directory.glob(".*.*"):  # left by a compiler that was killed

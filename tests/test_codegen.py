@@ -8,6 +8,8 @@ from __future__ import annotations
 import fcntl
 import os
 import shutil
+import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -225,3 +227,30 @@ def test_a_solve_with_compiled_derivatives_matches_the_interpreted_one() -> None
     assert np.all(points[1:-1, 1] < 0)  # it hangs
     np.testing.assert_allclose(points[:, 0] + points[::-1, 0], 2.0, atol=1e-7)  # symmetric about x = 1
     np.testing.assert_allclose(solutions[2], solutions[0], rtol=0, atol=1e-9)
+
+
+def test_the_compiler_outlives_the_process_that_started_it() -> None:
+    """A process queues a block and exits at once; the compiler goes on in its own session at
+    nice 19 (read from /proc while it runs) and the library appears."""
+    z, p = ca.SX.sym("z", 6), ca.SX.sym("p", 1)
+    expression = p[0]
+    for i in range(400):  # big enough to take a while to compile
+        expression = ca.sin(expression * z[i % 6] + z[(i + 1) % 6]) + 0.1 * expression
+    fn = ca.Function("chain", [z, p], [ca.vertcat(expression, z[0] * expression), expression**2])
+    code = (
+        "import sys, casadi\n"
+        "from planner import codegen\n"
+        "assert codegen.compile_later([casadi.Function.deserialize(sys.stdin.read())])\n"
+    )
+    subprocess.run([sys.executable, "-c", code], input=fn.serialize(), text=True, check=True, timeout=120)
+    library = codegen.cache_dir() / f"{codegen.key(fn)}.so"
+    deadline = time.monotonic() + 60
+    while (pid := codegen.compiler_running()) is None and not library.exists():
+        assert time.monotonic() < deadline
+        time.sleep(0.01)  # the compiler starts (Python, casadi) and takes the lock
+    assert pid is not None, "no compiler seen after its parent exited"
+    assert os.getsid(pid) == pid and pid != os.getpid()
+    stat = Path(f"/proc/{pid}/stat").read_text()
+    assert int(stat.rsplit(")", 1)[1].split()[16]) == 19  # field 19 of proc(5): nice
+    _wait(codegen.cache_dir())
+    assert codegen.load(fn) is not None, (codegen.cache_dir() / "compile.log").read_text()
