@@ -268,6 +268,9 @@ def test_the_page_in_chromium_warm_resolve_named_error_save_ghosts_loopback(tmp_
             chromium = playwright.chromium.launch(executable_path=str(browser.CHROMIUM), headless=True,
                                                   args=list(browser.CHROMIUM_ARGS))
             page = chromium.new_page(viewport={"width": 1280, "height": 900})
+            # the meshcat iframe shares the page's renderer: parsing a redrawn scene (8 MB of robot
+            # meshes, more with ghosts) can hold the page's event loop for many seconds when loaded
+            page.set_default_timeout(SOLVE_TIMEOUT_S * 1e3)
             page.goto(url)
             page.wait_for_selector("#kf-0-com-y")
             page.click("#solve")

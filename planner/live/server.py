@@ -53,6 +53,9 @@ class LiveServer(ThreadingHTTPServer):
     """A :class:`ThreadingHTTPServer` on ``127.0.0.1:port`` (0: a free port) serving ``session``."""
 
     daemon_threads = True
+    # do not wait for the request threads on close: a page left open holds keep-alive connections
+    # whose threads wait for its next request (Ctrl-C would wait for them)
+    block_on_close = False
 
     def __init__(self, session: Session, port: int = 0) -> None:
         super().__init__((HOST, port), LiveHandler)
@@ -69,6 +72,7 @@ class LiveHandler(BaseHTTPRequestHandler):
 
     server: LiveServer
     protocol_version = "HTTP/1.1"
+    timeout = 60.0  # s an idle keep-alive connection is kept
 
     def log_message(self, format: str, *args: Any) -> None:  # noqa: A002 - the base class's name
         """Quiet: no line per request (the page polls)."""
