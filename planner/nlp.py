@@ -238,8 +238,12 @@ class NLP:
 
     def swing_surfaces(self, contact: str) -> list[str]:
         """The surfaces whose clearance rows hold while ``contact`` is off them: those of its
-        stances, in order (the ground alone for a foot that only walks on it)."""
-        return list(dict.fromkeys(s.surface for s in self.stances if s.contact == contact))
+        stances, in order, then every other surface of the environment but the ground (a foot
+        going from the ground to step 2 passes step 1's riser without standing on it). On flat
+        ground this is the ground alone: no row is added."""
+        own = [s.surface for s in self.stances if s.contact == contact]
+        others = [name for name in self.problem.environment.names if name != GROUND]
+        return list(dict.fromkeys(own + others))
 
     def _swing_row_count(self, contact: str) -> int:
         corners = 1 if self.problem.robot.contacts[contact].is_point else 4
@@ -643,6 +647,33 @@ CLEARANCE_DEPTH = 0.5
 CLEARANCE_EDGE = 0.01
 """Width (m) of the smooth edge of a surface's clearance region."""
 
+CLEARANCE_TOLERANCE = 0.002
+"""Depth (m) a point at the edge of a surface's true box may reach below its plane while its
+clearance row holds (:func:`clearance_margin`)."""
+
+
+def clearance_margin(surface: Surface) -> float:
+    r"""Margin (m) by which the smooth clearance block of :func:`clearance` overhangs ``surface``'s
+    rectangle so that it contains the true box under it, to :data:`CLEARANCE_TOLERANCE` :math:`\delta`.
+
+    At a point of the rectangle's edge (:math:`|u| = L`, :math:`|v| \le W`) the block's window
+    is at least :math:`\sigma_L^2` (its lowest corner), and :math:`1 - \sigma^2 \le 2 (1 - \sigma)
+    \le 2 e^{-x}` with :math:`x = (m - (\sqrt{L^2 + \epsilon^2} - L)) / \epsilon` and
+    :math:`\sqrt{L^2 + \epsilon^2} - L \le \epsilon^2 / 2L`. The row lets the point sink
+    :math:`D (1 - \sigma_L \sigma_W) \le 2 D e^{-x}` below the plane, which is at most
+    :math:`\delta` when
+
+    .. math::
+
+        m = \epsilon \ln\frac{2 D}{\delta} + \frac{\epsilon^2}{2 \min(L, W)}
+
+    (6.2 cm for :math:`\epsilon` = 1 cm, :math:`D` = 0.5 m, :math:`\delta` = 2 mm). Without it a toe
+    1.8 cm inside a tread's edge could sit 3.6 cm under the tread, in its riser.
+    """
+    eps = CLEARANCE_EDGE
+    smallest = min(surface.half_length, surface.half_width)
+    return eps * np.log(2 * CLEARANCE_DEPTH / CLEARANCE_TOLERANCE) + eps**2 / (2 * smallest)
+
 
 def clearance(surface: Surface, point: ca.SX) -> ca.SX:
     r"""Clearance (m, >= 0 required) of a world point (3,) off ``surface``: smooth, for swing rows.
@@ -650,12 +681,13 @@ def clearance(surface: Surface, point: ca.SX) -> ca.SX:
     With :math:`(u, v, h)` the point in the surface frame (in-plane, and height along the
     outward normal), the row is :math:`h` for the ground (the point above z = 0), and for any
     other surface, of half sizes :math:`(L, W)`, the height above the top of a block
-    :data:`CLEARANCE_DEPTH` deep under the rectangle, with smooth edges:
+    :data:`CLEARANCE_DEPTH` deep under the rectangle widened by :math:`m` =
+    :func:`clearance_margin` (so that it holds the true box), with smooth edges:
 
     .. math::
 
         h + D \, (1 - \sigma_L(u) \, \sigma_W(v)), \quad
-        \sigma_L(u) = \sigma\Big(\frac{L - \sqrt{u^2 + \epsilon^2}}{\epsilon}\Big)
+        \sigma_L(u) = \sigma\Big(\frac{L + m - \sqrt{u^2 + \epsilon^2}}{\epsilon}\Big)
 
     (:math:`\sigma` the logistic function, :math:`\epsilon` = :data:`CLEARANCE_EDGE`). Over the
     rectangle (:math:`\sigma_L \sigma_W \approx 1`) the point stays above it; a few
@@ -672,7 +704,8 @@ def clearance(surface: Surface, point: ca.SX) -> ca.SX:
     def inside(coordinate: ca.SX, half: float) -> ca.SX:
         return 1 / (1 + ca.exp(-(half - ca.sqrt(coordinate**2 + eps**2)) / eps))
 
-    window = inside(local[0], surface.half_length) * inside(local[1], surface.half_width)
+    margin = clearance_margin(surface)
+    window = inside(local[0], surface.half_length + margin) * inside(local[1], surface.half_width + margin)
     return local[2] + CLEARANCE_DEPTH * (1 - window)
 
 
