@@ -611,7 +611,7 @@ def _add_live(sub: argparse._SubParsersAction) -> None:
                    help="a build() parameter to start from, e.g. knots=4 (repeatable)")
     p.add_argument("--port", type=int, default=0, help="port on 127.0.0.1, 0 for a free one")
     p.add_argument("--heartbeat", type=_positive(float), metavar="SECONDS",
-                   help="stop once the page has sent no heartbeat for SECONDS (default: 15)")
+                   help="stop once the page has sent no heartbeat for SECONDS (default: 30)")
     p.set_defaults(func=_cmd_live)
 
 

@@ -38,7 +38,7 @@ def main() -> None:
     parser.add_argument("--out", default="docs/live.png")
     parser.add_argument("--width", type=int, default=1000, help="width of the written image, px")
     args = parser.parse_args()
-    command = [sys.executable, "-m", "planner.cli", "live", args.problem, "--heartbeat", "5"]
+    command = [sys.executable, "-m", "planner.cli", "live", args.problem, "--heartbeat", "120"]
     command += [flag for p in args.param for flag in ("-p", p)]
     cli = subprocess.Popen(command, stdout=subprocess.PIPE, env=dict(os.environ, OMP_NUM_THREADS="1"))
     try:
@@ -51,6 +51,7 @@ def main() -> None:
                 executable_path=str(browser.CHROMIUM), headless=True, args=list(browser.CHROMIUM_ARGS)
             )
             page = chromium.new_page(viewport={"width": 1400, "height": 1000})
+            page.set_default_timeout(SOLVE_TIMEOUT_MS)  # the page waits while the iframe parses meshes
             page.goto(found.group(1).decode())
             page.wait_for_selector("#solve")
             done = "(n) => document.querySelectorAll('#history tr.solved').length >= n"

@@ -44,7 +44,7 @@ STATIC = {
     "live.css": "text/css; charset=utf-8",
 }
 """The page's files (``planner/live/static/``) and their content types."""
-HEARTBEAT_S = 15.0
+HEARTBEAT_S = 30.0
 """Seconds without a heartbeat after which the server stops (the page beats every 2 s)."""
 MAX_BODY = 1 << 20  # bytes of a request body
 
