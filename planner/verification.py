@@ -189,8 +189,19 @@ def _footholds(solution: Solution) -> dict[str, list[tuple[int, pin.SE3]]]:
     return out
 
 
+KNOT_ROUNDING = 1e-9
+"""Time (s) within which a sample time is taken at a knot (rounding of the sampled grid)."""
+
+
 def _drift(model, frames, footholds, qs, active, indices, times=None, knot_times=None):
-    """Distance (m) and rotation (rad) of active soles from their footholds."""
+    """Distance (m) and rotation (rad) of active soles from their footholds.
+
+    ``qs[k]`` at ``times[k]`` (s) between the knots ``knot_times`` (or at knot k when ``times``
+    is None); an active sole is compared with the foothold of the stance under way there: the
+    last stance begun at a knot at or before the time, a time within :data:`KNOT_ROUNDING` of a
+    knot taken at it. (:func:`planner.trajectory.active_between` interpolates the flags, so a
+    time an ulp before a stance's first knot reads active: taken before that knot, a hand whose
+    only stance starts after t = 0 had no foothold there.)"""
     data = model.createData()
     dp, dr = np.zeros(len(qs)), np.zeros(len(qs))
     for k in indices:
@@ -199,7 +210,9 @@ def _drift(model, frames, footholds, qs, active, indices, times=None, knot_times
             if not active[c][k] or not stances:
                 continue
             point = (
-                k if times is None else int(np.searchsorted(knot_times, times[k], side="right") - 1)
+                k
+                if times is None
+                else int(np.searchsorted(knot_times, times[k] + KNOT_ROUNDING, side="right") - 1)
             )
             foothold = [f for first, f in stances if first <= point][-1]
             error = foothold.actInv(data.oMf[model.getFrameId(frames[c])])

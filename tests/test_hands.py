@@ -15,10 +15,18 @@ from scipy.spatial import ConvexHull
 import planner
 import problems
 import robots
+from planner import verification
 from planner.contact import ContactSurface, cone_from_spec
 from planner.environment import Environment, Surface
 from planner.errors import ContactError, RobotError
-from planner.nlp import CLEARANCE_DEPTH, CLEARANCE_EDGE, clearance
+from planner.nlp import (
+    CLEARANCE_DEPTH,
+    CLEARANCE_EDGE,
+    CLEARANCE_TOLERANCE,
+    NLP,
+    clearance,
+    clearance_margin,
+)
 from planner.problem import Problem
 
 TALOS = robots.load("talos")
@@ -207,49 +215,109 @@ def test_a_low_friction_surface_sets_its_stance_cone(with_hand):
 
 # ------------------------------------------------------------------ swing clearance
 def test_clearance_row_is_the_height_above_a_block_under_the_rectangle():
+    """Closed form of the row: over the tread the height above it, well beside it the height
+    above the block's bottom, and its smooth block holds the true box (every point of the
+    rectangle's column deeper than CLEARANCE_TOLERANCE below the plane breaks the row)."""
     step = Surface("step", np.eye(3), [0.3, 0.0, 0.12], 0.15, 0.4, 0.8)
     point = ca.SX.sym("p", 3)
     row = ca.Function("row", [point], [clearance(step, point)])
+    margin = clearance_margin(step)
+    assert margin == pytest.approx(
+        CLEARANCE_EDGE * np.log(2 * CLEARANCE_DEPTH / CLEARANCE_TOLERANCE) + CLEARANCE_EDGE**2 / 0.3
+    )
     rng = np.random.default_rng(3)
     for p in rng.uniform([-0.2, -0.6, -0.2], [0.8, 0.6, 0.4], size=(2000, 3)):
         value = float(row(p))
         u, v, h = p - step.translation
-        inside = (
-            abs(u) < step.half_length - 8 * CLEARANCE_EDGE and abs(v) < step.half_width - 8 * CLEARANCE_EDGE
+        inside = abs(u) < step.half_length and abs(v) < step.half_width
+        outside = abs(u) > step.half_length + margin + 8 * CLEARANCE_EDGE or (
+            abs(v) > step.half_width + margin + 8 * CLEARANCE_EDGE
         )
-        outside = (
-            abs(u) > step.half_length + 8 * CLEARANCE_EDGE or abs(v) > step.half_width + 8 * CLEARANCE_EDGE
-        )
-        if inside:
-            assert value == pytest.approx(h, abs=1e-3)  # over the tread: the height above it
+        if inside and h > -CLEARANCE_DEPTH / 2:
+            assert value == pytest.approx(h, abs=CLEARANCE_TOLERANCE)  # over the tread: the height above it
         elif outside:
             assert value == pytest.approx(h + CLEARANCE_DEPTH, abs=1e-3)  # beside it: no bound above -D
+    # the true box: the rectangle's column from the plane down to the ground (z = 0), edges included
+    box = rng.uniform([-1, -1, -0.12], [1, 1, -CLEARANCE_TOLERANCE], size=(2000, 3))
+    box[:, 0] *= step.half_length
+    box[:, 1] *= step.half_width
+    box[::2, 0] = np.sign(box[::2, 0]) * step.half_length  # half of them on an edge
+    assert all(float(row(step.translation + b)) < 0 for b in box)
 
 
-def test_swinging_foot_stays_above_the_stairs():
-    """talos_stairs: pinocchio FK of the solved q, at every point where a foot swings, puts each
-    sole corner that is over a tread (3 edge widths inside) above that tread's plane."""
+def _penetration(corner: np.ndarray, surface: Surface) -> float:
+    """Depth (m) of a world point inside the true box under ``surface`` (its rectangle's
+    column from the plane down to z = 0): its distance to the box's nearest face, 0 outside."""
+    u, v, h = surface.rotation.T @ (corner - surface.translation)
+    depth = surface.translation[2]
+    if abs(u) >= surface.half_length or abs(v) >= surface.half_width or not -depth < h < 0:
+        return 0.0
+    return float(min(-h, surface.half_length - abs(u), surface.half_width - abs(v)))
+
+
+def test_swinging_soles_stay_out_of_every_step():
+    """talos_stairs (3 knots per swing): pinocchio FK of the solved plan puts no corner of a
+    swinging sole inside any tread's true box (the left foot goes from the ground to step 2
+    past step 1): at the knots to CLEARANCE_TOLERANCE, and on the interpolated path between
+    knots (20 samples per interval, where no row holds) to 1 cm."""
     p = problems.build("talos_stairs")
     solution = planner.solve(p, verbose=False)
     assert solution.success, solution.stats
-    treads = [p.environment.surface(name) for name in ("step_1", "step_2")]
-    checked = 0
+    treads = [s for s in p.environment if s.name != "ground"]
     data = TALOS.model.createData()
-    for contact in ("left_foot", "right_foot"):
-        sole = TALOS.contacts[contact]
-        for k in np.flatnonzero(~solution.active[contact]):
-            pin.framesForwardKinematics(TALOS.model, data, solution.q[k])
+
+    def deepest(qs, swinging, contact):
+        sole, worst = TALOS.contacts[contact], 0.0
+        for q in qs[swinging]:
+            pin.framesForwardKinematics(TALOS.model, data, q)
             oMf = data.oMf[TALOS.frame_id(sole.frame)]
             for x, y in sole.corners():
                 corner = oMf.act(np.array([x, y, 0.0]))
-                assert corner[2] >= -1e-6
-                for tread in treads:
-                    u, v, h = tread.rotation.T @ (corner - tread.translation)
-                    margin = 3 * CLEARANCE_EDGE
-                    if abs(u) < tread.half_length - margin and abs(v) < tread.half_width - margin:
-                        assert h >= -1e-6, (contact, k, tread.name, h)
-                        checked += 1
-    assert checked > 0  # some swinging corner was over a tread
+                worst = max([worst, *(_penetration(corner, tread) for tread in treads)])
+        return worst
+
+    dense = np.linspace(solution.t[0], solution.t[-1], 20 * len(solution.t))
+    sampled = solution.sample(dense, TALOS.model)
+    for contact in TALOS.feet:
+        assert (~solution.active[contact]).any()
+        at_knots = deepest(solution.q, ~solution.active[contact], contact)
+        assert at_knots <= CLEARANCE_TOLERANCE + 1e-6, (contact, at_knots)
+        between = deepest(sampled["q"], ~solution.active_at(contact, dense), contact)
+        assert between <= 0.01, (contact, between)
+    # the rows see step 1 for the left foot, which never stands on it
+    nlp = NLP(p, build=False)
+    assert "step_1" in nlp.swing_surfaces("left_foot")
+
+
+def test_flat_ground_swing_rows_are_the_ground_alone():
+    """No clearance row is added on flat ground: each foot's swing rows are those above the ground."""
+    nlp = NLP(problems.build("talos_step", knots=3), build=False)
+    assert all(nlp.swing_surfaces(c) == ["ground"] for c in nlp.contacts)
+
+
+def test_drift_of_a_hand_at_a_time_rounded_onto_its_first_stance_knot(with_hand):
+    """The between-knots drift check takes a time one ulp before the hand's first stance knot,
+    which the interpolated flags may read active, on that stance: the hand's drift there is its
+    distance to its foothold at the knot (pinocchio FK), not an IndexError."""
+    footholds = verification._footholds(with_hand)
+    first = footholds["right_hand"][0][0]
+    assert first > 0  # the hand's only stance starts after t = 0
+    frames = {c: TALOS.contacts[c].frame for c in with_hand.contacts}
+    time = np.nextafter(with_hand.t[first], 0.0)
+    active = {c: np.array([True]) for c in with_hand.contacts}
+    position, rotation = verification._drift(
+        TALOS.model, frames, footholds, with_hand.q[first : first + 1], active, [0], [time], with_hand.t
+    )
+    data = TALOS.model.createData()
+    pin.framesForwardKinematics(TALOS.model, data, with_hand.q[first])
+    hand = footholds["right_hand"][0][1].actInv(data.oMf[TALOS.frame_id(frames["right_hand"])])
+    feet = [
+        np.linalg.norm(footholds[f][0][1].actInv(data.oMf[TALOS.frame_id(frames[f])]).translation)
+        for f in TALOS.feet
+    ]
+    assert position[0] == pytest.approx(max(np.linalg.norm(hand.translation), *feet), abs=1e-12)
+    assert position[0] < 1e-6 and rotation[0] < 1e-6
+    assert planner.verify(with_hand, TALOS).ok
 
 
 def test_a_point_hand_pushes_a_force_in_its_friction_cone():
