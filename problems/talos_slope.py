@@ -27,8 +27,9 @@ from problems._terrain import Foothold, add_footsteps
 
 __all__ = ["OPTIONS", "ROBOT", "build"]
 
-OPTIONS = Options(knots=3, mu=0.27)
-"""Default options of this problem (mu = 0.27 against tan 15 deg = 0.268 to stand on the slope)."""
+OPTIONS = Options(knots=6, mu=0.27)
+"""Default options of this problem (mu = 0.27 against tan 15 deg = 0.268 to stand on the slope;
+6 knots per phase: with 3 the resting sole slips 4.9 mm in MuJoCo at 1.0x)."""
 
 
 def build(

@@ -26,8 +26,9 @@ from problems._terrain import Foothold, add_footsteps
 
 __all__ = ["OPTIONS", "ROBOT", "build"]
 
-OPTIONS = Options(knots=3)
-"""Default options of this problem."""
+OPTIONS = Options(knots=6)
+"""Default options of this problem: 6 knots per phase (3 leave the interpolated swing free to cut
+the corner of a tread between knots by 6 mm; both stay flat in MuJoCo at 1.0x)."""
 
 
 def build(

@@ -260,7 +260,7 @@ def test_swinging_soles_stay_out_of_every_step():
     swinging sole inside any tread's true box (the left foot goes from the ground to step 2
     past step 1): at the knots to CLEARANCE_TOLERANCE, and on the interpolated path between
     knots (20 samples per interval, where no row holds) to 1 cm."""
-    p = problems.build("talos_stairs")
+    p = problems.build("talos_stairs", knots=3)
     solution = planner.solve(p, verbose=False)
     assert solution.success, solution.stats
     treads = [s for s in p.environment if s.name != "ground"]

@@ -164,7 +164,7 @@ def test_bad_stances_are_named_before_any_solve(talos: robots.Robot) -> None:
     ("name", "stances"), [("talos_stairs", 3), ("talos_slope", 1), ("talos_stepping_stones", 2)]
 )
 def test_catalogue_terrain_problems(talos: robots.Robot, name: str, stances: int) -> None:
-    problem = problems.build(name)
+    problem = problems.build(name, knots=3)  # small: the catalogue's default is 6
     solution = planner.solve(problem, verbose=False)
     assert solution.success, solution.stats
     assert _check_stances_on_surfaces(talos, solution, problem.environment) == stances
