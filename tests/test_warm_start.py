@@ -37,8 +37,10 @@ def previous() -> Solution:
 
 
 def test_warm_resolve_takes_fewer_iterations_to_the_cold_optimum(previous: Solution) -> None:
-    cold = planner.solve(sway(0.01), verbose=False)
-    warm = planner.solve(sway(0.01), verbose=False, warm_start=previous)
+    # At Ipopt's default tol (1e-6) the objective reached depends on the start by ~3e-5 relative
+    # (the optimum is flat); compared at tol 1e-9 cold and warm agree to 1e-7.
+    cold = planner.solve(sway(0.01), verbose=False, tol=1e-9)
+    warm = planner.solve(sway(0.01), verbose=False, warm_start=previous, tol=1e-9)
     assert cold.success and warm.success, (cold.stats["status"], warm.stats["status"])
     # the change moves the optimum (else a warm start is trivially at it)
     assert abs(cold.stats["objective"] - previous.stats["objective"]) > 1e-3 * previous.stats["objective"]
