@@ -29,7 +29,8 @@ from problems._terrain import Foothold, add_footsteps
 __all__ = ["OPTIONS", "ROBOT", "build"]
 
 OPTIONS = Options(knots=3)
-"""Default options of this problem."""
+"""Default options of this problem: 3 knots per phase (flat in MuJoCo at 1.0x, 31 iterations; 6 are
+flat too but take 85 iterations and reach the torso and leg torque limits in the replay)."""
 
 
 def build(
