@@ -23,14 +23,26 @@ in sign from knot to knot). Replayed in MuJoCo that plan tips the foot onto an e
 as planned. A small jerk cost (``jerk``, 1e-7) and Hermite-Simpson remove the chatter
 for a 15 % longer motion (2.38 s without it).
 
-Measured here (defaults: Hermite-Simpson, 40 intervals, jerk 1e-7, 2 cores): T* = 2.733 s
-(the paper's HRP-4 path, retimed along a fixed path, took 7.3 s; here the path between
-key postures is free), 85 Ipopt iterations, 36 s solve + 7 s transcription. At least one
-planning-CWC row is saturated at 93 % of the points (yaw rows 74 %, CoP 54 %) and a
-torque limit at 70 %. Replayed faster (:func:`planner.timescaling.time_scaling`) the planning
-cone breaks at once (k = 1.02), and so does the true cone between the points
-(``samples_per_interval=4``). In MuJoCo (``planner simulate``) the sole stays flat at
-1.0x (tilt 0.12 deg) and tips onto an edge at 1.1x and 1.15x.
+Measured here (defaults: Hermite-Simpson, 40 intervals, jerk 1e-7, 2 loaded cores, q-defects
+integrating the acceleration polynomial exactly): T* = 2.724 s (2.733 s with the former
+defects; the paper's HRP-4 path, retimed along a fixed path, took 7.3 s; here the path between
+key postures is free), 79 Ipopt iterations, 187 s solve + 24 s build. At least one
+planning-CWC row is saturated at 85 % of the points (yaw rows 81 %, CoP 47 %), a torque limit
+at 74 %, one or the other at 80 of 81 points. Replayed faster (:func:`planner.timescaling.time_scaling`)
+the planning cone breaks at once (k = 1.01, 1.7e-3 m g). Between the points
+(``samples_per_interval=4``) the planning cone is already left at 1.0x (1.4e-2 m g, CoP +y at
+1.81 s) while the true cone keeps 5e-3 m g; the inverse dynamics of the interpolated motion
+exceed a torque limit for 1.2 s in all (up to 1.16x; the support leg 0.35 s), against 1.0 s
+(0.24 s) with the former defects.
+
+In MuJoCo (``planner simulate``) joint PD at 1.0x now tips the sole onto an edge at 2.283 s
+(tilt 0.74 deg; former defects: flat, tilt 0.13 deg): chest yaw and left shoulder roll ride
+their torque limits from 2.04 s and the joint error grows to 1.9 deg, although the plan keeps
+the CoP 3 cm inside the true sole there. The outcome is marginal, not a trend of a parameter:
+PD at 1.0x is flat with jerk 1.2e-7 to 2e-7 (T* 2.748 to 2.814 s) or with 50 to 70 intervals
+(T* 2.706 to 2.708 s) but tips again with jerk 5e-7 (T* 2.975 s); 15 % faster it tips in every
+case, and the QP balance controller at 1.15x keeps the sole flat only with 50 intervals
+(which leaves 7 of 101 points unsaturated, 2.59 to 2.65 s).
 
 Parameters
 ----------
