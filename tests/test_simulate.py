@@ -11,6 +11,7 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 import pytest
+from scipy.optimize import linprog
 
 import planner
 import problems
@@ -19,6 +20,7 @@ from planner.cli import main
 from planner.errors import SimulationError
 from planner.sim.measure import Recording
 from planner.sim.mjcf import build_model, inertia_errors, urdf_for_mujoco
+from planner.sim.qp_controller import WholeBodyQP
 from planner.sim.reference import from_solution, inverse_dynamics, static_reference
 from planner.sim.report import plot_cop, plot_tilt, report_table, summarize, tilt_deg
 from planner.sim.tracking import track
@@ -464,3 +466,26 @@ def test_unknown_controller_is_named(sway) -> None:
     with pytest.raises(SimulationError) as error:
         simulate(sway, [1.0], controller="lqr")
     assert error.value.name == "controller" and "qp, pd" in str(error.value)
+
+
+def test_qp_cone_lies_inside_mujocos_round_cone(talos_sim):
+    """The friction the QP controller may ask of each sole is at most what MuJoCo's elliptic
+    (round Coulomb) cone gives its sole-floor pair, in every tangential direction (an LP over
+    the controller's faces): a wrench on the corner of the true pyramid (|ft| = sqrt(2) mu fz)
+    made the QP count on friction that MuJoCo does not give, and a leaning hand slipped."""
+    robot = talos_sim.robot
+    reference = static_reference(robot, robot.q0, ["left_foot", "right_foot"], 1.0)
+    controller = WholeBodyQP(talos_sim, reference)
+    floor = talos_sim.model.geom("floor").id
+    for contact, faces in controller.faces.items():
+        friction = talos_sim.model.geom_friction[[talos_sim.sole_geoms[contact], floor], 0]
+        mu = float(friction.max())  # MuJoCo's pair friction: the larger of the two geoms'
+        reach = []
+        for heading in np.linspace(0.0, np.pi, 9):
+            objective = -np.array([np.cos(heading), np.sin(heading), 0.0, 0.0, 0.0, 0.0])
+            bounds = [(None, None)] * 2 + [(1.0, 1.0)] + [(None, None)] * 3
+            lp = linprog(objective, A_ub=faces, b_ub=np.zeros(len(faces)), bounds=bounds)
+            assert lp.status == 0, lp.message
+            reach.append(-lp.fun)
+        assert max(reach) <= mu + 1e-9, (contact, reach, mu)
+        assert min(reach) > 0.5 * mu  # still a friction cone, not a vertical force alone

@@ -15,7 +15,11 @@ Torques are eliminated: they follow from ``(a, w)`` through the actuated rows of
 dynamics (``tau = M[6:] a + b[6:] - sum J_i[:, 6:]^T w_i``). ``J_i`` is the sole frame's
 Jacobian in its LOCAL frame, ``Jdot_i v`` its classical drift acceleration; ``U_i`` is
 the face matrix of :class:`~planner.cwc.ContactWrenchCone` of the simulated (true) sole,
-its friction and its half sizes times ``QPGains.cwc_scale`` (0.9): a wrench on the true
+its friction pyramid inscribed in the Coulomb cone (``friction="inscribed"``: |fx|, |fy| <=
+mu fz / sqrt 2, as MuJoCo's elliptic cone is round; the true pyramid's corner, |ft| = sqrt 2
+mu fz, let the QP count on friction MuJoCo does not give: on ``talos_hand_support``, whose
+plan takes |ft| = 0.70 fz of the wall's 0.6, the hand slipped at 1.18 s and the robot fell)
+and its half sizes times ``QPGains.cwc_scale`` (0.9): a wrench on the true
 cone's CoP boundary puts MuJoCo's soft sole on a line contact (two corners carry it), which
 the report counts as tipping; measured standing under a forward push of the pelvis, the
 true cone (1.0) gave line contacts from 150 N on, 0.95 none at 300 N, 0.85 none at 400 N.
@@ -174,7 +178,10 @@ class WholeBodyQP:
         self.tau_max = self.robot.tau_max
         self.contacts = list(sim.soles)
         self.frames = {c: self.robot.frame_id(sim.soles[c].frame) for c in self.contacts}
-        self.faces = {c: sim.soles[c].cone(gains.cwc_scale).face_matrix() for c in self.contacts}
+        # inscribed pyramid: within MuJoCo's elliptic (round) cone in every tangential direction
+        self.faces = {
+            c: sim.soles[c].cone(gains.cwc_scale, friction="inscribed").face_matrix() for c in self.contacts
+        }
         weight = self.robot.mass * GRAVITY
         self.wrench_scale = {
             c: 1.0 / (weight * np.array([1, 1, 1, s.half_width, s.half_length, s.half_length + s.half_width]))
