@@ -85,7 +85,7 @@ def test_paper_problem_solves_with_the_paper_margins(paper: Solution) -> None:
 def test_paper_motion_saturates_the_cone_almost_everywhere_and_loads_every_direction(paper: Solution) -> None:
     result = saturation(paper, TALOS, tol=1e-4)
     # the jerk cost smooths the switches between saturated rows: a few points are in transit
-    # (measured: 93 % of the points with a CWC row, 80 of 81 with a CWC row or a torque limit)
+    # (measured: 88 % of the points with a CWC row, 79 of 81 with a CWC row or a torque limit)
     saturated = np.mean([bool(rows) for rows in result.cwc])
     assert saturated >= 0.85, [k for k, rows in enumerate(result.cwc) if not rows]
     assert np.mean([bool(rows) for rows in active_rows(paper, TALOS, tol=1e-4)]) >= 0.95
@@ -113,7 +113,7 @@ def test_paper_time_scaling_breaks_the_planning_cone_at_once(paper: Solution) ->
     planned, faster = result.table
     assert planned["planning_violation"] <= 1e-5
     assert planned["true_violation"] < -1e-3  # strictly inside the true cone
-    assert faster["planning_violation"] > 5e-3  # measured 8.6e-3 m g
+    assert faster["planning_violation"] > 5e-3  # measured 8.5e-3 m g
     assert result.breaks("planning")["factor"] == 1.05
 
 
