@@ -24,7 +24,9 @@ from problems.paper_single_support import SEGMENT_BOUNDS, SEGMENTS, start_postur
 
 GRAVITY = 9.81
 TALOS = robots.load("talos")
-LEAN_MARGINS = [(0.1, 0.5), (0.2, 0.5), (0.1, 1.0)]  # (mu, cwc_scale)
+# (mu, cwc_scale). At mu 0.1 the lean is friction-limited (a larger sole gains < 1 ms), so the
+# foot-size effect is measured at mu 0.2, where the CoP rows bind.
+LEAN_MARGINS = [(0.1, 0.5), (0.2, 0.5), (0.2, 1.0)]
 
 
 @pytest.fixture(scope="module")
@@ -168,9 +170,8 @@ def test_cli_verify_prints_the_report_and_the_table(paper: Solution, tmp_path, c
 @pytest.mark.slow
 def test_time_optimal_duration_decreases_with_friction_and_foot_size(leans) -> None:
     assert all(s.success for s in leans.values()), {m: s.stats["status"] for m, s in leans.items()}
-    base = leans[(0.1, 0.5)].duration
-    assert leans[(0.2, 0.5)].duration < base - 1e-3
-    assert leans[(0.1, 1.0)].duration < base - 1e-3
+    assert leans[(0.2, 0.5)].duration < leans[(0.1, 0.5)].duration - 1e-3  # more friction
+    assert leans[(0.2, 1.0)].duration < leans[(0.2, 0.5)].duration - 1e-3  # a larger sole
 
 
 @pytest.mark.slow
