@@ -114,6 +114,11 @@ class ContactSurface:
         x, y = self.half_length, self.half_width
         return [(x, y), (x, -y), (-x, -y), (-x, y)]
 
+    def swing_points(self) -> list[tuple[float, float]]:
+        """The distinct corners (m, contact frame) kept off the surfaces while the contact swings:
+        C1..C4, or the origin alone for a point contact."""
+        return self.corners()[:1] if self.is_point else self.corners()
+
 
 def cone_spec(cone: ContactWrenchCone) -> dict[str, Any]:
     """A cone as the ``{"half_length", "half_width", "mu", "friction"}`` mapping (m, m, -, str)

@@ -209,13 +209,14 @@ class NLP:
         (its centre for a point contact) off each of :meth:`swing_surfaces` (kept >= 0 while
         the contact is off the surfaces)."""
         equalities, inequalities, swing = [], [], []
+        tilted = self._tilted_surfaces()
         for i, c in enumerate(self.contacts):
             surface = self.problem.robot.contacts[c]
             position, rotation = self.sym.frame_placement(surface.frame)(q)
             xy_yaw = target[3 * i : 3 * i + 3]
             plane = planes[12 * i : 12 * i + 12]
             in_plane, sole_rotation = ca.vertcat(xy_yaw[0], xy_yaw[1], 0), _yaw_rotation(xy_yaw[2])
-            if self._tilted_surfaces():
+            if tilted:
                 plane_rotation = ca.reshape(plane[:9], 3, 3).T  # row-major parameters
                 in_plane = ca.mtimes(plane_rotation, in_plane)
                 sole_rotation = ca.mtimes(plane_rotation, sole_rotation)
@@ -227,8 +228,7 @@ class NLP:
                 )
             )
             inequalities.append(self.contact_vars[c].inequalities(z[c]))
-            corners = surface.corners()[: 1 if surface.is_point else 4]
-            points = [position + ca.mtimes(rotation[:, :2], ca.DM(corner)) for corner in corners]
+            points = [position + ca.mtimes(rotation[:, :2], ca.DM(xy)) for xy in surface.swing_points()]
             swing += [
                 clearance(self.problem.environment.surface(name), point)
                 for name in self.swing_surfaces(c)
@@ -244,10 +244,6 @@ class NLP:
         own = [s.surface for s in self.stances if s.contact == contact]
         others = [name for name in self.problem.environment.names if name != GROUND]
         return list(dict.fromkeys(own + others))
-
-    def _swing_row_count(self, contact: str) -> int:
-        corners = 1 if self.problem.robot.contacts[contact].is_point else 4
-        return corners * len(self.swing_surfaces(contact))
 
     def _running_cost(self, q: ca.SX, v: ca.SX, a: ca.SX, w: dict[str, ca.SX], tau: ca.SX) -> ca.SX:
         """The integrand of the default costs (:data:`planner.problem.DEFAULT_WEIGHTS`) and the
@@ -458,7 +454,7 @@ class NLP:
             return names
         if kind == "ineq":
             return self.contact_vars[contact].inequality_names()
-        corners = 1 if self.problem.robot.contacts[contact].is_point else 4
+        corners = len(self.problem.robot.contacts[contact].swing_points())
         return [
             f"swing clearance corner C{i} above {surface}"
             for surface in self.swing_surfaces(contact)
