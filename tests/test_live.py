@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 import pytest
 from test_browser import require_browser
-from test_loopback import alive, descendants, is_loopback, listening_of
+from test_loopback import alive, descendants, is_loopback, kill_all, listening_of, survivors
 
 import problems
 import robots
@@ -337,17 +337,12 @@ def test_the_page_in_chromium_warm_resolve_named_error_save_ghosts_loopback(tmp_
             assert "worst violated constraint" in page.inner_text("#status")
             chromium.close()  # the page is gone: its heartbeat stops
         cli.wait(timeout=heartbeat + 30)
-        deadline = time.monotonic() + 15
-        while any(alive(p) for p in started) and time.monotonic() < deadline:
-            time.sleep(0.2)
-        assert [p for p in started if alive(p)] == [], "processes outlived the closed page"
+        assert survivors(started, 15) == [], "processes outlived the closed page"
     finally:
         if cli.poll() is None:
             cli.send_signal(signal.SIGKILL)
             cli.wait()
-        for pid in started:
-            if alive(pid):
-                os.kill(pid, signal.SIGKILL)
+        kill_all(started)
 
 
 def test_ctrl_c_stops_the_page_server_and_everything_it_started():
@@ -366,17 +361,12 @@ def test_ctrl_c_stops_the_page_server_and_everything_it_started():
             time.sleep(0.2)
         cli.send_signal(signal.SIGINT)
         assert cli.wait(timeout=60) == 0
-        deadline = time.monotonic() + 15
-        while any(alive(p) for p in started) and time.monotonic() < deadline:
-            time.sleep(0.2)
-        assert [p for p in started if alive(p)] == []
+        assert survivors(started, 15) == []
     finally:
         if cli.poll() is None:
             cli.kill()
             cli.wait()
-        for pid in started:
-            if alive(pid):
-                os.kill(pid, signal.SIGKILL)
+        kill_all(started)
 
 
 def test_path_of_a_saved_entry_must_be_an_npz_file(tmp_path):

@@ -75,6 +75,21 @@ def alive(pid: int) -> bool:
     return stat.rsplit(")", 1)[1].split()[0] != "Z"
 
 
+def survivors(pids: list[int], timeout: float) -> list[int]:
+    """The ``pids`` still running after waiting up to ``timeout`` s for all of them to end."""
+    deadline = time.monotonic() + timeout
+    while any(alive(p) for p in pids) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    return [p for p in pids if alive(p)]
+
+
+def kill_all(pids: list[int]) -> None:
+    """SIGKILL whichever of ``pids`` still run (a test's clean-up)."""
+    for pid in pids:
+        if alive(pid):
+            os.kill(pid, signal.SIGKILL)
+
+
 def descendants(pid: int) -> list[int]:
     """Every live process below ``pid`` (children, grandchildren, ...), from ``/proc/*/stat``."""
     parent = {}
@@ -168,18 +183,13 @@ def test_planner_view_serves_on_loopback_only_and_dies_with_its_parent(result_fi
         assert_loopback_server([cli.pid, *servers], url)
         cli.send_signal(signal.SIGKILL)  # no atexit handler runs
         cli.wait(timeout=30)
-        deadline = time.monotonic() + 15.0
-        while any(alive(p) for p in servers) and time.monotonic() < deadline:
-            time.sleep(0.1)
-        left = [p for p in servers if alive(p)]
+        left = survivors(servers, 15.0)
         assert left == [], f"the server outlived the killed CLI: {left}"
     finally:
         if cli.poll() is None:
             cli.kill()
             cli.wait()
-        for pid in servers:
-            if alive(pid):
-                os.kill(pid, signal.SIGKILL)
+        kill_all(servers)
 
 
 def test_start_server_binds_loopback_and_reports_its_real_url():
