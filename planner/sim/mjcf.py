@@ -78,11 +78,18 @@ class SimOptions:
     solimp:
         MuJoCo contact impedance ``(dmin, dmax, width, midpoint, power)``: 0.95 to 0.99
         over 1 mm of penetration. Standing Talos sinks by about a tenth of a millimetre.
+    impratio:
+        MuJoCo's ratio of the frictional to the normal constraint impedance. At MuJoCo's
+        default 1 a contact below its friction limit still creeps: held for 1 s at a
+        friction ratio of 0.5 of mu, ``talos_hand_support``'s right sole crept 6.1 mm.
+        At 10 the creep is 10x smaller (0.65 mm) and a contact beyond the limit still
+        slides: the Coulomb limit itself is unchanged.
     """
 
     timestep: float = 1e-3
     solref: tuple[float, float] = (0.005, 1.0)
     solimp: tuple[float, float, float, float, float] = (0.95, 0.99, 0.001, 0.5, 2.0)
+    impratio: float = 10.0
 
 
 @dataclass(frozen=True)
@@ -158,6 +165,7 @@ def build_model(
     spec = mujoco.MjSpec.from_string(urdf_for_mujoco(robot))
     spec.option.timestep = options.timestep
     spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+    spec.option.impratio = options.impratio
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     spec.worldbody.first_body().add_freejoint(name="root_joint")
     for geom in spec.geoms:
