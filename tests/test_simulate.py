@@ -489,3 +489,46 @@ def test_qp_cone_lies_inside_mujocos_round_cone(talos_sim):
             reach.append(-lp.fun)
         assert max(reach) <= mu + 1e-9, (contact, reach, mu)
         assert min(reach) > 0.5 * mu  # still a friction cone, not a vertical force alone
+
+
+
+def _pushed_sole(options, push_ratio: float, duration: float) -> float:
+    """A 90 kg box with Talos's sole (true size, 1 cm thick) on the floor, with the contact
+    settings of ``options``, pushed horizontally at its centre by ``push_ratio`` mu m g for
+    ``duration`` s after 0.2 s of settling: the distance it slides, m."""
+    sole = robots.load("talos").contacts["left_foot"]
+    mass, mu = 90.0, sole.mu
+    solref, solimp = " ".join(map(str, options.solref)), " ".join(map(str, options.solimp))
+    contact = f'condim="3" friction="{mu} 0 0" solref="{solref}" solimp="{solimp}"'
+    xml = f"""<mujoco><option timestep="{options.timestep}" cone="elliptic" impratio="{options.impratio}"
+        integrator="implicitfast"/><worldbody>
+        <geom name="floor" type="plane" size="0 0 0.05" {contact}/>
+        <body name="sole" pos="0 0 0.005"><freejoint/>
+          <geom type="box" size="{sole.half_length} {sole.half_width} 0.005" mass="{mass}" {contact}/>
+        </body></worldbody></mujoco>"""
+    model = mujoco.MjModel.from_xml_string(xml)
+    data = mujoco.MjData(model)
+    while data.time < 0.2:
+        mujoco.mj_step(model, data)
+    start = data.qpos[0]
+    data.xfrc_applied[1, 0] = push_ratio * mu * mass * G
+    for _ in range(round(duration / model.opt.timestep)):
+        mujoco.mj_step(model, data)
+    return float(data.qpos[0] - start)
+
+
+def test_friction_holds_below_the_coulomb_limit_and_slides_beyond_it(talos_sim):
+    """With the simulator's contact settings (``SimOptions.impratio``) a sole pushed at half
+    its friction limit for 1 s creeps ``impratio`` times less than at MuJoCo's default
+    impratio 1 (under 0.1 mm: the friction constraint's softness divided by it), and one pushed at 1.5 or 2 mu m g slides with Coulomb's acceleration
+    (F - mu m g) / m, from x = a t^2 / 2 (the limit itself is unchanged)."""
+    options = talos_sim.options
+    assert talos_sim.model.opt.impratio == options.impratio
+    creep = _pushed_sole(options, 0.5, 1.0)
+    default = _pushed_sole(dataclasses.replace(options, impratio=1.0), 0.5, 1.0)
+    assert 0.0 <= creep < 1e-4
+    assert creep * options.impratio == pytest.approx(default, rel=0.05)
+    mu = robots.load("talos").contacts["left_foot"].mu
+    for ratio in (1.5, 2.0):
+        slid = _pushed_sole(options, ratio, 0.5)
+        assert 2 * slid / 0.5**2 == pytest.approx((ratio - 1) * mu * G, rel=0.02), ratio
