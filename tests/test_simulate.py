@@ -491,7 +491,6 @@ def test_qp_cone_lies_inside_mujocos_round_cone(talos_sim):
         assert min(reach) > 0.5 * mu  # still a friction cone, not a vertical force alone
 
 
-
 def _pushed_sole(options, push_ratio: float, duration: float) -> float:
     """A 90 kg box with Talos's sole (true size, 1 cm thick) on the floor, with the contact
     settings of ``options``, pushed horizontally at its centre by ``push_ratio`` mu m g for
@@ -520,8 +519,9 @@ def _pushed_sole(options, push_ratio: float, duration: float) -> float:
 def test_friction_holds_below_the_coulomb_limit_and_slides_beyond_it(talos_sim):
     """With the simulator's contact settings (``SimOptions.impratio``) a sole pushed at half
     its friction limit for 1 s creeps ``impratio`` times less than at MuJoCo's default
-    impratio 1 (under 0.1 mm: the friction constraint's softness divided by it), and one pushed at 1.5 or 2 mu m g slides with Coulomb's acceleration
-    (F - mu m g) / m, from x = a t^2 / 2 (the limit itself is unchanged)."""
+    impratio 1 (under 0.1 mm: the friction constraint's softness divided by it), and one
+    pushed at 1.5 or 2 mu m g slides with Coulomb's acceleration (F - mu m g) / m, from
+    x = a t^2 / 2 (the limit itself is unchanged)."""
     options = talos_sim.options
     assert talos_sim.model.opt.impratio == options.impratio
     creep = _pushed_sole(options, 0.5, 1.0)
