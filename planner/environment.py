@@ -9,7 +9,9 @@ along the surface normal and its in-plane pose ``(x, y, yaw)`` in S: origin at
 
 An :class:`Environment` holds named surfaces; by default it holds ``"ground"``, the
 plane z = 0 (a square of half size :data:`GROUND_HALF_SIZE` centred at the world
-origin, normal up) with the robot's friction coefficient.
+origin, normal up) with the robot's friction coefficient. Each surface has a solid body,
+:func:`solid` (a box: a block down to the ground under treads and stones, a slab behind a wall),
+the one the simulator collides with and the viewer draws.
 
 Conventions: SI units (m, rad unless a parameter says ``_deg``), world z up.
 """
@@ -34,7 +36,14 @@ GROUND_HALF_SIZE = 50.0
 """Half length and half width of the ground rectangle, m."""
 
 SURFACE_THICKNESS = 0.04
-"""Thickness (m) of the box below a surface's rectangle in the simulator and the viewer."""
+"""Thickness (m) of the slab behind a surface that gets no block down to the ground (walls, see
+:func:`solid`), in the simulator and the viewer."""
+
+BLOCK_MAX_TILT_DEG = 45.0
+"""Steepest surface (degrees between its normal and up) that :func:`solid` fills down to the ground."""
+
+GROUND_TOLERANCE = 1e-9
+"""Height (m) within which a corner counts as on the ground (z = 0) in :func:`solid`."""
 
 CONTACT_KINDS: tuple[str, ...] = ("foot", "hand")
 
@@ -207,6 +216,64 @@ class Surface:
         """Corners (4, 3) of the rectangle in the world, m, in the order C1..C4 of :mod:`planner.cwc`."""
         local = np.hstack([_CORNER_SIGNS * (self.half_length, self.half_width), np.zeros((4, 1))])
         return self.translation + local @ self.rotation.T
+
+
+@dataclass(frozen=True)
+class Block:
+    """A solid box in the world: the body of a surface in the simulator and the viewer.
+
+    Attributes
+    ----------
+    rotation :
+        Rotation (3, 3) of the box frame in the world: columns are its axes.
+    centre :
+        Centre of the box in the world, m.
+    half_sizes :
+        Half sizes (3,) along the box axes, m.
+    """
+
+    rotation: NDArray[np.float64]
+    centre: NDArray[np.float64]
+    half_sizes: NDArray[np.float64]
+
+    def vertices(self) -> NDArray[np.float64]:
+        """The 8 vertices (8, 3) in the world, m: the top face (local z = +half size) first, in
+        the order C1..C4 of :mod:`planner.cwc`, then the bottom face in the same order."""
+        signs = np.vstack([np.hstack([_CORNER_SIGNS, np.full((4, 1), side)]) for side in (1.0, -1.0)])
+        return self.centre + (signs * self.half_sizes) @ self.rotation.T
+
+
+def solid(surface: Surface) -> Block:
+    r"""The solid body of ``surface``: a box whose top face is the surface rectangle.
+
+    The box has the surface's axes (its top face is the contact plane, exactly) and a depth
+    :math:`d` along the inward normal:
+
+    * a rectangle above the ground (every corner at z >= 0, within :data:`GROUND_TOLERANCE`,
+      and one above it) whose normal is at most :data:`BLOCK_MAX_TILT_DEG` from up (treads,
+      stepping stones, ramps, table tops) is filled down to the ground: :math:`d = z_{max} / n_z`
+      (:math:`z_{max}` its highest corner, :math:`n_z` the normal's up component), so the bottom
+      face is below z = 0 with its highest vertex on it. A level rectangle gives exactly the
+      prism between the rectangle and its vertical projection on z = 0 (vertical risers). A
+      tilted one gives sides perpendicular to the rectangle, as in the planner's clearance rows
+      (:func:`planner.nlp.clearance`): a side whose axis :math:`e` rises (:math:`e_z > 0`) leans
+      out, at z = 0, :math:`h \, e_z / \lVert e_{xy} \rVert \le z_{max} \tan(\text{tilt})` beyond
+      the vertical projection of its top edge (of height :math:`h`); one whose axis falls
+      recedes under it by :math:`h \, |e_z| / \lVert e_{xy} \rVert`;
+    * anything else (walls, ceilings, rectangles at or through the ground) gets a slab:
+      :math:`d` = :data:`SURFACE_THICKNESS`.
+    """
+    heights = surface.corners()[:, 2]
+    up = float(surface.normal[2])
+    filled = (
+        surface.tilt_deg() <= BLOCK_MAX_TILT_DEG
+        and heights.min() >= -GROUND_TOLERANCE
+        and heights.max() > GROUND_TOLERANCE
+    )
+    depth = float(heights.max()) / up if filled else SURFACE_THICKNESS
+    centre = surface.translation - surface.normal * depth / 2
+    half_sizes = np.array([surface.half_length, surface.half_width, depth / 2])
+    return Block(surface.rotation, centre, half_sizes)
 
 
 def surface_record(surface: Surface) -> dict[str, Any]:

@@ -193,11 +193,12 @@ def test_the_runtime_does_not_import_cdd() -> None:
 def test_mujoco_scene_holds_the_surfaces_as_boxes(talos: robots.Robot) -> None:
     import mujoco
 
-    from planner.environment import SURFACE_THICKNESS
+    from planner.environment import solid
     from planner.sim.mjcf import build_model
 
     environment = Environment.stepping_stones([(0.3, -0.1, 0.05, 8.0, -5.0, 20.0)], mu=0.6)
     stone = environment.surface("stone_1")
+    depth = 2 * solid(stone).half_sizes[2]
     sim = build_model(talos, surfaces=[stone])
     data = mujoco.MjData(sim.model)
     mujoco.mj_forward(sim.model, data)
@@ -205,10 +206,10 @@ def test_mujoco_scene_holds_the_surfaces_as_boxes(talos: robots.Robot) -> None:
     frame = data.geom_xmat[geom.id].reshape(3, 3)
     # MuJoCo's own placement of the box: its top face is the stone's rectangle
     np.testing.assert_allclose(
-        data.geom_xpos[geom.id] + frame[:, 2] * SURFACE_THICKNESS / 2, stone.translation, atol=1e-9
+        data.geom_xpos[geom.id] + frame[:, 2] * depth / 2, stone.translation, atol=1e-9
     )
     np.testing.assert_allclose(frame, stone.rotation, atol=1e-9)
-    np.testing.assert_allclose(geom.size, [stone.half_length, stone.half_width, SURFACE_THICKNESS / 2])
+    np.testing.assert_allclose(geom.size, [stone.half_length, stone.half_width, depth / 2])
     assert geom.friction[0] == pytest.approx(0.6)
 
 
@@ -229,12 +230,13 @@ class _Node:
 
 
 def test_viewer_draws_each_stance_surface_once_as_a_box() -> None:
-    from planner.environment import SURFACE_THICKNESS, surface_record
+    from planner.environment import solid, surface_record
     from planner.trajectory import Solution
     from planner.viz import meshcat_viewer
 
     environment = Environment.stepping_stones([(0.3, -0.1, 0.05, 8.0, -5.0, 20.0)], mu=0.6)
     stone = environment.surface("stone_1")
+    depth = 2 * solid(stone).half_sizes[2]
     record = surface_record(stone)
     solution = Solution.__new__(Solution)
     solution.surfaces = {"right_foot@4": record, "right_foot@9": record}
@@ -243,8 +245,8 @@ def test_viewer_draws_each_stance_surface_once_as_a_box() -> None:
     assert list(scene) == [f"/{meshcat_viewer.SURFACES_NODE}/stone_1"]
     (drawn,) = scene.values()
     np.testing.assert_allclose(
-        drawn["object"].lengths, [2 * stone.half_length, 2 * stone.half_width, SURFACE_THICKNESS]
+        drawn["object"].lengths, [2 * stone.half_length, 2 * stone.half_width, depth]
     )
-    top = drawn["transform"] @ np.array([0.0, 0.0, SURFACE_THICKNESS / 2, 1.0])
+    top = drawn["transform"] @ np.array([0.0, 0.0, depth / 2, 1.0])
     np.testing.assert_allclose(top[:3], stone.translation, atol=1e-12)
     np.testing.assert_allclose(drawn["transform"][:3, :3], stone.rotation, atol=1e-12)

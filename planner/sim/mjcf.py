@@ -49,7 +49,7 @@ import numpy as np
 import pinocchio as pin
 
 from planner.contact import ContactSurface
-from planner.environment import SURFACE_THICKNESS, Surface
+from planner.environment import Surface, solid
 from planner.sim.mapping import StateMap
 from robots import Robot
 
@@ -151,8 +151,9 @@ def build_model(
         The physical soles, ``{contact: ContactSurface}`` (half sizes in m, true mu);
         defaults to the robot's feet. Frames must be frames of ``robot.model``.
     surfaces:
-        Contact surfaces besides the floor (:class:`planner.environment.Surface`): boxes
-        :data:`planner.environment.SURFACE_THICKNESS` thick whose top face is the surface rectangle.
+        Contact surfaces besides the floor (:class:`planner.environment.Surface`): each the box
+        :func:`planner.environment.solid` (its top face the surface rectangle; a block down to the
+        floor under treads, stones and ramps, a slab behind walls), a geom ``surface_NAME``.
 
     Raises
     ------
@@ -184,12 +185,13 @@ def build_model(
         **contact_params,
     )
     for surface in surfaces:
-        quat = pin.Quaternion(surface.rotation).coeffs()  # x y z w
+        block = solid(surface)
+        quat = pin.Quaternion(block.rotation).coeffs()  # x y z w
         spec.worldbody.add_geom(
             name=f"surface_{surface.name}",
             type=mujoco.mjtGeom.mjGEOM_BOX,
-            size=[surface.half_length, surface.half_width, SURFACE_THICKNESS / 2],
-            pos=surface.translation - surface.normal * SURFACE_THICKNESS / 2,
+            size=block.half_sizes,
+            pos=block.centre,
             quat=[quat[3], quat[0], quat[1], quat[2]],
             friction=[surface.mu, 0.0, 0.0],
             contype=0,

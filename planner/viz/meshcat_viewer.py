@@ -60,7 +60,7 @@ from meshcat.animation import Animation
 from numpy.typing import ArrayLike, NDArray
 from pinocchio.visualize import MeshcatVisualizer
 
-from planner.environment import SURFACE_THICKNESS
+from planner.environment import solid
 from planner.files import atomic_open
 from planner.stance_stability import stance_stability
 from planner.viz import geometry, server
@@ -391,17 +391,18 @@ def _add_footsteps(vis: meshcat.Visualizer, robot: Any, solution: Any) -> None:
 
 
 def _add_surfaces(vis: meshcat.Visualizer, solution: Any) -> None:
-    """The surfaces the stances stand on besides the ground (stairs, ramps, stones): grey boxes
-    :data:`planner.environment.SURFACE_THICKNESS` thick whose top face is the surface rectangle."""
+    """The surfaces the stances stand on besides the ground (stairs, ramps, stones, walls): grey
+    boxes :func:`planner.environment.solid` (the simulator's), top face the surface rectangle."""
     for surface in solution.stance_surfaces():
+        block = solid(surface)
         node = vis[f"{SURFACES_NODE}/{surface.name}"]
         node.set_object(
-            mg.Box([2 * surface.half_length, 2 * surface.half_width, SURFACE_THICKNESS]),
+            mg.Box((2 * block.half_sizes).tolist()),
             mg.MeshLambertMaterial(color=0x9A9AA8, opacity=0.8, transparent=True),
         )
         pose = np.eye(4)
-        pose[:3, :3] = surface.rotation
-        pose[:3, 3] = surface.translation - surface.normal * SURFACE_THICKNESS / 2
+        pose[:3, :3] = block.rotation
+        pose[:3, 3] = block.centre
         node.set_transform(pose)
 
 
