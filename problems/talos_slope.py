@@ -2,9 +2,11 @@
 
 The ramp (:meth:`planner.environment.Environment.ramp`) rises along +x from 0.12 m ahead of
 the feet in ``q0``; the right foot lands anywhere on it (a free foothold, its corners on the
-ramp), its sole normal along the ramp's. The planning friction coefficient ``mu`` (Talos
-option) is also the ramp's and the ground's: low enough that the friction rows of the cone on
-the ramp saturate (``planner verify`` lists the active rows).
+ramp), its sole normal along the ramp's (:class:`planner.gait.Footstep` anywhere on ``"ramp"``;
+:func:`planner.gait.add_gait` with the swing in one phase, the CoM and mid-swing keyframes within
+2 cm, the ramp's centre standing for the landing in them). The planning friction coefficient
+``mu`` (Talos option) is also the ramp's and the ground's: low enough that the friction rows of
+the cone on the ramp saturate (``planner verify`` lists the active rows).
 The parameters below, and the Talos :class:`problems._talos.Options` (knots, scheme,
 dynamics, contact_model, mu, cwc_scale).
 
@@ -21,9 +23,9 @@ support, swing : s
 from __future__ import annotations
 
 from planner.environment import Environment
+from planner.gait import Footstep, add_gait
 from planner.problem import Problem
 from problems._talos import ROBOT, Options, talos_problem
-from problems._terrain import Foothold, add_footsteps
 
 __all__ = ["OPTIONS", "ROBOT", "build"]
 
@@ -41,7 +43,18 @@ def build(
 ) -> Problem:
     """See the module docstring; ``options`` are the :class:`problems._talos.Options`."""
     environment = Environment.ramp(angle, mu=options.mu, start_x=0.12)
-    p, left, right = talos_problem(options, environment=environment)
-    start = {"left_foot": left, "right_foot": right}
-    add_footsteps(p, start, [Foothold("right_foot", "ramp")], support, swing, clearance, options.knots)
+    p, _, _ = talos_problem(options, environment=environment)
+    steps = [
+        Footstep("right_foot", surface="ramp", double_support=support, single_support=swing, height=clearance)
+    ]
+    add_gait(
+        p,
+        steps,
+        settle=support,
+        com_tolerance=0.02,
+        swing_tolerance=0.02,
+        knots_double=options.knots,
+        knots_swing=options.knots,
+        split_swing=False,
+    )
     return p

@@ -1,7 +1,9 @@
 """Talos walks up two steps: right foot on step 1, left foot on step 2, right foot on step 2.
 
 The stairs (:meth:`planner.environment.Environment.stairs`) start 0.15 m ahead of the feet in
-``q0``; every landing is a fixed foothold at the centre of its tread, at the foot's own y.
+``q0``; every landing is a fixed foothold at the centre of its tread, at the foot's own y
+(:class:`planner.gait.Footstep` on the tread's surface; :func:`planner.gait.add_gait` with the
+swing in one phase, the CoM and mid-swing keyframes within 2 cm).
 The parameters below, and the Talos :class:`problems._talos.Options` (knots, scheme,
 dynamics, contact_model, mu, cwc_scale).
 
@@ -20,9 +22,9 @@ support, swing : s
 from __future__ import annotations
 
 from planner.environment import Environment
+from planner.gait import Footstep, add_gait
 from planner.problem import Problem
 from problems._talos import ROBOT, Options, talos_problem
-from problems._terrain import Foothold, add_footsteps
 
 __all__ = ["OPTIONS", "ROBOT", "build"]
 
@@ -44,11 +46,20 @@ def build(
     environment = Environment.stairs(2, rise=rise, run=run, width=0.8, mu=options.mu, start_x=start_x)
     p, left, right = talos_problem(options, environment=environment)
     tread = [start_x + (k - 0.5) * run for k in (1, 2)]
+    timing = {"double_support": support, "single_support": swing, "height": clearance}
     steps = [
-        Foothold("right_foot", "step_1", [tread[0], right[1], rise]),
-        Foothold("left_foot", "step_2", [tread[1], left[1], 2 * rise]),
-        Foothold("right_foot", "step_2", [tread[1], right[1], 2 * rise]),
+        Footstep("right_foot", tread[0], right[1], surface="step_1", **timing),
+        Footstep("left_foot", tread[1], left[1], surface="step_2", **timing),
+        Footstep("right_foot", tread[1], right[1], surface="step_2", **timing),
     ]
-    start = {"left_foot": left, "right_foot": right}
-    add_footsteps(p, start, steps, support, swing, clearance, options.knots)
+    add_gait(
+        p,
+        steps,
+        settle=support,
+        com_tolerance=0.02,
+        swing_tolerance=0.02,
+        knots_double=options.knots,
+        knots_swing=options.knots,
+        split_swing=False,
+    )
     return p

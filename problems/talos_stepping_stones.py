@@ -3,7 +3,9 @@
 The stones (:meth:`planner.environment.Environment.stepping_stones`, with the ground under the
 start) are small (``half_length`` x ``half_width``, m) and tilted by a few degrees; each foot
 lands anywhere on its stone (a free foothold: x, y and yaw chosen by the optimizer, the
-sole's four corners inside the stone).
+sole's four corners inside the stone; :class:`planner.gait.Footstep` anywhere on its stone,
+:func:`planner.gait.add_gait` with the swing in one phase, the CoM and mid-swing keyframes within
+2 cm, the stone's centre standing for the landing in them).
 The parameters below, and the Talos :class:`problems._talos.Options` (knots, scheme,
 dynamics, contact_model, mu, cwc_scale).
 
@@ -22,9 +24,9 @@ support, swing : s
 from __future__ import annotations
 
 from planner.environment import Environment
+from planner.gait import Footstep, add_gait
 from planner.problem import Problem
 from problems._talos import ROBOT, Options, talos_problem
-from problems._terrain import Foothold, add_footsteps
 
 __all__ = ["OPTIONS", "ROBOT", "build"]
 
@@ -51,8 +53,20 @@ def build(
     environment = Environment.stepping_stones(
         stones, mu=options.mu, half_length=half_length, half_width=half_width, ground=True
     )
-    p, left, right = talos_problem(options, environment=environment)
-    steps = [Foothold("right_foot", "stone_1"), Foothold("left_foot", "stone_2")]
-    start = {"left_foot": left, "right_foot": right}
-    add_footsteps(p, start, steps, support, swing, clearance, options.knots)
+    p, _, _ = talos_problem(options, environment=environment)
+    timing = {"double_support": support, "single_support": swing, "height": clearance}
+    steps = [
+        Footstep("right_foot", surface="stone_1", **timing),
+        Footstep("left_foot", surface="stone_2", **timing),
+    ]
+    add_gait(
+        p,
+        steps,
+        settle=support,
+        com_tolerance=0.02,
+        swing_tolerance=0.02,
+        knots_double=options.knots,
+        knots_swing=options.knots,
+        split_swing=False,
+    )
     return p
