@@ -66,8 +66,9 @@ Duration = float | tuple[float, float]
 class Footstep:
     """One step: ``contact`` lifts off, swings ``height`` (m) above the higher of its lift-off and
     landing sole centres at mid-swing and lands flat on ``surface`` (a name in the problem's
-    environment): at the fixed foothold ``(x, y, yaw)`` (world m, m, rad; see the module
-    docstring), or anywhere on it when ``x``, ``y`` and ``yaw`` are ``None``.
+    environment, the ground by default): at the fixed foothold ``(x, y, yaw)`` (world m, m, rad,
+    ``yaw`` 0 when ``None``; the sole centre on the surface plane above ``(x, y)``, see the module
+    docstring), or anywhere on the surface when ``x``, ``y`` and ``yaw`` are all ``None``.
 
     ``double_support`` is the duration of the double support before the lift-off and
     ``single_support`` that of the swing: fixed (s) or ``(T_min, T_max)`` bounds (s).
@@ -163,11 +164,9 @@ def _halves(duration: Duration) -> Duration:
 
 
 def _finite(value: Any) -> bool:
-    return (
-        isinstance(value, (int, float, np.integer, np.floating))
-        and not isinstance(value, bool)
-        and (math.isfinite(value))
-    )
+    """Whether ``value`` is a finite real number (not a bool, a string or None)."""
+    number = isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool)
+    return number and math.isfinite(value)
 
 
 def _landing(problem: Problem, i: int, step: Footstep) -> Foothold:

@@ -292,6 +292,7 @@ def test_terrain_errors_are_named_before_any_phase(talos):
         (dataclasses.replace(left, y=None), ProblemError, "finite numbers"),
         (gait.Footstep("left_foot", yaw=0.2, surface="stone_2"), ProblemError, "finite numbers"),
         (dataclasses.replace(left, y=float("nan")), ProblemError, "finite numbers"),
+        (dataclasses.replace(left, x="0.42"), ProblemError, "finite numbers"),
     ]
     fine = gait.Footstep("right_foot", 0.22, -0.085, surface="stone_1")  # first: nothing may be added
     for footstep, error, message in cases:
