@@ -10,6 +10,7 @@ its collision detection (which geoms the standing soles touch).
 from __future__ import annotations
 
 import itertools
+import math
 
 import mujoco
 import numpy as np
@@ -17,7 +18,15 @@ import pytest
 
 import problems
 import robots
-from planner.environment import GROUND, SURFACE_THICKNESS, Surface, solid, surface_record
+from planner.environment import (
+    GROUND,
+    SURFACE_THICKNESS,
+    Environment,
+    Surface,
+    rotation_rpy,
+    solid,
+    surface_record,
+)
 from planner.sim.mjcf import SimModel, build_model
 
 TERRAIN = {  # catalogue problem -> its surfaces that stand on the ground (filled down to z = 0)
@@ -91,6 +100,37 @@ def test_treads_and_stones_reach_the_ground_walls_are_panels(problem: str) -> No
             # a wall: a panel SURFACE_THICKNESS deep behind its rectangle, off the ground
             _same_points(bottom, _rectangle(surface) - SURFACE_THICKNESS * surface.normal, atol=1e-12)
             assert bottom[:, 2].min() > 0.5
+
+
+def _pitched(degrees: float) -> Surface:
+    """A 0.4 m square centred 1 m above the origin, its normal ``degrees`` from up."""
+    return Surface(
+        f"pitched_{degrees:g}", rotation_rpy(0.0, math.radians(degrees), 0.0), [0, 0, 1], 0.2, 0.2, 0.5
+    )
+
+
+@pytest.mark.parametrize(
+    ("surface", "filled"),
+    [
+        (Environment.table(0.75, mu=0.5).surface("table"), True),
+        (_pitched(44.0), True),
+        (_pitched(46.0), False),
+        (Environment.ramp(-10.0, mu=0.5).surface("ramp"), False),  # going down, under the ground
+        (Surface("pad", np.eye(3), [0.5, 0.0, 0.0], 0.2, 0.2, 0.5), False),  # on the ground itself
+        (Surface("ceiling", rotation_rpy(math.pi, 0.0, 0.0), [0.0, 0.0, 2.0], 0.5, 0.5, 0.5), False),
+    ],
+    ids=lambda v: v.name if isinstance(v, Surface) else str(v),
+)
+def test_only_up_facing_rectangles_above_the_ground_are_filled(surface: Surface, filled: bool) -> None:
+    """Filled down to z = 0 when the normal is at most 45 deg from up and the rectangle is above the
+    ground; else a slab :data:`SURFACE_THICKNESS` deep behind the rectangle."""
+    block = solid(surface)
+    top, bottom = _box(block.rotation, block.centre, block.half_sizes)
+    _same_points(top, _rectangle(surface), atol=1e-12)
+    if filled:
+        assert bottom[:, 2].max() == pytest.approx(0.0, abs=1e-12)
+    else:
+        _same_points(bottom, _rectangle(surface) - SURFACE_THICKNESS * surface.normal, atol=1e-12)
 
 
 def test_level_treads_are_exact_prisms_down_to_the_ground() -> None:
