@@ -262,6 +262,11 @@ def solid(surface: Surface) -> Block:
       recedes under it by :math:`h \, |e_z| / \lVert e_{xy} \rVert`;
     * anything else (walls, ceilings, rectangles at or through the ground) gets a slab:
       :math:`d` = :data:`SURFACE_THICKNESS`.
+
+    A box rather than the hull of the rectangle and its vertical projection: it is the body the
+    swing rows keep clear, and under a tilted stone's low edge it recedes instead of dropping a
+    vertical face to the ground next to a standing sole (``talos_stepping_stones``: the right toe
+    in ``q0`` is 0.2 mm from stone 1's projection, 3.6 mm from its box at the sole's 1 cm height).
     """
     heights = surface.corners()[:, 2]
     up = float(surface.normal[2])
