@@ -35,7 +35,11 @@ Tasks (costs), each a desired acceleration from the reference plus PD feedback:
 * **posture**: joint accelerations ``a_ref + kp_posture (q_ref - q) + kd_posture (v_ref - v)``;
 * **wrenches**: ``w_i`` close to the reference's expected wrench, forces in units of
   ``m g``, torques in ``m g`` times the sole's ``Y, X, X + Y`` (as the planner's wrench
-  cost), so that the split between the feet follows the plan.
+  cost), so that the split between the contacts follows the plan. Weight 10
+  (``QPGains.w_wrench``): at 1 the momentum and posture tasks outweighed it, the QP chose its
+  own split (talos_step: 36 N from the plan, 9 N at 10) and on ``talos_hand_support`` it
+  loaded the hand pad off its planned centre of pressure; the pad rocked on an edge, slipped
+  at 1.3 s and the robot fell. At 3, 10 and 20 that replay stays flat (hand slip 1.2-2.2 mm).
 
 The QP is dense and small (Talos: 38 + 6 n variables, 6 + 6 n equalities, 16 n + 32
 inequalities) and solved by ProxQP (``proxsuite``, dense), warm-started from the previous
@@ -80,7 +84,7 @@ class QPGains:
     w_base: float = 1.0
     w_swing: float = 10.0
     w_posture: float = 0.1
-    w_wrench: float = 1.0
+    w_wrench: float = 10.0
     w_regularization: float = 1e-6
     cwc_scale: float = 0.9
 
