@@ -10,6 +10,12 @@ equilibrium (``Problem(end_static=True)``: zero velocity and acceleration at the
 alone (their support polygon): with ``use_hand=False`` (the hand still reaches the wall but
 makes no contact) the same target is infeasible, and Ipopt says so, naming the worst violated
 row at the last point.
+The plan uses full dynamics by default: the arm's torque limits (17.9 N m at
+``arm_right_3``/``arm_right_4``, 3 N m at ``arm_right_5``) decide how hard and in which
+direction the hand can push; a centroidal plan (``-p dynamics=centroidal``) asks them for
+more than they have. The hand's planning cone keeps its centre of pressure within
+``hand_scale`` of the pad's half sizes (the pad is only 4.0 x 8.5 cm; at the feet's 0.9 the
+plan leans the wrist's load on the pad's edge, which rocks in MuJoCo).
 The parameters below, and the Talos :class:`problems._talos.Options` (knots, scheme,
 dynamics, contact_model, mu, cwc_scale).
 
@@ -29,6 +35,8 @@ use_hand : -
     Whether the right hand holds on the wall in the second phase (False: feet only).
 reach, lean : s
     Durations of the reaching phase and of the leaning phase.
+hand_scale : -
+    Safety scale on the hand pad's half sizes in its planning cone (its ``cwc_scale``).
 """
 
 from __future__ import annotations
@@ -39,7 +47,7 @@ from problems._talos import ROBOT, Options, talos_problem
 
 __all__ = ["OPTIONS", "ROBOT", "build"]
 
-OPTIONS = Options(knots=3)
+OPTIONS = Options(knots=3, dynamics="full")
 """Default options of this problem."""
 
 FEET = ("left_foot", "right_foot")
@@ -56,6 +64,7 @@ def build(
     use_hand: bool = True,
     reach: float = 1.0,
     lean: float = 1.2,
+    hand_scale: float = 0.7,
     options: Options = OPTIONS,
 ) -> Problem:
     """See the module docstring; ``options`` are the :class:`problems._talos.Options`."""
@@ -64,6 +73,7 @@ def build(
     environment = Environment(options.mu, [wall])
     p, _, _ = talos_problem(options, environment=environment)
     p.end_static = True
+    p.contact(HAND, cwc_scale=hand_scale)
     reaching = p.phase(list(FEET), reach)
     stance = {**{foot: "ground" for foot in FEET}, **({HAND: "wall"} if use_hand else {})}
     p.phase(stance, lean)

@@ -154,7 +154,7 @@ def test_the_hand_is_what_holds_the_com_beyond_the_toes(with_hand, without_hand)
     # feet's static region, or the feet cannot hold it there and the balance rows break
     reached, target = _com(without_hand, -1), problems.build("talos_hand_support").keyframes[-1].com[0]
     front = _static_lp(without_hand, feet, -1)
-    if _static_lp(without_hand, feet, -1, reached[:2]):
+    if reached[0] <= front + 1e-4 or _static_lp(without_hand, feet, -1, reached[:2]):  # held (LP to 0.1 mm)
         assert target - reached[0] >= target - front - 5e-3
     else:
         assert without_hand.stats["worst_violation"].startswith("dynamics"), without_hand.stats
@@ -195,11 +195,13 @@ def _friction_ratio(wrenches):
     return loaded, np.abs(loaded[:, :2]).max(axis=1) / loaded[:, 2]
 
 
-def test_a_low_friction_surface_sets_its_stance_cone(with_hand):
-    """The wall of mu 0.4 (the hand's material 0.6, the planning mu 0.8): every loaded hand wrench
-    is in the corner-force cone of the wall's mu (LP), and the friction rows saturate at it, where
-    on the default wall (mu 0.6) the plan uses more."""
-    solution = planner.solve(problems.build("talos_hand_support", wall_mu=0.4), verbose=False)
+def test_a_low_friction_surface_sets_its_stance_cone():
+    """The wall of mu 0.4 (the hand's material 0.6, the planning mu 0.8), centroidal plans (the
+    full-dynamics default pushes nearly along the wall's normal): every loaded hand wrench is in
+    the corner-force cone of the wall's mu (LP), and the friction rows saturate at it, where on
+    the default wall (mu 0.6) the plan uses more."""
+    centroidal = {"dynamics": "centroidal"}
+    solution = planner.solve(problems.build("talos_hand_support", wall_mu=0.4, **centroidal), verbose=False)
     assert solution.success, solution.stats
     pad = TALOS.contacts["right_hand"]
     scale = problems.build("talos_hand_support").contact_options("right_hand").cwc_scale
@@ -210,7 +212,8 @@ def test_a_low_friction_surface_sets_its_stance_cone(with_hand):
         assert _in_corner_cone(w + np.array([0, 0, 1e-3 * w[2], 0, 0, 0]), X, Y, 0.4)
     assert ratio.max() == pytest.approx(0.4, abs=1e-4)
     assert not _in_corner_cone(loaded[np.argmax(ratio)], X, Y, 0.39)  # the LP tells 0.4 from less
-    assert _friction_ratio(with_hand.wrenches["right_hand"])[1].max() > 0.5
+    default_wall = planner.solve(problems.build("talos_hand_support", **centroidal), verbose=False)
+    assert _friction_ratio(default_wall.wrenches["right_hand"])[1].max() > 0.5
 
 
 # ------------------------------------------------------------------ swing clearance
