@@ -2,23 +2,31 @@
 controller and speed factor (the figures of the README's "In MuJoCo" tables).
 
 For each problem: ``problems.build(name, **params)`` (the ``-p`` values a problem has; a value
-no selected problem takes is an error), ``planner.solve`` (Ipopt, BLAS threads 1, one run: the
-solve time is that of this run, not a median), ``planner.verify`` (pinocchio numerics), then
+no selected problem takes is an error), ``planner.transcribe`` and ``planner.solver.solve`` (what
+``planner.solve`` does: Ipopt, BLAS threads 1, one run: the solve time is that of this run, not a
+median), ``planner.verify`` (pinocchio numerics), then
 ``planner.simulate.simulate`` at each speed factor with each controller (defaults of
 :mod:`planner.sim.mjcf`, :mod:`planner.sim.qp_controller`, :mod:`planner.sim.tracking` and the
 event thresholds of :mod:`planner.sim.report`). A failed solve is replayed too (its status says
 so). The replays are deterministic: flat, tilt, slip and the events need no repeats.
 
+Derivatives: ``--derivatives compiled`` (default, as ``planner solve``) loads each block's compiled
+derivatives from the disk cache of :mod:`planner.codegen`; a block not cached yet is interpreted
+this time and queued for the background compiler; the ``blocks`` column says how many blocks ran
+compiled. ``assembled`` interprets every block, whatever the cache holds. Both agree to rounding
+(talos_hand_support: the same 81 iterations and the same replay either way).
+
     OMP_NUM_THREADS=1 .venv/bin/python scripts/replay_catalogue.py [--problems a,b] [-p key=value ...]
-        [--controllers qp,pd] [--speed 1.0] [--time-limit S] [--out DIR]
+        [--controllers qp,pd] [--speed 1.0] [--time-limit S] [--derivatives compiled] [--out DIR]
 
 Columns: problem, ``knots`` (the problem's ``knots`` parameter: per phase for the Talos problems,
-intervals for paper_single_support), Ipopt iterations, Ipopt solve time (s, wall), Ipopt status,
-verification, controller, speed factor, flat (``SimReport.flat``), the largest sole tilt from the
-planned sole (deg) and slip (mm) over the active contacts, the largest RMS force / torque
-tracking error of a contact (N, N m), the time a joint sits at its torque limit (s). Below the
-table, every replay's own summary (``SimReport.summary()``: the events in time order, the light
-edges, the saturated joints), and the per-stance table of walks (``planner.sim.report.walk_table``).
+intervals for paper_single_support), compiled blocks / blocks, Ipopt iterations, Ipopt solve time
+(s, wall), verification, controller, speed factor, flat (``SimReport.flat``), the largest sole
+tilt from the planned sole (deg) and slip (mm) over the active contacts, the largest RMS force /
+torque tracking error of a contact (N, N m), the time a joint sits at its torque limit (s), Ipopt's
+status. Below the table, every replay's own summary (``SimReport.summary()``: the events in time
+order, the light edges, the saturated joints), and the per-stance table of walks
+(``planner.sim.report.walk_table``).
 
 With ``--out DIR``: ``DIR/<label>.npz`` (``Solution.save``), ``DIR/<label>/<controller>/`` (the
 files of ``planner simulate --out``) and ``DIR/table.txt``, all written atomically; nothing is
@@ -39,6 +47,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import planner  # noqa: E402
 import problems  # noqa: E402
+from planner import solver  # noqa: E402
 from planner.cli import UserError, _parse_params  # noqa: E402
 from planner.errors import PlannerError, ProblemError  # noqa: E402
 from planner.files import atomic_write, check_writable  # noqa: E402
@@ -52,6 +61,7 @@ class Row:
 
     label: str
     knots: str
+    blocks: str
     iterations: int
     solve_time: float
     status: str
@@ -61,8 +71,9 @@ class Row:
 
 
 HEADER = (
-    f"{'problem':<34} {'knots':>5} {'iters':>5} {'solve s':>7} {'verify':>6} {'ctrl':>4} {'speed':>5}"
-    f" {'flat':>4} {'tilt deg':>8} {'slip mm':>7} {'|df| N':>7} {'|dtau| Nm':>9} {'sat s':>6}  status"
+    f"{'problem':<40} {'knots':>5} {'blocks':>6} {'iters':>5} {'solve s':>7} {'verify':>6} {'ctrl':>4}"
+    f" {'speed':>5} {'flat':>4} {'tilt deg':>8} {'slip mm':>7} {'|df| N':>7} {'|dtau| Nm':>9} {'sat s':>6}"
+    "  status"
 )
 
 
@@ -70,7 +81,7 @@ def row_text(row: Row) -> str:
     """The table line of ``row`` (worst over the active contacts for tilt, slip, wrench errors)."""
     contacts = row.report.contacts.values()
     return (
-        f"{row.label:<34} {row.knots:>5} {row.iterations:>5} {row.solve_time:>7.1f}"
+        f"{row.label:<40} {row.knots:>5} {row.blocks:>6} {row.iterations:>5} {row.solve_time:>7.1f}"
         f" {'ok' if row.verified else 'FAIL':>6} {row.controller:>4} {row.report.speed:>5.2f}"
         f" {'yes' if row.report.flat else 'NO':>4} {max(c.max_tilt_deg for c in contacts):>8.2f}"
         f" {1e3 * max(c.max_slip for c in contacts):>7.2f} {max(c.force_error for c in contacts):>7.1f}"
@@ -89,12 +100,15 @@ def replay(
     controllers: Sequence[str],
     speeds: Sequence[float],
     time_limit: float | None,
+    derivatives: str,
     out: Path | None,
 ) -> tuple[list[Row], list[str]]:
     """Solve, verify and replay problem ``name``; its rows and the walk tables (if a walk)."""
     problem = problems.build(name, **params)
     ipopt = {} if time_limit is None else {"max_wall_time": time_limit}
-    solution = planner.solve(problem, verbose=False, threads=1, **ipopt)
+    nlp = planner.transcribe(problem)
+    solution = solver.solve(nlp, verbose=False, threads=1, derivatives=derivatives, **ipopt)
+    blocks = f"{nlp.block_nlp.compiled_blocks}/{len(nlp.block_nlp.blocks)}"
     verified = planner.verify(solution, problem.robot).ok
     label = label_of(name, params)
     if out is not None:
@@ -104,7 +118,7 @@ def replay(
     for controller in controllers:
         results = simulate(solution, speeds, controller=controller, robot=problem.robot)
         rows += [
-            Row(label, knots, stats["iterations"], stats["solve_time"], stats["status"], verified,
+            Row(label, knots, blocks, stats["iterations"], stats["solve_time"], stats["status"], verified,
                 controller, result.report)
             for result in results
         ]  # fmt: skip
@@ -139,6 +153,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--controllers", default="qp,pd", help="comma-separated: qp, pd")
     parser.add_argument("--speed", default="1.0", help="comma-separated speed factors")
     parser.add_argument("--time-limit", type=float, help="Ipopt max_wall_time per solve, s")
+    parser.add_argument(
+        "--derivatives", choices=("compiled", "assembled"), default="compiled",
+        help="block derivatives compiled (from the cache where there) or interpreted",
+    )  # fmt: skip
     parser.add_argument("--out", metavar="DIR", help="write solutions, replay files and the table here")
     args = parser.parse_args(argv)
     try:
@@ -155,7 +173,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         rows, walks = [], []
         print(HEADER, flush=True)
         for name in names:
-            got, walked = replay(name, taken[name], controllers, speeds, args.time_limit, out)
+            got, walked = replay(
+                name, taken[name], controllers, speeds, args.time_limit, args.derivatives, out
+            )
             for row in got:
                 print(row_text(row), flush=True)
             rows += got
