@@ -23,10 +23,11 @@ Columns: problem, ``knots`` (the problem's ``knots`` parameter: per phase for th
 intervals for paper_single_support), compiled blocks / blocks, Ipopt iterations, Ipopt solve time
 (s, wall), verification, controller, speed factor, flat (``SimReport.flat``), the largest sole
 tilt from the planned sole (deg) and slip (mm) over the active contacts, the largest RMS force /
-torque tracking error of a contact (N, N m), the time a joint sits at its torque limit (s), Ipopt's
-status. Below the table, every replay's own summary (``SimReport.summary()``: the events in time
-order, the light edges, the saturated joints), and the per-stance table of walks
-(``planner.sim.report.walk_table``).
+torque tracking error of a contact (N, N m), the largest joint error (deg) and CoM error from the
+plan (mm: "flat" says nothing of how far the controller left the plan), the time a joint sits at
+its torque limit (s), Ipopt's status. Below the table, every replay's own summary
+(``SimReport.summary()``: the events in time order, the light edges, the saturated joints), and
+the per-stance table of walks (``planner.sim.report.walk_table``).
 
 With ``--out DIR``: ``DIR/<label>.npz`` (``Solution.save``), ``DIR/<label>/<controller>/`` (the
 files of ``planner simulate --out``) and ``DIR/table.txt``, all written atomically; nothing is
@@ -72,8 +73,8 @@ class Row:
 
 HEADER = (
     f"{'problem':<40} {'knots':>5} {'blocks':>6} {'iters':>5} {'solve s':>7} {'verify':>6} {'ctrl':>4}"
-    f" {'speed':>5} {'flat':>4} {'tilt deg':>8} {'slip mm':>7} {'|df| N':>7} {'|dtau| Nm':>9} {'sat s':>6}"
-    "  status"
+    f" {'speed':>5} {'flat':>4} {'tilt deg':>8} {'slip mm':>7} {'|df| N':>7} {'|dtau| Nm':>9}"
+    f" {'joint deg':>9} {'CoM mm':>7} {'sat s':>6}  status"
 )
 
 
@@ -85,7 +86,8 @@ def row_text(row: Row) -> str:
         f" {'ok' if row.verified else 'FAIL':>6} {row.controller:>4} {row.report.speed:>5.2f}"
         f" {'yes' if row.report.flat else 'NO':>4} {max(c.max_tilt_deg for c in contacts):>8.2f}"
         f" {1e3 * max(c.max_slip for c in contacts):>7.2f} {max(c.force_error for c in contacts):>7.1f}"
-        f" {max(c.torque_error for c in contacts):>9.2f} {row.report.saturation_time:>6.3f}  {row.status}"
+        f" {max(c.torque_error for c in contacts):>9.2f} {row.report.max_joint_error_deg:>9.2f}"
+        f" {1e3 * row.report.max_com_error:>7.1f} {row.report.saturation_time:>6.3f}  {row.status}"
     )
 
 
