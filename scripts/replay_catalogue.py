@@ -52,6 +52,7 @@ from planner import solver  # noqa: E402
 from planner.cli import UserError, _parse_params  # noqa: E402
 from planner.errors import PlannerError, ProblemError  # noqa: E402
 from planner.files import atomic_write, check_writable  # noqa: E402
+from planner.problem import Problem  # noqa: E402
 from planner.sim.report import SimReport, walk_table  # noqa: E402
 from planner.simulate import check_controller, check_speed, save_results, simulate, walk_reports  # noqa: E402
 
@@ -97,22 +98,21 @@ def label_of(name: str, params: dict[str, object]) -> str:
 
 
 def replay(
-    name: str,
-    params: dict[str, object],
+    label: str,
+    problem: Problem,
     controllers: Sequence[str],
     speeds: Sequence[float],
     time_limit: float | None,
     derivatives: str,
     out: Path | None,
 ) -> tuple[list[Row], list[str]]:
-    """Solve, verify and replay problem ``name``; its rows and the walk tables (if a walk)."""
-    problem = problems.build(name, **params)
+    """Solve, verify and replay a catalogue ``problem`` (named ``label`` in the table and file names);
+    its rows and the walk tables (if a walk)."""
     ipopt = {} if time_limit is None else {"max_wall_time": time_limit}
     nlp = planner.transcribe(problem)
     solution = solver.solve(nlp, verbose=False, threads=1, derivatives=derivatives, **ipopt)
     blocks = f"{nlp.block_nlp.compiled_blocks}/{len(nlp.block_nlp.blocks)}"
     verified = planner.verify(solution, problem.robot).ok
-    label = label_of(name, params)
     if out is not None:
         solution.save(out / f"{label.replace(' ', '_')}.npz")
     stats, rows, walks = solution.stats, [], []
@@ -165,7 +165,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         names = [n.strip() for n in args.problems.split(",") if n.strip()]
         for name in names:
             problems.get(name)
-        taken = split_params(names, _parse_params(args.param))
+        built = [  # every problem built, so checked, before any solve
+            (label_of(name, params), problems.build(name, **params))
+            for name, params in split_params(names, _parse_params(args.param)).items()
+        ]
         controllers = [check_controller(c.strip()) for c in args.controllers.split(",") if c.strip()]
         try:
             speeds = [check_speed(float(s)) for s in args.speed.split(",") if s.strip()]
@@ -174,10 +177,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         out = None if args.out is None else check_writable(args.out, "dir", option="--out")
         rows, walks = [], []
         print(HEADER, flush=True)
-        for name in names:
-            got, walked = replay(
-                name, taken[name], controllers, speeds, args.time_limit, args.derivatives, out
-            )
+        for label, problem in built:
+            got, walked = replay(label, problem, controllers, speeds, args.time_limit, args.derivatives, out)
             for row in got:
                 print(row_text(row), flush=True)
             rows += got
