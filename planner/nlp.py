@@ -24,8 +24,10 @@ where a contact is made or broken, where only its sole pose rows are kept: feet 
 off and touch down unloaded, so the planned wrench is continuous), and only the rows
 of active contacts are selected, so no row is duplicated or degenerate. Each
 per-point block (dynamics, cones, contact fixity, swing clearance, running cost)
-is one SX ``casadi.Function`` mapped over the points, and each per-interval block
-(collocation defects, wrench rate, jerk) one mapped over the intervals; their
+is one SX ``casadi.Function`` mapped over the points, each per-interval block
+(collocation defects, wrench rate, jerk) one mapped over the intervals, and, where the
+environment has surfaces other than the ground, each contact's swing clearance between the
+points (:meth:`NLP._swing_interval_blocks`) one mapped over the intervals it swings in; their
 derivatives are built once per block (:mod:`planner.assembly`): building the NLP
 does a fixed amount of Python work whatever the number of knots.
 """
@@ -228,13 +230,22 @@ class NLP:
                 )
             )
             inequalities.append(self.contact_vars[c].inequalities(z[c]))
-            points = [position + ca.mtimes(rotation[:, :2], ca.DM(xy)) for xy in surface.swing_points()]
-            swing += [
-                clearance(self.problem.environment.surface(name), point)
-                for name in self.swing_surfaces(c)
-                for point in points
-            ]
+            swing += self._swing_clearance(c, position, rotation)
         return ca.vertcat(*equalities), ca.vertcat(*inequalities), ca.vertcat(*swing)
+
+    def _swing_clearance(self, contact: str, position: ca.SX, rotation: ca.SX) -> list[ca.SX]:
+        """The :func:`clearance` (m) of ``contact``'s swing points (its sole's four corners, its
+        centre for a point contact) off each of :meth:`swing_surfaces`, surface by surface, for
+        its frame at world ``position`` (3,) and ``rotation`` (3, 3)."""
+        points = [
+            position + ca.mtimes(rotation[:, :2], ca.DM(xy))
+            for xy in self.problem.robot.contacts[contact].swing_points()
+        ]
+        return [
+            clearance(self.problem.environment.surface(name), point)
+            for name in self.swing_surfaces(contact)
+            for point in points
+        ]
 
     def swing_surfaces(self, contact: str) -> list[str]:
         """The surfaces whose clearance rows hold while ``contact`` is off them: those of its
@@ -304,7 +315,7 @@ class NLP:
         self.n_stance_columns = max(len(self.stances), 1)
         self.n_variables = self.n_x * K + grid.n_phases + 3 * self.n_stance_columns
         self.point_function = self._point_function()
-        blocks = [self._point_block(), self._interval_block()]
+        blocks = [self._point_block(), self._interval_block(), *self._swing_interval_blocks()]
         blocks += [blk for blk in (self._keyframe_block(i) for i in range(len(self.keyframes))) if blk]
         corners = self._corner_block()
         if corners is not None:
@@ -319,6 +330,10 @@ class NLP:
 
     def _x_index(self, k: int) -> np.ndarray:
         return k * self.n_x + np.arange(self.n_x)
+
+    def _interval_index(self, phase: int, points: np.ndarray) -> np.ndarray:
+        """Columns of an interval's variables: its points' ``x``, then its phase's duration."""
+        return np.concatenate([*(self._x_index(k) for k in points), [self._t_index(phase)]])
 
     def _t_index(self, phase: int) -> int:
         return self.n_x * self.n_points + phase
@@ -429,7 +444,7 @@ class NLP:
         )
         index, params = [], []
         for p, points in zip(self.grid.interval_phase(), self.grid.interval_points(), strict=True):
-            index.append(np.concatenate([*(self._x_index(k) for k in points), [self._t_index(p)]]))
+            index.append(self._interval_index(p, points))
             params.append(
                 np.concatenate([*(self.guess.q[k] for k in points), [1.0 / self.grid.intervals_per_phase[p]]])
             )
@@ -438,6 +453,73 @@ class NLP:
         for i, points in enumerate(self.grid.interval_points()):
             self._select(block, i, 0, names, 0.0, 0.0, int(points[0]))
         return block
+
+    def clearance_fractions(self) -> list[float]:
+        """Fractions ``s`` of an interval at which the swing clearance rows hold between its points:
+        each gap between two consecutive points cut in equal pieces, as few as leave no piece
+        longer than ``h /`` :data:`CLEARANCE_SUBDIVISIONS` (1/3, 2/3 for the trapezoid; 1/4, 3/4
+        for Hermite-Simpson, whose midpoint is a point)."""
+        p = self.grid.points_per_interval
+        pieces = -(-CLEARANCE_SUBDIVISIONS // p)  # per gap, rounded up
+        return [(j + i / pieces) / p for j in range(p) for i in range(1, pieces)]
+
+    def _swing_interval_blocks(self) -> list[Block]:
+        """Swing clearance between the points, one block per contact: the rows of
+        :meth:`_swing_clearance` (m, >= 0) at each of :meth:`clearance_fractions` of every interval
+        over which the contact is off its surfaces (not active at any of its points), on the
+        scheme's own interpolant ``q(s) = integrate(q_l, dq(s))`` (:meth:`planner.schemes.Scheme.
+        interpolate`: the curve :meth:`planner.trajectory.Solution.sample` gives and MuJoCo
+        replays): z = (x_l, [x_m,] x_r, T_p), p = (qref_l, 1 / N_p). None where the environment is
+        the ground alone: the flat-ground NLP is unchanged.
+
+        Not in the intervals where the contact lifts off or touches down: there the smooth block's
+        overhang (:func:`clearance_margin`, 6.2 cm) would make a toe that lifts off the ground under
+        a stone's edge jump above the stone within the interval (rows off the other surfaces at
+        s = 1/2 of those intervals: talos_stepping_stones 148 Ipopt iterations and an objective of
+        3.54 instead of 31 and 0.80).
+
+        A block of its own rather than rows of :meth:`_interval_block`: the forward kinematics
+        couples ``dq_l``, ``v_l`` and the interval's accelerations in the Lagrangian Hessian, which
+        only the swinging intervals of that contact then carry."""
+        if all(name == GROUND for name in self.problem.environment.names):
+            return []
+        s = self.grid.points_per_interval
+        fractions = self.clearance_fractions()
+        blocks = []
+        for i, c in enumerate(self.contacts):
+            intervals = zip(self.grid.interval_phase(), self.grid.interval_points(), strict=True)
+            swinging = [
+                (n, p, points) for n, (p, points) in enumerate(intervals) if not self.active[i, points].any()
+            ]
+            if not swinging:
+                continue
+            xs = [ca.SX.sym(f"x{j}", self.n_x) for j in range(s + 1)]
+            duration, qref, inv_n = ca.SX.sym("T"), ca.SX.sym("qref", self.nq), ca.SX.sym("inv_n")
+            left = self.sym.integrate(qref, xs[0][self.slices["dq"]])
+            v, a = [x[self.slices["v"]] for x in xs], [x[self.slices["a"]] for x in xs]
+            frame = self.sym.frame_placement(self.problem.robot.contacts[c].frame)
+            rows = []
+            for fraction in fractions:
+                dq = self.problem.scheme.interpolate(v, a, 0, duration * inv_n, fraction).dq
+                rows += self._swing_clearance(c, *frame(self.sym.integrate(left, dq)))
+            function = ca.Function(
+                f"swing_interval_{c}",
+                [ca.vertcat(*xs, duration), ca.vertcat(qref, inv_n)],
+                [ca.vertcat(*rows), ca.SX(0)],
+            )
+            index = [self._interval_index(p, points) for _, p, points in swinging]
+            params = [
+                np.concatenate([self.guess.q[points[0]], [1.0 / self.grid.intervals_per_phase[p]]])
+                for _, p, points in swinging
+            ]
+            block = Block(function, np.array(index, int), np.array(params))
+            base = self._contact_row_names(c, "swing")
+            for instance, (n, _, points) in enumerate(swinging):
+                for j, fraction in enumerate(fractions):
+                    names = [f"{name} of {c} at s = {fraction:.3g} of interval {n} starting" for name in base]
+                    self._select(block, instance, j * len(base), names, 0.0, np.inf, int(points[0]))
+            blocks.append(block)
+        return blocks
 
     def _dynamics_names(self) -> list[str]:
         base = ["Newton-Euler force x", "force y", "force z", "torque x", "torque y", "torque z"]
@@ -642,6 +724,15 @@ CLEARANCE_DEPTH = 0.5
 
 CLEARANCE_EDGE = 0.01
 """Width (m) of the smooth edge of a surface's clearance region."""
+
+CLEARANCE_SUBDIVISIONS = 3
+"""Pieces an interval is cut into, at least, by its points and the fractions at which the swing
+clearance rows hold between them (:meth:`NLP.clearance_fractions`). Measured on talos_stairs
+(trapezoidal; deepest sole corner in a tread's box, 200 samples per interval off at both ends):
+without rows between the points 7.2 mm (3 knots per phase) and 6.2 mm (6); in 2 pieces (s = 1/2)
+4.8 and 0.0 mm; in 3, 0.29 and 0.0 mm; in 4, 0.31 and 0.0 mm, with 41, 33 / 48, 44 / 42, 36 /
+49, 43 Ipopt iterations. Hermite-Simpson in 6 pieces failed talos_hand_support (101 iterations,
+Error_In_Step_Computation), in 4 it converges (65)."""
 
 CLEARANCE_TOLERANCE = 0.002
 """Depth (m) a point at the edge of a surface's true box may reach below its plane while its

@@ -261,8 +261,10 @@ def _penetration(corner: np.ndarray, surface: Surface) -> float:
 def test_swinging_soles_stay_out_of_every_step():
     """talos_stairs (3 knots per swing): pinocchio FK of the solved plan puts no corner of a
     swinging sole inside any tread's true box (the left foot goes from the ground to step 2
-    past step 1): at the knots to CLEARANCE_TOLERANCE, and on the interpolated path between
-    knots (20 samples per interval, where no row holds) to 1 cm."""
+    past step 1): at the knots to CLEARANCE_TOLERANCE; on the interpolated path (20 samples per
+    interval) of the intervals where the sole is off at both ends, where the rows between the
+    points hold, to CLEARANCE_TOLERANCE too (0.29 mm measured; 7.2 mm without those rows); in the
+    intervals where it lifts off or touches down, where no row holds between the points, to 1 cm."""
     p = problems.build("talos_stairs", knots=3)
     solution = planner.solve(p, verbose=False)
     assert solution.success, solution.stats
@@ -285,8 +287,15 @@ def test_swinging_soles_stay_out_of_every_step():
         assert (~solution.active[contact]).any()
         at_knots = deepest(solution.q, ~solution.active[contact], contact)
         assert at_knots <= CLEARANCE_TOLERANCE + 1e-6, (contact, at_knots)
-        between = deepest(sampled["q"], ~solution.active_at(contact, dense), contact)
+        swinging = ~solution.active_at(contact, dense)
+        between = deepest(sampled["q"], swinging, contact)
         assert between <= 0.01, (contact, between)
+        # intervals off at both ends: the interval of each sample (a knot starts its interval)
+        interval = np.clip(np.searchsorted(solution.t, dense, side="right") - 1, 0, len(solution.t) - 2)
+        off = ~solution.active[contact][interval] & ~solution.active[contact][interval + 1]
+        assert off.any() and (swinging & ~off).any()
+        rows_hold = deepest(sampled["q"], swinging & off, contact)
+        assert rows_hold <= CLEARANCE_TOLERANCE, (contact, rows_hold)
     # the rows see step 1 for the left foot, which never stands on it
     nlp = NLP(p, build=False)
     assert "step_1" in nlp.swing_surfaces("left_foot")
@@ -335,3 +344,92 @@ def test_a_point_hand_pushes_a_force_in_its_friction_cone():
     w = solution.wrenches["right_hand"]
     assert np.all(w[:, 3:] == 0.0) and w[:, 2].max() > 10.0
     assert np.all(np.abs(w[:, :2]) <= 0.6 * w[:, 2:3] * (1 + 1e-6) + 1e-6)
+
+
+# ------------------------------------------------------------------ swing clearance between the points
+def _swing_interval_blocks(nlp):
+    """The NLP's between-point swing clearance blocks, by contact."""
+    prefix = "swing_interval_"
+    return {
+        b.function.name().removeprefix(prefix): b
+        for b in nlp.block_nlp.blocks
+        if b.function.name().startswith(prefix)
+    }
+
+
+@pytest.mark.parametrize("scheme", ["trapezoidal", "hermite-simpson"])
+def test_rows_between_the_points_are_the_clearance_of_the_interpolated_corners(scheme):
+    """talos_stairs (3 knots): each swinging contact's rows between the points hold at the
+    fractions strictly between the scheme's points (1/3, 2/3; Hermite-Simpson 1/4, 3/4) of exactly the
+    intervals where the contact is off at every point, and at random variables they are the
+    clearance of the sole's corners placed by pinocchio FK on Scheme.interpolate's configuration
+    (q_l = integrate(qref, dq_l), then integrate(q_l, dq(s)))."""
+    nlp = NLP(problems.build("talos_stairs", knots=3, scheme=scheme))
+    model, data, s = TALOS.model, TALOS.model.createData(), nlp.grid.points_per_interval
+    fractions = nlp.clearance_fractions()
+    assert fractions == pytest.approx([1 / 3, 2 / 3] if s == 1 else [1 / 4, 3 / 4])
+    blocks = _swing_interval_blocks(nlp)
+    assert sorted(blocks) == sorted(TALOS.feet)
+    rng = np.random.default_rng(7)
+    for c, block in blocks.items():
+        i = nlp.contacts.index(c)
+        points = nlp.grid.interval_points()
+        swinging = [n for n, pts in enumerate(points) if not nlp.active[i, pts].any()]
+        assert block.n_instances == len(swinging) > 0
+        np.testing.assert_array_equal(block.index[:, 0] // nlp.n_x, points[swinging, 0])
+        sole, surfaces = TALOS.contacts[c], nlp.swing_surfaces(c)
+        rows_per_fraction = len(surfaces) * len(sole.swing_points())
+        assert len(block.rows) == len(swinging) * len(fractions) * rows_per_fraction
+        assert all(b >= 0 for b in block.lb) and "of interval" in block.names[0][0]
+        for instance in rng.choice(block.n_instances, size=2, replace=False):
+            X = np.column_stack(
+                [
+                    rng.normal(0, 0.05, (s + 1, nlp.nv)),
+                    rng.normal(0, 0.5, (s + 1, nlp.nv)),
+                    rng.normal(0, 2.0, (s + 1, nlp.nv)),
+                    rng.normal(0, 1.0, (s + 1, nlp.n_x - 3 * nlp.nv)),
+                ]
+            )
+            duration = rng.uniform(0.5, 1.5)
+            z = np.r_[X.ravel(), duration]
+            params = block.params[instance]
+            qref, h = params[: nlp.nq], duration * params[-1]
+            rows = np.array(block.function(z, params)[0]).ravel()
+            left = pin.integrate(model, qref, X[0, : nlp.nv])
+            V, A = X[:, nlp.nv : 2 * nlp.nv], X[:, 2 * nlp.nv : 3 * nlp.nv]
+            oracle = []
+            for fraction in fractions:
+                q = pin.integrate(model, left, nlp.problem.scheme.interpolate(V, A, 0, h, fraction).dq)
+                pin.framesForwardKinematics(model, data, q)
+                oMf = data.oMf[TALOS.frame_id(sole.frame)]
+                corners = [oMf.act(np.array([x, y, 0.0])) for x, y in sole.swing_points()]
+                oracle += [
+                    float(clearance(nlp.problem.environment.surface(name), ca.DM(corner)))
+                    for name in surfaces
+                    for corner in corners
+                ]
+            np.testing.assert_allclose(rows, oracle, atol=1e-9)
+
+
+def test_flat_ground_nlp_has_no_rows_between_the_points():
+    """On flat ground (talos_step, talos_walk) no between-point block is built; with one surface
+    more (a box far to the side, out of reach) each swinging interval gets the rows of its fractions
+    off the ground and the box, and nothing else changes."""
+    for name in ("talos_step", "talos_walk"):
+        nlp = NLP(problems.build(name, knots=2))
+        assert not _swing_interval_blocks(nlp)
+        assert not any("of interval" in row for row, _ in nlp.row_names)
+    flat = NLP(problems.build("talos_step", knots=2))
+    p = problems.build("talos_step", knots=2)
+    box = Surface("box", np.eye(3), [0.0, 3.0, 0.2], 0.2, 0.2, 0.8)
+    p.environment = Environment(0.8, [*(s for s in p.environment if s.name != "ground"), box])
+    boxed = NLP(p)
+    added = 0
+    for i, c in enumerate(boxed.contacts):
+        off = sum(not boxed.active[i, pts].any() for pts in boxed.grid.interval_points())
+        corners = len(TALOS.contacts[c].swing_points())
+        assert boxed.swing_surfaces(c) == ["ground", "box"]
+        added += off * len(boxed.clearance_fractions()) * 2 * corners  # between the points
+        added += int((~boxed.active[i]).sum()) * corners  # the box's rows at the points
+    assert added > 0 and boxed.block_nlp.n_g == flat.block_nlp.n_g + added
+    assert boxed.n_variables == flat.n_variables
