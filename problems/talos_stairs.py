@@ -29,8 +29,9 @@ from problems._talos import ROBOT, Options, talos_problem
 __all__ = ["OPTIONS", "ROBOT", "build"]
 
 OPTIONS = Options(knots=6)
-"""Default options of this problem: 6 knots per phase (3 leave the interpolated swing free to cut
-the corner of a tread between knots by 6 mm; both stay flat in MuJoCo at 1.0x)."""
+"""Default options of this problem: 6 knots per phase (with 3 the swing still cuts a tread's corner
+by 6.3 mm inside a lift-off interval, where no clearance row holds between the points; with 6 by
+none, and the toe no longer touches a riser in MuJoCo)."""
 
 
 def build(
