@@ -127,6 +127,12 @@ def true_soles(solution: Solution, robot: Robot) -> dict[str, ContactSurface]:
     return soles
 
 
+def scene(solution: Solution, robot: Robot, options: SimOptions | None = None) -> SimModel:
+    """The MuJoCo model a solution is replayed in: ``robot`` with the solution's true soles
+    (:func:`true_soles`) and the surfaces its stances stand on, as solid blocks."""
+    return build_model(robot, options, true_soles(solution, robot), solution.stance_surfaces())
+
+
 def simulate(
     solution: Solution,
     speeds: Sequence[float] = (1.0,),
@@ -182,7 +188,7 @@ def simulate(
     pelvis_push(push, 1.0, push_direction)  # validates before any simulation
     robot = robot or robots.load(solution.robot)
     thresholds = thresholds or Thresholds()
-    sim = sim or build_model(robot, options, true_soles(solution, robot), solution.stance_surfaces())
+    sim = sim or scene(solution, robot, options)
     results = []
     for speed in speeds:
         reference = from_solution(solution, robot, speed)
@@ -233,7 +239,7 @@ def robustness(
     for value in speeds:
         check_speed(value)
     robot = robot or robots.load(solution.robot)
-    sim = sim or build_model(robot, None, true_soles(solution, robot))
+    sim = sim or scene(solution, robot)
     return [
         _robustness_of(solution, controller, speeds, pushes, steps, push_direction, robot, sim)
         for controller in controllers

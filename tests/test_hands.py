@@ -433,3 +433,17 @@ def test_flat_ground_nlp_has_no_rows_between_the_points():
         added += int((~boxed.active[i]).sum()) * corners  # the box's rows at the points
     assert added > 0 and boxed.block_nlp.n_g == flat.block_nlp.n_g + added
     assert boxed.n_variables == flat.n_variables
+
+
+def test_robustness_replays_on_the_solution_s_surfaces(with_hand, monkeypatch):
+    """``planner simulate --robustness`` bisects in the same scene as ``planner simulate``: the
+    wall the hand leans on is in the MuJoCo model (it was left out, so the hand pushed on air)."""
+    import planner.simulate as simulate
+
+    scenes = []
+    monkeypatch.setattr(simulate, "_robustness_of", lambda *args: scenes.append(args[-1]))
+    simulate.robustness(with_hand, ["qp"], robot=TALOS)
+    (sim,) = scenes
+    names = [sim.model.geom(g).name for g in range(sim.model.ngeom)]
+    assert "surface_wall" in names
+    assert names.count("surface_wall") == 1
