@@ -9,6 +9,7 @@ import pinocchio as pin
 
 import robots
 from planner.environment import Environment
+from planner.gait import Footstep, Gait, add_gait
 from planner.problem import Problem
 
 ROBOT = "talos"
@@ -65,3 +66,19 @@ def talos_problem(
         environment=environment,
     )
     return problem, left, right
+
+
+def terrain_gait(problem: Problem, steps: list[Footstep], support: float, options: Options) -> Gait:
+    """The terrain problems' gait (stairs, slope, stones): ``steps`` with one phase per swing,
+    ``options.knots`` intervals in every phase, a last double support of ``support`` s, CoM and
+    mid-swing keyframes within 2 cm (:func:`planner.gait.add_gait`)."""
+    return add_gait(
+        problem,
+        steps,
+        settle=support,
+        com_tolerance=0.02,
+        swing_tolerance=0.02,
+        knots_double=options.knots,
+        knots_swing=options.knots,
+        split_swing=False,
+    )

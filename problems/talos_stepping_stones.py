@@ -24,9 +24,9 @@ support, swing : s
 from __future__ import annotations
 
 from planner.environment import Environment
-from planner.gait import Footstep, add_gait
+from planner.gait import Footstep
 from planner.problem import Problem
-from problems._talos import ROBOT, Options, talos_problem
+from problems._talos import ROBOT, Options, talos_problem, terrain_gait
 
 __all__ = ["OPTIONS", "ROBOT", "build"]
 
@@ -59,14 +59,5 @@ def build(
         Footstep("right_foot", surface="stone_1", **timing),
         Footstep("left_foot", surface="stone_2", **timing),
     ]
-    add_gait(
-        p,
-        steps,
-        settle=support,
-        com_tolerance=0.02,
-        swing_tolerance=0.02,
-        knots_double=options.knots,
-        knots_swing=options.knots,
-        split_swing=False,
-    )
+    terrain_gait(p, steps, support, options)
     return p
