@@ -31,8 +31,8 @@ from problems._talos import ROBOT, Options, talos_problem, terrain_gait
 __all__ = ["OPTIONS", "ROBOT", "build"]
 
 OPTIONS = Options(knots=3)
-"""Default options of this problem: 3 knots per phase (flat in MuJoCo at 1.0x, 31 iterations; 6 are
-flat too but take 85 iterations and reach the torso and leg torque limits in the replay)."""
+"""Default options of this problem: 3 knots per phase (32 iterations, flat in MuJoCo at 1.0x with 1.0 deg
+of joint error; 6 take 56 iterations and track to 0.1 deg)."""
 
 
 def build(
@@ -46,9 +46,11 @@ def build(
 ) -> Problem:
     """See the module docstring; ``options`` are the :class:`problems._talos.Options`."""
     _, left, right = talos_problem(options)
+    # stone 1's back face 4 cm ahead of the right toe: at 0.22 m it was 4 mm ahead and the lifting
+    # toe hit it in MuJoCo (lift-off intervals have no clearance rows between their points)
     stones = [
-        (0.22, right[1], 0.05, tilt, -tilt),
-        (0.42, left[1], 0.08, -tilt, tilt),
+        (0.26, right[1], 0.05, tilt, -tilt),
+        (0.46, left[1], 0.08, -tilt, tilt),
     ]
     environment = Environment.stepping_stones(
         stones, mu=options.mu, half_length=half_length, half_width=half_width, ground=True
