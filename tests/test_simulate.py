@@ -18,11 +18,11 @@ import problems
 import robots
 from planner.cli import main
 from planner.errors import SimulationError
-from planner.sim.measure import Recording
-from planner.sim.mjcf import build_model, inertia_errors, urdf_for_mujoco
+from planner.sim.measure import Recording, SideContacts, contact_forces
+from planner.sim.mjcf import SimOptions, build_model, inertia_errors, urdf_for_mujoco
 from planner.sim.qp_controller import WholeBodyQP
 from planner.sim.reference import from_solution, inverse_dynamics, static_reference
-from planner.sim.report import plot_cop, plot_tilt, report_table, summarize, tilt_deg
+from planner.sim.report import SideContact, plot_cop, plot_tilt, report_table, summarize, tilt_deg
 from planner.sim.tracking import track
 from planner.simulate import simulate
 from planner.trajectory import Solution
@@ -532,3 +532,88 @@ def test_friction_holds_below_the_coulomb_limit_and_slides_beyond_it(talos_sim):
     for ratio in (1.5, 2.0):
         slid = _pushed_sole(options, ratio, 0.5)
         assert 2 * slid / 0.5**2 == pytest.approx((ratio - 1) * mu * G, rel=0.02), ratio
+
+
+# ------------------------------------------------------------------------------ side contacts
+def _block_scene(tilt_deg: float, gravity: bool) -> mujoco.MjModel:
+    """A terrain block ``surface_step_1`` (0.2 x 0.2 x 0.1 m, top at z = 0.1 m, tilted by
+    ``tilt_deg`` about y) and a free 2 kg sole box ``left_foot_sole`` (Talos's sole, 1 cm
+    thick) 0.1 m in front of the block's -x face at half its height; the simulator's contact
+    settings (:class:`SimOptions`)."""
+    sole, options = robots.load("talos").contacts["left_foot"], SimOptions()
+    contact = f'solref="{" ".join(map(str, options.solref))}" solimp="{" ".join(map(str, options.solimp))}"'
+    quat = [np.cos(np.radians(tilt_deg) / 2), 0.0, np.sin(np.radians(tilt_deg) / 2), 0.0]
+    x = 0.3 - 0.1 - sole.half_length - 0.1
+    xml = f"""<mujoco><option timestep="1e-3" gravity="0 0 {-G if gravity else 0.0}"/><worldbody>
+        <geom name="floor" type="plane" size="0 0 0.05"/>
+        <geom name="surface_step_1" type="box" size="0.1 0.1 0.05" pos="0.3 0 0.05"
+              quat="{' '.join(map(str, quat))}" friction="1.5 0 0" {contact}/>
+        <body name="sole" pos="{x} 0 0.05"><freejoint/>
+          <geom name="left_foot_sole" type="box" size="{sole.half_length} {sole.half_width} 0.005"
+                mass="2" friction="1.5 0 0" {contact}/>
+        </body></worldbody></mujoco>"""
+    return mujoco.MjModel.from_xml_string(xml)
+
+
+def _side_recording(model: mujoco.MjModel, data: mujoco.MjData, seconds: float, force: float) -> Recording:
+    """Step ``data`` for ``seconds`` with ``force`` N along +x on the sole body, recording the
+    side contacts with :class:`SideContacts` (the rest of the recording is still)."""
+    sides = SideContacts(model, {"left_foot": model.geom("left_foot_sole").id})
+    data.xfrc_applied[model.body("sole").id, 0] = force
+    t, found = [], []
+    while data.time < seconds:
+        mujoco.mj_step(model, data)
+        mujoco.mj_forward(model, data)  # contacts at the new state, as the tracking loop records them
+        t.append(data.time)
+        measured = sides.measure(data, contact_forces(model, data)[:, :3])
+        found.append(measured.get("left_foot", (-1, np.nan, 0.0)))
+    n = len(t)
+    return Recording(
+        t=np.array(t), wrench={}, position={}, rotation={}, points={}, line={}, base_height=np.ones(n),
+        com=np.zeros((n, 3)), net_wrench=np.zeros((n, 6)), joint_error=np.zeros(n),
+        torque_ratio=np.zeros((n, 1)), joints=["j"], duration=seconds, surfaces=sides.surfaces,
+        side={"left_foot": np.array([f[0] for f in found])},
+        side_dist={"left_foot": np.array([f[1] for f in found])},
+        side_force={"left_foot": np.array([f[2] for f in found])},
+    )  # fmt: skip
+
+
+def test_sole_driven_into_a_block_side_is_reported():
+    """A free sole box pushed (no gravity) by 20 N along +x from rest, 0.1 m before a block's
+    side: it reaches the face at t = sqrt(2 d m / F) (0.141 s) and stays pressed on it; the
+    report has one side contact on ``step_1`` starting then, with a penetration (positive
+    depth) and a force that, once still, balances the push; the JSON of the report (as
+    ``save_results`` writes it) gives it back."""
+    model = _block_scene(0.0, gravity=False)
+    data = mujoco.MjData(model)
+    recording = _side_recording(model, data, 0.5, 20.0)
+    report = summarize(recording, {}, 1.0, 2.0)
+    assert len(report.side_contacts) == 1
+    side = report.side_contacts[0]
+    assert side.contact == "left_foot" and side.surface == "step_1"
+    assert side.time == pytest.approx(np.sqrt(2 * 0.1 * 2.0 / 20.0), abs=5e-3)
+    assert side.time + side.duration == pytest.approx(0.5, abs=2e-3)
+    assert 0 < side.depth < 2e-3
+    assert recording.side_force["left_foot"][-1] == pytest.approx(20.0, rel=0.05)
+    assert "left_foot touches step_1's side at" in report.summary() and report.flat
+    assert "side ms" in report_table([report])
+    record = json.loads(json.dumps(dataclasses.asdict(report)))
+    assert [SideContact(**s) for s in record["side_contacts"]] == list(report.side_contacts)
+
+
+@pytest.mark.parametrize("tilt", [0.0, 50.0])
+def test_sole_standing_on_a_block_top_has_no_side_contact(tilt: float):
+    """A sole box dropped (gravity) onto the top of a block, level or tilted by 50 deg (a
+    world-vertical criterion would call that face a side): it rests there, in contact with the
+    block, and no side contact is found."""
+    model = _block_scene(tilt, gravity=True)
+    data = mujoco.MjData(model)
+    top = np.array([np.sin(np.radians(tilt)), 0.0, np.cos(np.radians(tilt))])
+    data.qpos[:3] = np.array([0.3, 0.0, 0.05]) + (0.05 + 0.005 + 1e-3) * top
+    data.qpos[3:7] = [np.cos(np.radians(tilt) / 2), 0.0, np.sin(np.radians(tilt) / 2), 0.0]
+    recording = _side_recording(model, data, 0.3, 0.0)
+    block = model.geom("surface_step_1").id
+    assert block in data.contact.geom[: data.ncon]  # resting on the block
+    assert np.linalg.norm(data.qpos[:3] - [0.3, 0.0, 0.05]) == pytest.approx(0.055, abs=1e-3)
+    assert (recording.side["left_foot"] == -1).all()
+    assert summarize(recording, {}, 1.0, 2.0).side_contacts == ()

@@ -17,6 +17,18 @@ contact frame, origin at the sole centre, z out of the ground):
 
 and for the robot: base height (m), centre of mass (m, world), net contact wrench in the
 world frame about the world origin.
+
+**Side contacts** (:class:`SideContacts`): per step and per sole, a contact between the sole
+box and a terrain block (a geom ``surface_NAME``, :func:`planner.environment.solid`) whose
+normal, pointing out of the block, is more than :data:`SIDE_ANGLE_DEG` from the block's top
+normal (the surface normal): a toe caught on a stair's riser, a heel on a stone's back face, a
+sole's edge pressed against a block's side. The criterion is the normal, not where the point
+lies: the normal is the direction of the force the block exerts, and a toe caught on a
+riser's top edge has its contact point on the top face's border but a horizontal normal that
+pushes the foot back; a sole standing on the top face, even over its edge, has the top
+normal. Recorded: which surface (the one whose contacts push hardest, when two are touched at
+once), the smallest ``contact.dist`` of its points (m, MuJoCo's sign: negative is
+penetration) and the norm of their summed force on the sole (N).
 """
 
 from __future__ import annotations
@@ -30,6 +42,8 @@ from planner.constants import GRAVITY
 from planner.sim.mjcf import SimModel
 
 LINE_TOLERANCE = 1e-3  # m, RMS distance of contact points from a line that counts as "on it"
+SIDE_ANGLE_DEG = 45.0  # deg, a contact normal this far from a block's top normal is on its side
+SURFACE_PREFIX = "surface_"  # MuJoCo name of a terrain block's geom: prefix + surface name
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -73,6 +87,12 @@ class Recording:
     expected_rotation:
         ``{contact: (n, 3, 3)}`` the reference's sole rotation (world) at the same times: the
         planned contact frame, whose z axis is the surface normal where the sole stands.
+    surfaces:
+        Names of the terrain blocks in the scene (indices of ``side``).
+    side, side_dist, side_force:
+        ``{contact: (n,) int | (n,) | (n,)}`` the sole's side contact (see module docstring):
+        the index in ``surfaces`` of the block it touches on a side (-1: none), the smallest
+        ``contact.dist`` (m, negative: penetration; NaN without one) and the force (N).
     """
 
     t: np.ndarray
@@ -92,6 +112,82 @@ class Recording:
     duration: float = 0.0
     expected_com: np.ndarray | None = None
     expected_rotation: dict[str, np.ndarray] = field(default_factory=dict)
+    surfaces: list[str] = field(default_factory=list)
+    side: dict[str, np.ndarray] = field(default_factory=dict)
+    side_dist: dict[str, np.ndarray] = field(default_factory=dict)
+    side_force: dict[str, np.ndarray] = field(default_factory=dict)
+
+
+def contact_forces(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
+    """(ncon, 6) force and torque of each active contact in the world frame (N, N m), acting on
+    ``contact.geom[1]`` (its opposite on ``geom[0]``), from ``mj_contactForce``'s contact-frame
+    values."""
+    n = data.ncon
+    forces = np.zeros((n, 6))
+    for i in range(n):
+        mujoco.mj_contactForce(model, data, i, forces[i])
+    frames = data.contact.frame[:n].reshape(n, 3, 3)
+    return np.concatenate(
+        [np.einsum("nji,nj->ni", frames, forces[:, :3]), np.einsum("nji,nj->ni", frames, forces[:, 3:])],
+        axis=1,
+    )
+
+
+class SideContacts:
+    """Finds the side contacts (module docstring) of the sole geoms ``{contact: geom id}``
+    with the terrain blocks of ``model`` (geoms named :data:`SURFACE_PREFIX` + surface name,
+    boxes whose local z axis is the surface normal)."""
+
+    def __init__(self, model: mujoco.MjModel, sole_geoms: dict[str, int]) -> None:
+        blocks = [i for i in range(model.ngeom) if model.geom(i).name.startswith(SURFACE_PREFIX)]
+        self.surfaces = [model.geom(i).name[len(SURFACE_PREFIX) :] for i in blocks]
+        self.soles = list(sole_geoms)
+        self._blocks = np.array(blocks, dtype=int)
+        self._surface_of = np.full(model.ngeom, -1)
+        self._surface_of[blocks] = np.arange(len(blocks))
+        self._sole_of = np.full(model.ngeom, -1)
+        self._sole_of[list(sole_geoms.values())] = np.arange(len(sole_geoms))
+        self._cos = np.cos(np.radians(SIDE_ANGLE_DEG))
+
+    def measure(self, data: mujoco.MjData, world_force: np.ndarray) -> dict[str, tuple[int, float, float]]:
+        """``{contact: (surface index, smallest contact.dist m, |force| N)}`` for the soles that
+        touch a block's side now; ``world_force`` (ncon, 3) is :func:`contact_forces`' first
+        three columns (force on ``geom[1]``, world frame)."""
+        n = data.ncon
+        if not n or not len(self.surfaces):
+            return {}
+        geoms = data.contact.geom[:n]
+        surface = self._surface_of[geoms]
+        sole = self._sole_of[geoms]
+        pair = ((surface[:, 0] >= 0) & (sole[:, 1] >= 0)) | ((surface[:, 1] >= 0) & (sole[:, 0] >= 0))
+        if not pair.any():
+            return {}
+        rows = np.flatnonzero(pair)
+        block_first = surface[rows, 0] >= 0  # the normal points from geom[0] to geom[1]
+        block = np.where(block_first, surface[rows, 0], surface[rows, 1])
+        foot = np.where(block_first, sole[rows, 1], sole[rows, 0])
+        outward = data.contact.frame[rows, :3] * np.where(block_first, 1.0, -1.0)[:, None]
+        top = data.geom_xmat[self._blocks[block]][:, [2, 5, 8]]  # the block's z axis, world
+        side = np.einsum("ni,ni->n", outward, top) < self._cos
+        if not side.any():
+            return {}
+        rows, block, foot = rows[side], block[side], foot[side]
+        on_sole = world_force[rows] * np.where(block_first[side], 1.0, -1.0)[:, None]
+        dist = data.contact.dist[rows]
+        found = {}
+        for k in np.unique(foot):
+            best = None
+            for b in np.unique(block[foot == k]):
+                these = (foot == k) & (block == b)
+                candidate = (
+                    int(b),
+                    float(dist[these].min()),
+                    float(np.linalg.norm(on_sole[these].sum(axis=0))),
+                )
+                if best is None or candidate[2] > best[2]:
+                    best = candidate
+            found[self.soles[k]] = best
+        return found
 
 
 class Recorder:
@@ -101,21 +197,18 @@ class Recorder:
         self.sim = sim
         self._force = np.zeros(6)
         self._rows: list[tuple] = []
-        self._geom_sole = {geom: name for name, geom in sim.sole_geoms.items()}
+        self._sides = SideContacts(sim.model, sim.sole_geoms)
 
     def record(self, time: float, data: mujoco.MjData, joint_error: float, torque_ratio: np.ndarray) -> None:
         """Measure the current state of ``data`` (after ``mj_step``/``mj_forward``);
         ``torque_ratio`` (nj,) is each joint's requested torque over its limit."""
         sim, n = self.sim, data.ncon
-        forces = np.zeros((n, 6))
-        for i in range(n):
-            mujoco.mj_contactForce(sim.model, data, i, forces[i])
+        wrenches = contact_forces(sim.model, data)
+        world_force, world_torque = wrenches[:, :3], wrenches[:, 3:]
         contact = data.contact
-        frames = contact.frame[:n].reshape(n, 3, 3)
-        world_force = np.einsum("nji,nj->ni", frames, forces[:, :3])
-        world_torque = np.einsum("nji,nj->ni", frames, forces[:, 3:])
         geoms, positions = contact.geom[:n], contact.pos[:n]
-        pressed = forces[:, 0] > 1e-3 * sim.robot.mass * GRAVITY
+        normals = contact.frame[:n, :3]
+        pressed = np.einsum("ni,ni->n", normals, world_force) > 1e-3 * sim.robot.mass * GRAVITY
         poses, wrench, points, line = {}, {}, {}, {}
         net = np.zeros(6)
         site_xpos, site_xmat = data.site_xpos, data.site_xmat
@@ -146,6 +239,7 @@ class Recorder:
                 net,
                 joint_error,
                 torque_ratio,
+                self._sides.measure(data, world_force),
             )
         )
 
@@ -170,6 +264,10 @@ class Recorder:
             joint_error=np.array([row[8] for row in rows]),
             torque_ratio=np.array([row[9] for row in rows]).reshape(len(rows), -1),
             joints=self.sim.robot.joint_names,
+            surfaces=self._sides.surfaces,
+            side={n: np.array([row[10].get(n, (-1,))[0] for row in rows], dtype=int) for n in names},
+            side_dist={n: np.array([row[10].get(n, (0, np.nan))[1] for row in rows]) for n in names},
+            side_force={n: np.array([row[10].get(n, (0, 0, 0.0))[2] for row in rows]) for n in names},
         )
 
 

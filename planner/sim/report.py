@@ -30,6 +30,11 @@ the reference has it active (between two active knots):
   clamped torque, so what was simulated is the motion *with clamped torques*. Reported
   per joint (seconds) and as the time any joint saturates.
 
+* **side contact** (information: it does not make the motion "not flat"): a sole, active or
+  swinging, touches a terrain block anywhere but its top face (``Recording.side``, see
+  :mod:`planner.sim.measure`): one :class:`SideContact` per episode (consecutive steps on the
+  same block), with its start, length, largest penetration and force.
+
 Wrench tracking errors compare the measured sole wrench with the reference's expected one
 (``Recording.expected``) over the motion, as RMS of the force
 and torque error norms (N, N m).
@@ -100,6 +105,28 @@ class ContactReport:
 
 
 @dataclass(frozen=True)
+class SideContact:
+    """One episode of a sole touching a terrain block's side (not its top face): ``time`` its
+    start (s from the start of the motion), ``duration`` (s, steps times the time step),
+    ``depth`` the largest penetration (m, ``-min contact.dist``; positive: into the block),
+    ``force`` the largest force of the block on the sole (N)."""
+
+    contact: str
+    surface: str
+    time: float
+    duration: float
+    depth: float
+    force: float
+
+    def describe(self) -> str:
+        """E.g. ``left_foot touches step_1's side at 2.709 s for 17 ms (0.7 mm deep, 12 N)``."""
+        return (
+            f"{self.contact} touches {self.surface}'s side at {self.time:.3f} s for"
+            f" {1e3 * self.duration:.0f} ms ({1e3 * self.depth:.1f} mm deep, {self.force:.0f} N)"
+        )
+
+
+@dataclass(frozen=True)
 class SimReport:
     """One replay of a motion at one speed factor.
 
@@ -110,7 +137,9 @@ class SimReport:
     ``{joint: seconds}`` how long each joint that reached its limit was at it, and
     ``saturation_time`` how long any joint was (s, from the start of the motion);
     ``max_com_error`` the largest distance between the simulated and the planned centre of
-    mass from the start of the motion (m; NaN when the recording has no planned CoM).
+    mass from the start of the motion (m; NaN when the recording has no planned CoM);
+    ``side_contacts`` every :class:`SideContact` from the start of the motion, in time order
+    (information: not part of :attr:`flat`).
     """
 
     speed: float
@@ -123,6 +152,7 @@ class SimReport:
     saturation: dict[str, float]
     saturation_time: float
     max_com_error: float = float("nan")
+    side_contacts: tuple[SideContact, ...] = ()
 
     @property
     def flat(self) -> bool:
@@ -157,6 +187,7 @@ class SimReport:
             for c in self.contacts.values()
             if c.light_edge_time is not None
         )
+        notes += "".join(f" ({side.describe()})" for side in self.side_contacts)
         if self.saturation:
             worst = sorted(self.saturation.items(), key=lambda item: -item[1])
             named = ", ".join(f"{joint} {seconds:.3f} s" for joint, seconds in worst[:5])
@@ -227,6 +258,10 @@ def summarize(
         )
     saturated = (recording.torque_ratio >= SATURATION) & motion[:, None]
     fell = recording.base_height[-1] < thresholds.fall_fraction * recording.base_height[0]
+    sides = sorted(
+        (side for name in recording.side for side in _side_contacts(recording, name, motion, dt)),
+        key=lambda side: (side.time, side.contact),
+    )
     return SimReport(
         speed=speed,
         duration=recording.duration,
@@ -246,19 +281,45 @@ def summarize(
             if recording.expected_com is None
             else float(np.linalg.norm(recording.com - recording.expected_com, axis=1)[motion].max())
         ),
+        side_contacts=tuple(sides),
     )
 
 
+def _side_contacts(recording: Recording, contact: str, motion: np.ndarray, dt: float) -> list[SideContact]:
+    """The side-contact episodes of one sole over ``motion``: runs of steps on the same block."""
+    block = np.where(motion, recording.side[contact], -1)
+    changes = np.flatnonzero(np.diff(np.concatenate([[-1], block, [-1]])))
+    episodes = []
+    for begin, end in zip(changes[:-1], changes[1:], strict=True):
+        if block[begin] < 0:
+            continue
+        span = slice(begin, end)
+        episodes.append(
+            SideContact(
+                contact=contact,
+                surface=recording.surfaces[block[begin]],
+                time=float(recording.t[begin]),
+                duration=float(dt * (end - begin)),
+                depth=float(-recording.side_dist[contact][span].min()),
+                force=float(recording.side_force[contact][span].max()),
+            )
+        )
+    return episodes
+
+
 def report_table(reports: list[SimReport]) -> str:
-    """Text table, one row per speed factor and active sole, then one summary line each."""
+    """Text table, one row per speed factor and active sole, then one summary line each;
+    ``side ms`` is the sole's longest side contact (:class:`SideContact`, ms)."""
     header = (
         f"{'speed':>5} {'flat':>4} {'contact':<11} {'tilt deg':>8} {'edge at':>8} {'slip mm':>7}"
         f" {'yaw deg':>7} {'CoP margin mm':>13} {'|df| N':>7} {'|dtau| Nm':>9}"
         f" {'joint err deg':>13} {'CoM err mm':>10} {'torque use':>10} {'sat s':>6} {'fall at':>7}"
+        f" {'side ms':>7}"
     )
     lines = [header, "-" * len(header)]
     for report in reports:
         for c in report.contacts.values():
+            sides = [side.duration for side in report.side_contacts if side.contact == c.contact]
             lines.append(
                 f"{report.speed:>5.2f} {'yes' if report.flat else 'NO':>4} {c.contact:<11}"
                 f" {c.max_tilt_deg:>8.2f} {_time(c.edge_time):>8} {1e3 * c.max_slip:>7.2f}"
@@ -266,7 +327,7 @@ def report_table(reports: list[SimReport]) -> str:
                 f" {c.torque_error:>9.2f} {report.max_joint_error_deg:>13.2f}"
                 f" {1e3 * report.max_com_error:>10.1f}"
                 f" {report.max_torque_ratio:>10.2f} {report.saturation_time:>6.3f}"
-                f" {_time(report.fall_time):>7}"
+                f" {_time(report.fall_time):>7} {f'{1e3 * max(sides):.0f}' if sides else '-':>7}"
             )
     lines.append("")
     lines.extend(report.summary() for report in reports)
