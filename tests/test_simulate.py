@@ -593,7 +593,7 @@ def test_sole_driven_into_a_block_side_is_reported():
     assert side.contact == "left_foot" and side.surface == "step_1"
     assert side.time == pytest.approx(np.sqrt(2 * 0.1 * 2.0 / 20.0), abs=5e-3)
     assert side.time + side.duration == pytest.approx(0.5, abs=2e-3)
-    assert 0 < side.depth < 2e-3
+    assert 0 < side.depth < 2e-3 and 0 < side.touching <= side.duration
     assert recording.side_force["left_foot"][-1] == pytest.approx(20.0, rel=0.05)
     assert "left_foot touches step_1's side at" in report.summary() and report.flat
     assert "side ms" in report_table([report])
@@ -617,3 +617,31 @@ def test_sole_standing_on_a_block_top_has_no_side_contact(tilt: float):
     assert np.linalg.norm(data.qpos[:3] - [0.3, 0.0, 0.05]) == pytest.approx(0.055, abs=1e-3)
     assert (recording.side["left_foot"] == -1).all()
     assert summarize(recording, {}, 1.0, 2.0).side_contacts == ()
+
+
+def test_side_contact_episodes_bridge_short_gaps():
+    """Synthetic side contacts on block 0 at 1 ms steps: 5 steps, a 10 ms gap, 3 steps (one
+    episode: 18 ms, touching 8 ms, its deepest point and largest force), a 30 ms gap (longer
+    than ``side_gap``), 2 steps (a second); then 4 steps on block 1 right after (a third)."""
+    t = np.arange(-0.01, 0.2, 1e-3)
+    n = len(t)
+    side = np.full(n, -1)
+    start = 10  # t = 0
+    for begin, length, block in ((5, 5, 0), (20, 3, 0), (53, 2, 0), (55, 4, 1)):
+        side[start + begin : start + begin + length] = block
+    dist = np.where(side >= 0, -1e-4, np.nan)
+    dist[start + 21], force = -3e-4, np.where(side >= 0, 10.0, 0.0)
+    force[start + 7] = 50.0
+    recording = Recording(
+        t=t, wrench={}, position={}, rotation={}, points={}, line={}, base_height=np.ones(n),
+        com=np.zeros((n, 3)), net_wrench=np.zeros((n, 6)), joint_error=np.zeros(n),
+        torque_ratio=np.zeros((n, 1)), joints=["j"], duration=0.2, surfaces=["a", "b"],
+        side={"left_foot": side}, side_dist={"left_foot": dist}, side_force={"left_foot": force},
+    )  # fmt: skip
+    first, second, third = summarize(recording, {}, 1.0, 2.0).side_contacts
+    assert (first.surface, second.surface, third.surface) == ("a", "a", "b")
+    assert first.time == pytest.approx(0.005) and first.duration == pytest.approx(0.018)
+    assert first.touching == pytest.approx(0.008)
+    assert (first.depth, first.force) == (pytest.approx(3e-4), pytest.approx(50.0))
+    assert second.time == pytest.approx(0.053) and second.duration == pytest.approx(0.002)
+    assert third.time == pytest.approx(0.055) and third.duration == pytest.approx(0.004)

@@ -32,8 +32,9 @@ the reference has it active (between two active knots):
 
 * **side contact** (information: it does not make the motion "not flat"): a sole, active or
   swinging, touches a terrain block anywhere but its top face (``Recording.side``, see
-  :mod:`planner.sim.measure`): one :class:`SideContact` per episode (consecutive steps on the
-  same block), with its start, length, largest penetration and force.
+  :mod:`planner.sim.measure`): one :class:`SideContact` per episode (steps on the same block,
+  gaps shorter than ``side_gap`` bridged: a toe bouncing off a riser for 40 ms is one episode,
+  not six), with its start, length, largest penetration and force.
 
 Wrench tracking errors compare the measured sole wrench with the reference's expected one
 (``Recording.expected``) over the motion, as RMS of the force
@@ -71,6 +72,7 @@ class Thresholds:
     edge_load: float = 0.25
     fall_fraction: float = 0.6
     plan_tolerance: float = 1e-3
+    side_gap: float = 0.02
 
 
 @dataclass(frozen=True)
@@ -107,7 +109,9 @@ class ContactReport:
 @dataclass(frozen=True)
 class SideContact:
     """One episode of a sole touching a terrain block's side (not its top face): ``time`` its
-    start (s from the start of the motion), ``duration`` (s, steps times the time step),
+    start (s from the start of the motion), ``duration`` (s, first to last touching step, one
+    time step included; ``Thresholds.side_gap`` bridges shorter gaps), ``touching`` how long
+    the sole was in contact with the side during it (s),
     ``depth`` the largest penetration (m, ``-min contact.dist``; positive: into the block),
     ``force`` the largest force of the block on the sole (N)."""
 
@@ -115,6 +119,7 @@ class SideContact:
     surface: str
     time: float
     duration: float
+    touching: float
     depth: float
     force: float
 
@@ -122,7 +127,8 @@ class SideContact:
         """E.g. ``left_foot touches step_1's side at 2.709 s for 17 ms (0.7 mm deep, 12 N)``."""
         return (
             f"{self.contact} touches {self.surface}'s side at {self.time:.3f} s for"
-            f" {1e3 * self.duration:.0f} ms ({1e3 * self.depth:.1f} mm deep, {self.force:.0f} N)"
+            f" {1e3 * self.duration:.0f} ms (touching {1e3 * self.touching:.0f} ms, {1e3 * self.depth:.1f} mm"
+            f" deep, {self.force:.0f} N)"
         )
 
 
@@ -259,7 +265,11 @@ def summarize(
     saturated = (recording.torque_ratio >= SATURATION) & motion[:, None]
     fell = recording.base_height[-1] < thresholds.fall_fraction * recording.base_height[0]
     sides = sorted(
-        (side for name in recording.side for side in _side_contacts(recording, name, motion, dt)),
+        (
+            side
+            for name in recording.side
+            for side in _side_contacts(recording, name, motion, dt, thresholds.side_gap)
+        ),
         key=lambda side: (side.time, side.contact),
     )
     return SimReport(
@@ -285,23 +295,33 @@ def summarize(
     )
 
 
-def _side_contacts(recording: Recording, contact: str, motion: np.ndarray, dt: float) -> list[SideContact]:
-    """The side-contact episodes of one sole over ``motion``: runs of steps on the same block."""
+def _side_contacts(
+    recording: Recording, contact: str, motion: np.ndarray, dt: float, gap: float
+) -> list[SideContact]:
+    """The side-contact episodes of one sole over ``motion``: runs of steps on the same block,
+    joined across gaps shorter than ``gap`` s."""
     block = np.where(motion, recording.side[contact], -1)
     changes = np.flatnonzero(np.diff(np.concatenate([[-1], block, [-1]])))
-    episodes = []
+    runs: list[list[int]] = []  # [block, begin, end)
     for begin, end in zip(changes[:-1], changes[1:], strict=True):
         if block[begin] < 0:
             continue
-        span = slice(begin, end)
+        if runs and runs[-1][0] == block[begin] and (begin - runs[-1][2]) * dt < gap:
+            runs[-1][2] = end
+        else:
+            runs.append([int(block[begin]), int(begin), int(end)])
+    episodes = []
+    for surface, begin, end in runs:
+        touching = np.flatnonzero(block[begin:end] == surface) + begin
         episodes.append(
             SideContact(
                 contact=contact,
-                surface=recording.surfaces[block[begin]],
+                surface=recording.surfaces[surface],
                 time=float(recording.t[begin]),
                 duration=float(dt * (end - begin)),
-                depth=float(-recording.side_dist[contact][span].min()),
-                force=float(recording.side_force[contact][span].max()),
+                touching=float(dt * len(touching)),
+                depth=float(-recording.side_dist[contact][touching].min()),
+                force=float(recording.side_force[contact][touching].max()),
             )
         )
     return episodes
