@@ -562,8 +562,7 @@ def _side_recording(model: mujoco.MjModel, data: mujoco.MjData, seconds: float, 
     data.xfrc_applied[model.body("sole").id, 0] = force
     t, found = [], []
     while data.time < seconds:
-        mujoco.mj_step(model, data)
-        mujoco.mj_forward(model, data)  # contacts at the new state, as the tracking loop records them
+        mujoco.mj_step(model, data)  # then its contacts, as the tracking loop records them
         t.append(data.time)
         measured = sides.measure(data, contact_forces(model, data)[:, :3])
         found.append(measured.get("left_foot", (-1, np.nan, 0.0)))
@@ -645,3 +644,30 @@ def test_side_contact_episodes_bridge_short_gaps():
     assert (first.depth, first.force) == (pytest.approx(3e-4), pytest.approx(50.0))
     assert second.time == pytest.approx(0.053) and second.duration == pytest.approx(0.002)
     assert third.time == pytest.approx(0.055) and third.duration == pytest.approx(0.004)
+
+
+def test_recorder_reports_a_block_pressed_into_a_standing_toe():
+    """Talos standing at ``q0`` with a 10 cm block ``step_1`` whose -x face cuts 1 mm into the
+    left sole's toe (the sole box's front face, from pinocchio's FK): the recording has the
+    left sole on the block's side from the first step, 1 mm deep (``contact.dist`` -1 mm,
+    MuJoCo's box-box overlap), the right sole on no side, and the report one episode on
+    ``step_1`` at t = 0."""
+    robot = robots.load("talos")
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, robot.q0)
+    sole = robot.contacts["left_foot"]
+    placement = data.oMf[robot.frame_id(sole.frame)]
+    toe = placement.translation + sole.half_length * placement.rotation[:, 0]
+    block = planner.environment.Surface(
+        "step_1", np.eye(3), np.array([toe[0] - 1e-3 + 0.1, toe[1], 0.1]), 0.1, 0.1, 1.0
+    )
+    sim = build_model(robot, surfaces=[block])
+    reference = static_reference(robot, robot.q0, ["left_foot", "right_foot"], 0.05)
+    recording = track(sim, reference, settle=0.0, hold=0.0)
+    assert recording.surfaces == ["step_1"]
+    assert recording.side["left_foot"][0] == 0 and (recording.side["right_foot"] == -1).all()
+    assert recording.side_dist["left_foot"][0] == pytest.approx(-1e-3, abs=1e-4)
+    assert recording.side_force["left_foot"][0] > 0
+    side = summarize(recording, sim.soles, 1.0, robot.mass).side_contacts[0]
+    assert (side.contact, side.surface, side.time) == ("left_foot", "step_1", 0.0)
+    assert side.depth == pytest.approx(1e-3, abs=1e-4)
