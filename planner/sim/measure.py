@@ -135,59 +135,66 @@ def contact_forces(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
 
 class SideContacts:
     """Finds the side contacts (module docstring) of the sole geoms ``{contact: geom id}``
-    with the terrain blocks of ``model`` (geoms named :data:`SURFACE_PREFIX` + surface name,
-    boxes whose local z axis is the surface normal)."""
+    with the terrain blocks of ``model``: geoms named :data:`SURFACE_PREFIX` + surface name,
+    boxes whose local z axis is the surface normal, fixed to the world (their top normals
+    are read once, from the model)."""
 
     def __init__(self, model: mujoco.MjModel, sole_geoms: dict[str, int]) -> None:
         blocks = [i for i in range(model.ngeom) if model.geom(i).name.startswith(SURFACE_PREFIX)]
         self.surfaces = [model.geom(i).name[len(SURFACE_PREFIX) :] for i in blocks]
         self.soles = list(sole_geoms)
-        self._blocks = np.array(blocks, dtype=int)
         self._surface_of = np.full(model.ngeom, -1)
         self._surface_of[blocks] = np.arange(len(blocks))
         self._sole_of = np.full(model.ngeom, -1)
         self._sole_of[list(sole_geoms.values())] = np.arange(len(sole_geoms))
-        self._cos = np.cos(np.radians(SIDE_ANGLE_DEG))
+        self._top = np.zeros((len(blocks), 3))
+        for k, geom in enumerate(blocks):
+            rotation = np.zeros(9)
+            mujoco.mju_quat2Mat(rotation, model.geom_quat[geom])
+            self._top[k] = rotation[[2, 5, 8]]  # the block's z axis in the world (world body geom)
+        self._cos = float(np.cos(np.radians(SIDE_ANGLE_DEG)))
 
     def measure(self, data: mujoco.MjData, world_force: np.ndarray) -> dict[str, tuple[int, float, float]]:
         """``{contact: (surface index, smallest contact.dist m, |force| N)}`` for the soles that
         touch a block's side now; ``world_force`` (ncon, 3) is :func:`contact_forces`' first
         three columns (force on ``geom[1]``, world frame)."""
         n = data.ncon
-        if not n or not len(self.surfaces):
+        if not n or not self.surfaces:
             return {}
         geoms = data.contact.geom[:n]
         surface = self._surface_of[geoms]
-        sole = self._sole_of[geoms]
-        pair = ((surface[:, 0] >= 0) & (sole[:, 1] >= 0)) | ((surface[:, 1] >= 0) & (sole[:, 0] >= 0))
-        if not pair.any():
+        rows = np.flatnonzero(surface.max(axis=1) >= 0)  # blocks do not collide with one another
+        if not rows.size:
             return {}
-        rows = np.flatnonzero(pair)
-        block_first = surface[rows, 0] >= 0  # the normal points from geom[0] to geom[1]
-        block = np.where(block_first, surface[rows, 0], surface[rows, 1])
-        foot = np.where(block_first, sole[rows, 1], sole[rows, 0])
-        outward = data.contact.frame[rows, :3] * np.where(block_first, 1.0, -1.0)[:, None]
-        top = data.geom_xmat[self._blocks[block]][:, [2, 5, 8]]  # the block's z axis, world
-        side = np.einsum("ni,ni->n", outward, top) < self._cos
+        block_first = surface[rows, 0] >= 0  # the contact normal points from geom[0] to geom[1]
+        sign = np.where(block_first, 1.0, -1.0)
+        block = surface[rows].max(axis=1)
+        outward = data.contact.frame[rows, :3] * sign[:, None]
+        side = (outward * self._top[block]).sum(axis=1) < self._cos
         if not side.any():
             return {}
-        rows, block, foot = rows[side], block[side], foot[side]
-        on_sole = world_force[rows] * np.where(block_first[side], 1.0, -1.0)[:, None]
-        dist = data.contact.dist[rows]
-        found = {}
-        for k in np.unique(foot):
-            best = None
-            for b in np.unique(block[foot == k]):
-                these = (foot == k) & (block == b)
-                candidate = (
-                    int(b),
-                    float(dist[these].min()),
-                    float(np.linalg.norm(on_sole[these].sum(axis=0))),
-                )
-                if best is None or candidate[2] > best[2]:
-                    best = candidate
-            found[self.soles[k]] = best
-        return found
+        found: dict[str, dict[int, list[int]]] = {}  # {sole: {block: contact rows}}
+        for i in np.flatnonzero(side):
+            row, other = rows[i], geoms[rows[i], 1 if block_first[i] else 0]
+            sole = self._sole_of[other]
+            if sole < 0:
+                continue
+            found.setdefault(self.soles[sole], {}).setdefault(int(block[i]), []).append(row)
+        return {
+            name: max(
+                (
+                    (
+                        b,
+                        float(data.contact.dist[these].min()),
+                        # one geom pair, one orientation: the norm of the sum is the sole's
+                        float(np.linalg.norm(world_force[these].sum(axis=0))),
+                    )
+                    for b, these in per_block.items()
+                ),
+                key=lambda candidate: candidate[2],
+            )
+            for name, per_block in found.items()
+        }
 
 
 class Recorder:
