@@ -147,7 +147,7 @@ class SideContacts:
         self._surface_of[blocks] = np.arange(len(blocks))
         self._sole_of = np.full(model.ngeom, -1)
         self._sole_of[list(sole_geoms.values())] = np.arange(len(sole_geoms))
-        self._top = np.zeros((len(blocks), 3))
+        self._top = np.full((len(blocks) + 1, 3), np.nan)  # the last row: no block (index -1)
         for k, geom in enumerate(blocks):
             rotation = np.zeros(9)
             mujoco.mju_quat2Mat(rotation, model.geom_quat[geom])
@@ -163,23 +163,18 @@ class SideContacts:
             return {}
         geoms = data.contact.geom[:n]
         surface = self._surface_of[geoms]
-        rows = np.flatnonzero(surface.max(axis=1) >= 0)  # blocks do not collide with one another
-        if not rows.size:
-            return {}
-        block_first = surface[rows, 0] >= 0  # the contact normal points from geom[0] to geom[1]
-        sign = np.where(block_first, 1.0, -1.0)
-        block = surface[rows].max(axis=1)
-        outward = data.contact.frame[rows, :3] * sign[:, None]
-        side = (outward * self._top[block]).sum(axis=1) < self._cos
+        block = surface.max(axis=1)  # -1: no block (blocks do not collide with one another)
+        block_first = surface[:, 0] >= 0  # the contact normal points from geom[0] to geom[1]
+        # cosine of the normal out of the block with its top normal (NaN without a block)
+        cosine = np.einsum("ni,ni->n", data.contact.frame[:n, :3], self._top[block])
+        side = np.where(block_first, cosine, -cosine) < self._cos
         if not side.any():
             return {}
         found: dict[str, dict[int, list[int]]] = {}  # {sole: {block: contact rows}}
-        for i in np.flatnonzero(side):
-            row, other = rows[i], geoms[rows[i], 1 if block_first[i] else 0]
-            sole = self._sole_of[other]
-            if sole < 0:
-                continue
-            found.setdefault(self.soles[sole], {}).setdefault(int(block[i]), []).append(row)
+        for row in np.flatnonzero(side):
+            sole = self._sole_of[geoms[row, 1 if block_first[row] else 0]]
+            if sole >= 0:
+                found.setdefault(self.soles[sole], {}).setdefault(int(block[row]), []).append(row)
         return {
             name: max(
                 (
@@ -202,7 +197,6 @@ class Recorder:
 
     def __init__(self, sim: SimModel) -> None:
         self.sim = sim
-        self._force = np.zeros(6)
         self._rows: list[tuple] = []
         self._sides = SideContacts(sim.model, sim.sole_geoms)
 
