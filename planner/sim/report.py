@@ -124,10 +124,11 @@ class SideContact:
     force: float
 
     def describe(self) -> str:
-        """E.g. ``left_foot touches step_1's side at 2.709 s for 17 ms (0.7 mm deep, 12 N)``."""
+        """E.g. ``left_foot touches step_1's side at 2.709 s for 42 ms (touching 17 ms, 0.73 mm
+        deep, 670 N)``."""
         return (
             f"{self.contact} touches {self.surface}'s side at {self.time:.3f} s for"
-            f" {1e3 * self.duration:.0f} ms (touching {1e3 * self.touching:.0f} ms, {1e3 * self.depth:.1f} mm"
+            f" {1e3 * self.duration:.0f} ms (touching {1e3 * self.touching:.0f} ms, {1e3 * self.depth:.2f} mm"
             f" deep, {self.force:.0f} N)"
         )
 
