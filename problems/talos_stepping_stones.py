@@ -31,13 +31,13 @@ from problems._talos import ROBOT, Options, talos_problem, terrain_gait
 __all__ = ["OPTIONS", "ROBOT", "build"]
 
 OPTIONS = Options(knots=3)
-"""Default options of this problem: 3 knots per phase (32 iterations, flat in MuJoCo at 1.0x with 1.0 deg
-of joint error; 6 take 56 iterations and track to 0.1 deg)."""
+"""Default options of this problem: 3 knots per phase (38 iterations, flat in MuJoCo at 1.0x with 0.4 deg
+of joint error; 6 take 37 iterations and track to 0.1 deg)."""
 
 
 def build(
     half_length: float = 0.13,
-    half_width: float = 0.09,
+    half_width: float = 0.08,
     tilt: float = 6.0,
     clearance: float = 0.06,
     support: float = 0.8,
@@ -47,7 +47,9 @@ def build(
     """See the module docstring; ``options`` are the :class:`problems._talos.Options`."""
     _, left, right = talos_problem(options)
     # stone 1's back face 4 cm ahead of the right toe: at 0.22 m it was 4 mm ahead and the lifting
-    # toe hit it in MuJoCo (lift-off intervals have no clearance rows between their points)
+    # toe hit it in MuJoCo (lift-off intervals have no clearance rows between their points); the
+    # stones 1 cm apart in y (half_width 0.08): at 0.09 they overlapped and stone 2's back corner,
+    # 3 cm higher, touched the right sole standing on stone 1
     stones = [
         (0.26, right[1], 0.05, tilt, -tilt),
         (0.46, left[1], 0.08, -tilt, tilt),
