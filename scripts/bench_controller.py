@@ -27,7 +27,7 @@ import robots
 from planner.sim.mjcf import build_model
 from planner.sim.reference import Reference, from_solution, static_reference
 from planner.sim.tracking import track
-from planner.simulate import CONTROLLERS, true_soles
+from planner.simulate import CONTROLLERS, scene
 from planner.trajectory import Solution
 
 INF = 1e20
@@ -159,7 +159,7 @@ def main() -> None:
     for path in args.results:
         solution = Solution.load(path)
         robot = robots.load(solution.robot)
-        sim = build_model(robot, None, true_soles(solution, robot))
+        sim = scene(solution, robot)
         motions.append((path, sim, from_solution(solution, robot)))
     header = f"{'motion':<28} {'ctrl':<4} {'wall/sim':>8} {'cpu/sim':>8} {'control us':>10} {'qp us':>7}"
     print(header + "\n" + "-" * len(header))
