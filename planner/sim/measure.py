@@ -39,11 +39,11 @@ import mujoco
 import numpy as np
 
 from planner.constants import GRAVITY
-from planner.sim.mjcf import SimModel
+from planner.sim.mjcf import SURFACE_PREFIX, SimModel
 
 LINE_TOLERANCE = 1e-3  # m, RMS distance of contact points from a line that counts as "on it"
 SIDE_ANGLE_DEG = 45.0  # deg, a contact normal this far from a block's top normal is on its side
-SURFACE_PREFIX = "surface_"  # MuJoCo name of a terrain block's geom: prefix + surface name
+NO_SIDE = (-1, np.nan, 0.0)  # a step without a side contact: no block, no distance (m), no force (N)
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -266,9 +266,9 @@ class Recorder:
             torque_ratio=np.array([row[9] for row in rows]).reshape(len(rows), -1),
             joints=self.sim.robot.joint_names,
             surfaces=self._sides.surfaces,
-            side={n: np.array([row[10].get(n, (-1,))[0] for row in rows], dtype=int) for n in names},
-            side_dist={n: np.array([row[10].get(n, (0, np.nan))[1] for row in rows]) for n in names},
-            side_force={n: np.array([row[10].get(n, (0, 0, 0.0))[2] for row in rows]) for n in names},
+            side={n: np.array([row[10].get(n, NO_SIDE)[0] for row in rows], dtype=int) for n in names},
+            side_dist={n: np.array([row[10].get(n, NO_SIDE)[1] for row in rows]) for n in names},
+            side_force={n: np.array([row[10].get(n, NO_SIDE)[2] for row in rows]) for n in names},
         )
 
 

@@ -62,6 +62,7 @@ COMPILER = (
 )
 
 SOLE_THICKNESS = 0.01  # m, thickness of the sole boxes
+SURFACE_PREFIX = "surface_"  # MuJoCo name of a terrain block's geom: prefix + surface name
 
 
 @dataclass(frozen=True)
@@ -188,7 +189,7 @@ def build_model(
         block = solid(surface)
         quat = pin.Quaternion(block.rotation).coeffs()  # x y z w
         spec.worldbody.add_geom(
-            name=f"surface_{surface.name}",
+            name=SURFACE_PREFIX + surface.name,
             type=mujoco.mjtGeom.mjGEOM_BOX,
             size=block.half_sizes,
             pos=block.centre,
