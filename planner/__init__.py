@@ -18,7 +18,7 @@ if TYPE_CHECKING:
     from planner.contact import ContactSurface
     from planner.cwc import ContactWrenchCone
     from planner.problem import Boundary, Keyframe, Phase, Problem
-    from planner.trajectory import Solution
+    from planner.solution import Solution
 
 __version__ = "0.1.0"
 
@@ -31,7 +31,7 @@ _HOME = {
     "Keyframe": "planner.problem",
     "Phase": "planner.problem",
     "Problem": "planner.problem",
-    "Solution": "planner.trajectory",
+    "Solution": "planner.solution",
     "initial_guess": "planner.api",
     "solve": "planner.api",
     "transcribe": "planner.api",

@@ -16,10 +16,9 @@ import numpy as np
 import robots
 from planner.nlp import NLP
 from planner.problem import Problem
-from planner.solver import solve as solve_nlp
-from planner.trajectory import Solution
-from planner.verification import Report
-from planner.verification import verify as verify_solution
+from planner.solution import Solution
+from planner.solver import solve_nlp
+from planner.verification import Report, check_solution
 
 
 def transcribe(problem: Problem) -> NLP:
@@ -32,7 +31,7 @@ def transcribe(problem: Problem) -> NLP:
 def solve(
     problem: Problem, verbose: bool = True, warm_start: Solution | None = None, **options: Any
 ) -> Solution:
-    """Transcribe ``problem`` and solve it with Ipopt; ``options`` as :func:`planner.solver.solve`
+    """Transcribe ``problem`` and solve it with Ipopt; ``options`` as :func:`planner.solver.solve_nlp`
     (Ipopt options such as ``max_iter=100``, ``threads``, ``derivatives``). ``warm_start``: the
     :class:`Solution` of a neighbouring problem (same phases, knots and keyframe kinds; moved
     targets, other weights or friction) solved in this process: Ipopt starts from its primal
@@ -51,6 +50,6 @@ def initial_guess(problem: Problem) -> tuple[np.ndarray, np.ndarray, list[tuple[
 
 
 def verify(solution: Solution, robot: robots.Robot | None = None, tolerance: float = 1e-6) -> Report:
-    """Check ``solution`` with pinocchio numerics (:func:`planner.verification.verify`); ``robot``
+    """Check ``solution`` with pinocchio numerics (:func:`planner.verification.check_solution`); ``robot``
     defaults to ``robots.load(solution.robot)``."""
-    return verify_solution(solution, robot or robots.load(solution.robot), tolerance)
+    return check_solution(solution, robot or robots.load(solution.robot), tolerance)

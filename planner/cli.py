@@ -26,8 +26,8 @@ from planner.errors import OutputError, PlannerError, ProblemError
 from planner.files import check_writable
 
 if TYPE_CHECKING:
+    from planner.solution import Solution
     from planner.solver import Iteration
-    from planner.trajectory import Solution
 
 IPOPT_PREFIX = "ipopt."
 
@@ -99,7 +99,7 @@ def _cmd_view(args: argparse.Namespace) -> int:
     if args.html:
         check_writable(args.html, "file", option="--html")
     from planner import viz
-    from planner.trajectory import Solution
+    from planner.solution import Solution
 
     solution = Solution.load(args.result)
     if args.html:
@@ -129,7 +129,7 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     out = check_writable(
         args.out if args.out else result.with_name(f"{result.stem}_plots"), "dir", option="--out"
     )
-    from planner.trajectory import Solution
+    from planner.solution import Solution
     from planner.viz import save_plots
 
     solution = Solution.load(args.result)
@@ -148,9 +148,9 @@ def _add_plot(sub: argparse._SubParsersAction) -> None:
 def _cmd_verify(args: argparse.Namespace) -> int:
     import robots
     from planner.api import verify
-    from planner.stance_stability import stance_stability
+    from planner.solution import Solution
+    from planner.stance_report import stance_stability
     from planner.timescaling import saturation, time_scaling
-    from planner.trajectory import Solution
 
     try:
         factors = [float(k) for k in (args.time_scaling or "").split(",") if k.strip()]
@@ -182,7 +182,7 @@ def _add_verify(sub: argparse._SubParsersAction) -> None:
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from planner.sim.report import report_table, walk_table
-    from planner.simulate import (
+    from planner.sim.simulate import (
         check_speed,
         robustness,
         robustness_table,
@@ -190,7 +190,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         simulate,
         walk_reports,
     )
-    from planner.trajectory import Solution
+    from planner.solution import Solution
 
     try:
         speeds = [float(s) for s in args.speed.split(",") if s.strip()]
@@ -491,7 +491,7 @@ def _cmd_solve(args: argparse.Namespace) -> int:
         print(f"worst violated constraint: {stats['worst_violation']} ({stats['max_violation']:.2e})")
     from planner.api import verify
     from planner.contact import cone_from_spec
-    from planner.stance_stability import stance_stability
+    from planner.stance_report import stance_stability
 
     for contact, spec in solution.cones.items():
         margins = cone_from_spec(spec).margins(solution.wrenches[contact][solution.loaded(contact)])

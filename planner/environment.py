@@ -219,7 +219,7 @@ class Surface:
 
 
 @dataclass(frozen=True)
-class Block:
+class Solid:
     """A solid box in the world: the body of a surface in the simulator and the viewer.
 
     Attributes
@@ -243,7 +243,7 @@ class Block:
         return self.centre + (signs * self.half_sizes) @ self.rotation.T
 
 
-def solid(surface: Surface) -> Block:
+def solid(surface: Surface) -> Solid:
     r"""The solid body of ``surface``: a box whose top face is the surface rectangle.
 
     The box has the surface's axes (its top face is the contact plane, exactly) and a depth
@@ -278,7 +278,7 @@ def solid(surface: Surface) -> Block:
     depth = float(heights.max()) / up if filled else SURFACE_THICKNESS
     centre = surface.translation - surface.normal * depth / 2
     half_sizes = np.array([surface.half_length, surface.half_width, depth / 2])
-    return Block(surface.rotation, centre, half_sizes)
+    return Solid(surface.rotation, centre, half_sizes)
 
 
 def surface_record(surface: Surface) -> dict[str, Any]:

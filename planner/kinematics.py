@@ -34,7 +34,7 @@ def unit_norm_blocks(model: pin.Model) -> list[slice]:
     return blocks
 
 
-class FrameTarget(Protocol):
+class PlacementTarget(Protocol):
     """A world position (3,) in m (NaN entries free) and an optional rotation (3, 3)."""
 
     position: np.ndarray
@@ -46,7 +46,7 @@ class Targets(Protocol):
 
     posture: Mapping[str, float]
     com: np.ndarray | None
-    frames: Mapping[str, FrameTarget]
+    frames: Mapping[str, PlacementTarget]
 
 
 def yaw_of(rotation: np.ndarray) -> float:

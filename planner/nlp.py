@@ -468,7 +468,7 @@ class NLP:
         :meth:`_swing_clearance` (m, >= 0) at each of :meth:`clearance_fractions` of every interval
         over which the contact is off its surfaces (not active at any of its points), on the
         scheme's own interpolant ``q(s) = integrate(q_l, dq(s))`` (:meth:`planner.schemes.Scheme.
-        interpolate`: the curve :meth:`planner.trajectory.Solution.sample` gives and MuJoCo
+        interpolate`: the curve :meth:`planner.solution.Solution.sample` gives and MuJoCo
         replays): z = (x_l, [x_m,] x_r, T_p), p = (qref_l, 1 / N_p). None where the environment is
         the ground alone: the flat-ground NLP is unchanged.
 

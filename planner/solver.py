@@ -9,13 +9,13 @@ limited to one thread during the solve (on two cores they spin and double the
 time) unless ``threads`` says otherwise.
 
 A warm start (``solve(nlp, warm_start=previous)``) starts Ipopt from a previous
-:class:`~planner.trajectory.Solution` of an NLP with the same variables and rows (same
+:class:`~planner.solution.Solution` of an NLP with the same variables and rows (same
 grid, contacts and keyframe kinds; changed targets, weights, mu, cone scale): its primal
 mapped onto the new reference configurations and its multipliers, with
 ``warm_start_init_point=yes``. A primal-only warm start measured slower than a cold start
 (Ipopt restarts the multipliers at 1 and pushes the point off its bounds), so none is offered.
 
-A failed solve still returns a :class:`~planner.trajectory.Solution` with
+A failed solve still returns a :class:`~planner.solution.Solution` with
 ``success=False``, the Ipopt status and the worst violated constraint named.
 ``max_iter`` and ``max_wall_time`` (s) bound a solve; a bounded solve that stops
 early is such a failure (``Maximum_Iterations_Exceeded``, ``Maximum_WallTime_Exceeded``).
@@ -53,7 +53,7 @@ from threadpoolctl import threadpool_limits
 from planner.contact import cone_spec
 from planner.environment import GROUND, surface_record
 from planner.errors import ProblemError
-from planner.trajectory import Solution
+from planner.solution import Solution
 
 if TYPE_CHECKING:
     from planner.nlp import NLP
@@ -410,7 +410,7 @@ def _rejected(options: dict[str, Any], exc: RuntimeError) -> ProblemError:
     )
 
 
-def solve(
+def solve_nlp(
     nlp: NLP,
     verbose: bool = True,
     threads: int | None = 1,

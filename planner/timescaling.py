@@ -34,7 +34,7 @@ import pinocchio as pin
 from planner.constants import GRAVITY
 from planner.contact import cone_from_spec
 from planner.errors import ProblemError
-from planner.trajectory import Solution
+from planner.solution import Solution
 from robots import Robot
 
 

@@ -1,4 +1,4 @@
-"""Check a :class:`~planner.trajectory.Solution` with pinocchio numerics only.
+"""Check a :class:`~planner.solution.Solution` with pinocchio numerics only.
 
 Nothing here reuses the NLP's CasADi functions: dynamics are checked with
 ``pin.rnea`` and frame Jacobians, contacts with ``pin.framesForwardKinematics``,
@@ -16,7 +16,7 @@ import pinocchio as pin
 
 from planner.constants import GRAVITY
 from planner.contact import cone_from_spec
-from planner.trajectory import Solution
+from planner.solution import Solution
 from robots import Robot
 
 
@@ -82,7 +82,7 @@ def dynamics_residual(
     return residual
 
 
-def verify(solution: Solution, robot: Robot, tolerance: float = 1e-6) -> Report:
+def check_solution(solution: Solution, robot: Robot, tolerance: float = 1e-6) -> Report:
     """Dynamics, contacts, cones, limits and keyframes of a solution of ``robot``
     (``robots.load(solution.robot)``; :func:`planner.verify` loads it)."""
     model = robot.model
@@ -199,7 +199,7 @@ def _drift(model, frames, footholds, qs, active, indices, times=None, knot_times
     ``qs[k]`` at ``times[k]`` (s) between the knots ``knot_times`` (or at knot k when ``times``
     is None); an active sole is compared with the foothold of the stance under way there: the
     last stance begun at a knot at or before the time, a time within :data:`KNOT_ROUNDING` of a
-    knot taken at it. (:func:`planner.trajectory.active_between` interpolates the flags, so a
+    knot taken at it. (:func:`planner.solution.active_between` interpolates the flags, so a
     time an ulp before a stance's first knot reads active: taken before that knot, a hand whose
     only stance starts after t = 0 had no foothold there.)"""
     data = model.createData()

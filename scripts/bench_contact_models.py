@@ -42,7 +42,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import problems  # noqa: E402
 from planner.dynamics import CONTACT_MODELS  # noqa: E402
 from planner.nlp import NLP  # noqa: E402
-from planner.solver import DEFAULT_OPTIONS, solve  # noqa: E402
+from planner.solver import DEFAULT_OPTIONS, solve_nlp  # noqa: E402
 
 PHASES = 3  # talos_sway has three phases of equal knots
 
@@ -54,7 +54,7 @@ def measure(dynamics: str, intervals: int, model: str, repeat: int, **ipopt) -> 
             "talos_sway", knots=max(1, round(intervals / PHASES)), dynamics=dynamics, contact_model=model
         )
     )
-    stats = [solve(nlp, verbose=False, **ipopt).stats for _ in range(repeat)]
+    stats = [solve_nlp(nlp, verbose=False, **ipopt).stats for _ in range(repeat)]
     return {
         "N": nlp.grid.n_intervals,
         "vars": stats[0]["n_variables"],

@@ -26,9 +26,9 @@ import proxsuite
 import robots
 from planner.sim.mjcf import build_model
 from planner.sim.reference import Reference, from_solution, static_reference
+from planner.sim.simulate import CONTROLLERS, scene
 from planner.sim.tracking import track
-from planner.simulate import CONTROLLERS, scene
-from planner.trajectory import Solution
+from planner.solution import Solution
 
 INF = 1e20
 

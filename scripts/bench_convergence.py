@@ -40,7 +40,7 @@ import planner  # noqa: E402
 import problems  # noqa: E402
 from planner.nlp import NLP  # noqa: E402
 from planner.schemes import HermiteSimpson, Scheme, Trapezoidal  # noqa: E402
-from planner.solver import solve  # noqa: E402
+from planner.solver import solve_nlp  # noqa: E402
 
 SWEEP_PROBLEMS = ("talos_sway", "talos_step")
 SWEEP_MU = (0.3, 0.5, 0.8)
@@ -92,7 +92,7 @@ def solve_case(name: str, path: str, time_limit: float, **params) -> dict:
         nlp = FormerNLP(problem)
     else:
         nlp = NLP(problem)
-    solution = solve(nlp, verbose=False, max_wall_time=time_limit)
+    solution = solve_nlp(nlp, verbose=False, max_wall_time=time_limit)
     stats = solution.stats
     report = planner.verify(solution)
     return {

@@ -33,7 +33,7 @@ def main() -> int:
 
     import robots
     from planner import viz
-    from planner.trajectory import Solution
+    from planner.solution import Solution
     from planner.viz import browser, plots
 
     try:

@@ -2,10 +2,10 @@
 controller and speed factor (the figures of the README's "In MuJoCo" tables).
 
 For each problem: ``problems.build(name, **params)`` (the ``-p`` values a problem has; a value
-no selected problem takes is an error), ``planner.transcribe`` and ``planner.solver.solve`` (what
+no selected problem takes is an error), ``planner.transcribe`` and ``planner.solver.solve_nlp`` (what
 ``planner.solve`` does: Ipopt, BLAS threads 1, one run: the solve time is that of this run, not a
 median), ``planner.verify`` (pinocchio numerics), then
-``planner.simulate.simulate`` at each speed factor with each controller (defaults of
+``planner.sim.simulate.simulate`` at each speed factor with each controller (defaults of
 :mod:`planner.sim.mjcf`, :mod:`planner.sim.qp_controller`, :mod:`planner.sim.tracking` and the
 event thresholds of :mod:`planner.sim.report`). A failed solve is replayed too (its status says
 so). The replays are deterministic: flat, tilt, slip and the events need no repeats.
@@ -54,7 +54,7 @@ from planner.errors import PlannerError, ProblemError  # noqa: E402
 from planner.files import atomic_write, check_writable  # noqa: E402
 from planner.problem import Problem  # noqa: E402
 from planner.sim.report import SimReport, walk_table  # noqa: E402
-from planner.simulate import check_controller, check_speed, save_results, simulate, walk_reports  # noqa: E402
+from planner.sim.simulate import check_controller, check_speed, save_results, simulate, walk_reports  # noqa: E402
 
 
 @dataclass(frozen=True)
@@ -110,7 +110,7 @@ def replay(
     its rows and the walk tables (if a walk)."""
     ipopt = {} if time_limit is None else {"max_wall_time": time_limit}
     nlp = planner.transcribe(problem)
-    solution = solver.solve(nlp, verbose=False, threads=1, derivatives=derivatives, **ipopt)
+    solution = solver.solve_nlp(nlp, verbose=False, threads=1, derivatives=derivatives, **ipopt)
     blocks = f"{nlp.block_nlp.compiled_blocks}/{len(nlp.block_nlp.blocks)}"
     verified = planner.verify(solution, problem.robot).ok
     if out is not None:

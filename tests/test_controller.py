@@ -15,9 +15,9 @@ from planner.sim.mjcf import build_model
 from planner.sim.qp_controller import QPGains, WholeBodyQP
 from planner.sim.reference import static_reference
 from planner.sim.report import summarize
+from planner.sim.simulate import bisect, simulate
 from planner.sim.tracking import JointPD, Push, track
-from planner.simulate import bisect, simulate
-from planner.trajectory import Solution
+from planner.solution import Solution
 
 G = 9.81
 BOTH = ["left_foot", "right_foot"]

@@ -438,7 +438,7 @@ def test_flat_ground_nlp_has_no_rows_between_the_points():
 def test_robustness_replays_on_the_solution_s_surfaces(with_hand, monkeypatch):
     """``planner simulate --robustness`` bisects in the same scene as ``planner simulate``: the
     wall the hand leans on is in the MuJoCo model (it was left out, so the hand pushed on air)."""
-    import planner.simulate as simulate
+    import planner.sim.simulate as simulate
 
     scenes = []
     monkeypatch.setattr(simulate, "_robustness_of", lambda *args: scenes.append(args[-1]))

@@ -35,8 +35,8 @@ from planner.errors import PlannerError, ViewerError
 from planner.live.server import LiveServer, serve
 from planner.live.session import Session
 from planner.schemes import SCHEMES
+from planner.solution import Solution
 from planner.sweep.spec import parse_value
-from planner.trajectory import Solution
 from planner.viz import browser, geometry
 
 PROBLEM = "talos_sway"

@@ -18,7 +18,7 @@ from planner.contact import cone_from_spec
 from planner.problem import DEFAULT_WEIGHTS
 from planner.sim.reference import from_solution
 from planner.sim.report import report_table
-from planner.simulate import simulate
+from planner.sim.simulate import simulate
 from planner.timescaling import active_rows, required_wrench, saturation, time_scaling
 from problems.paper_single_support import SEGMENT_BOUNDS, SEGMENTS, start_posture
 

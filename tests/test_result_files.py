@@ -28,10 +28,10 @@ from hypothesis import strategies as st
 import planner
 import problems
 import robots
-from planner import trajectory
+from planner import solution as solution_module
 from planner.cli import main
 from planner.errors import ResultFileError
-from planner.trajectory import Solution
+from planner.solution import Solution
 
 ROBOT = robots.load("talos")
 KNOTS = 21
@@ -118,7 +118,7 @@ def test_solver_results_load_exactly(tmp_path):
                         k: getattr(solution, k)
                         for k in ("stats", "parameters", "keyframes", "footholds", "cones", "true_cones")
                     },
-                    default=trajectory._json_default,
+                    default=solution_module._json_default,
                 )
             ),
         }

@@ -23,9 +23,9 @@ from planner.sim.mjcf import SimOptions, build_model, inertia_errors, urdf_for_m
 from planner.sim.qp_controller import WholeBodyQP
 from planner.sim.reference import from_solution, inverse_dynamics, static_reference
 from planner.sim.report import SideContact, plot_cop, plot_tilt, report_table, summarize, tilt_deg
+from planner.sim.simulate import simulate
 from planner.sim.tracking import track
-from planner.simulate import simulate
-from planner.trajectory import Solution
+from planner.solution import Solution
 
 G = 9.81
 

@@ -1,4 +1,4 @@
-"""Tests of :mod:`planner.stability` (and point contacts of :mod:`planner.cwc`) against oracles.
+"""Tests of :mod:`planner.giwc` (and point contacts of :mod:`planner.cwc`) against oracles.
 
 The oracles never use the cones' face or span matrices: a linear program (scipy's HiGHS)
 over the corner forces of every contact, each in its friction pyramid, built from the
@@ -19,10 +19,11 @@ import scipy.sparse as sp
 from scipy.optimize import linprog
 from scipy.spatial import ConvexHull
 
+from planner.constants import GRAVITY_VECTOR
 from planner.cwc import ContactWrenchCone
 from planner.environment import Environment, rotation_rpy
 from planner.errors import ContactError
-from planner.stability import GRAVITY, WrenchCone, giwc, gravito_inertial_wrench, static_com_region
+from planner.giwc import WrenchCone, giwc, gravito_inertial_wrench, static_com_region
 
 try:
     import cdd
@@ -577,8 +578,9 @@ def test_gravito_inertial_wrench_is_newton_euler_of_point_masses():
     com_acc = masses @ a / m
     L_dot_G = sum(mi * np.cross(ri - com, ai) for mi, ri, ai in zip(masses, r, a, strict=True))
     # contact wrench = total (mass * acceleration) minus gravity, torques about O
-    force = sum(mi * (ai - GRAVITY) for mi, ai in zip(masses, a, strict=True))
-    torque = sum(np.cross(ri - origin, mi * (ai - GRAVITY)) for mi, ri, ai in zip(masses, r, a, strict=True))
+    gravity = np.array(GRAVITY_VECTOR)
+    force = sum(mi * (ai - gravity) for mi, ai in zip(masses, a, strict=True))
+    torque = sum(np.cross(ri - origin, mi * (ai - gravity)) for mi, ri, ai in zip(masses, r, a, strict=True))
     w = gravito_inertial_wrench(m, com, com_acc, L_dot_G, origin)
     assert np.allclose(w, np.r_[force, torque], atol=1e-10)
     static = gravito_inertial_wrench(m, [0.2, -0.1, 0.9])
@@ -715,7 +717,7 @@ def test_stance_margins_are_those_of_the_rnea_base_wrench_and_agree_with_lp():
     from conftest import synthetic_solution
 
     import robots
-    from planner.stance_stability import stance_stability
+    from planner.stance_report import stance_stability
 
     robot = robots.load("talos")
     solution = synthetic_solution(robot, 21, 2.0, [0, 6, 14])

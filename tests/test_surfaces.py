@@ -178,9 +178,9 @@ def test_the_runtime_does_not_import_cdd() -> None:
     not import it."""
     code = (
         "import sys, planner, planner.cli, planner.viz.meshcat_viewer, planner.viz.plots, "
-        "planner.simulate, problems\n"
+        "planner.sim.simulate, problems\n"
         "from planner.cwc import ContactWrenchCone\n"
-        "from planner.stability import giwc, static_com_region\n"
+        "from planner.giwc import giwc, static_com_region\n"
         "[problems.get(n) for n in problems.NAMES]\n"
         "import numpy as np\n"
         "static_com_region(giwc([(ContactWrenchCone(0.1, 0.05, 0.8), np.eye(3), np.zeros(3))]))\n"

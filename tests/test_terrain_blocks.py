@@ -262,7 +262,7 @@ def test_standing_soles_touch_only_the_floor(sims: dict[str, SimModel], problem:
 def test_viewer_draws_the_simulator_blocks_once_each(sims: dict[str, SimModel]) -> None:
     """meshcat's boxes (sizes, poses) are MuJoCo's geoms, for every catalogue terrain surface,
     each drawn once however many stances stand on it."""
-    from planner.trajectory import Solution
+    from planner.solution import Solution
     from planner.viz import meshcat_viewer
 
     for problem, sim in sims.items():

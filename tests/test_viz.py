@@ -28,7 +28,7 @@ import robots
 from planner import viz
 from planner.cli import main
 from planner.errors import ViewerError
-from planner.trajectory import Solution
+from planner.solution import Solution
 from planner.viz import geometry, meshcat_viewer, plots, server, wrench_metrics
 
 DURATION = 2.0
@@ -393,7 +393,7 @@ def polygon_gap(a: np.ndarray, b: np.ndarray) -> float:
 
 @pytest.fixture(scope="module")
 def stability(robot, solution):
-    from planner.stance_stability import stance_stability
+    from planner.stance_report import stance_stability
 
     return stance_stability(solution, robot)
 

@@ -18,7 +18,7 @@ import robots
 from planner import timescaling
 from planner.constants import GRAVITY
 from planner.sim.report import walk_report
-from planner.simulate import simulate
+from planner.sim.simulate import simulate
 from planner.viz import plots
 
 

@@ -15,8 +15,8 @@ import planner
 import problems
 from planner.errors import ProblemError
 from planner.nlp import NLP
+from planner.solution import Solution
 from planner.solver import warm_start_point
-from planner.trajectory import Solution
 
 
 def sway(shift: float = 0.0, knots: int = 3) -> planner.Problem:

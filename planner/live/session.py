@@ -43,8 +43,8 @@ from planner.errors import OutputError, PlannerError, ProblemError
 from planner.files import check_writable
 from planner.live import controls, worker
 from planner.live.controls import Request
+from planner.solution import Solution
 from planner.solver import DEFAULT_OPTIONS, Iteration
-from planner.trajectory import Solution
 from planner.viz import geometry
 from planner.viz.meshcat_viewer import draw_preview, draw_solution, start_server
 from planner.viz.wrench_metrics import smallest_margin, solution_cone

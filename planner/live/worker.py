@@ -34,9 +34,9 @@ from typing import Any
 from planner.api import transcribe
 from planner.errors import PlannerError
 from planner.live.controls import Request, build
-from planner.solver import Iteration, layout, solve
+from planner.solution import Solution
+from planner.solver import Iteration, layout, solve_nlp
 from planner.sweep.executor import limit_threads
-from planner.trajectory import Solution
 
 _PR_SET_PDEATHSIG = 1
 
@@ -83,7 +83,7 @@ def run(
             conn.send(("iteration", iteration))
 
         warm = previous if start == "warm" else None
-        solution = solve(nlp, verbose=False, warm_start=warm, on_iteration=progress, **request.ipopt)
+        solution = solve_nlp(nlp, verbose=False, warm_start=warm, on_iteration=progress, **request.ipopt)
         message = ("done", solution, start)
     except PlannerError as exc:
         message = ("error", type(exc).__name__, str(exc), exc.name)

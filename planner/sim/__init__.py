@@ -1,1 +1,1 @@
-"""MuJoCo simulation of planned motions (see :mod:`planner.simulate` for the entry point)."""
+"""MuJoCo simulation of planned motions (see :mod:`planner.sim.simulate` for the entry point)."""

@@ -40,7 +40,7 @@ import pinocchio as pin
 from planner.constants import GRAVITY
 from planner.contact import external_forces, wrench_unit
 from planner.errors import SimulationError
-from planner.trajectory import Solution, active_between
+from planner.solution import Solution, active_between
 from robots import Robot
 
 
@@ -116,7 +116,7 @@ def from_solution(solution: Solution, robot: Robot, speed: float = 1.0, step: fl
     """Reference for replaying ``solution`` ``speed`` times faster.
 
     The plan is sampled at its points and at least every ``step`` s of its own clock in
-    between, with :meth:`~planner.trajectory.Solution.sample` (the interpolant of its
+    between, with :meth:`~planner.solution.Solution.sample` (the interpolant of its
     collocation scheme, not a straight line between knots: the controller then sees the
     accelerations the plan integrates). Torques and wrenches come from inverse dynamics of
     the sampled, time-scaled motion (see the module docstring); at the knots of a

@@ -7,7 +7,7 @@ that builds and solves one case and returns its results as plain data: ``success
 build + solve: less than their wall time when the case waited for a core),
 ``max_violation``, ``total_duration``, ``phase_durations``,
 ``margin_<contact>``, and ``solution`` (the bytes of the saved
-:class:`~planner.trajectory.Solution` file, which the sweep writes to its store, so workers
+:class:`~planner.solution.Solution` file, which the sweep writes to its store, so workers
 need no shared file system). Exceptions it raises are recorded as the case's error.
 
 :func:`run_case` is the real one; :func:`noop_case` solves nothing and serves to measure
@@ -33,7 +33,7 @@ from planner.nlp import NLP
 def run_case(problem: str, params: dict[str, Any], ipopt: dict[str, Any]) -> dict[str, Any]:
     """Build ``problem`` with ``params``, solve it with the Ipopt options ``ipopt``, summarize."""
     cpu = time.process_time()
-    solution = solver.solve(NLP(problems.build(problem, **params)), verbose=False, **ipopt)
+    solution = solver.solve_nlp(NLP(problems.build(problem, **params)), verbose=False, **ipopt)
     cpu = time.process_time() - cpu
     stats = solution.stats
     margins = {}

@@ -1,6 +1,6 @@
 """Looking at planned motions: meshcat viewer (live or one HTML file) and matplotlib plots.
 
-``show(solution)`` plays a :class:`~planner.trajectory.Solution` in a local meshcat server
+``show(solution)`` plays a :class:`~planner.solution.Solution` in a local meshcat server
 and returns its URL; ``write_html(solution, path)`` writes the same view as one offline
 HTML file; ``preview(robot, keyframes, t, q)`` shows keyframe postures and an initial
 guess before solving; ``save_plots(solution, out_dir)`` writes the plots as PNG and PDF.

@@ -3,7 +3,7 @@
 World frame: z up, metres. A placement ``oMf`` is a (4, 4) homogeneous matrix whose
 rotation columns are the frame's axes in world coordinates. Contact wrenches are the
 ground's wrench on the foot (N, N m), in the sole frame at the sole centre, as in
-:class:`planner.trajectory.Solution`.
+:class:`planner.solution.Solution`.
 """
 
 from __future__ import annotations

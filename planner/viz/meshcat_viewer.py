@@ -23,7 +23,7 @@ quaternion tracks. Scene nodes, under meshcat's root ``/meshcat``:
     the centre of mass (red ball) and its projection on the ground (red disk).
 ``stability/margin``
     the GIWC margin of the planned gravito-inertial wrench
-    (:func:`planner.stance_stability.stance_stability`): a translucent shell around the CoM
+    (:func:`planner.stance_report.stance_stability`): a translucent shell around the CoM
     coloured by the margin in units of m g (:data:`GIWC_MARGIN_COLOURS`), and a vertical bar
     above it ``GIWC_BAR_LENGTH`` m long per m g of margin; hidden where no contact is loaded.
 ``stability/region/<i>``
@@ -62,7 +62,7 @@ from pinocchio.visualize import MeshcatVisualizer
 
 from planner.environment import solid
 from planner.files import atomic_open
-from planner.stance_stability import stance_stability
+from planner.stance_report import stance_stability
 from planner.viz import geometry, server
 from planner.viz.static_html import recording_visualizer
 from planner.viz.wrench_metrics import smallest_margin, solution_cone
@@ -410,7 +410,7 @@ def _add_surfaces(vis: meshcat.Visualizer, solution: Any) -> None:
 def draw_solution(
     vis: meshcat.Visualizer, solution: Any, robot: Any = None, force_scale: float | None = None
 ) -> meshcat.Visualizer:
-    """Draw a :class:`~planner.trajectory.Solution` into ``vis`` and start its animation.
+    """Draw a :class:`~planner.solution.Solution` into ``vis`` and start its animation.
 
     ``robot`` defaults to ``robots.load(solution.robot)``; ``force_scale`` (m/N) to
     :func:`planner.viz.geometry.force_scale` of its mass. Returns ``vis``.

@@ -6,7 +6,7 @@ by pyplot's registry. Time is in seconds from the motion's start. Lines carry a 
 naming the quantity (e.g. ``"left_foot:fx/(mu fz)"``) so that they can be found again.
 
 Contact wrenches are the ground's wrench on the foot in the sole frame at the sole
-centre (:class:`planner.trajectory.Solution`); the normalized quantities are those of
+centre (:class:`planner.solution.Solution`); the normalized quantities are those of
 :mod:`planner.viz.wrench_metrics` for the planning cone. Grey bands mark the intervals
 in which a contact does not support the robot; dotted lines the phase boundaries.
 """
@@ -25,7 +25,7 @@ from matplotlib.figure import Figure
 
 from planner.errors import ResultFileError
 from planner.files import atomic_open
-from planner.stance_stability import stance_stability
+from planner.stance_report import stance_stability
 from planner.viz import geometry
 from planner.viz.wrench_metrics import (
     normalized_components,
@@ -212,7 +212,7 @@ def plot_centroidal(solution: Any, robot: Any = None) -> Figure:
 
 
 def plot_stability(solution: Any, robot: Any = None) -> Figure:
-    """Whole-stance stability (:func:`planner.stance_stability.stance_stability`): the GIWC
+    """Whole-stance stability (:func:`planner.stance_report.stance_stability`): the GIWC
     margin of the planned gravito-inertial wrench over time (m g, one line per stance), and,
     seen from above (world x, y in m), each stance's static CoM region with the CoM's path."""
     robot = _robot_of(solution) if robot is None else robot

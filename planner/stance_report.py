@@ -1,8 +1,8 @@
 """Whole-stance stability of a planned motion: GIWC face counts, margins and static regions.
 
-For each stance of a :class:`~planner.trajectory.Solution` (a run of points with the same
+For each stance of a :class:`~planner.solution.Solution` (a run of points with the same
 loaded contacts on the same footholds) this computes the gravito-inertial wrench cone of
-its contacts (:func:`planner.stability.giwc`: the physical soles' sizes ``true_cones`` with
+its contacts (:func:`planner.giwc.giwc`: the physical soles' sizes ``true_cones`` with
 the smallest of the soles', the plan's and the surfaces' friction, placed at their footholds
 on their surfaces), the margin of the planned gravito-inertial
 wrench in it at every point (pinocchio's centroidal momentum rate of the planned
@@ -11,7 +11,7 @@ stance with the CoM's distance to its boundary.
 
 Conventions: SI units, world z up. Wrenches are in the world frame at the stance's origin
 :math:`O` (the mean of its contact frames' origins); margins in N (see
-:meth:`planner.stability.WrenchCone.margin`) and in units of the robot's weight m g.
+:meth:`planner.giwc.WrenchCone.margin`) and in units of the robot's weight m g.
 """
 
 from __future__ import annotations
@@ -25,8 +25,8 @@ from planner.constants import GRAVITY
 from planner.contact import cone_from_spec
 from planner.cwc import ContactWrenchCone
 from planner.errors import ContactError
-from planner.stability import giwc, gravito_inertial_wrench, static_com_region
-from planner.trajectory import Solution
+from planner.giwc import giwc, gravito_inertial_wrench, static_com_region
+from planner.solution import Solution
 from robots import Robot
 
 

@@ -1,6 +1,6 @@
 """Check a planned motion in a physics simulator (MuJoCo) that knows nothing of the CWC.
 
-``simulate(solution, speeds)`` replays a :class:`~planner.trajectory.Solution` at each
+``simulate(solution, speeds)`` replays a :class:`~planner.solution.Solution` at each
 speed factor ``k`` (``q_k(t) = q(k t)``) on a MuJoCo model of the robot with the **true**
 soles (``solution.true_cones`` when present, else the robot's catalogue soles), tracking it
 with a controller, and reports what the soles did: measured contact wrench, CoP, tilt,
@@ -51,7 +51,7 @@ from planner.sim.report import (
     walk_table,
 )
 from planner.sim.tracking import Gains, JointPD, Push, track
-from planner.trajectory import Solution
+from planner.solution import Solution
 from robots import Robot
 
 

@@ -30,11 +30,9 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from planner.constants import GRAVITY_VECTOR
 from planner.cwc import ContactWrenchCone
 from planner.errors import ContactError
-
-GRAVITY: NDArray[np.float64] = np.array([0.0, 0.0, -9.81])
-"""Gravity vector in the world frame, m/s²."""
 
 Contact = tuple[ContactWrenchCone, ArrayLike, ArrayLike]
 """``(cone, R, p)``: a contact's wrench cone and its contact frame's placement in the world."""
@@ -417,7 +415,7 @@ def gravito_inertial_wrench(
     com_acceleration: ArrayLike = (0.0, 0.0, 0.0),
     angular_momentum_rate: ArrayLike = (0.0, 0.0, 0.0),
     origin: ArrayLike = (0.0, 0.0, 0.0),
-    gravity: ArrayLike = GRAVITY,
+    gravity: ArrayLike = GRAVITY_VECTOR,
 ) -> NDArray[np.float64]:
     r"""The total contact wrench a motion needs, at :math:`O`, in the world frame.
 
