@@ -18,6 +18,7 @@ import socket
 import subprocess
 import sys
 import time
+import urllib.error
 import urllib.request
 from pathlib import Path
 
@@ -197,6 +198,50 @@ def test_start_server_binds_loopback_and_reports_its_real_url():
     server = vis.window.server_proc
     try:
         assert_loopback_server([server.pid, *descendants(server.pid)], vis.url())
+    finally:
+        server.kill()
+        server.wait()
+
+
+def _http_status(url: str, headers: dict[str, str]) -> int:
+    request = urllib.request.Request(url, headers=headers)
+    try:
+        with urllib.request.urlopen(request, timeout=30) as response:
+            return response.status
+    except urllib.error.HTTPError as error:
+        return error.code
+
+
+def _websocket_status(port: int, host: str, origin: str) -> int:
+    """Status of a websocket upgrade request to the viewer's ``/`` (101: switched)."""
+    key = "dGhlIHNhbXBsZSBub25jZQ=="
+    request = (
+        f"GET / HTTP/1.1\r\nHost: {host}\r\nOrigin: {origin}\r\nUpgrade: websocket\r\n"
+        f"Connection: Upgrade\r\nSec-WebSocket-Key: {key}\r\nSec-WebSocket-Version: 13\r\n\r\n"
+    )
+    with socket.create_connection(("127.0.0.1", port), timeout=30) as conn:
+        conn.sendall(request.encode())
+        status_line = conn.recv(4096).split(b"\r\n", 1)[0].decode()
+    return int(status_line.split()[1])
+
+
+def test_the_viewer_answers_only_requests_for_its_loopback_address():
+    """DNS rebinding: a page of another site whose name resolves to 127.0.0.1 sends that name as
+    ``Host`` (and its own ``Origin``); the viewer's HTTP and websocket must refuse it, as the live
+    page's server does, and answer its own address."""
+    vis = viz.start_server()
+    server = vis.window.server_proc
+    try:
+        url = vis.url()
+        port = int(re.search(r":(\d+)/", url).group(1))
+        own = f"127.0.0.1:{port}"
+        assert _http_status(url, {}) == 200
+        assert _http_status(url, {"Host": f"localhost:{port}"}) == 200
+        assert _http_status(url, {"Host": f"evil.example:{port}"}) == 403
+        assert _http_status(url + "main.min.js", {"Host": f"evil.example:{port}"}) == 403
+        assert _websocket_status(port, own, f"http://{own}") == 101
+        assert _websocket_status(port, f"evil.example:{port}", f"http://evil.example:{port}") == 403
+        assert _websocket_status(port, own, "http://evil.example") == 403
     finally:
         server.kill()
         server.wait()

@@ -36,7 +36,7 @@ from typing import Any
 
 from planner.errors import PlannerError, ViewerError
 from planner.live.session import Session
-from planner.viz.server import HOST
+from planner.viz.server import HOST, refusal
 
 STATIC = {
     "index.html": "text/html; charset=utf-8",
@@ -78,16 +78,12 @@ class LiveHandler(BaseHTTPRequestHandler):
         """Quiet: no line per request (the page polls)."""
 
     def _allowed(self) -> bool:
-        port = self.server.server_address[1]
-        hosts = {f"{HOST}:{port}", f"localhost:{port}"}
-        if self.headers.get("Host") not in hosts:
-            self._send(403, {"error": "this server answers requests for its loopback address only"})
+        origin = self.headers.get("Origin") if self.command == "POST" else None
+        why = refusal(self.headers.get("Host"), origin, self.server.server_address[1])
+        if why is not None:
+            self._send(403, {"error": why})
             return False
         if self.command == "POST":
-            origin = self.headers.get("Origin")
-            if origin is not None and origin.removeprefix("http://") not in hosts:
-                self._send(403, {"error": f"requests from {origin} are refused"})
-                return False
             if self.headers.get("Content-Type", "").split(";")[0].strip() != "application/json":
                 self._send(415, {"error": "a POST body is JSON (Content-Type: application/json)"})
                 return False

@@ -51,6 +51,25 @@ HOST = "127.0.0.1"
 
 START_TIMEOUT_S = 60.0
 
+
+def loopback_hosts(port: int) -> set[str]:
+    """The ``Host`` values a loopback server on ``port`` answers: its address, or ``localhost``,
+    with the port. Any other ``Host`` is a request for another name that resolves here (DNS
+    rebinding: a foreign web site's page reading this server as its own)."""
+    return {f"{HOST}:{port}", f"localhost:{port}"}
+
+
+def refusal(host: str | None, origin: str | None, port: int) -> str | None:
+    """Why a request with these ``Host`` and ``Origin`` headers to the loopback server on ``port``
+    is refused, or ``None`` when it is answered: the ``Host`` must be one of
+    :func:`loopback_hosts`, and an ``Origin``, when sent, must be a page of this server."""
+    hosts = loopback_hosts(port)
+    if host not in hosts:
+        return "this server answers requests for its loopback address only"
+    if origin is not None and origin.removeprefix("http://") not in hosts:
+        return f"requests from {origin} are refused"
+    return None
+
 _LIVE_SCENE = """try {
   viewer.connect();
 } catch (e) {
@@ -65,8 +84,27 @@ class _LoopbackApplication(tornado.web.Application):
         return super().listen(port, address=HOST, **kwargs)
 
 
-class _QuietWebSocketHandler(WebSocketHandler):
-    """meshcat's websocket handler without its line on stderr per opened/closed browser tab."""
+class _LoopbackOnly(tornado.web.RequestHandler):
+    """Refuses (403) a request whose ``Host`` or ``Origin`` :func:`refusal` refuses."""
+
+    def prepare(self) -> None:
+        port = self.application.settings["bridge"].fileserver_port
+        why = refusal(self.request.headers.get("Host"), self.request.headers.get("Origin"), port)
+        if why is not None:
+            raise tornado.web.HTTPError(403, reason=why)
+
+
+class _StaticHandler(_LoopbackOnly, StaticFileHandlerNoCache):
+    """meshcat's static files (the viewer's scripts), for loopback requests only."""
+
+
+class _QuietWebSocketHandler(_LoopbackOnly, WebSocketHandler):
+    """meshcat's websocket handler, for loopback requests only, without its line on stderr per
+    opened/closed browser tab."""
+
+    def check_origin(self, origin: str) -> bool:
+        """Any origin :func:`refusal` accepts (``prepare`` has checked it with the ``Host``)."""
+        return True
 
     def open(self) -> None:
         self.bridge.websocket_pool.add(self)
@@ -76,7 +114,7 @@ class _QuietWebSocketHandler(WebSocketHandler):
         self.bridge.websocket_pool.discard(self)
 
 
-class _PageHandler(tornado.web.RequestHandler):
+class _PageHandler(_LoopbackOnly):
     """The live viewer page: meshcat's ``index.html`` with the controls note."""
 
     def get(self) -> None:
@@ -107,9 +145,10 @@ class LoopbackBridge(ZMQWebSocketBridge):
         return _LoopbackApplication(
             [
                 (r"/static/(?:index\.html)?", _PageHandler),
-                (r"/static/(.*)", StaticFileHandlerNoCache, {"path": VIEWER_ROOT}),
+                (r"/static/(.*)", _StaticHandler, {"path": VIEWER_ROOT}),
                 (r"/", _QuietWebSocketHandler, {"bridge": self}),
-            ]
+            ],
+            bridge=self,
         )
 
 
