@@ -369,6 +369,36 @@ def test_ctrl_c_stops_the_page_server_and_everything_it_started():
         kill_all(started)
 
 
+@pytest.mark.parametrize("signum", [signal.SIGKILL, signal.SIGHUP])
+def test_a_killed_page_server_leaves_no_process_behind(signum):
+    """SIGKILL runs no exit handler and SIGHUP none by default: the solve process (mid-way through
+    a transcription of minutes), the fork server and the meshcat server must still end, by
+    themselves, once the server is gone (checked in /proc)."""
+    command = [sys.executable, "-m", "planner.cli", "live", PROBLEM, "-p", "knots=3"]
+    cli = subprocess.Popen(command, stdout=subprocess.PIPE, env=dict(os.environ, OMP_NUM_THREADS="1"))
+    started: list[int] = []
+    try:
+        url = _read_url(cli, SOLVE_TIMEOUT_S)
+        port = int(url.rsplit(":", 1)[1].strip("/"))
+        connection = http.client.HTTPConnection("127.0.0.1", port, timeout=60)
+        body = json.dumps({"params": {"knots": "2000"}}).encode()
+        connection.request("POST", "/api/solve", body=body, headers={"Content-Type": "application/json"})
+        assert connection.getresponse().status == 200
+        deadline = time.monotonic() + SOLVE_TIMEOUT_S
+        while len(started := descendants(cli.pid)) < 3:  # meshcat server, fork server, solve process
+            assert time.monotonic() < deadline, started
+            time.sleep(0.2)
+        time.sleep(1.0)  # well into the transcription
+        cli.send_signal(signum)
+        cli.wait(timeout=60)
+        assert survivors(started, 30) == [], "processes outlived the killed page server"
+    finally:
+        if cli.poll() is None:
+            cli.kill()
+            cli.wait()
+        kill_all(started)
+
+
 def test_path_of_a_saved_entry_must_be_an_npz_file(tmp_path):
     session = Session(PROBLEM, PARAMS, viewer=False)
     try:

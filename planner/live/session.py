@@ -138,11 +138,13 @@ class _Job:
         self.started = time.perf_counter()
         self.cancelled = False
         receiver, sender = session.context.Pipe(duplex=False)
+        watch, self._alive = session.context.Pipe(duplex=False)  # the child dies when _alive closes
         self.process = session.context.Process(
-            target=worker.run, args=(sender, session.name, entry.request, previous), daemon=True
+            target=worker.run, args=(sender, watch, session.name, entry.request, previous), daemon=True
         )
         self.process.start()
         sender.close()  # the child holds the only write end: its end is our EOF
+        watch.close()  # and we hold the only write end of its watch: our end is its death
         self._receiver = receiver
         self._session = session
         self.thread = threading.Thread(target=self._read, name=f"live-solve-{entry.id}", daemon=True)
@@ -163,6 +165,7 @@ class _Job:
                     break
         self._receiver.close()
         self.process.join(CANCEL_GRACE_S)
+        self._alive.close()
         self._session._finish(self, outcome)
 
     def cancel(self) -> None:

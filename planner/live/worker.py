@@ -11,9 +11,11 @@ warm-start state is pickled to it, and the result back (``scripts/bench_live.py`
 Children come from a ``forkserver`` that preloads this module and the session's (CasADi,
 pinocchio, the catalogue, the viewer: about 2 s of imports done once, not once per solve); one
 BLAS thread each (:func:`planner.sweep.executor.limit_threads`). A child ignores SIGINT (Ctrl-C
-reaches only the server, which ends it) and asks the kernel to kill it when its fork server exits
-(``PR_SET_PDEATHSIG``), which the fork server does when the server's process ends, however it
-ends.
+reaches only the server, which ends it) and dies with the server, however the server ends (even
+SIGKILL or SIGHUP): it waits on a pipe whose write end only the server holds
+(:func:`planner.sweep.executor.die_with_parent`), and asks the kernel to kill it when its fork
+server exits (``PR_SET_PDEATHSIG``). With no child left holding its pipes, the fork server sees
+the server gone and exits too.
 
 Messages on the pipe, in order: ``("stage", text)``, ``("iteration", Iteration)`` per Ipopt
 iteration, then one of ``("done", Solution, start)`` (``start``: ``"warm"`` or why it is
@@ -36,7 +38,7 @@ from planner.errors import PlannerError
 from planner.live.controls import Request, build
 from planner.solution import Solution
 from planner.solver import Iteration, layout, solve_nlp
-from planner.sweep.executor import limit_threads
+from planner.sweep.executor import die_with_parent, limit_threads
 
 _PR_SET_PDEATHSIG = 1
 
@@ -64,13 +66,19 @@ def start_kind(previous: Solution | None, nlp_layout: str) -> str:
 
 
 def run(
-    conn: multiprocessing.connection.Connection, name: str, request: Request, previous: Solution | None
+    conn: multiprocessing.connection.Connection,
+    watch: multiprocessing.connection.Connection,
+    name: str,
+    request: Request,
+    previous: Solution | None,
 ) -> None:
     """Body of a solve process: build ``request`` of problem ``name``, transcribe, solve warm from
-    ``previous`` when the layout allows, send progress and the outcome on ``conn``."""
+    ``previous`` when the layout allows, send progress and the outcome on ``conn``; die when
+    ``watch`` (the read end of a pipe only the server writes) reaches end of file."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     with contextlib.suppress(OSError, AttributeError):
         ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
+    die_with_parent(watch)
     message: tuple[Any, ...]
     try:
         problem = build(name, request)

@@ -349,7 +349,7 @@ def _child_main(sender, watch, case_fn, problem: str, params: dict, ipopt: dict)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     with contextlib.suppress(OSError, AttributeError):
         ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
-    threading.Thread(target=_die_with_supervisor, args=(watch,), daemon=True).start()
+    die_with_parent(watch)
     try:
         result = case_fn(problem, params, ipopt)
     except Exception as exc:
@@ -359,10 +359,17 @@ def _child_main(sender, watch, case_fn, problem: str, params: dict, ipopt: dict)
     sender.close()
 
 
-def _die_with_supervisor(watch: multiprocessing.connection.Connection) -> None:
-    with contextlib.suppress(EOFError, OSError):
-        watch.recv_bytes()  # nothing is ever sent: returns at EOF
-    os.kill(os.getpid(), signal.SIGKILL)
+def die_with_parent(watch: multiprocessing.connection.Connection) -> None:
+    """Kill this process (SIGKILL) when ``watch`` reaches end of file: a thread waits on it, the
+    read end of a pipe whose write end only the parent holds, so EOF comes when the parent
+    closes it or dies, however it dies (even by SIGKILL, with no exit handler run)."""
+
+    def wait() -> None:
+        with contextlib.suppress(EOFError, OSError):
+            watch.recv_bytes()  # nothing is ever sent: returns at EOF
+        os.kill(os.getpid(), signal.SIGKILL)
+
+    threading.Thread(target=wait, name="die-with-parent", daemon=True).start()
 
 
 def _ignore_interrupts() -> None:
