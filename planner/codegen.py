@@ -18,17 +18,20 @@ its flags, and this module's source. On a miss the caller uses the interpreted f
 :func:`compile_later` queues the block (``KEY.casadi``) for **one** detached, niced background
 process (a lock file, ``compile.lock``, lets one run at a time) that compiles every queued
 block, checks the library against the SX functions at a random point and moves it into place
-with ``os.replace``; it outlives the process that started it. A failure is logged in
-``compile.log`` and leaves ``KEY.failed`` (not retried; delete it to retry). A library is
-loaded only when its bytes match the SHA-256 its compiler recorded (``KEY.sha256``: the dynamic
-loader would crash on a truncated file) and it carries its key; else it is deleted and queued
-again. Nothing here raises for a cache or compiler problem: the interpreted functions are
-always the fallback.
+with ``os.replace``; it outlives the process that started it. A gcc that runs longer than
+:data:`GCC_TIMEOUT_S` is killed. A failure is logged in ``compile.log`` and leaves ``KEY.failed``
+stamped with the compiler's version and this module's source: not retried until either changes
+(a gcc killed by a signal is no failure of the block: it is queued again at its next use). A
+library is loaded only when it and its directory are the user's own and writable by nobody else
+(:mod:`planner.cache`: loading a library runs its constructors), its bytes match the SHA-256 its
+compiler recorded (``KEY.sha256``: the dynamic loader would crash on a truncated file) and it
+carries its key; else it is deleted and queued again. Nothing here raises for a cache or
+compiler problem: the interpreted functions are always the fallback.
 ``PLANNER_COMPILE=0`` turns it all off; without gcc the derivatives stay interpreted (a note
 says so once).
 
-This module imports only casadi and the standard library: the background process loads it by
-file path, without the ``planner`` package.
+This module imports only casadi, the standard library and :mod:`planner.cache` (the same): the
+background process loads it by file path, with this source tree on its path.
 """
 
 from __future__ import annotations
@@ -37,6 +40,7 @@ import _ctypes
 import contextlib
 import ctypes
 import fcntl
+import functools
 import hashlib
 import math
 import os
@@ -52,6 +56,8 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from planner import cache
+
 #: gcc flags. Measured on the Talos point block's Hessian (514k instructions, 13.7 MB of C;
 #: gcc CPU s / evaluation speed-up over CasADi's SX virtual machine): CasADi's one-function C
 #: at -O0 34 s / 1.3-1.5x, at -O1 4-5 min; chunks of 2000 at -O0 45 s / 0.8x, -O1 95 s / 3.4x,
@@ -63,6 +69,9 @@ CHUNK = 500
 #: Queued blocks beyond which no more are queued (a sweep of structurally different cases
 #: would otherwise queue minutes of compiling that no later run reuses).
 MAX_QUEUED = 8
+#: Seconds one gcc may run before it is killed and its block marked failed (the largest block,
+#: the full-dynamics Hessian, compiles in about a minute of CPU).
+GCC_TIMEOUT_S = 900.0
 DERIVATIVES = ("gradient", "jacobian", "hessian")
 
 #: C expressions of CasADi's scalar operations ({0}, {1}: operand names, never expressions).
@@ -269,8 +278,7 @@ def derivative_functions(
 
 def cache_dir() -> Path:
     """``$XDG_CACHE_HOME/cwc-planner/codegen`` (``~/.cache`` by default)."""
-    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
-    return Path(base) / "cwc-planner" / "codegen"
+    return cache.cache_dir("codegen")
 
 
 _noted: list[str] = []
@@ -342,6 +350,8 @@ def load(fn: ca.Function) -> tuple[ca.Function, ...] | None:
     library = directory / f"{k}.so"
     if not library.exists():
         return None
+    if not (cache.trusted(library) and cache.trusted(library.with_suffix(".sha256"))):
+        return None  # another user's file: left alone, never loaded
     try:
         functions = _load_library(library, k)
         sizes = [f.size1_in(0) for f in functions] + [f.size1_in(1) for f in functions]
@@ -401,13 +411,17 @@ def compile_later(functions: Sequence[ca.Function]) -> bool:
     queued or failed before is not queued again; nothing raises (a cache problem is logged)."""
     directory = cache_dir()
     try:
-        directory.mkdir(parents=True, exist_ok=True)
+        cache.make_private(directory)
+        if not cache.trusted(directory):
+            return False
         queued = len(list(directory.glob("*.casadi")))
         for fn in functions:
             k = key(fn)
             if queued >= MAX_QUEUED:
                 break
-            if any((directory / f"{k}{suffix}").exists() for suffix in (".so", ".casadi", ".failed")):
+            if any((directory / f"{k}{suffix}").exists() for suffix in (".so", ".casadi")) or _failed(
+                directory / f"{k}.failed"
+            ):
                 continue
             fd, tmp = tempfile.mkstemp(dir=directory, prefix=f".{k}.", suffix=".tmp")
             with os.fdopen(fd, "w") as f:
@@ -422,12 +436,13 @@ def compile_later(functions: Sequence[ca.Function]) -> bool:
         # sh runs the compiler in the background and exits at once (reaped here); the
         # compiler starts its own session, so neither Ctrl-C nor the end of this process stops it
         loader = (
-            "import importlib.util as u, sys; s = u.spec_from_file_location('cwc_codegen', sys.argv[1]); "
+            "import importlib.util as u, sys; sys.path.insert(0, sys.argv[3]); "
+            "s = u.spec_from_file_location('cwc_codegen', sys.argv[1]); "
             "m = u.module_from_spec(s); s.loader.exec_module(m); m.background_compiler(sys.argv[2])"
         )
         subprocess.run(
             ["sh", "-c", '"$@" </dev/null >/dev/null 2>&1 &', "sh", sys.executable, "-c", loader,
-             __file__, str(directory)],
+             __file__, str(directory), str(Path(__file__).resolve().parents[1])],
             check=True, timeout=30,
         )  # fmt: skip
         return True
@@ -462,7 +477,11 @@ def compile_queue(directory: str | os.PathLike) -> None:
             queue = sorted(directory.glob("*.casadi"), key=lambda path: path.stat().st_size)
             if not queue:
                 return
-            _compile_one(queue[0])
+            if cache.distrust(queue[0]) is None:
+                _compile_one(queue[0])
+            else:  # not the user's own: not read, not compiled
+                _log(directory, f"{queue[0].name} dropped: {cache.distrust(queue[0])}")
+                queue[0].unlink(missing_ok=True)
 
 
 def _compile_one(source: Path) -> None:
@@ -482,7 +501,7 @@ def _compile_one(source: Path) -> None:
             before = os.times()
             subprocess.run(
                 ["gcc", "-shared", "-fPIC", *FLAGS, "-o", str(library), str(c_file)],
-                check=True, capture_output=True, text=True,
+                check=True, capture_output=True, text=True, timeout=GCC_TIMEOUT_S,
             )
             after = os.times()
             digest = _digest(library)
@@ -494,14 +513,50 @@ def _compile_one(source: Path) -> None:
             size = c_file.stat().st_size / 1e6
             _log(directory, f"{k}.so compiled: {size:.1f} MB of C, gcc {gcc:.1f} s CPU, "
                  f"{time.perf_counter() - start:.1f} s in all")
+    except subprocess.CalledProcessError as error:
+        if error.returncode < 0:  # gcc killed by a signal (an OOM kill, a user): the block is fine
+            _log(directory, f"{k}: gcc killed by signal {-error.returncode}; queued again at its next use")
+        else:
+            _mark_failed(directory, k, f"gcc exited with {error.returncode}: {error.stderr or ''}")
+    except subprocess.TimeoutExpired:
+        _mark_failed(directory, k, f"gcc ran more than {GCC_TIMEOUT_S:g} s and was killed")
     except Exception as error:  # noqa: BLE001 - a background failure is logged, never raised
-        detail = getattr(error, "stderr", None) or ""
-        message = f"{type(error).__name__}: {error} {detail}".strip()[-2000:]
-        _log(directory, f"{k} failed: {message}")
-        with contextlib.suppress(OSError):
-            (directory / f"{k}.failed").write_text(message + "\n")
+        _mark_failed(directory, k, f"{type(error).__name__}: {error}")
     finally:
         source.unlink(missing_ok=True)
+
+
+@functools.cache
+def _stamp() -> str:
+    """What a failure depends on besides the block: gcc's version and this module's source."""
+    try:
+        version = subprocess.run(["gcc", "-dumpfullversion"], capture_output=True, text=True,
+                                 timeout=30).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        version = "unknown"
+    return f"gcc {version} source {_SOURCE}"
+
+
+def _mark_failed(directory: Path, k: str, message: str) -> None:
+    """Log a failed compile of block ``k`` and leave ``KEY.failed``: its first line the
+    :func:`_stamp`, then the reason."""
+    message = message.strip()[-2000:]
+    _log(directory, f"{k} failed: {message}")
+    with contextlib.suppress(OSError):
+        (directory / f"{k}.failed").write_text(f"{_stamp()}\n{message}\n")
+
+
+def _failed(marker: Path) -> bool:
+    """Whether ``marker`` (``KEY.failed``) records a failure with this compiler and this source;
+    a stale one (another gcc, another version of this module) is removed: the block is retried."""
+    try:
+        stamp = marker.read_text().split("\n", 1)[0]
+    except OSError:
+        return False
+    if stamp == _stamp():
+        return True
+    marker.unlink(missing_ok=True)
+    return False
 
 
 def _check(functions: Sequence[ca.Function], compiled: Sequence[ca.Function]) -> None:

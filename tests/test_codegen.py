@@ -254,3 +254,84 @@ def test_the_compiler_outlives_the_process_that_started_it() -> None:
     assert int(stat.rsplit(")", 1)[1].split()[16]) == 19  # field 19 of proc(5): nice
     _wait(codegen.cache_dir())
     assert codegen.load(fn) is not None, (codegen.cache_dir() / "compile.log").read_text()
+
+
+_PLANTED = r"""
+#include <stdio.h>
+__attribute__((constructor)) static void planted(void) {
+    FILE *f = fopen(MARKER, "w");
+    if (f) { fputs("ran", f); fclose(f); }
+}
+"""
+
+
+@pytest.mark.parametrize(
+    "how", ["another user's file", "others may write the file", "others may write the dir"]
+)
+def test_a_library_someone_else_could_have_written_is_never_loaded(
+    how: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A library planted under a block's key, with its own SHA-256 beside it, would run its
+    constructor when loaded: it must not be loaded (the marker its constructor writes stays
+    absent), whatever its recorded digest says."""
+    fn = _function()
+    directory = codegen.cache_dir()
+    codegen.cache.make_private(directory)
+    marker = tmp_path / "constructor-ran"
+    source = tmp_path / "planted.c"
+    source.write_text(_PLANTED.replace("MARKER", f'"{marker}"'))
+    library = directory / f"{codegen.key(fn)}.so"
+    subprocess.run(["gcc", "-shared", "-fPIC", "-o", str(library), str(source)], check=True)
+    library.with_suffix(".sha256").write_text(codegen._digest(library) + "\n")
+    if how == "another user's file":
+        uid = os.geteuid()
+        monkeypatch.setattr(os, "geteuid", lambda: uid + 1)  # as seen by a user who is not its owner
+    elif how == "others may write the file":
+        library.chmod(0o666)
+    else:
+        directory.chmod(0o777)
+    assert codegen.load(fn) is None
+    assert not marker.exists(), "the planted library's constructor ran"
+    assert library.exists(), "another user's file is left alone, not deleted"
+
+
+def test_a_hung_gcc_times_out_and_its_failure_is_retried_after_the_compiler_changes(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    fn = _function()
+    directory = codegen.cache_dir()
+    codegen.cache.make_private(directory)
+    monkeypatch.setattr(codegen, "GCC_TIMEOUT_S", 0.01)
+    (directory / f"{codegen.key(fn)}.casadi").write_text(fn.serialize())
+    codegen.compile_queue(directory)  # in this process, with the 10 ms limit
+    failed = directory / f"{codegen.key(fn)}.failed"
+    assert "ran more than" in failed.read_text()
+    assert not list(directory.glob(".*"))  # no temporary directory left
+    with codegen._lock(directory) as free:
+        assert free, "the lock is released after the timeout"
+    codegen.compile_later([fn])
+    assert not (directory / f"{codegen.key(fn)}.casadi").exists(), "a failure is not retried as such"
+    monkeypatch.setattr(codegen, "_stamp", lambda: "gcc 99.0 source other")  # another compiler
+    with open(directory / "compile.lock", "a") as held:  # hold the lock: queue only
+        fcntl.flock(held, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        codegen.compile_later([fn])
+    assert (directory / f"{codegen.key(fn)}.casadi").exists(), "a failure with another compiler is retried"
+    assert not failed.exists()
+    (directory / f"{codegen.key(fn)}.casadi").unlink()  # not compiled here
+
+
+def test_a_gcc_killed_by_a_signal_does_not_mark_its_block_failed(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    fake = tmp_path / "bin"
+    fake.mkdir()
+    (fake / "gcc").write_text("#!/bin/sh\nkill -9 $$\n")
+    (fake / "gcc").chmod(0o755)
+    monkeypatch.setenv("PATH", f"{fake}{os.pathsep}{os.environ['PATH']}")
+    fn = _function()
+    directory = codegen.cache_dir()
+    codegen.cache.make_private(directory)
+    (directory / f"{codegen.key(fn)}.casadi").write_text(fn.serialize())
+    codegen.compile_queue(directory)
+    assert not (directory / f"{codegen.key(fn)}.failed").exists()
+    assert "killed by signal 9" in (directory / "compile.log").read_text()
