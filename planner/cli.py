@@ -14,22 +14,18 @@ else is a bug and shows its traceback. A failed solve or check exits with status
 from __future__ import annotations
 
 import argparse
-import contextlib
 import os
 import sys
 import time
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import IO, TYPE_CHECKING
 
 from planner.errors import OutputError, PlannerError, ProblemError
 from planner.files import check_writable
-
-if TYPE_CHECKING:
-    from planner.solution import Solution
-    from planner.solver import Iteration
+from planner.terminal import Stages, parameter_table, robots_table
 
 IPOPT_PREFIX = "ipopt."
+SCRIPT = "path/to/script.py with build(**params) -> Problem"
 
 
 class UserError(Exception):
@@ -73,20 +69,7 @@ def _positive(kind: type) -> Callable[[str], int | float]:
 def _cmd_robots(args: argparse.Namespace) -> int:
     import robots
 
-    header = (
-        f"{'name':<12} {'nq':>3} {'nv':>3} {'mass kg':>8} {'foot X m':>9} {'foot Y m':>9}"
-        f" {'mu':>5}  description"
-    )
-    print(header)
-    print("-" * len(header))
-    for name in robots.available():
-        robot = robots.load(name)
-        foot = robot.contacts["left_foot"]
-        print(
-            f"{name:<12} {robot.nq:>3} {robot.nv:>3} {robot.mass:>8.2f} {foot.half_length:>9.4f}"
-            f" {foot.half_width:>9.4f} {foot.mu:>5.2f}  {robots.SPECS[name].description}"
-        )
-    print("foot X, Y: half-length and half-width of the sole rectangle")
+    print(robots_table([(robots.load(name), robots.SPECS[name].description) for name in robots.available()]))
     return 0
 
 
@@ -273,116 +256,27 @@ def _parse_params(pairs: list[str]) -> dict[str, object]:
 
 
 def _cmd_problems(args: argparse.Namespace) -> int:
-    import re
     import shutil
-    import textwrap
 
     import problems
 
     width = max(80, shutil.get_terminal_size((110, 24)).columns)
-    for name in problems.available():
-        doc = (problems.get(name).__doc__ or "").strip().splitlines()[0]
+    for name in [args.problem] if args.problem else problems.available():
+        doc = (problems.get(name).__doc__ or "").strip().splitlines()
         marker = ", the default" if name == problems.DEFAULT else ""
-        print(f"{name} (robot {problems.robot(name)}{marker}): {doc}")
-        described = problems.describe(name)
-        header = ("parameter", "type", "default", "unit")
-        rows = [(p.name, p.type, repr(p.default), p.unit, p.meaning) for p in described]
-        widths = [max(len(row[i]) for row in [header, *rows]) for i in range(len(header))]
-        indent = 4 + sum(widths) + 2 * len(header)
-        print("    " + "  ".join(h.ljust(w) for h, w in zip(header, widths, strict=True)) + "  meaning")
-        for *cells, meaning in rows:
-            meaning = re.sub(r":\w+:`~?([^`]+)`", r"\1", meaning).replace("``", "")
-            lines = textwrap.wrap(meaning, max(30, width - indent)) or [""]
-            row = "  ".join(cell.ljust(w) for cell, w in zip(cells, widths, strict=True))
-            print(f"    {row}  {lines[0]}")
-            for line in lines[1:]:
-                print(" " * indent + line)
+        robot = problems.robot(name) or "chosen by build()"
+        print(f"{name} (robot {robot}{marker}): {doc[0] if doc else ''}")
+        print(parameter_table(problems.describe(name), width))
     print("units: - for numbers without one, counts and names; set a parameter with "
           "`planner solve PROBLEM -p NAME=VALUE`")
     return 0
 
 
 def _add_problems(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("problems", help="list the problem catalogue and parameters")
+    p = sub.add_parser("problems", help="list the problem catalogue (or one problem, or a script) and parameters")
+    p.add_argument("problem", nargs="?",
+                   help=f"one catalogued problem, or a script {SCRIPT} (default: the whole catalogue)")
     p.set_defaults(func=_cmd_problems)
-
-
-def _isatty(stream: IO[str]) -> bool:
-    try:
-        return stream.isatty()
-    except (AttributeError, ValueError):
-        return False
-
-
-class _Stages:
-    """One line per stage of a solve, with its time, flushed at once.
-
-    On a terminal the stage under way shows as ``doing ...`` until its line replaces it.
-    """
-
-    def __init__(self, stream: IO[str]) -> None:
-        self.stream = stream
-        self.tty = _isatty(stream)
-
-    def say(self, text: str) -> None:
-        self.stream.write(text + "\n")
-        self.stream.flush()
-
-    @contextlib.contextmanager
-    def running(self, doing: str) -> Iterator[None]:
-        if self.tty:
-            self.stream.write(f"  {doing} ...")
-            self.stream.flush()
-        try:
-            yield
-        except BaseException:
-            if self.tty:
-                self.stream.write("\n")
-            raise
-
-    def done(self, what: str, seconds: float, detail: str) -> None:
-        self.stream.write(("\r\033[K" if self.tty else "") + f"  {what:<16} {seconds:7.2f} s  {detail}\n")
-        self.stream.flush()
-
-
-class _Progress:
-    """Ipopt's progress (``planner solve -q``): iteration, objective, primal and dual
-    infeasibility and elapsed time on one line, redrawn in place on a terminal; elsewhere
-    a plain line at most every ``interval`` seconds, and the last iteration's at the end."""
-
-    def __init__(self, stream: IO[str], interval: float = 1.0) -> None:
-        self.stream = stream
-        self.tty = _isatty(stream)
-        self.interval = interval
-        self.start = time.perf_counter()
-        self.printed = -float("inf")
-        self.pending: str | None = None
-
-    def __call__(self, iteration: Iteration) -> None:
-        now = time.perf_counter()
-        text = (
-            f"  iteration {iteration.number:>4}{'r' if iteration.restoration else ' '}"
-            f" objective {iteration.objective:.6e}  inf_pr {iteration.primal_infeasibility:.2e}"
-            f"  inf_du {iteration.dual_infeasibility:.2e}  {now - self.start:6.1f} s"
-        )
-        if self.tty:
-            self.stream.write("\r\033[K" + text)
-            self.stream.flush()
-            self.pending = ""
-        elif now - self.printed >= self.interval:
-            self.say(text)
-            self.printed = now
-        else:
-            self.pending = text
-
-    def say(self, text: str) -> None:
-        self.stream.write(text + "\n")
-        self.stream.flush()
-        self.pending = None
-
-    def close(self) -> None:
-        if self.pending is not None:
-            self.say(self.pending)
 
 
 def _ipopt_options(args: argparse.Namespace, params: dict[str, object]) -> dict[str, object]:
@@ -402,121 +296,43 @@ def _ipopt_options(args: argparse.Namespace, params: dict[str, object]) -> dict[
     return ipopt
 
 
-def _save_result(solution: Solution, out: Path) -> tuple[Path, OSError | None]:
-    """Save to ``out``; if that fails (the path changed during the solve, a full disk), save
-    to the temporary directory or, failing that, the working directory: a solve is never lost.
-    Returns the path written and the error that prevented writing ``out`` (``None``)."""
-    try:
-        return solution.save(out), None
-    except OSError as exc:
-        error = exc
-    name = f"planner-{solution.problem or 'solution'}-{time.strftime('%Y%m%d-%H%M%S')}.npz"
-    import tempfile
-
-    for directory in (Path(tempfile.gettempdir()), Path.cwd()):
-        with contextlib.suppress(OSError):
-            return solution.save(directory / name), error
-    raise OutputError(f"cannot write the result to --out {out} ({error}) nor to a fallback {name} in "
-                      f"{tempfile.gettempdir()} or {Path.cwd()}", name="--out", value=str(out)) from error
-
-
 def _cmd_solve(args: argparse.Namespace) -> int:
-    out = Path(args.out if args.out is not None else f"results/{args.problem}.npz")
-    if out.suffix != ".npz":
+    out = Path(args.out) if args.out is not None else None
+    if out is not None and out.suffix != ".npz":
         raise OutputError(f"--out {out}: a result file name ends in .npz", name="--out", value=str(out))
-    check_writable(out, "file", option="--out")
+    if out is not None:
+        check_writable(out, "file", option="--out")
     params = _parse_params(args.param)
     ipopt = _ipopt_options(args, params)
     if args.scheme:
         params["scheme"] = args.scheme
     if args.dynamics:
         params["dynamics"] = args.dynamics
+    from planner.pipeline import default_out, solve_problem
+
+    if out is None:
+        out = check_writable(default_out(args.problem), "file", option="--out")
     given = "".join(f" -p {key}={value!r}" for key, value in {**params, **{
         IPOPT_PREFIX + key: value for key, value in ipopt.items()}}.items())
-    stages = _Stages(sys.stdout)
+    stages = Stages(sys.stdout)
     stages.say(f"planner solve {args.problem}{given} -> {out}")
-
-    with stages.running("loading the robot"):
-        import problems
-        import robots
-        from planner.solver import IpoptSolver, check_options
-
-        check_options(ipopt)
-        # a problem with a ``robot`` parameter (talos_walk) loads the one asked for
-        takes_robot = "robot" in problems.parameters(args.problem)
-        name = params["robot"] if takes_robot and "robot" in params else problems.robot(args.problem)
-        start = time.perf_counter()
-        robot = robots.load(name)
-        robot_time = time.perf_counter() - start
-    stages.done("robot loaded", robot_time, f"{name}: nq {robot.nq}, nv {robot.nv}, {robot.mass:.2f} kg")
-
-    with stages.running("building the problem"):
-        start = time.perf_counter()
-        problem = problems.build(args.problem, **params)
-        problem_time = time.perf_counter() - start
-    intervals = sum(phase.intervals for phase in problem.phases)
-    stages.done("problem built", problem_time,
-                f"{len(problem.phases)} phases, {intervals} intervals, {len(problem.keyframes)} keyframes, "
-                f"{problem.dynamics} dynamics, {problem.scheme}")
-
-    with stages.running("transcribing the NLP"):
-        from planner.api import transcribe
-
-        nlp = transcribe(problem)
-    from planner.solver import free_variables
-
-    stages.done("NLP transcribed", nlp.transcription_time,
-                f"variables: {nlp.x.shape[0]} ({free_variables(nlp)} free), constraints: {nlp.g.shape[0]}")
-
-    progress = _Progress(sys.stdout) if args.quiet else None
-    with stages.running("creating the solver"):
-        solver = IpoptSolver(nlp, verbose=not args.quiet, on_iteration=progress, **ipopt)
-    bounds = [f"{key} {ipopt[key]}" for key in ("max_iter", "max_wall_time") if key in ipopt]
-    stages.done("solver created", solver.creation_time, ", ".join(["Ipopt", *bounds]))
-
-    solution = solver.solve(timings={"robot_time": robot_time, "problem_time": problem_time})
-    if progress:
-        progress.close()
-    stats = solution.stats
-    print(f"status: {stats['status']} ({'success' if solution.success else 'FAILED'})")
-    print(f"iterations: {stats['iterations']}  objective: {stats['objective']:.6g}  "
-          f"variables: {stats['n_variables']} ({stats['n_free_variables']} free)  "
-          f"constraints: {stats['n_constraints']}")
-    print(f"robot time: {stats['robot_time']:.2f} s (apart)  build time: {stats['build_time']:.2f} s "
-          f"(transcription {stats['transcription_time']:.2f} s + solver creation "
-          f"{stats['solver_creation_time']:.2f} s)  solve time: {stats['solve_time']:.2f} s")
-    print(f"duration: {solution.duration:.3f} s  phases: "
-          + ", ".join(f"{d:.3f}" for d in solution.phase_durations))
-    if not solution.success:
-        print(f"worst violated constraint: {stats['worst_violation']} ({stats['max_violation']:.2e})")
-    from planner.api import verify
-    from planner.contact import cone_from_spec
-    from planner.stance_report import stance_stability
-
-    for contact, spec in solution.cones.items():
-        margins = cone_from_spec(spec).margins(solution.wrenches[contact][solution.loaded(contact)])
-        print(f"smallest CWC margin of {contact}: {margins.min():.4g} (N or N m)")
-    report = verify(solution, robot)
-    print(report)
-    print(stance_stability(solution, robot))
-    path, error = _save_result(solution, out)
-    if error is not None:
-        print(f"planner solve: error: cannot write --out {out} ({error}); the result is saved in {path}",
-              file=sys.stderr)
+    outcome = solve_problem(args.problem, params, ipopt, out, stages, quiet=args.quiet)
+    if outcome.error is not None:
+        print(f"planner solve: error: cannot write --out {out} ({outcome.error}); the result is saved in "
+              f"{outcome.path}", file=sys.stderr)
         return 2
-    print(f"saved {path}")
+    print(f"saved {outcome.path}")
     if args.view:
         from planner.viz.meshcat_viewer import show
 
-        print(f"meshcat: {show(solution)}")
+        print(f"meshcat: {show(outcome.solution)}")
         _wait_for_interrupt()
-    return 0 if solution.success and report.ok else 1
+    return 0 if outcome.ok else 1
 
 
 def _wait_for_interrupt() -> None:
     """Keep the meshcat server alive until Ctrl-C or SIGTERM (both run the exit handlers)."""
     import signal
-    import time
 
     print("serving the meshcat viewer; Ctrl-C to quit", flush=True)
     signal.signal(signal.SIGTERM, signal.default_int_handler)
@@ -549,7 +365,7 @@ def _cmd_preview(args: argparse.Namespace) -> int:
 def _add_preview(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("preview", help="show a problem's keyframes and initial guess before solving")
     p.add_argument("problem", nargs="?", default="talos_step",
-                   help="catalogued problem (see `planner problems`)")
+                   help=f"catalogued problem (see `planner problems`) or a script {SCRIPT}")
     p.add_argument("-p", "--param", action="append", default=[], metavar="KEY=VALUE",
                    help="a build() parameter, e.g. knots=4 (repeatable; see `planner problems`)")
     p.add_argument("--html", metavar="OUT", help="write a self-contained HTML file instead of serving")
@@ -558,13 +374,13 @@ def _add_preview(sub: argparse._SubParsersAction) -> None:
 
 def _add_solve(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
-        "solve", help="solve a catalogued problem and save the result",
+        "solve", help="solve a catalogued problem or your script's and save the result",
         description="Prints one line per stage with its time (robot loaded, problem built, NLP "
         "transcribed, solver created), Ipopt's iterations, then a summary; build time = transcription "
         "+ solver creation, robot loading apart. Exit status: 0 solved and verified, 1 not, 2 error.",
     )
     p.add_argument("problem", nargs="?", default="talos_step",
-                   help="catalogued problem (see `planner problems`)")
+                   help=f"catalogued problem (see `planner problems`) or a script {SCRIPT}")
     p.add_argument("-p", "--param", action="append", default=[], metavar="KEY=VALUE",
                    help="a build() parameter, e.g. knots=4 (see `planner problems`), or an Ipopt option "
                    "written ipopt.NAME=VALUE, e.g. ipopt.tol=1e-8 (repeatable)")
@@ -575,7 +391,8 @@ def _add_solve(sub: argparse._SubParsersAction) -> None:
                    help="stop Ipopt after N iterations (Ipopt's max_iter; default: 500)")
     p.add_argument("--time-limit", type=_positive(float), metavar="SECONDS",
                    help="stop Ipopt after SECONDS of wall time (Ipopt's max_wall_time; default: none)")
-    p.add_argument("--out", metavar="FILE.npz", help="result file (default: results/PROBLEM.npz)")
+    p.add_argument("--out", metavar="FILE.npz",
+                   help="result file (default: results/PROBLEM.npz; a script: its file name without .py)")
     p.add_argument("--view", action="store_true", help="play the result in meshcat")
     p.add_argument("-q", "--quiet", action="store_true",
                    help="one progress line (iteration, infeasibilities) instead of Ipopt's iteration table")

@@ -21,6 +21,10 @@ Options several problems share live in one documented dataclass (the Talos probl
 parameters of the problem like the others (``problems.build("talos_sway", knots=3)``), listed
 after ``build()``'s own, documented by the dataclass's docstring unless the module documents
 them itself.
+
+A problem of your own is a script written the same way, named by its path wherever a
+catalogue name is taken (``problems.build("path/to/script.py", knots=3)``,
+``planner solve path/to/script.py``): :func:`load_module`.
 """
 
 from __future__ import annotations
@@ -30,13 +34,16 @@ import importlib
 import inspect
 import math
 import numbers
+import os
 import types
 import typing
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
-from planner.errors import ProblemError
+from planner.errors import PlannerError, ProblemError
 from planner.problem import Problem
+from problems._script import failure, load_script
 
 OPTIONS = "options"  # a build() parameter of this name holds the problem's options dataclass
 NAMES = (
@@ -72,17 +79,49 @@ def available() -> list[str]:
 
 
 def get(name: str) -> types.ModuleType:
-    """The module of a catalogued problem (raises :class:`ProblemError` listing the names)."""
-    if name not in NAMES:
-        raise ProblemError(
-            f"unknown problem {name!r}; available: {', '.join(NAMES)}", name="problem", value=name
-        )
-    return importlib.import_module(f"problems.{name}")
+    """The module of a catalogued problem or of a script (:func:`load_module`)."""
+    return load_module(name)
 
 
-def robot(name: str) -> str:
-    """Catalogue name of the robot that problem ``name`` loads."""
-    return get(name).ROBOT
+def is_script(name: str) -> bool:
+    """Whether ``name`` names a script by its path (it ends in ``.py`` or holds a ``/``)
+    rather than a catalogued problem."""
+    return name.endswith(".py") or "/" in name or os.sep in name
+
+
+def load_module(name_or_path: str) -> types.ModuleType:
+    """The module of a catalogued problem, or of a script given by its path.
+
+    A script is a Python file like the catalogue's modules: a ``build(**params) -> Problem``
+    whose parameters are annotated (unannotated ones take any value) and optionally documented
+    in a numpy ``Parameters`` section of the module docstring, and optionally ``ROBOT`` (the
+    robot ``build()`` loads, so that it is loaded, and timed, apart). A script is executed once
+    per content (its path, size and modification time).
+
+    Raises
+    ------
+    ProblemError
+        For an unknown catalogue name (listing the names), a missing script, one that cannot
+        be executed (naming the exception and its line) or one without a ``build()`` function.
+    """
+    if not isinstance(name_or_path, str):
+        raise ProblemError(f"a problem is a catalogue name or a script's path, got {name_or_path!r}",
+                           name="problem", value=name_or_path)  # fmt: skip
+    if not is_script(name_or_path):
+        if name_or_path not in NAMES:
+            raise ProblemError(
+                f"unknown problem {name_or_path!r}; available: {', '.join(NAMES)} "
+                "(or the path of a script.py with build(**params) -> Problem)",
+                name="problem",
+                value=name_or_path,
+            )
+        return importlib.import_module(f"problems.{name_or_path}")
+    return load_script(name_or_path)
+
+
+def robot(name: str) -> str | None:
+    """Name of the robot that problem ``name`` loads (a script's ``ROBOT``; ``None`` if it has none)."""
+    return getattr(get(name), "ROBOT", None)
 
 
 def parameters(name: str) -> dict[str, Any]:
@@ -98,7 +137,8 @@ def _hints(name: str) -> dict[str, Any]:
     hints = typing.get_type_hints(get(name).build)
     options = hints.pop(OPTIONS, None)
     hints.pop("return", None)
-    return {**hints, **({} if options is None else typing.get_type_hints(options))}
+    hints = {**hints, **({} if options is None else typing.get_type_hints(options))}
+    return {key: hints.get(key, Any) for key in parameters(name)}  # unannotated: any value
 
 
 def _documented(name: str) -> dict[str, tuple[str, str]]:
@@ -182,7 +222,12 @@ def build(name: str, **params: Any) -> Problem:
         )
     hints = _hints(name)
     for key, value in params.items():
-        if not _fits(value, hints[key]):
+        try:
+            fits = _fits(value, hints[key])
+        except TypeError as exc:
+            raise ProblemError(f"parameter {key} of problem {name!r}: {exc} (annotate it with int, float, "
+                               "str, bool, None, tuple[...] or a union of these)", name=key) from None
+        if not fits:
             raise ProblemError(
                 f"parameter {key} of problem {name!r} must be {_expected(hints[key])} "
                 f"({_type_name(hints[key])}), got {value!r} ({type(value).__name__})",
@@ -195,9 +240,24 @@ def build(name: str, **params: Any) -> Problem:
         defaults = own[OPTIONS].default
         fields = {f.name for f in dataclasses.fields(defaults)}
         options = dataclasses.replace(defaults, **{k: v for k, v in params.items() if k in fields})
-        problem = module.build(**{k: v for k, v in params.items() if k not in fields}, options=options)
+        call = {**{k: v for k, v in params.items() if k not in fields}, OPTIONS: options}
     else:
-        problem = module.build(**params)
+        call = params
+    if is_script(name):
+        try:
+            problem = module.build(**call)
+        except PlannerError:  # already named
+            raise
+        except Exception as exc:  # the user's code: named, with the line of the script
+            path = Path(module.__file__)
+            raise ProblemError(f"build() of problem script {name} raised {failure(exc, path)}",
+                               name="problem", value=name) from exc  # fmt: skip
+        name = str(Path(module.__file__))
+    else:
+        problem = module.build(**call)
+    if not isinstance(problem, Problem):
+        raise ProblemError(f"build() of problem {name!r} must return a planner.Problem, got "
+                           f"{type(problem).__name__}", name="problem", value=name)  # fmt: skip
     problem.name = name
     problem.parameters = {**known, **params}
     return problem
@@ -207,6 +267,8 @@ def _fits(value: Any, annotation: Any) -> bool:
     """Whether ``value`` is of type ``annotation``: int, float (finite, ints accepted), str,
     bool, ``None``, ``tuple[...]`` (a tuple or a list of that length) and unions of these."""
     origin, args = typing.get_origin(annotation), typing.get_args(annotation)
+    if annotation is Any:
+        return True
     if annotation is bool:
         return isinstance(value, bool)
     if annotation is int:
@@ -244,4 +306,6 @@ def _expected(annotation: Any) -> str:
 
 
 def _type_name(annotation: Any) -> str:
+    if annotation is Any:
+        return "any"
     return annotation.__name__ if isinstance(annotation, type) else str(annotation)

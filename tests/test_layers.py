@@ -16,7 +16,7 @@ PACKAGES = ("planner", "robots", "problems")
 # bottom to top; a module belongs to the layer of its longest prefix (``planner`` itself, the
 # package's __init__, matches only exactly: a new module must be given a layer)
 LAYERS: list[tuple[str, tuple[str, ...]]] = [
-    ("base", ("planner.errors", "planner.files", "planner.constants")),
+    ("base", ("planner.errors", "planner.files", "planner.constants", "planner.extras")),
     (
         "math",
         (
@@ -49,7 +49,10 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
         ),
     ),
     ("catalogue", ("problems", "planner.sweep")),
-    ("entry points", ("planner.api", "planner.cli", "planner.live", "planner")),
+    (
+        "entry points",
+        ("planner.api", "planner.terminal", "planner.pipeline", "planner.cli", "planner.live", "planner"),
+    ),
 ]
 
 
