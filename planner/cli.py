@@ -273,7 +273,7 @@ def _cmd_problems(args: argparse.Namespace) -> int:
 
 
 def _add_problems(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("problems", help="list the problem catalogue (or one problem, or a script) and parameters")
+    p = sub.add_parser("problems", help="list the catalogue (or one problem or script) and the parameters")
     p.add_argument("problem", nargs="?",
                    help=f"one catalogued problem, or a script {SCRIPT} (default: the whole catalogue)")
     p.set_defaults(func=_cmd_problems)

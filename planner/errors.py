@@ -69,3 +69,8 @@ class SimulationError(PlannerError):
 
 class ViewerError(PlannerError):
     """A viewer that cannot be served (no free port on 127.0.0.1, a server that does not start)."""
+
+
+class MissingExtraError(PlannerError):
+    """A feature whose optional dependencies (an extra of ``cwc-planner``) are not installed;
+    ``name`` is the extra and the message the command that installs it."""

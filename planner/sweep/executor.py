@@ -67,6 +67,7 @@ from multiprocessing.connection import wait
 from typing import Any
 
 from planner.errors import SweepError
+from planner.extras import require
 
 THREAD_VARIABLES = (
     "OMP_NUM_THREADS",
@@ -87,16 +88,18 @@ _STOPPING = threading.Event()  # set while the local pool stops: no new case pro
 
 
 def check_scheduler(scheduler: str | None) -> None:
-    """Raise ``SweepError`` unless ``scheduler`` is None, ``local:N`` or a Dask address."""
-    if scheduler is None or "://" in scheduler:
+    """Raise ``SweepError`` unless ``scheduler`` is None, ``local:N`` or a Dask address, and
+    ``MissingExtraError`` for a scheduler without Dask installed (the extra ``sweep``)."""
+    if scheduler is None:
         return
     kind, _, count = scheduler.partition(":")
-    if kind != "local" or not count.isdigit() or int(count) < 1:
+    if "://" not in scheduler and (kind != "local" or not count.isdigit() or int(count) < 1):
         raise SweepError(
             f"--scheduler {scheduler!r}: expected local:N (N >= 1 workers) or a Dask scheduler "
             "address such as tcp://host:8786",
             name="scheduler", value=scheduler,
         )  # fmt: skip
+    require("sweep", "planner sweep --scheduler (Dask)")
 
 
 @contextlib.contextmanager

@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from planner.extras import require
 from planner.viz.meshcat_viewer import ROBOT_NODE
 
 CHROMIUM = Path("/usr/bin/chromium")
@@ -142,6 +143,7 @@ class Chromium:
         self._context: Any = None
 
     def __enter__(self) -> Chromium:
+        require("test", "rendering a page in chromium (planner.viz.browser)")
         from playwright.sync_api import sync_playwright
 
         if not CHROMIUM.is_file():
