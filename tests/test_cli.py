@@ -440,3 +440,132 @@ def test_main_does_not_hide_bugs(monkeypatch) -> None:
 def test_main_names_a_missing_file(tmp_path) -> None:
     code, _, err, _ = run(["verify", str(tmp_path / "missing.npz")])
     assert code == 2 and err.startswith("planner verify: error: ") and "missing.npz" in err
+
+
+# ---------------------------------------------------------------- a problem script of the user's
+SCRIPT = '''"""Talos sways, from a script of the user's.
+
+Parameters
+----------
+sway : m
+    Lateral CoM excursion from the middle.
+knots : -
+    Collocation intervals per phase.
+"""
+
+import problems
+
+ROBOT = "talos"
+
+
+def build(sway: float = 0.06, knots: int = 3):
+    return problems.build("talos_sway", sway=sway, knots=knots)
+'''
+
+
+def write_script(tmp_path: Path, text: str, name: str = "my_sway.py") -> Path:
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+@pytest.fixture(scope="module")
+def script_solved(tmp_path_factory) -> dict:
+    directory = tmp_path_factory.mktemp("script")
+    script = write_script(directory, SCRIPT)
+    path = directory / "mine.npz"
+    code, out, err, _ = run(["solve", str(script), "-q", "--out", str(path)])
+    return {"code": code, "out": out, "err": err, "path": path, "script": script}
+
+
+def test_a_script_gets_the_stages_summary_and_verification(script_solved, solved) -> None:
+    assert script_solved["code"] == 0, script_solved["err"]
+    out = script_solved["out"]
+    lines = out.splitlines()
+    assert lines[0] == f"planner solve {script_solved['script']} -> {script_solved['path']}"
+    stages = [line_index(lines, stage) for stage in STAGES]
+    assert stages == sorted(stages)
+    assert "talos: nq 39" in lines[stages[0]]
+    for heading in ("status: Solve_Succeeded", "robot time: ", "smallest CWC margin of left_foot",
+                    "dynamics: base rows", "whole-stance stability", "saved "):  # fmt: skip
+        assert heading in out, heading
+    assert re.search(r"^  iteration\s+\d+", out, flags=re.M)  # -q: the progress line
+    # the same NLP as the catalogue's talos_sway with knots=3: the same motion
+    mine, catalogue = Solution.load(script_solved["path"]), Solution.load(solved["path"])
+    assert mine.problem == str(script_solved["script"].resolve())
+    assert mine.parameters == {"sway": 0.06, "knots": 3}
+    assert mine.q.shape == catalogue.q.shape
+    assert abs(mine.q - catalogue.q).max() < 1e-6
+
+
+def test_a_scripts_default_result_is_named_for_its_file(tmp_path, monkeypatch) -> None:
+    from planner.pipeline import default_out
+
+    assert default_out(str(tmp_path / "deep" / "my_sway.py")) == Path("results/my_sway.npz")
+    assert default_out("talos_sway") == Path("results/talos_sway.npz")
+
+
+def test_problems_lists_a_scripts_parameters(tmp_path, capsys) -> None:
+    script = write_script(tmp_path, SCRIPT)
+    assert main(["problems", str(script)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0] == f"{script} (robot talos): Talos sways, from a script of the user's."
+    rows = {line.split()[0]: line.split() for line in lines[2:] if line.startswith("    ")}
+    assert rows["sway"][:4] == ["sway", "float", "0.06", "m"]
+    assert rows["knots"][:4] == ["knots", "int", "3", "-"]
+    assert " ".join(rows["knots"][4:]) == "Collocation intervals per phase."
+    assert [p.name for p in problems.describe(str(script))] == ["sway", "knots"]
+
+
+@pytest.mark.parametrize(
+    ("spec", "expected"),
+    [("knots=2.5", "must be an integer"), ("sway=abc", "must be a finite number"),
+     ("nots=3", "unknown parameter(s) nots")],
+)  # fmt: skip
+def test_a_scripts_parameters_are_checked_as_the_catalogues(tmp_path, spec, expected) -> None:
+    script = write_script(tmp_path, SCRIPT)
+    code, out, err, _ = run(["solve", str(script), "-p", spec, "--out", str(tmp_path / "x.npz")])
+    assert code == 2 and err.startswith("planner solve: error: ") and expected in err, err
+    assert "NLP transcribed" not in out
+
+
+def test_a_script_without_robot_is_loaded_by_its_build(tmp_path) -> None:
+    """No ROBOT: the robot line comes after the build, which loaded it (and timed it)."""
+    script = write_script(tmp_path, SCRIPT.replace('ROBOT = "talos"\n', ""))
+    path = tmp_path / "x.npz"
+    argv = ["solve", str(script), "-p", "knots=2", "--max-iter", "1", "-q", "--out", str(path)]
+    code, out, err, _ = run(argv)
+    assert code == 1, err  # one iteration: not solved, but saved
+    lines = out.splitlines()
+    assert line_index(lines, "problem built") > line_index(lines, "robot loaded")
+    assert "(by build()" in lines[line_index(lines, "robot loaded")]
+    assert Solution.load(path).parameters["knots"] == 2
+
+
+BROKEN = {
+    "missing file": (None, "No such file or directory"),
+    "no build": ("x = 1\n", "has no build(**params) -> Problem function"),
+    "syntax error": ("def build(:\n", "failed to load: SyntaxError"),
+    "raises on import": ("import no_such_module_here\ndef build():\n    pass\n",
+                         "failed to load: ModuleNotFoundError"),
+    "build raises": ("def build(knots: int = 3):\n    return 1 / 0\n",
+                     "build() of problem script {script} raised ZeroDivisionError: division by zero "
+                     "(line 2)"),
+    "not a problem": ("def build():\n    return 3\n", "must return a planner.Problem, got int"),
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("case", list(BROKEN))
+def test_a_broken_script_is_named(tmp_path, case) -> None:
+    text, expected = BROKEN[case]
+    script = tmp_path / "broken.py"
+    if text is not None:
+        script.write_text(text)
+    code, out, err, _ = run(["solve", str(script), "--out", str(tmp_path / "x.npz")])
+    assert code == 2 and "Traceback" not in err, err
+    assert err.startswith("planner solve: error: ") and str(script) in err
+    assert expected.format(script=script) in err
+    assert "NLP transcribed" not in out
+    with pytest.raises(ProblemError) as error:
+        problems.build(str(script))
+    assert error.value.name == "problem"
