@@ -9,6 +9,7 @@
 
 from __future__ import annotations
 
+import sys
 from typing import Any
 
 import numpy as np
@@ -18,6 +19,7 @@ from planner.nlp import NLP
 from planner.problem import Problem
 from planner.solution import Solution
 from planner.solver import solve_nlp
+from planner.terminal import Progress
 from planner.verification import Report, check_solution
 
 
@@ -29,15 +31,31 @@ def transcribe(problem: Problem) -> NLP:
 
 
 def solve(
-    problem: Problem, verbose: bool = True, warm_start: Solution | None = None, **options: Any
+    problem: Problem,
+    verbose: bool = True,
+    warm_start: Solution | None = None,
+    progress: bool = False,
+    **options: Any,
 ) -> Solution:
-    """Transcribe ``problem`` and solve it with Ipopt; ``options`` as :func:`planner.solver.solve_nlp`
-    (Ipopt options such as ``max_iter=100``, ``threads``, ``derivatives``). ``warm_start``: the
-    :class:`Solution` of a neighbouring problem (same phases, knots and keyframe kinds; moved
-    targets, other weights or friction) solved in this process: Ipopt starts from its primal
-    and multipliers (:func:`planner.solver.warm_start_point`). The :class:`Solution` is returned
-    also when Ipopt fails (``solution.success``, ``solution.stats``)."""
-    return solve_nlp(transcribe(problem), verbose=verbose, warm_start=warm_start, **options)
+    """Transcribe ``problem`` and solve it with Ipopt; returns the :class:`Solution`, also when
+    Ipopt fails (``solution.success``, ``solution.stats``).
+
+    ``verbose``: print Ipopt's output to ``sys.stdout`` (its banner, one line per iteration
+    and its final statistics); ``verbose=False`` prints nothing. ``progress=True`` prints one
+    progress line instead (iteration, objective, primal and dual infeasibility, elapsed time;
+    redrawn in place on a terminal, at most one line a second elsewhere), as
+    ``planner solve -q`` does. ``warm_start``: the :class:`Solution` of a neighbouring problem
+    (same phases, knots and keyframe kinds; moved targets, other weights or friction) solved
+    in this process: Ipopt starts from its primal and multipliers
+    (:func:`planner.solver.warm_start_point`). ``options`` as :func:`planner.solver.solve_nlp`:
+    Ipopt options such as ``max_iter=100`` or ``max_wall_time=60.0`` (s), ``threads``,
+    ``derivatives``."""
+    line = Progress(sys.stdout) if progress else None
+    solution = solve_nlp(transcribe(problem), verbose=verbose, warm_start=warm_start, on_iteration=line,
+                         **options)  # fmt: skip
+    if line is not None:
+        line.close()
+    return solution
 
 
 def initial_guess(problem: Problem) -> tuple[np.ndarray, np.ndarray, list[tuple[float, np.ndarray]]]:

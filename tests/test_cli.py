@@ -569,3 +569,20 @@ def test_a_broken_script_is_named(tmp_path, case) -> None:
     with pytest.raises(ProblemError) as error:
         problems.build(str(script))
     assert error.value.name == "problem"
+
+
+def test_planner_solve_prints_the_table_one_line_or_nothing() -> None:
+    """``planner.solve``: Ipopt's table by default, one progress line with ``progress=True``,
+    nothing with ``verbose=False`` (as documented in its docstring)."""
+    problem = problems.build("talos_sway", knots=2)
+    printed = {}
+    for label, flags in (("table", {}), ("progress", {"progress": True}), ("quiet", {"verbose": False})):
+        out = io.StringIO()
+        with contextlib.redirect_stdout(out):
+            solution = planner.solve(problem, max_iter=2, **flags)
+        assert solution.stats["iterations"] == 2
+        printed[label] = out.getvalue()
+    assert "This is Ipopt version" in printed["table"] and "iter    objective" in printed["table"]
+    iterations = [int(m) for m in re.findall(r"^  iteration\s+(\d+)", printed["progress"], flags=re.M)]
+    assert iterations[0] == 0 and iterations[-1] == 2 and "This is Ipopt" not in printed["progress"]
+    assert printed["quiet"] == ""
