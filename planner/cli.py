@@ -2,7 +2,10 @@
 
 Each subcommand is registered by a ``_add_<name>`` function that declares its
 arguments and points ``func`` at the code that runs it; heavy imports happen
-inside the commands so that ``planner --help`` stays fast. Help texts show every
+inside the commands so that ``planner --help`` stays fast. The solve itself is
+:mod:`planner.pipeline`'s, what is printed :mod:`planner.terminal`'s. A problem is a
+catalogue name or the path of a script with ``build(**params) -> Problem``
+(:func:`problems.load_module`). Help texts show every
 default. Output paths are checked before any work (:func:`planner.files.check_writable`).
 
 Errors: :class:`planner.errors.PlannerError` (a user's mistake, named), :class:`UserError`
