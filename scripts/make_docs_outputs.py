@@ -78,6 +78,7 @@ def main() -> int:
         for page, command in found:
             print(f"{page}: the output of `{command}` is stale")
         return 1 if found else 0
+    sys.path.insert(0, str(ROOT))
     from planner.files import atomic_write
 
     for path in pages():

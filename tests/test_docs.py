@@ -231,7 +231,8 @@ def test_static_check_catches_what_it_is_for() -> None:
 
 def test_printed_outputs_are_current() -> None:
     """Every block marked as a command's output is what the command prints now."""
-    spec = importlib.util.spec_from_file_location("make_docs_outputs", ROOT / "scripts" / "make_docs_outputs.py")
+    script = ROOT / "scripts" / "make_docs_outputs.py"
+    spec = importlib.util.spec_from_file_location("make_docs_outputs", script)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     stale = [f"{page}: {command}" for page, command in module.stale(pages())]
