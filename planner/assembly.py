@@ -72,6 +72,14 @@ class Block:
     def n_instances(self) -> int:
         return self.index.shape[0]
 
+    def select(self, instance: int, offset: int, names: list[str], lb: float, ub: float, point: int) -> None:
+        """Select rows ``offset + r`` of ``instance``, one per name, between ``lb`` and ``ub``, named
+        after grid ``point``."""
+        self.rows += [(instance, offset + r) for r in range(len(names))]
+        self.lb = np.concatenate([self.lb, np.full(len(names), lb)])
+        self.ub = np.concatenate([self.ub, np.full(len(names), ub)])
+        self.names += [(name, point) for name in names]
+
 
 def _scatter(n_rows: int, targets: np.ndarray) -> ca.DM:
     """Sparse 0/1 matrix (n_rows x len(targets)) adding entry j into row targets[j] (< 0: dropped)."""

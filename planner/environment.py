@@ -220,21 +220,29 @@ class Surface:
 
 @dataclass(frozen=True)
 class Solid:
-    """A solid box in the world: the body of a surface in the simulator and the viewer.
+    """A solid box in the world hanging under its top face: the body of a surface in the simulator
+    and the viewer (:func:`solid`), and the region its swing clearance rows keep a contact out of
+    (:func:`planner.clearance.clearance`); both are :func:`box_under` a surface.
 
     Attributes
     ----------
     rotation :
-        Rotation (3, 3) of the box frame in the world: columns are its axes.
-    centre :
-        Centre of the box in the world, m.
+        Rotation (3, 3) of the box frame in the world: columns are its axes, the third one the
+        outward normal of the top face.
+    top :
+        Centre of the top face in the world, m.
     half_sizes :
-        Half sizes (3,) along the box axes, m.
+        Half sizes (3,) along the box axes, m (the third one half the depth).
     """
 
     rotation: NDArray[np.float64]
-    centre: NDArray[np.float64]
+    top: NDArray[np.float64]
     half_sizes: NDArray[np.float64]
+
+    @property
+    def centre(self) -> NDArray[np.float64]:
+        """Centre of the box in the world, m: half the depth under the top face."""
+        return self.top - self.rotation[:, 2] * self.half_sizes[2]
 
     def vertices(self) -> NDArray[np.float64]:
         """The 8 vertices (8, 3) in the world, m: the top face (local z = +half size) first, in
@@ -243,8 +251,17 @@ class Solid:
         return self.centre + (signs * self.half_sizes) @ self.rotation.T
 
 
+def box_under(surface: Surface, depth: float, margin: float = 0.0) -> Solid:
+    """The box with ``surface``'s axes whose top face is the surface rectangle widened by
+    ``margin`` (m) on every side, in the contact plane, and ``depth`` (m) deep along the
+    inward normal."""
+    half_sizes = np.array([surface.half_length + margin, surface.half_width + margin, depth / 2])
+    return Solid(surface.rotation, surface.translation, half_sizes)
+
+
 def solid(surface: Surface) -> Solid:
-    r"""The solid body of ``surface``: a box whose top face is the surface rectangle.
+    r"""The solid body of ``surface``: the box under it (:func:`box_under`) whose top face is the
+    surface rectangle.
 
     The box has the surface's axes (its top face is the contact plane, exactly) and a depth
     :math:`d` along the inward normal:
@@ -255,18 +272,17 @@ def solid(surface: Surface) -> Solid:
       (:math:`z_{max}` its highest corner, :math:`n_z` the normal's up component), so the bottom
       face is below z = 0 with its highest vertex on it. A level rectangle gives exactly the
       prism between the rectangle and its vertical projection on z = 0 (vertical risers). A
-      tilted one gives sides perpendicular to the rectangle, as in the planner's clearance rows
-      (:func:`planner.nlp.clearance`): a side whose axis :math:`e` rises (:math:`e_z > 0`) leans
-      out, at z = 0, :math:`h \, e_z / \lVert e_{xy} \rVert \le z_{max} \tan(\text{tilt})` beyond
-      the vertical projection of its top edge (of height :math:`h`); one whose axis falls
+      tilted one gives sides perpendicular to the rectangle, as the planner's clearance box
+      (:func:`planner.clearance.clearance_box`): a side whose axis :math:`e` rises (:math:`e_z > 0`)
+      leans out, at z = 0, :math:`h \, e_z / \lVert e_{xy} \rVert \le z_{max} \tan(\text{tilt})`
+      beyond the vertical projection of its top edge (of height :math:`h`); one whose axis falls
       recedes under it by :math:`h \, |e_z| / \lVert e_{xy} \rVert`;
     * anything else (walls, ceilings, rectangles at or through the ground) gets a slab:
       :math:`d` = :data:`SURFACE_THICKNESS`.
 
     A box rather than the hull of the rectangle and its vertical projection: it is the body the
     swing rows keep clear, and under a tilted stone's low edge it recedes instead of dropping a
-    vertical face to the ground next to a standing sole (``talos_stepping_stones``: the right toe
-    in ``q0`` is 0.2 mm from stone 1's projection, 3.6 mm from its box at the sole's 1 cm height).
+    vertical face to the ground next to a standing sole.
     """
     heights = surface.corners()[:, 2]
     up = float(surface.normal[2])
@@ -276,9 +292,7 @@ def solid(surface: Surface) -> Solid:
         and heights.max() > GROUND_TOLERANCE
     )
     depth = float(heights.max()) / up if filled else SURFACE_THICKNESS
-    centre = surface.translation - surface.normal * depth / 2
-    half_sizes = np.array([surface.half_length, surface.half_width, depth / 2])
-    return Solid(surface.rotation, centre, half_sizes)
+    return box_under(surface, depth)
 
 
 def surface_record(surface: Surface) -> dict[str, Any]:

@@ -19,7 +19,7 @@ import pinocchio as pin
 
 from planner.constants import GRAVITY
 from planner.contact import external_forces
-from planner.dynamics import ContactVariables
+from planner.dynamics import ContactVariables, dynamics_named
 from planner.kinematics import in_plane_pose, solve_ik, surface_placement
 from planner.problem import Problem
 from planner.schedule import Schedule
@@ -105,7 +105,7 @@ def initial_guess(
             ]
         )
     tau = np.zeros((K, model.nv - 6))
-    if problem.dynamics == "full":
+    if dynamics_named(problem.dynamics).torques:
         data = model.createData()
         weight = problem.robot.mass * GRAVITY
         for k in range(K):

@@ -19,14 +19,14 @@ from planner import verification
 from planner.contact import ContactSurface, cone_from_spec
 from planner.environment import Environment, Surface
 from planner.errors import ContactError, RobotError
-from planner.nlp import (
+from planner.clearance import (
     CLEARANCE_DEPTH,
     CLEARANCE_EDGE,
     CLEARANCE_TOLERANCE,
-    NLP,
     clearance,
     clearance_margin,
 )
+from planner.nlp import NLP
 from planner.problem import Problem
 
 TALOS = robots.load("talos")
@@ -298,13 +298,13 @@ def test_swinging_soles_stay_out_of_every_step():
         assert rows_hold <= CLEARANCE_TOLERANCE, (contact, rows_hold)
     # the rows see step 1 for the left foot, which never stands on it
     nlp = NLP(p, build=False)
-    assert "step_1" in nlp.swing_surfaces("left_foot")
+    assert "step_1" in nlp.swing.surfaces("left_foot")
 
 
 def test_flat_ground_swing_rows_are_the_ground_alone():
     """No clearance row is added on flat ground: each foot's swing rows are those above the ground."""
     nlp = NLP(problems.build("talos_step", knots=3), build=False)
-    assert all(nlp.swing_surfaces(c) == ["ground"] for c in nlp.contacts)
+    assert all(nlp.swing.surfaces(c) == ["ground"] for c in nlp.contacts)
 
 
 def test_drift_of_a_hand_at_a_time_rounded_onto_its_first_stance_knot(with_hand):
@@ -366,7 +366,7 @@ def test_rows_between_the_points_are_the_clearance_of_the_interpolated_corners(s
     (q_l = integrate(qref, dq_l), then integrate(q_l, dq(s)))."""
     nlp = NLP(problems.build("talos_stairs", knots=3, scheme=scheme))
     model, data, s = TALOS.model, TALOS.model.createData(), nlp.grid.points_per_interval
-    fractions = nlp.clearance_fractions()
+    fractions = nlp.swing.fractions()
     assert fractions == pytest.approx([1 / 3, 2 / 3] if s == 1 else [1 / 4, 3 / 4])
     blocks = _swing_interval_blocks(nlp)
     assert sorted(blocks) == sorted(TALOS.feet)
@@ -377,7 +377,7 @@ def test_rows_between_the_points_are_the_clearance_of_the_interpolated_corners(s
         swinging = [n for n, pts in enumerate(points) if not nlp.active[i, pts].any()]
         assert block.n_instances == len(swinging) > 0
         np.testing.assert_array_equal(block.index[:, 0] // nlp.n_x, points[swinging, 0])
-        sole, surfaces = TALOS.contacts[c], nlp.swing_surfaces(c)
+        sole, surfaces = TALOS.contacts[c], nlp.swing.surfaces(c)
         rows_per_fraction = len(surfaces) * len(sole.swing_points())
         assert len(block.rows) == len(swinging) * len(fractions) * rows_per_fraction
         assert all(b >= 0 for b in block.lb) and "of interval" in block.names[0][0]
@@ -428,8 +428,8 @@ def test_flat_ground_nlp_has_no_rows_between_the_points():
     for i, c in enumerate(boxed.contacts):
         off = sum(not boxed.active[i, pts].any() for pts in boxed.grid.interval_points())
         corners = len(TALOS.contacts[c].swing_points())
-        assert boxed.swing_surfaces(c) == ["ground", "box"]
-        added += off * len(boxed.clearance_fractions()) * 2 * corners  # between the points
+        assert boxed.swing.surfaces(c) == ["ground", "box"]
+        added += off * len(boxed.swing.fractions()) * 2 * corners  # between the points
         added += int((~boxed.active[i]).sum()) * corners  # the box's rows at the points
     assert added > 0 and boxed.block_nlp.n_g == flat.block_nlp.n_g + added
     assert boxed.n_variables == flat.n_variables

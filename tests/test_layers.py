@@ -35,7 +35,10 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
     ("problem builders", ("planner.gait",)),
     ("schedule", ("planner.schedule",)),
     ("guess", ("planner.guess",)),
-    ("nlp", ("planner.nlp",)),
+    (
+        "nlp",
+        ("planner.layout", "planner.clearance", "planner.residuals", "planner.bounds", "planner.nlp"),
+    ),
     ("solver", ("planner.solver",)),
     (
         "analysis",

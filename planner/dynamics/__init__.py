@@ -1,27 +1,54 @@
-"""Constraint blocks each dynamics model adds at every point of the grid."""
+"""The models of the NLP's per-point rows: dynamics models and contact models, by name.
 
-from planner.dynamics.centroidal import centroidal_residual
-from planner.dynamics.contacts import CONTACT_MODELS, ContactVariables, check_contact_model
-from planner.dynamics.whole_body import whole_body_residual
+``Problem(dynamics=..., contact_model=...)`` takes the names; :data:`DYNAMICS` and
+:data:`CONTACT_MODELS` map them to the objects (a dynamics model) and classes (a contact
+model, instantiated with a contact's cone) the NLP asks for rows.
+"""
+
+from planner.dynamics.centroidal import Centroidal
+from planner.dynamics.contacts import (
+    CONTACT_MODELS,
+    ContactVariables,
+    CornerForces,
+    NaiveCornerForces,
+    WrenchVariables,
+    check_contact_model,
+    contact_variables,
+)
+from planner.dynamics.model import DynamicsModel
+from planner.dynamics.whole_body import FullDynamics
 from planner.errors import ProblemError
 
-DYNAMICS = ("centroidal", "full")
+DYNAMICS: dict[str, DynamicsModel] = {model.name: model for model in (Centroidal(), FullDynamics())}
+"""The dynamics models by name (the values of ``Problem(dynamics=...)``)."""
 
 
 def check_dynamics(name: str) -> str:
-    if name not in DYNAMICS:
+    """``name`` if it is a key of :data:`DYNAMICS` (else a :class:`ProblemError` listing them)."""
+    if not isinstance(name, str) or name not in DYNAMICS:
         raise ProblemError(
             f"unknown dynamics {name!r}; choose one of {', '.join(DYNAMICS)}", name="dynamics", value=name
         )
     return name
 
 
+def dynamics_named(name: str) -> DynamicsModel:
+    """The dynamics model called ``name`` (a key of :data:`DYNAMICS`)."""
+    return DYNAMICS[check_dynamics(name)]
+
+
 __all__ = [
     "CONTACT_MODELS",
     "DYNAMICS",
+    "Centroidal",
     "ContactVariables",
-    "centroidal_residual",
+    "CornerForces",
+    "DynamicsModel",
+    "FullDynamics",
+    "NaiveCornerForces",
+    "WrenchVariables",
     "check_contact_model",
     "check_dynamics",
-    "whole_body_residual",
+    "contact_variables",
+    "dynamics_named",
 ]

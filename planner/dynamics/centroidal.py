@@ -17,32 +17,43 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import casadi as ca
+import numpy as np
 
+from planner.dynamics.model import NEWTON_EULER_ROWS, DynamicsModel
 from planner.symbolic import SymbolicModel
 
 
-def centroidal_residual(
-    sym: SymbolicModel,
-    frames: Sequence[str],
-    q: ca.SX,
-    v: ca.SX,
-    a: ca.SX,
-    wrenches: Sequence[ca.SX],
-    weight: float,
-) -> ca.SX:
-    """Residual (6,) of the centroidal equations, divided by the body weight ``m g``.
+class Centroidal(DynamicsModel):
+    """The six Newton–Euler rows (see the module docstring); no torque variables."""
 
-    ``wrenches`` are the contact wrenches divided by ``weight = m g`` (N), one
-    per frame of ``frames``.
-    """
-    gravity = ca.DM(sym.model.gravity.linear)
-    mass = sum(inertia.mass for inertia in sym.model.inertias)
-    com = sym.com(q)
-    force = mass * gravity / weight
-    torque = ca.SX.zeros(3)
-    for frame, w in zip(frames, wrenches, strict=True):
-        position, rotation = sym.frame_placement(frame)(q)
-        f_world = ca.mtimes(rotation, w[:3])
-        force += f_world
-        torque += ca.cross(position - com, f_world) + ca.mtimes(rotation, w[3:])
-    return sym.centroidal_momentum_rate(q, v, a) / weight - ca.vertcat(force, torque)
+    name = "centroidal"
+    torques = False
+
+    def residual(
+        self,
+        sym: SymbolicModel,
+        frames: Sequence[str],
+        q: ca.SX,
+        v: ca.SX,
+        a: ca.SX,
+        wrenches: Sequence[ca.SX],
+        tau: ca.SX,
+        weight: float,
+        tau_scale: np.ndarray,
+    ) -> ca.SX:
+        """Residual (6,) of the centroidal equations, divided by the body weight ``m g``
+        (``tau`` and ``tau_scale`` are not used)."""
+        gravity = ca.DM(sym.model.gravity.linear)
+        mass = sum(inertia.mass for inertia in sym.model.inertias)
+        com = sym.com(q)
+        force = mass * gravity / weight
+        torque = ca.SX.zeros(3)
+        for frame, w in zip(frames, wrenches, strict=True):
+            position, rotation = sym.frame_placement(frame)(q)
+            f_world = ca.mtimes(rotation, w[:3])
+            force += f_world
+            torque += ca.cross(position - com, f_world) + ca.mtimes(rotation, w[3:])
+        return sym.centroidal_momentum_rate(q, v, a) / weight - ca.vertcat(force, torque)
+
+    def row_names(self, joint_names: Sequence[str]) -> list[str]:  # noqa: D102 (see DynamicsModel)
+        return [f"dynamics {n}" for n in NEWTON_EULER_ROWS]

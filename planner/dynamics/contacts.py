@@ -1,4 +1,4 @@
-"""How a contact's wrench is parametrized in the NLP.
+"""How a contact's wrench is parametrized in the NLP: one class per contact model.
 
 All models describe the same set of wrenches (Proposition 2 of Caron, Pham and
 Nakamura): four corner forces in linearized friction pyramids, or one 6-D
@@ -6,12 +6,12 @@ wrench in the closed-form CWC. Decision variables are scaled by ``m g`` (a
 variable value of 1 is a force of one body weight, or a torque of one body
 weight times one metre).
 
-* ``wrench``: ``z = w / (m g)`` (6 variables), 16 CWC rows ``U z <= 0``.
-* ``corner_forces``: ``z = (w, f_1..f_4) / (m g)`` (18 variables), 16 pyramid rows
-  on the corner forces and 6 linear equalities ``w = G f`` lifting the net wrench
-  into its own variables (the careful formulation: costs and dynamics see ``w``).
-* ``corner_forces_naive``: ``z = (f_1..f_4) / (m g)`` (12 variables), ``w = G f``
-  substituted wherever the wrench appears (denser Hessian).
+* ``wrench`` (:class:`WrenchVariables`): ``z = w / (m g)`` (6 variables), 16 CWC rows ``U z <= 0``.
+* ``corner_forces`` (:class:`CornerForces`): ``z = (w, f_1..f_4) / (m g)`` (18 variables),
+  16 pyramid rows on the corner forces and 6 linear equalities ``w = G f`` lifting the net
+  wrench into its own variables (the careful formulation: costs and dynamics see ``w``).
+* ``corner_forces_naive`` (:class:`NaiveCornerForces`): ``z = (f_1..f_4) / (m g)``
+  (12 variables), ``w = G f`` substituted wherever the wrench appears (denser Hessian).
 
 ``G`` (6 x 12) maps corner forces, expressed in the sole frame at the corners
 ``C1 = (X, Y), C2 = (X, -Y), C3 = (-X, -Y), C4 = (-X, Y)``, to the wrench at the
@@ -20,25 +20,15 @@ sole centre: ``w = sum_i (f_i, c_i x f_i)``.
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from dataclasses import dataclass
+from typing import ClassVar
 
 import casadi as ca
 import numpy as np
 
 from planner.cwc import ContactWrenchCone, skew
 from planner.errors import ProblemError
-
-CONTACT_MODELS = ("wrench", "corner_forces", "corner_forces_naive")
-
-
-def check_contact_model(name: str) -> str:
-    if name not in CONTACT_MODELS:
-        raise ProblemError(
-            f"unknown contact_model {name!r}; choose one of {', '.join(CONTACT_MODELS)}",
-            name="contact_model",
-            value=name,
-        )
-    return name
 
 
 def corner_force_map(cone: ContactWrenchCone) -> np.ndarray:
@@ -55,57 +45,159 @@ def pyramid_rows(slope: float) -> np.ndarray:
     )
 
 
+PYRAMID_ROW_NAMES = tuple(
+    f"pyramid C{i} {edge}" for i in range(1, 5) for edge in ("+fx", "-fx", "+fy", "-fy")
+)
+"""Names of the 16 pyramid rows of the four corner forces (:func:`pyramid_rows` per corner)."""
+
+
 @dataclass(frozen=True)
-class ContactVariables:
+class ContactVariables(ABC):
     """Parametrization of one contact's wrench by scaled decision variables ``z``.
 
     Attributes
     ----------
-    model:
-        One of :data:`CONTACT_MODELS`.
     cone:
         The planning cone (its sizes and friction slope are used by every model).
     """
 
-    model: str
+    name: ClassVar[str]  # the contact model's name (a key of CONTACT_MODELS)
+    size: ClassVar[int]  # number of variables z
+
     cone: ContactWrenchCone
 
     @property
-    def size(self) -> int:
-        return {"wrench": 6, "corner_forces": 18, "corner_forces_naive": 12}[self.model]
+    def model(self) -> str:
+        """The contact model's name (:attr:`name`)."""
+        return self.name
 
     def wrench(self, z: ca.SX) -> ca.SX:
         """Scaled wrench ``w / (m g)`` at the sole centre, in the sole frame."""
-        if self.model == "corner_forces_naive":
-            return ca.mtimes(ca.DM(corner_force_map(self.cone)), z)
         return z[:6]
 
+    @abstractmethod
     def inequalities(self, z: ca.SX) -> ca.SX:
-        """Rows that must be ``<= 0``: the CWC (wrench) or the corner pyramids."""
-        if self.model == "wrench":
-            return self.cone.rows(z)
-        forces = z[6:] if self.model == "corner_forces" else z
-        p = ca.DM(np.kron(np.eye(4), pyramid_rows(self.cone.friction_slope)))
-        return ca.mtimes(p, forces)
+        """Rows that must be ``<= 0``."""
 
+    @abstractmethod
     def inequality_names(self) -> list[str]:
-        if self.model == "wrench":
-            return [f"CWC {name}" for name in self.cone.row_names()]
-        return [
-            f"pyramid C{i} {edge}" for i in range(1, 5) for edge in ("+fx", "-fx", "+fy", "-fy")
-        ]
+        """The name of each row of :meth:`inequalities`."""
+
+    def kept_inequality_names(self) -> list[str]:
+        """Names of the rows of :meth:`inequalities` the NLP keeps, the first ones (all of them)."""
+        return self.inequality_names()
+
+    def zero_columns(self) -> range:
+        """The variables held at 0 by their bounds (none)."""
+        return range(0)
 
     def equalities(self, z: ca.SX) -> ca.SX:
-        """Rows that must be ``= 0`` (the lifted net wrench of ``corner_forces``)."""
-        if self.model != "corner_forces":
-            return ca.SX(0, 1)
-        return z[:6] - ca.mtimes(ca.DM(corner_force_map(self.cone)), z[6:])
+        """Rows that must be ``= 0`` (none)."""
+        return ca.SX(0, 1)
 
+    def equality_names(self) -> list[str]:
+        """The name of each row of :meth:`equalities`."""
+        return []
+
+    @abstractmethod
     def guess(self, share: float) -> np.ndarray:
         """Scaled variables carrying ``share`` of the body weight straight up."""
-        if self.model == "wrench":
-            return np.array([0, 0, share, 0, 0, 0], float)
-        corners = np.tile([0.0, 0.0, share / 4], 4)
-        if self.model == "corner_forces_naive":
-            return corners
-        return np.concatenate([[0, 0, share, 0, 0, 0], corners])
+
+
+class WrenchVariables(ContactVariables):
+    """``z = w / (m g)``: the 6-D wrench, in the closed-form CWC (16 rows ``U z <= 0``).
+
+    On a point contact the torque variables are held at 0 by their bounds and only the 4
+    friction rows are kept: the other 12 CWC rows would be the pairs ``+-t <= 0``,
+    degenerate constraints for the solver."""
+
+    name = "wrench"
+    size = 6
+
+    def inequalities(self, z: ca.SX) -> ca.SX:  # noqa: D102 (see ContactVariables)
+        return self.cone.rows(z)
+
+    def inequality_names(self) -> list[str]:  # noqa: D102 (see ContactVariables)
+        return [f"CWC {name}" for name in self.cone.row_names()]
+
+    def kept_inequality_names(self) -> list[str]:  # noqa: D102 (see the class docstring)
+        names = self.inequality_names()
+        return names[:4] if self.cone.is_point else names
+
+    def zero_columns(self) -> range:  # noqa: D102 (see the class docstring)
+        return range(3, 6) if self.cone.is_point else range(0)
+
+    def guess(self, share: float) -> np.ndarray:  # noqa: D102 (see ContactVariables)
+        return np.array([0, 0, share, 0, 0, 0], float)
+
+
+def _pyramids(cone: ContactWrenchCone, forces: ca.SX) -> ca.SX:
+    """The 16 pyramid rows (``<= 0``) of the four corner forces ``forces`` (12,)."""
+    p = ca.DM(np.kron(np.eye(4), pyramid_rows(cone.friction_slope)))
+    return ca.mtimes(p, forces)
+
+
+class CornerForces(ContactVariables):
+    """``z = (w, f_1..f_4) / (m g)``: the net wrench lifted into its own variables by the 6
+    equalities ``w = G f``, the corner forces in their friction pyramids."""
+
+    name = "corner_forces"
+    size = 18
+
+    def inequalities(self, z: ca.SX) -> ca.SX:  # noqa: D102 (see ContactVariables)
+        return _pyramids(self.cone, z[6:])
+
+    def inequality_names(self) -> list[str]:  # noqa: D102 (see ContactVariables)
+        return list(PYRAMID_ROW_NAMES)
+
+    def equalities(self, z: ca.SX) -> ca.SX:
+        """The lifted net wrench: ``w - G f`` (6 rows)."""
+        return z[:6] - ca.mtimes(ca.DM(corner_force_map(self.cone)), z[6:])
+
+    def equality_names(self) -> list[str]:  # noqa: D102 (see ContactVariables)
+        return [f"net wrench lift row {r}" for r in range(6)]
+
+    def guess(self, share: float) -> np.ndarray:  # noqa: D102 (see ContactVariables)
+        return np.concatenate([[0, 0, share, 0, 0, 0], np.tile([0.0, 0.0, share / 4], 4)])
+
+
+class NaiveCornerForces(ContactVariables):
+    """``z = (f_1..f_4) / (m g)``: the corner forces in their friction pyramids, the wrench
+    ``G z`` substituted wherever it appears."""
+
+    name = "corner_forces_naive"
+    size = 12
+
+    def wrench(self, z: ca.SX) -> ca.SX:  # noqa: D102 (see ContactVariables)
+        return ca.mtimes(ca.DM(corner_force_map(self.cone)), z)
+
+    def inequalities(self, z: ca.SX) -> ca.SX:  # noqa: D102 (see ContactVariables)
+        return _pyramids(self.cone, z)
+
+    def inequality_names(self) -> list[str]:  # noqa: D102 (see ContactVariables)
+        return list(PYRAMID_ROW_NAMES)
+
+    def guess(self, share: float) -> np.ndarray:  # noqa: D102 (see ContactVariables)
+        return np.tile([0.0, 0.0, share / 4], 4)
+
+
+CONTACT_MODELS: dict[str, type[ContactVariables]] = {
+    model.name: model for model in (WrenchVariables, CornerForces, NaiveCornerForces)
+}
+"""The contact models by name (the values of ``Problem(contact_model=...)``)."""
+
+
+def check_contact_model(name: str) -> str:
+    """``name`` if it is a key of :data:`CONTACT_MODELS` (else a :class:`ProblemError` listing them)."""
+    if not isinstance(name, str) or name not in CONTACT_MODELS:
+        raise ProblemError(
+            f"unknown contact_model {name!r}; choose one of {', '.join(CONTACT_MODELS)}",
+            name="contact_model",
+            value=name,
+        )
+    return name
+
+
+def contact_variables(name: str, cone: ContactWrenchCone) -> ContactVariables:
+    """The variables of contact model ``name`` (a key of :data:`CONTACT_MODELS`) for ``cone``."""
+    return CONTACT_MODELS[check_contact_model(name)](cone)
