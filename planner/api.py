@@ -1,7 +1,7 @@
 """One-line entry points, on top of every stage (nothing below imports this module).
 
 >>> import planner, robots
->>> p = planner.Problem(robots.load("talos"), knots_per_phase=4)
+>>> p = planner.Problem(robots.load("talos"), intervals_per_phase=4)
 >>> p.phase(contacts=["left_foot", "right_foot"], duration=1.0)  # doctest: +SKIP
 >>> solution = planner.solve(p)  # doctest: +SKIP
 >>> print(planner.verify(solution))  # doctest: +SKIP

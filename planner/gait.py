@@ -301,8 +301,8 @@ def add_gait(
         Allowed error (m) of the mid-swing sole position.
     knots_double, knots_swing:
         Collocation intervals of each double support and of each swing (split between its halves,
-        rounded up to an even number); defaults: half of ``problem.knots_per_phase`` (at least 2)
-        and ``problem.knots_per_phase``.
+        rounded up to an even number); defaults: half of ``problem.intervals_per_phase`` (at least 2)
+        and ``problem.intervals_per_phase``.
     split_swing:
         Each swing as two phases, the mid-swing keyframe at their boundary (fixed or free
         durations); ``False``: one phase, the keyframe at its middle time (fixed durations only).
@@ -322,10 +322,10 @@ def add_gait(
     """
     landings = _check(problem, footsteps, split_swing)
     contacts = problem.robot.feet
-    default_double = max(2, problem.knots_per_phase // 2)
+    default_double = max(2, problem.intervals_per_phase // 2)
     n_double = problem._intervals("knots_double", default_double if knots_double is None else knots_double)
     n_swing = problem._intervals(
-        "knots_swing", problem.knots_per_phase if knots_swing is None else knots_swing
+        "knots_swing", problem.intervals_per_phase if knots_swing is None else knots_swing
     )
     n_swing += n_swing % 2
     problem.start_at_rest = bool(start_at_rest)
@@ -338,16 +338,17 @@ def add_gait(
     steps = []
     for step, landing in zip(footsteps, landings, strict=True):
         support = next(c for c in contacts if c != step.contact)
-        double = problem.phase({c: where[c].surface for c in contacts}, step.double_support, knots=n_double)
+        stances = {c: where[c].surface for c in contacts}
+        double = problem.phase(stances, step.double_support, intervals=n_double)
         stays = {support: where[support].surface}
         if split_swing:
             swing = tuple(
-                problem.phase(stays, _halves(step.single_support), knots=n_swing // 2) for _ in "12"
+                problem.phase(stays, _halves(step.single_support), intervals=n_swing // 2) for _ in "12"
             )
             middle_at: float | Boundary = swing[0].end
         else:
             middle_at = sum(ph.duration for ph in problem.phases) + step.single_support / 2
-            swing = (problem.phase(stays, step.single_support, knots=n_swing),)
+            swing = (problem.phase(stays, step.single_support, intervals=n_swing),)
         keyframes = []
         if com_tolerance is not None:
             s = where[support].position
@@ -364,7 +365,7 @@ def add_gait(
             keyframes.append(problem.keyframe(at=swing[-1].end, frames={step.contact: target}))
         steps.append(Step(step, support, double, swing, lift_off, landing, tuple(keyframes)))
         where[step.contact] = landing
-    last = problem.phase({c: where[c].surface for c in contacts}, settle, knots=max(n_double, 2))
+    last = problem.phase({c: where[c].surface for c in contacts}, settle, intervals=max(n_double, 2))
     final = []
     if end_at_rest and com_tolerance is not None:
         a, b = (where[c].position for c in contacts)

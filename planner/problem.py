@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import math
 import numbers
+import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -83,6 +84,9 @@ class Phase:
         Number of collocation intervals.
     duration_guess:
         Duration used for the initial guess (the midpoint of free bounds by default).
+    swing_height:
+        Height (m) the soles that swing during this phase rise to at mid-swing, ``None`` for
+        the problem's (:attr:`Problem.swing_height`).
     """
 
     index: int
@@ -91,6 +95,7 @@ class Phase:
     duration: float | tuple[float, float]
     intervals: int
     duration_guess: float
+    swing_height: float | None = None
 
     @property
     def free(self) -> bool:
@@ -145,6 +150,11 @@ class ContactOptions:
 
     cwc_scale: float
     mu: float
+
+
+def _deprecated(old: str, new: str) -> None:
+    """Warn that ``old`` is a deprecated name of ``new`` (at the caller of the public API)."""
+    warnings.warn(f"{old} is deprecated: use {new} (they count intervals)", DeprecationWarning, stacklevel=3)
 
 
 def _number(name: str, value: Any) -> float:
@@ -234,8 +244,9 @@ class Problem:
         ``"centroidal"`` (centroidal dynamics with full kinematics) or ``"full"``.
     scheme:
         ``"trapezoidal"`` or ``"hermite-simpson"``.
-    knots_per_phase:
-        Default number of collocation intervals of a phase.
+    intervals_per_phase:
+        Default number of collocation intervals of a phase (``knots_per_phase``, the name it
+        had, is accepted with a :class:`DeprecationWarning`).
     contact_model:
         ``"wrench"`` (the closed-form CWC), ``"corner_forces"`` or ``"corner_forces_naive"``.
     cwc_scale, mu:
@@ -260,6 +271,14 @@ class Problem:
     environment:
         The contact surfaces (:class:`planner.environment.Environment`); by default the
         ground alone, with the friction coefficient of the robot's first contact.
+    swing_height:
+        Default height (m, >= 0) a swing lifts its sole to. A *swing* is a run of phases in
+        which a contact is off its surfaces between two stances of it (active before and
+        after); at the grid point nearest mid-swing every corner of its sole (its centre for
+        a point contact) is at least the swing's height above the plane of the surface it
+        leaves and of the one it lands on (a lower bound: :mod:`planner.swing`). The swing's
+        height is the largest ``swing_height`` set on its phases (:meth:`phase`), this one
+        when none is; ``0`` lets the sole shuffle along the surface.
     """
 
     def __init__(
@@ -267,7 +286,7 @@ class Problem:
         robot: robots.Robot | str,
         dynamics: str = "centroidal",
         scheme: str = "trapezoidal",
-        knots_per_phase: int = 20,
+        intervals_per_phase: int = 20,
         contact_model: str = "wrench",
         cwc_scale: float = 1.0,
         mu: float | None = None,
@@ -280,7 +299,12 @@ class Problem:
         name: str = "",
         environment: Environment | None = None,
         end_static: bool = False,
+        swing_height: float = 0.05,
+        knots_per_phase: int | None = None,
     ) -> None:
+        if knots_per_phase is not None:
+            _deprecated("Problem(knots_per_phase=)", "Problem(intervals_per_phase=)")
+            intervals_per_phase = knots_per_phase
         if isinstance(robot, str):
             robot = robots.load(robot)
         elif not isinstance(robot, robots.Robot):
@@ -299,7 +323,7 @@ class Problem:
         self.environment = environment
         self.dynamics = _choice("dynamics", dynamics, check_dynamics)
         self.scheme: Scheme = scheme_named(_name("scheme", scheme))
-        self.knots_per_phase = self._intervals("knots_per_phase", knots_per_phase)
+        self.intervals_per_phase = self._intervals("intervals_per_phase", intervals_per_phase)
         self.contact_model = _choice("contact_model", contact_model, check_contact_model)
         if friction not in FRICTION_MODELS:
             raise ProblemError(
@@ -325,11 +349,18 @@ class Problem:
         self.start_at_rest = _flag("start_at_rest", start_at_rest)
         self.end_at_rest = _flag("end_at_rest", end_at_rest)
         self.end_static = _flag("end_static", end_static)
+        self.swing_height = _nonnegative("swing_height", swing_height)
         self.name = _name("name", name)
         self.parameters: dict[str, Any] = {}
         self.phases: list[Phase] = []
         self.keyframes: list[Keyframe] = []
         self.costs: list[UserCost] = []
+
+    @property
+    def knots_per_phase(self) -> int:
+        """Deprecated name of :attr:`intervals_per_phase`."""
+        _deprecated("Problem.knots_per_phase", "Problem.intervals_per_phase")
+        return self.intervals_per_phase
 
     # ------------------------------------------------------------ building
     def contact(self, name: str, cwc_scale: float | None = None, mu: float | None = None) -> None:
@@ -365,16 +396,21 @@ class Problem:
         self,
         contacts: Sequence[str] | Mapping[str, str],
         duration: float | tuple[float, float],
-        knots: int | None = None,
+        intervals: int | None = None,
         duration_guess: float | None = None,
+        swing_height: float | None = None,
+        knots: int | None = None,
     ) -> Phase:
         """Append a contact phase.
 
         ``contacts`` lists the supporting contacts (on the ground), or maps each to the
         name of the environment surface it is on (``{"left_foot": "step_1",
         "right_foot": "ground"}``). ``duration`` is a fixed duration (s) or ``(T_min,
-        T_max)`` for a free one; ``knots`` is the number of collocation intervals
-        (``knots_per_phase`` by default).
+        T_max)`` for a free one; ``intervals`` is the number of collocation intervals
+        (``intervals_per_phase`` by default; ``knots``, the name it had, is accepted with a
+        :class:`DeprecationWarning`). ``swing_height`` (m, >= 0) is the height the soles that
+        swing during this phase rise to at mid-swing (the problem's ``swing_height`` by
+        default; see :class:`Problem`).
 
         Raises
         ------
@@ -433,8 +469,13 @@ class Problem:
                     name="duration_guess",
                     value=duration_guess,
                 )
-        intervals = self._intervals("knots", self.knots_per_phase if knots is None else knots)
-        phase = Phase(len(self.phases), tuple(contacts), tuple(surfaces), duration, intervals, guess)
+        if knots is not None:
+            _deprecated("phase(knots=)", "phase(intervals=)")
+            if intervals is None:
+                intervals = knots
+        intervals = self._intervals("intervals", self.intervals_per_phase if intervals is None else intervals)
+        height = None if swing_height is None else _nonnegative("swing_height", swing_height)
+        phase = Phase(len(self.phases), tuple(contacts), tuple(surfaces), duration, intervals, guess, height)
         self.phases.append(phase)
         return phase
 

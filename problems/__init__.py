@@ -1,6 +1,11 @@
 """Problem catalogue: each module has ``build(**params) -> Problem`` with documented parameters.
 
-A problem module states the catalogue robot it loads (``ROBOT``) and documents every
+The problems are named for the motion (``step``, ``walk``, ``stairs``, ...) and run on any biped
+of the catalogue (``-p robot=g1``), their footholds and default lengths fitted to it
+(:mod:`problems._common`); each ``talos_*`` name of :data:`ALIASES` is another name of one of
+them (Talos, the default robot, is what it was named for).
+
+A problem module states the catalogue robot it loads by default (``ROBOT``) and documents every
 ``build()`` parameter in the ``Parameters`` section of its docstring, numpy style, with
 the parameter's **unit** where numpy style puts a type (the type is ``build()``'s
 annotation; ``-`` for numbers without a unit, counts and names)::
@@ -16,9 +21,9 @@ annotation; ``-`` for numbers without a unit, counts and names)::
 (integers are integers, booleans are not numbers, numbers are finite), so that a value
 typed on the command line and one passed from Python get the same named error.
 
-Options several problems share live in one documented dataclass (the Talos problems':
-:class:`problems._talos.Options`), taken by ``build(..., options=DEFAULT)``: its fields are
-parameters of the problem like the others (``problems.build("talos_sway", knots=3)``), listed
+Options several problems share live in one documented dataclass (the biped problems':
+:class:`problems._common.Options`), taken by ``build(..., options=DEFAULT)``: its fields are
+parameters of the problem like the others (``problems.build("sway", knots=3)``), listed
 after ``build()``'s own, documented by the dataclass's docstring unless the module documents
 them itself.
 """
@@ -40,19 +45,32 @@ from planner.problem import Problem
 
 OPTIONS = "options"  # a build() parameter of this name holds the problem's options dataclass
 NAMES = (
-    "talos_step",
-    "talos_sway",
-    "talos_single_support_twist",
+    "step",
+    "sway",
+    "twist",
     "paper_single_support",
-    "talos_walk",
-    "talos_turn",
-    "talos_walk_fast",
-    "talos_stairs",
-    "talos_slope",
-    "talos_stepping_stones",
-    "talos_hand_support",
+    "walk",
+    "turn",
+    "walk_fast",
+    "stairs",
+    "slope",
+    "stepping_stones",
+    "hand_support",
 )
-DEFAULT = "talos_step"
+ALIASES = {
+    "talos_step": "step",
+    "talos_sway": "sway",
+    "talos_single_support_twist": "twist",
+    "talos_walk": "walk",
+    "talos_turn": "turn",
+    "talos_walk_fast": "walk_fast",
+    "talos_stairs": "stairs",
+    "talos_slope": "slope",
+    "talos_stepping_stones": "stepping_stones",
+    "talos_hand_support": "hand_support",
+}
+"""Other names of catalogued problems: ``{alias: name}`` (each problem's docstring names its alias)."""
+DEFAULT = "step"
 
 
 @dataclass(frozen=True)
@@ -67,17 +85,24 @@ class Parameter:
 
 
 def available() -> list[str]:
-    """Names of the catalogued problems (the default first)."""
+    """Names of the catalogued problems (the default first; without the :data:`ALIASES`)."""
     return list(NAMES)
 
 
+def aliases(name: str) -> list[str]:
+    """The other names of catalogued problem ``name`` (:data:`ALIASES`)."""
+    return [alias for alias, target in ALIASES.items() if target == name]
+
+
 def get(name: str) -> types.ModuleType:
-    """The module of a catalogued problem (raises :class:`ProblemError` listing the names)."""
-    if name not in NAMES:
+    """The module of a catalogued problem or alias (raises :class:`ProblemError` listing the names)."""
+    if not isinstance(name, str) or name not in (*NAMES, *ALIASES):
         raise ProblemError(
-            f"unknown problem {name!r}; available: {', '.join(NAMES)}", name="problem", value=name
+            f"unknown problem {name!r}; available: {', '.join(NAMES)} (aliases: {', '.join(ALIASES)})",
+            name="problem",
+            value=name,
         )
-    return importlib.import_module(f"problems.{name}")
+    return importlib.import_module(f"problems.{ALIASES.get(name, name)}")
 
 
 def robot(name: str) -> str:

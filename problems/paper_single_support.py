@@ -151,7 +151,7 @@ def build(
         robot,
         dynamics="full",
         scheme=scheme,
-        knots_per_phase=-(-knots // SEGMENTS),
+        intervals_per_phase=-(-knots // SEGMENTS),
         contact_model=contact_model,
         cwc_scale=cwc_scale,
         mu=mu,

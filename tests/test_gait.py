@@ -36,7 +36,7 @@ def sole_placements(robot: robots.Robot, q: np.ndarray | None = None) -> dict[st
 
 
 def test_phases_and_keyframes_of_two_steps(talos):
-    p = Problem(talos, knots_per_phase=6)
+    p = Problem(talos, intervals_per_phase=6)
     steps = [
         gait.Footstep(
             "right_foot", 0.2, -0.09, 0.1, double_support=0.5, single_support=(0.4, 1.2), height=0.07
@@ -81,7 +81,7 @@ def test_phases_and_keyframes_of_two_steps(talos):
 
 
 def test_schedule_puts_each_foot_on_its_footholds(talos):
-    p = Problem(talos, knots_per_phase=4)
+    p = Problem(talos, intervals_per_phase=4)
     steps = gait.straight(3, 0.15, half_width=0.085, start=(0.0, 0.0))
     gait.add_gait(p, steps)
     s = schedule(p)
@@ -206,7 +206,7 @@ TERRAIN_STEPS = [
 
 def test_terrain_keyframes_are_where_the_surfaces_say(talos):
     environment = _stones()
-    p = Problem(talos, knots_per_phase=4, environment=environment)
+    p = Problem(talos, intervals_per_phase=4, environment=environment)
     g = gait.add_gait(p, TERRAIN_STEPS)
     assert [ph.surfaces for ph in p.phases] == [
         ("ground", "ground"),
@@ -260,7 +260,7 @@ def test_terrain_keyframes_are_where_the_surfaces_say(talos):
 def test_a_swing_in_one_phase(talos):
     environment = _stones()
     step = gait.Footstep("right_foot", 0.24, -0.09, double_support=0.6, single_support=0.9, surface="stone_1")
-    split, one = (Problem(talos, knots_per_phase=3, environment=environment) for _ in range(2))
+    split, one = (Problem(talos, intervals_per_phase=3, environment=environment) for _ in range(2))
     gait.add_gait(split, [step], knots_double=3)
     g = gait.add_gait(one, [step], knots_double=3, split_swing=False)
     (swing,) = g.steps[0].swing
@@ -316,7 +316,7 @@ def test_solved_terrain_gait_lands_on_the_surfaces(talos):
     where the footsteps say; the swing sole at mid-swing above the higher of its two sole centres
     (the free landing: its surface's centre) by the step's height, within the swing tolerance."""
     environment = _stones()
-    p = Problem(talos, knots_per_phase=3, cwc_scale=0.9, environment=environment)
+    p = Problem(talos, intervals_per_phase=3, cwc_scale=0.9, environment=environment)
     steps = [dataclasses.replace(s, double_support=0.8, single_support=0.9) for s in TERRAIN_STEPS[:2]]
     g = gait.add_gait(p, steps, com_tolerance=0.02, swing_tolerance=0.02, knots_double=3)
     solution = planner.solve(p, verbose=False)

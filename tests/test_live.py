@@ -377,7 +377,7 @@ def test_path_of_a_saved_entry_must_be_an_npz_file(tmp_path):
         entry = session.state()["history"][-1]["id"]
         with pytest.raises(PlannerError) as no_motion:
             session.save(entry, str(tmp_path / "x.npz"))
-        assert no_motion.value.name == "id" and refused.value.name == "knots_per_phase"
+        assert no_motion.value.name == "id" and refused.value.name == "intervals_per_phase"
         with pytest.raises(PlannerError) as unknown:
             session.save(99, str(tmp_path / "x.npz"))
         assert unknown.value.name == "id"

@@ -41,7 +41,7 @@ def lean(mu: float, cwc_scale: float) -> Problem:
     com = pin.centerOfMass(robot.model, robot.model.createData(), q0)
     p = Problem(
         robot,
-        knots_per_phase=4,
+        intervals_per_phase=4,
         cwc_scale=cwc_scale,
         mu=mu,
         q0=q0,

@@ -11,7 +11,7 @@ from planner import Problem
 
 def test_infeasible_keyframe_is_reported_before_solving() -> None:
     p = Problem("talos")
-    phase = p.phase(["left_foot", "right_foot"], 1.0, knots=2)
+    phase = p.phase(["left_foot", "right_foot"], 1.0, intervals=2)
     p.keyframe(at=phase.end, posture={"leg_left_4_joint": 10.0})
     with pytest.raises(ValueError, match="infeasible keyframe.*leg_left_4_joint"):
         planner.transcribe(p)
@@ -22,7 +22,7 @@ def test_infeasible_keyframe_is_reported_before_solving() -> None:
     [
         (lambda p: p.phase(["left_knee"], 1.0), "unknown contact 'left_knee'"),
         (lambda p: p.phase(["left_foot"], -1.0), "duration must be a positive"),
-        (lambda p: p.phase(["left_foot"], 1.0, knots=0), "knots must be a positive integer"),
+        (lambda p: p.phase(["left_foot"], 1.0, intervals=0), "intervals must be a positive integer"),
         (lambda p: p.phase(["left_foot"], (2.0, 1.0)), "T_min <= T_max"),
         (lambda p: p.keyframe(at=float("nan"), com=[0, 0, 1]), "keyframe time must be finite"),
         (lambda p: p.keyframe(at=1.0, posture=[0.0] * 3), "posture must have nq = 39"),
@@ -51,15 +51,15 @@ def test_bad_problem_options_are_named() -> None:
 def test_contact_changes_that_leave_no_support_are_refused() -> None:
     """Feet lift off and touch down unloaded, so a switch from one foot straight to the
     other, or a stance of one interval, cannot carry the robot: named before solving."""
-    p = Problem("talos", knots_per_phase=4)
+    p = Problem("talos", intervals_per_phase=4)
     p.phase(["left_foot", "right_foot"], 0.5)
     p.phase(["left_foot"], 0.5)
     p.phase(["right_foot"], 0.5)
     with pytest.raises(ValueError, match=r"at t = 1\.000 s \(point 8\) every contact is made or broken"):
         planner.transcribe(p)
-    p = Problem("talos", knots_per_phase=4)
+    p = Problem("talos", intervals_per_phase=4)
     p.phase(["left_foot"], 0.5)
-    p.phase(["left_foot", "right_foot"], 0.2, knots=1)
+    p.phase(["left_foot", "right_foot"], 0.2, intervals=1)
     p.phase(["left_foot"], 0.5)
     with pytest.raises(ValueError, match="right_foot is on the ground only from t = 0.500 to 0.700 s"):
         planner.transcribe(p)
@@ -67,7 +67,7 @@ def test_contact_changes_that_leave_no_support_are_refused() -> None:
 
 def test_keyframe_outside_horizon() -> None:
     p = Problem("talos")
-    p.phase(["left_foot", "right_foot"], 1.0, knots=4)
+    p.phase(["left_foot", "right_foot"], 1.0, intervals=4)
     p.keyframe(at=3.0, com=[0.0, 0.0, 0.8])
     with pytest.raises(ValueError, match="after the end of the horizon"):
         planner.transcribe(p)

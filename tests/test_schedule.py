@@ -56,7 +56,7 @@ def test_loaded_points_leave_out_where_contact_is_made_or_broken() -> None:
 def step_problem(landing: float = 0.0) -> Problem:
     """Double, single (left foot), double support, 2 intervals each; the right foot lands at
     height ``landing`` (m)."""
-    p = Problem(ROBOT, knots_per_phase=2)
+    p = Problem(ROBOT, intervals_per_phase=2)
     p.phase(FEET, 1.0)
     swing = p.phase(["left_foot"], 0.5)
     p.phase(FEET, 1.0)
@@ -78,7 +78,7 @@ def test_resolve_point_of_times_boundaries_and_ends() -> None:
 
 
 def test_time_after_a_free_phase_is_refused() -> None:
-    p = Problem(ROBOT, knots_per_phase=2)
+    p = Problem(ROBOT, intervals_per_phase=2)
     p.phase(FEET, (0.5, 2.0))
     p.phase(FEET, 1.0)
     with pytest.raises(ProblemError, match="after a phase of free duration"):

@@ -39,9 +39,9 @@ def _soles(robot: robots.Robot, q: np.ndarray) -> dict[str, pin.SE3]:
 def _step_onto(robot: robots.Robot, environment: Environment, surface: str, knots: int = 3) -> Problem:
     """Double support, the right foot steps onto ``surface`` (a free foothold), double support."""
     start = _soles(robot, robot.q0)
-    p = Problem(robot, knots_per_phase=knots, cwc_scale=0.9, environment=environment)
+    p = Problem(robot, intervals_per_phase=knots, cwc_scale=0.9, environment=environment)
     shift = p.phase(FEET, 0.8)
-    p.phase(["left_foot"], 1.0, knots=knots + knots % 2)
+    p.phase(["left_foot"], 1.0, intervals=knots + knots % 2)
     p.phase({"left_foot": "ground", "right_foot": surface}, 1.0)
     p.keyframe(at=shift.end, com=[None, start["left_foot"].translation[1], None], tolerance=0.01)
     lifted = start["right_foot"].translation + [0.15, 0.0, 0.2]
@@ -143,14 +143,14 @@ def test_bad_surfaces_are_named_before_any_solve(talos: robots.Robot) -> None:
 def test_bad_stances_are_named_before_any_solve(talos: robots.Robot) -> None:
     environment = Environment.stairs(1, rise=0.1, run=0.4, width=0.8, mu=0.8, start_x=0.15)
     # a contact that stays down while its phases name two surfaces
-    p = Problem(talos, knots_per_phase=2, environment=environment)
+    p = Problem(talos, intervals_per_phase=2, environment=environment)
     p.phase(FEET, 0.5)
     p.phase({"left_foot": "ground", "right_foot": "step_1"}, 0.5)
     with pytest.raises(ProblemError, match="different surfaces"):
         planner.initial_guess(p)
     # a landing keyframe off the step's plane, and one with a corner over the edge
     for target, message in (([0.3, -0.085, 0.0], "off the plane"), ([0.2, -0.085, 0.1], "outside")):
-        p = Problem(talos, knots_per_phase=2, environment=environment)
+        p = Problem(talos, intervals_per_phase=2, environment=environment)
         p.phase(FEET, 0.5)
         p.phase(["left_foot"], 0.5)
         p.phase({"left_foot": "ground", "right_foot": "step_1"}, 0.5)

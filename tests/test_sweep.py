@@ -200,7 +200,7 @@ def test_crashes_errors_and_non_convergence_are_recorded_and_the_rest_succeed(is
     assert rows["exit"]["outcome"] == "crashed" and rows["exit"]["reason"] == "crashed (exit code 3)"
     error = rows["build_error"]
     assert error["outcome"] == "error"
-    assert error["reason"].startswith("ProblemError: knots_per_phase must be a positive integer")
+    assert error["reason"].startswith("ProblemError: intervals_per_phase must be a positive integer")
     stopped = rows["not_converged"]
     assert stopped["outcome"] == "not_converged" and stopped["success"] is False
     assert stopped["status"] == stopped["reason"] == "Maximum_Iterations_Exceeded"

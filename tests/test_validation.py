@@ -31,7 +31,7 @@ NAN, INF = math.nan, math.inf
 
 @pytest.fixture
 def problem() -> Problem:
-    p = Problem(ROBOT, knots_per_phase=3)
+    p = Problem(ROBOT, intervals_per_phase=3)
     p.phase(["left_foot", "right_foot"], 1.0)
     return p
 
@@ -134,11 +134,11 @@ def test_unknown_frames_joints_and_contacts_are_robot_errors(problem):
         ({"duration": (0.5, 1.0), "duration_guess": NAN}, "duration_guess"),
         ({"duration": (0.5, 1.0), "duration_guess": 2.0}, "duration_guess"),
         ({"duration": 1.0, "duration_guess": 0.5}, "duration_guess"),
-        ({"duration": 1.0, "knots": INF}, "knots"),
-        ({"duration": 1.0, "knots": 2.5}, "knots"),
-        ({"duration": 1.0, "knots": True}, "knots"),
-        ({"duration": 1.0, "knots": 0}, "knots"),
-        ({"duration": 1.0, "knots": "3"}, "knots"),
+        ({"duration": 1.0, "intervals": INF}, "intervals"),
+        ({"duration": 1.0, "intervals": 2.5}, "intervals"),
+        ({"duration": 1.0, "intervals": True}, "intervals"),
+        ({"duration": 1.0, "intervals": 0}, "intervals"),
+        ({"duration": 1.0, "intervals": "3"}, "intervals"),
         ({"contacts": None, "duration": 1.0}, "contacts"),
         ({"contacts": ["left_foot", "left_foot"], "duration": 1.0}, "contacts"),
     ],
@@ -148,19 +148,19 @@ def test_phases(problem, kwargs, name):
 
 
 def test_integral_knots_and_numpy_durations_are_accepted(problem):
-    phase = problem.phase(["left_foot"], np.float32(0.5), knots=np.int64(4))
+    phase = problem.phase(["left_foot"], np.float32(0.5), intervals=np.int64(4))
     assert phase.duration == 0.5 and phase.intervals == 4 and type(phase.intervals) is int
-    assert problem.phase(["left_foot"], 0.5, knots=4.0).intervals == 4
+    assert problem.phase(["left_foot"], 0.5, intervals=4.0).intervals == 4
 
 
 # --------------------------------------------------------------------------- options
 @pytest.mark.parametrize(
     ("kwargs", "name"),
     [
-        ({"knots_per_phase": INF}, "knots_per_phase"),
-        ({"knots_per_phase": None}, "knots_per_phase"),
-        ({"knots_per_phase": 2.5}, "knots_per_phase"),
-        ({"knots_per_phase": True}, "knots_per_phase"),
+        ({"intervals_per_phase": INF}, "intervals_per_phase"),
+        ({"intervals_per_phase": None}, "intervals_per_phase"),
+        ({"intervals_per_phase": 2.5}, "intervals_per_phase"),
+        ({"intervals_per_phase": True}, "intervals_per_phase"),
         ({"cwc_scale": 5.0}, "cwc_scale"),
         ({"cwc_scale": 1.0 + 1e-9}, "cwc_scale"),
         ({"cwc_scale": 0.0}, "cwc_scale"),
@@ -240,7 +240,7 @@ def test_q0_is_normalised_only_within_tolerance():
 
 # --------------------------------------------------------------------------- grid
 def test_keyframe_outside_the_grid_is_a_problem_error():
-    p = Problem(ROBOT, knots_per_phase=4)
+    p = Problem(ROBOT, intervals_per_phase=4)
     p.phase(["left_foot", "right_foot"], 1.0)
     p.keyframe(at=0.3, com=[0.0, 0.0, 0.8])  # grid points every 0.25 s
     named(ProblemError, "at", lambda: planner.initial_guess(p), mentions="not on a grid point")
@@ -355,7 +355,7 @@ CALLS = st.one_of(
                 ),
                 "duration": VECTORS,
             },
-            optional={"knots": ANY, "duration_guess": ANY},
+            optional={"intervals": ANY, "duration_guess": ANY},
         ),
     ),
     st.tuples(
@@ -373,7 +373,7 @@ CALLS = st.one_of(
 OPTIONS = st.fixed_dictionaries(
     {},
     optional={
-        "knots_per_phase": ANY,
+        "intervals_per_phase": ANY,
         "cwc_scale": ANY,
         "mu": ANY,
         "scheme": ANY,

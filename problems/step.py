@@ -1,18 +1,19 @@
-"""Talos takes one step forward with its right foot (the default problem).
+"""A biped takes one step forward with its right foot (the default problem; alias talos_step).
 
 Double support (shift the CoM over the left foot), single support on the left
 foot (the right foot swings over the ground and lands ``step`` ahead), double
 support (CoM back between the feet).
 
-The parameters below, and the Talos :class:`problems._talos.Options` (knots, scheme,
-dynamics, contact_model, mu, cwc_scale).
+The parameters below, and the :class:`problems._common.Options` (robot, knots, scheme,
+dynamics, contact_model, mu, cwc_scale). Lengths left at ``None`` are Talos' fitted to the
+robot (:mod:`problems._common`): scaled by its leg length over Talos' (the numbers below on Talos).
 
 Parameters
 ----------
 step : m
-    Step length of the right foot along x.
+    Step length of the right foot along x (``None``: 0.2 m scaled by the leg length).
 clearance : m
-    Height of the right sole at mid-swing.
+    Height of the right sole at mid-swing (``None``: 0.05 m scaled by the leg length).
 shift : s
     Duration of the first double-support phase (the CoM moves over the left foot).
 swing : s
@@ -29,7 +30,7 @@ from __future__ import annotations
 import numpy as np
 
 from planner.problem import Problem
-from problems._talos import ROBOT, Options, talos_problem
+from problems._common import ROBOT, Options, biped_problem, fit
 
 __all__ = ["OPTIONS", "ROBOT", "build"]
 
@@ -38,17 +39,20 @@ OPTIONS = Options()
 
 
 def build(
-    step: float = 0.2,
-    clearance: float = 0.05,
+    step: float | None = None,
+    clearance: float | None = None,
     shift: float = 0.8,
     swing: float = 0.8,
     settle: float = 0.8,
     options: Options = OPTIONS,
 ) -> Problem:
-    """See the module docstring; ``options`` are the :class:`problems._talos.Options`."""
-    p, left, right = talos_problem(options)
+    """See the module docstring; ``options`` are the :class:`problems._common.Options`."""
+    fitted = fit(options)
+    step, clearance = fitted.length(step, 0.2), fitted.length(clearance, 0.05)
+    left, right = fitted.stance.left, fitted.stance.right
+    p = biped_problem(options, fitted)
     double = p.phase(["left_foot", "right_foot"], shift)
-    single = p.phase(["left_foot"], swing, knots=options.knots + options.knots % 2)
+    single = p.phase(["left_foot"], swing, intervals=options.knots + options.knots % 2)
     p.phase(["left_foot", "right_foot"], settle)
     p.keyframe(at=double.end, com=[None, left[1], None], tolerance=0.01)
     landing = right + np.array([step, 0.0, 0.0])

@@ -1,22 +1,24 @@
-"""Talos walks ``steps`` footsteps of ``step_length`` as fast as it can: time-optimal walking.
+"""A biped walks ``steps`` footsteps as fast as it can: time-optimal walking (alias talos_walk_fast).
 
-The footsteps of :mod:`problems.talos_walk` (:func:`planner.gait.straight`), every double
+The footsteps of :mod:`problems.walk` (:func:`planner.gait.straight`), every double
 support and swing of free duration within bounds, under full rigid-body dynamics with the URDF
 torque limits and the CWC on every support sole; the objective is the total duration plus
 the default costs scaled by ``regularization``. From rest to rest. The CoM keyframes at lift-off
 are loose (``com_tolerance``) so that the optimizer chooses the sway.
 
-The parameters below, and the Talos :class:`problems._talos.Options` (knots, scheme,
-contact_model, mu, cwc_scale; ``dynamics`` is ``full`` here).
+The parameters below, and the :class:`problems._common.Options` (robot, knots, scheme,
+contact_model, mu, cwc_scale; ``dynamics`` is ``full`` here). Lengths left at ``None`` are
+Talos' scaled by the robot's leg length over Talos' (:mod:`problems._common`; the numbers below
+on Talos).
 
 Parameters
 ----------
 steps : -
     Number of footsteps (right, left, ...).
 step_length : m
-    How far each footstep lands ahead of the other sole (along x).
+    How far each footstep lands ahead of the other sole (along x; ``None``: 0.2 m scaled).
 clearance : m
-    Height of the swing sole at mid-swing.
+    Height of the swing sole at mid-swing (``None``: 0.05 m scaled).
 double : s
     Bounds (T_min, T_max) of each double support.
 swing : s
@@ -34,7 +36,7 @@ from __future__ import annotations
 
 from planner import gait
 from planner.problem import DEFAULT_WEIGHTS, Problem
-from problems._talos import ROBOT, Options, talos_problem
+from problems._common import ROBOT, Options, biped_problem, fit
 
 __all__ = ["OPTIONS", "ROBOT", "build"]
 
@@ -44,26 +46,28 @@ OPTIONS = Options(knots=6, dynamics="full")
 
 def build(
     steps: int = 4,
-    step_length: float = 0.2,
-    clearance: float = 0.05,
+    step_length: float | None = None,
+    clearance: float | None = None,
     double: tuple[float, float] = (0.02, 1.5),
     swing: tuple[float, float] = (0.1, 1.5),
     com_tolerance: float = 0.05,
     regularization: float = 1e-2,
     options: Options = OPTIONS,
 ) -> Problem:
-    """See the module docstring; ``options`` are the :class:`problems._talos.Options`."""
-    p, left, right = talos_problem(options)
+    """See the module docstring; ``options`` are the :class:`problems._common.Options`."""
+    fitted = fit(options)
+    left, right = fitted.stance.left, fitted.stance.right
+    p = biped_problem(options, fitted)
     for key, value in DEFAULT_WEIGHTS.items():
         p.set_weight(key, regularization * value)
     footsteps = gait.straight(
         steps,
-        step_length,
+        fitted.length(step_length, 0.2),
         half_width=(left[1] - right[1]) / 2,
         start=((left[0] + right[0]) / 2, (left[1] + right[1]) / 2),
         double_support=tuple(double),
         single_support=tuple(swing),
-        height=clearance,
+        height=fitted.length(clearance, 0.05),
     )
     gait.add_gait(p, footsteps, settle=tuple(double), com_tolerance=com_tolerance)
     p.minimize_time()

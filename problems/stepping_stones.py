@@ -1,4 +1,6 @@
-"""Talos crosses two tilted stepping stones: right foot on stone 1, left foot on stone 2.
+"""A biped crosses two tilted stepping stones, right foot first (alias talos_stepping_stones).
+
+The right foot lands on stone 1, the left foot on stone 2.
 
 The stones (:meth:`planner.environment.Environment.stepping_stones`, with the ground under the
 start) are small (``half_length`` x ``half_width``, m) and tilted by a few degrees; each foot
@@ -6,17 +8,22 @@ lands anywhere on its stone (a free foothold: x, y and yaw chosen by the optimiz
 sole's four corners inside the stone; :class:`planner.gait.Footstep` anywhere on its stone,
 :func:`planner.gait.add_gait` with the swing in one phase, the CoM and mid-swing keyframes within
 2 cm, the stone's centre standing for the landing in them).
-The parameters below, and the Talos :class:`problems._talos.Options` (knots, scheme,
+The stones' centres are 0.26 and 0.46 m ahead of the world origin and 5 and 8 cm high on Talos;
+for another robot they are as far ahead of its toes as they are of Talos' and as high, scaled by
+its leg length over Talos', each at the y of its foot (:mod:`problems._common`).
+The parameters below, and the :class:`problems._common.Options` (robot, knots, scheme,
 dynamics, contact_model, mu, cwc_scale).
 
 Parameters
 ----------
 half_length, half_width : m
-    Half sizes of every stone (the Talos sole is 0.104 x 0.062).
+    Half sizes of every stone (``None``: 0.13 x 0.08 m, for the Talos sole's 0.104 x 0.062,
+    scaled by the robot's sole half length over Talos').
 tilt : deg
     Roll and pitch of the stones (alternating signs).
 clearance : m
-    Sole height at mid-swing above the higher surface.
+    Sole height at mid-swing above the higher surface (``None``: 0.06 m scaled by the leg
+    length).
 support, swing : s
     Durations of each double-support and each swing phase.
 """
@@ -26,7 +33,7 @@ from __future__ import annotations
 from planner.environment import Environment
 from planner.gait import Footstep
 from planner.problem import Problem
-from problems._talos import ROBOT, Options, talos_problem, terrain_gait
+from problems._common import ROBOT, Options, biped_problem, fit, terrain_gait
 
 __all__ = ["OPTIONS", "ROBOT", "build"]
 
@@ -36,28 +43,32 @@ of joint error; 6 take 37 iterations and track to 0.1 deg)."""
 
 
 def build(
-    half_length: float = 0.13,
-    half_width: float = 0.08,
+    half_length: float | None = None,
+    half_width: float | None = None,
     tilt: float = 6.0,
-    clearance: float = 0.06,
+    clearance: float | None = None,
     support: float = 0.8,
     swing: float = 0.9,
     options: Options = OPTIONS,
 ) -> Problem:
-    """See the module docstring; ``options`` are the :class:`problems._talos.Options`."""
-    _, left, right = talos_problem(options)
+    """See the module docstring; ``options`` are the :class:`problems._common.Options`."""
+    fitted = fit(options)
+    left, right = fitted.stance.left, fitted.stance.right
+    half_length = 0.13 * fitted.sole if half_length is None else half_length
+    half_width = 0.08 * fitted.sole if half_width is None else half_width
+    clearance = fitted.length(clearance, 0.06)
     # stone 1's back face 4 cm ahead of the right toe: at 0.22 m it was 4 mm ahead and the lifting
     # toe hit it in MuJoCo (lift-off intervals have no clearance rows between their points); the
     # stones 1 cm apart in y (half_width 0.08): at 0.09 they overlapped and stone 2's back corner,
     # 3 cm higher, touched the right sole standing on stone 1
     stones = [
-        (0.26, right[1], 0.05, tilt, -tilt),
-        (0.46, left[1], 0.08, -tilt, tilt),
+        (fitted.ahead(0.26), right[1], fitted.length(None, 0.05), tilt, -tilt),
+        (fitted.ahead(0.46), left[1], fitted.length(None, 0.08), -tilt, tilt),
     ]
     environment = Environment.stepping_stones(
         stones, mu=options.mu, half_length=half_length, half_width=half_width, ground=True
     )
-    p, _, _ = talos_problem(options, environment=environment)
+    p = biped_problem(options, fitted, environment)
     timing = {"double_support": support, "single_support": swing, "height": clearance}
     steps = [
         Footstep("right_foot", surface="stone_1", **timing),
