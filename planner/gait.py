@@ -27,8 +27,9 @@ keyframes:
   ``com_tolerance`` (m) of its sole centre (``None``: no CoM keyframe);
 - at mid-swing (the boundary of the two halves, so that it is a grid point whether the durations
   are fixed or free; the middle time of the one swing phase otherwise): the sole centre at the
-  midpoint (x, y) of its lift-off and landing sole centres, ``height`` above the **higher** of the
-  two (world z), within ``swing_tolerance`` (m);
+  midpoint (x, y) of its lift-off and landing sole centres, within ``swing_tolerance`` (m); its
+  swing phases have ``swing_height=height``, so that there the sole's corners are at least
+  ``height`` above the planes of both surfaces (a lower bound, :mod:`planner.swing`);
 - at touch-down (the end of the swing), for a fixed foothold: the sole on it, flat on the
   surface: the foothold of the stance it starts (:mod:`planner.schedule`);
 - at the end, when the robot ends at rest: the CoM over the midpoint of the last two sole
@@ -39,7 +40,7 @@ may come out asymmetric. Generators give the usual patterns on the ground as foo
 :func:`straight` (n steps of length l), :func:`turn` (in place by an angle) and :func:`arc`
 (along a circle); :func:`walk` lays one of them out from the feet in ``problem.q0`` and adds it.
 Both feet start on the ground at their placement in ``problem.q0``; the terrain problems
-(``talos_stairs``, ``talos_slope``, ``talos_stepping_stones``) are footstep lists onto their
+(``stairs``, ``slope``, ``stepping_stones``) are footstep lists onto their
 surfaces.
 """
 
@@ -64,11 +65,12 @@ Duration = float | tuple[float, float]
 
 @dataclass(frozen=True)
 class Footstep:
-    """One step: ``contact`` lifts off, swings ``height`` (m) above the higher of its lift-off and
-    landing sole centres at mid-swing and lands flat on ``surface`` (a name in the problem's
-    environment, the ground by default): at the fixed foothold ``(x, y, yaw)`` (world m, m, rad,
-    ``yaw`` 0 when ``None``; the sole centre on the surface plane above ``(x, y)``, see the module
-    docstring), or anywhere on the surface when ``x``, ``y`` and ``yaw`` are all ``None``.
+    """One step: ``contact`` lifts off, swings at least ``height`` (m) above the surfaces of its
+    lift-off and landing at mid-swing (its corners, :mod:`planner.swing`) and lands flat on
+    ``surface`` (a name in the problem's environment, the ground by default): at the fixed
+    foothold ``(x, y, yaw)`` (world m, m, rad, ``yaw`` 0 when ``None``; the sole centre on the
+    surface plane above ``(x, y)``, see the module docstring), or anywhere on the surface when
+    ``x``, ``y`` and ``yaw`` are all ``None``.
 
     ``double_support`` is the duration of the double support before the lift-off and
     ``single_support`` that of the swing: fixed (s) or ``(T_min, T_max)`` bounds (s).
@@ -343,19 +345,22 @@ def add_gait(
         stays = {support: where[support].surface}
         if split_swing:
             swing = tuple(
-                problem.phase(stays, _halves(step.single_support), intervals=n_swing // 2) for _ in "12"
+                problem.phase(
+                    stays, _halves(step.single_support), intervals=n_swing // 2, swing_height=step.height
+                )
+                for _ in "12"
             )
             middle_at: float | Boundary = swing[0].end
         else:
             middle_at = sum(ph.duration for ph in problem.phases) + step.single_support / 2
-            swing = (problem.phase(stays, step.single_support, intervals=n_swing),)
+            swing = (problem.phase(stays, step.single_support, intervals=n_swing, swing_height=step.height),)
         keyframes = []
         if com_tolerance is not None:
             s = where[support].position
             keyframes.append(problem.keyframe(at=double.end, com=[s[0], s[1], None], tolerance=com_tolerance))
         lift_off = where[step.contact]
         a, b = lift_off.position, landing.position
-        middle = [(a[0] + b[0]) / 2, (a[1] + b[1]) / 2, max(a[2], b[2]) + step.height]
+        middle = [(a[0] + b[0]) / 2, (a[1] + b[1]) / 2, None]  # the height: the swing's (planner.swing)
         keyframes.append(
             problem.keyframe(at=middle_at, frames={step.contact: middle}, tolerance=swing_tolerance)
         )

@@ -42,6 +42,7 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 
+from planner import swing
 from planner.assembly import Block, BlockNLP
 from planner.constants import GRAVITY
 from planner.contact import wrench_unit
@@ -322,6 +323,9 @@ class NLP:
             blocks.append(corners)
         if self.problem.weights["time"] > 0:
             blocks.append(self._time_block())
+        blocks += swing.height_blocks(
+            self.problem, self.schedule, self.sym, self.slices["dq"], self.n_x, self._x_index, self.guess.q
+        )
         self.block_nlp = BlockNLP(self.n_variables, blocks, cse=self.cse)
         self.x, self.f, self.g = self.block_nlp.x, self.block_nlp.f, self.block_nlp.g
         self.lbg, self.ubg = self.block_nlp.lbg, self.block_nlp.ubg

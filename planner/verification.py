@@ -4,7 +4,9 @@ Nothing here reuses the NLP's CasADi functions: dynamics are checked with
 ``pin.rnea`` and frame Jacobians, contacts with ``pin.framesForwardKinematics``,
 cones with :class:`planner.cwc.ContactWrenchCone`. Checks at the knots decide
 ``ok``; checks between knots (on :meth:`Solution.sample`) are reported to show
-the discretization error.
+the discretization error. Each swing (:func:`planner.swing.swing_runs`) reports its peak height
+and fails when its sole stays within :data:`LEAST_SWING_HEIGHT` of the surfaces it leaves and
+lands on: a foot that slides along the ground.
 """
 
 from __future__ import annotations
@@ -17,22 +19,31 @@ import pinocchio as pin
 from planner.constants import GRAVITY
 from planner.contact import cone_from_spec
 from planner.solution import Solution
+from planner.swing import swing_runs
 from robots import Robot
+
+LEAST_SWING_HEIGHT = 0.01
+"""Height (m) a swing's sole must rise above: the least, over its corners and over the planes
+of the footholds it leaves and lands on, of its height, at its highest sample."""
 
 
 @dataclass(frozen=True)
 class Check:
-    """One verification: the worst value found, where, and the tolerance."""
+    """One verification: the worst value found, where, and the tolerance (a most value, or a
+    least one with ``least=True``)."""
 
     name: str
     worst: float
     t: float
     tolerance: float
     decides: bool = True
+    least: bool = False
 
     @property
     def ok(self) -> bool:
-        return (not self.decides) or self.worst <= self.tolerance
+        if not self.decides:
+            return True
+        return self.worst >= self.tolerance if self.least else self.worst <= self.tolerance
 
 
 @dataclass(frozen=True)
@@ -153,6 +164,7 @@ def check_solution(solution: Solution, robot: Robot, tolerance: float = 1e-6) ->
 
     dense = np.linspace(t[0], t[-1], 4 * len(t))
     sampled = solution.sample(dense, model)
+    checks += _swing_checks(robot, solution, footholds, dense, sampled["q"])
     active = {c: solution.active_at(c, dense) for c in solution.contacts}
     drift_p, drift_r = _drift(
         model, frames, footholds, sampled["q"], active, range(len(dense)), dense, t
@@ -219,6 +231,50 @@ def _drift(model, frames, footholds, qs, active, indices, times=None, knot_times
             dp[k] = max(dp[k], np.linalg.norm(error.translation))
             dr[k] = max(dr[k], np.linalg.norm(pin.log3(error.rotation)))
     return dp, dr
+
+
+def _swing_checks(
+    robot: Robot,
+    solution: Solution,
+    footholds: dict[str, list[tuple[int, pin.SE3]]],
+    times: np.ndarray,
+    qs: np.ndarray,
+) -> list[Check]:
+    """One check per swing: its peak height (m), the highest over the knots and ``times``
+    (``qs`` sampled there) within the swing of the least height of the sole's swing points
+    above the planes of the footholds it leaves and lands on; it must be at least
+    :data:`LEAST_SWING_HEIGHT`."""
+    model, data = robot.model, robot.model.createData()
+    t = solution.t
+    checks = []
+    for c in solution.contacts:
+        stances = dict(footholds[c])
+        frame = model.getFrameId(robot.contacts[c].frame)
+        points = np.array([[x, y, 0.0] for x, y in robot.contacts[c].swing_points()])
+        for a, b in swing_runs(solution.active[c]):
+            planes = [f for first, f in footholds[c] if first <= a][-1:] + [stances[b]]
+            inside = (times > t[a]) & (times < t[b])
+            when = np.concatenate([t[a + 1 : b], times[inside]])
+            configurations = np.concatenate([solution.q[a + 1 : b], qs[inside]])
+            heights = []
+            for q in configurations:
+                pin.framesForwardKinematics(model, data, q)
+                sole = data.oMf[frame]
+                world = points @ sole.rotation.T + sole.translation
+                heights.append(
+                    min(float(((world - f.translation) @ f.rotation[:, 2]).min()) for f in planes)
+                )
+            peak = int(np.argmax(heights))
+            checks.append(
+                Check(
+                    f"swing of {c} at {t[a]:.2f}-{t[b]:.2f} s: peak (m)",
+                    float(heights[peak]),
+                    float(when[peak]),
+                    LEAST_SWING_HEIGHT,
+                    least=True,
+                )
+            )
+    return checks
 
 
 def _keyframe_checks(model: pin.Model, solution: Solution, tolerance: float) -> list[Check]:

@@ -13,7 +13,8 @@ Parameters
 step : m
     Step length of the right foot along x (``None``: 0.2 m scaled by the leg length).
 clearance : m
-    Height of the right sole at mid-swing (``None``: 0.05 m scaled by the leg length).
+    Least height of the right sole's corners at mid-swing (the swing's ``swing_height``;
+    ``None``: 0.05 m scaled by the leg length).
 shift : s
     Duration of the first double-support phase (the CoM moves over the left foot).
 swing : s
@@ -52,12 +53,14 @@ def build(
     left, right = fitted.stance.left, fitted.stance.right
     p = biped_problem(options, fitted)
     double = p.phase(["left_foot", "right_foot"], shift)
-    single = p.phase(["left_foot"], swing, intervals=options.knots + options.knots % 2)
+    single = p.phase(
+        ["left_foot"], swing, intervals=options.knots + options.knots % 2, swing_height=clearance
+    )
     p.phase(["left_foot", "right_foot"], settle)
     p.keyframe(at=double.end, com=[None, left[1], None], tolerance=0.01)
     landing = right + np.array([step, 0.0, 0.0])
     p.keyframe(at=single.end, frames={"right_foot": landing})
-    midswing = right + np.array([step / 2, 0.0, clearance])
+    midswing = [right[0] + step / 2, right[1], None]  # its height: the swing's, a lower bound
     p.keyframe(at=shift + swing / 2, frames={"right_foot": midswing}, tolerance=0.01)
     p.keyframe(at="end", com=[(left[0] + landing[0]) / 2, (left[1] + landing[1]) / 2, None], tolerance=0.01)
     return p

@@ -68,8 +68,11 @@ def test_phases_and_keyframes_of_two_steps(talos):
         np.testing.assert_allclose(com.com[:2], supports[i][:2], atol=1e-12)
         assert np.isnan(com.com[2])
         assert middle.at == Boundary(first + 1, "end") and middle.tolerance == 0.005
-        expected = [(lift_offs[i][0] + footstep.x) / 2, (lift_offs[i][1] + footstep.y) / 2, footstep.height]
-        np.testing.assert_allclose(middle.frames[footstep.contact].position, expected, atol=1e-12)
+        expected = [(lift_offs[i][0] + footstep.x) / 2, (lift_offs[i][1] + footstep.y) / 2]
+        position = middle.frames[footstep.contact].position
+        np.testing.assert_allclose(position[:2], expected, atol=1e-12)
+        assert np.isnan(position[2])  # the height is a lower bound: the swing's (planner.swing)
+        assert [ph.swing_height for ph in step.swing] == [footstep.height] * 2
         assert landing.at == Boundary(first + 2, "end") and landing.tolerance == 0.0
         target = landing.frames[footstep.contact]
         np.testing.assert_allclose(target.position, [footstep.x, footstep.y, 0.0], atol=1e-12)
@@ -242,9 +245,9 @@ def test_terrain_keyframes_are_where_the_surfaces_say(talos):
         np.testing.assert_allclose(com.com[:2], centres[step.support][:2], atol=1e-12)
         position = middle.frames[footstep.contact].position
         np.testing.assert_allclose(position[:2], (lift_off[:2] + landing[:2]) / 2, atol=1e-12)
-        # the swing height is taken above the higher of the two sole centres (up to stone 2, down
-        # from stone 1)
-        assert position[2] == pytest.approx(max(lift_off[2], landing[2]) + footstep.height, abs=1e-12)
+        # the height is the swing's, a lower bound above both surfaces (planner.swing)
+        assert np.isnan(position[2])
+        assert [ph.swing_height for ph in step.swing] == [footstep.height] * len(step.swing)
         centres[footstep.contact] = landing
     # the stances: fixed on stone 1 and on the ground (their in-plane pose), free on stone 2
     stances = {(st.contact, st.surface): st.placement for st in schedule(p).stances}

@@ -35,7 +35,7 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
     ("problem builders", ("planner.gait",)),
     ("schedule", ("planner.schedule",)),
     ("guess", ("planner.guess",)),
-    ("nlp", ("planner.nlp",)),
+    ("nlp", ("planner.nlp", "planner.swing")),
     ("solver", ("planner.solver",)),
     (
         "analysis",

@@ -86,13 +86,13 @@ def test_soles_land_on_their_footholds(solved, talos):
             np.testing.assert_allclose(placement.translation, landing, atol=1e-6)
             # flat, at the asked heading: the sole's rotation is the yaw about world z
             np.testing.assert_allclose(placement.rotation, pin.rpy.rpyToMatrix(0.0, 0.0, yaw), atol=1e-6)
-        # before touch-down, mid-swing: the sole is up in the air by the swing height, 1 cm tolerance
+        # before touch-down, mid-swing: the sole is up in the air by at least the swing height
         heights = []
         for k in range(len(solution.t)):
             if not active[k]:
                 pin.framesForwardKinematics(model, data, solution.q[k])
                 heights.append(data.oMf[frame].translation[2])
-        assert max(heights) >= (0.05 if case == "walk" else 0.04) - 0.01 - 1e-6
+        assert max(heights) >= (0.05 if case == "walk" else 0.04) - 1e-6
 
 
 def expected(case: str, robot: robots.Robot, params: dict) -> list[tuple[str, np.ndarray, float]]:
