@@ -27,8 +27,9 @@ keyframes:
   ``com_tolerance`` (m) of its sole centre (``None``: no CoM keyframe);
 - at mid-swing (the boundary of the two halves, so that it is a grid point whether the durations
   are fixed or free; the middle time of the one swing phase otherwise): the sole centre at the
-  midpoint (x, y) of its lift-off and landing sole centres, ``height`` above the **higher** of the
-  two (world z), within ``swing_tolerance`` (m);
+  midpoint (x, y) of its lift-off and landing sole centres, within ``swing_tolerance`` (m); its
+  swing phases have ``swing_height=height``, so that there the sole's corners are at least
+  ``height`` above the planes of both surfaces (a lower bound, :mod:`planner.swing`);
 - at touch-down (the end of the swing), for a fixed foothold: the sole on it, flat on the
   surface: the foothold of the stance it starts (:mod:`planner.schedule`);
 - at the end, when the robot ends at rest: the CoM over the midpoint of the last two sole
@@ -39,7 +40,7 @@ may come out asymmetric. Generators give the usual patterns on the ground as foo
 :func:`straight` (n steps of length l), :func:`turn` (in place by an angle) and :func:`arc`
 (along a circle); :func:`walk` lays one of them out from the feet in ``problem.q0`` and adds it.
 Both feet start on the ground at their placement in ``problem.q0``; the terrain problems
-(``talos_stairs``, ``talos_slope``, ``talos_stepping_stones``) are footstep lists onto their
+(``stairs``, ``slope``, ``stepping_stones``) are footstep lists onto their
 surfaces.
 """
 
@@ -64,11 +65,12 @@ Duration = float | tuple[float, float]
 
 @dataclass(frozen=True)
 class Footstep:
-    """One step: ``contact`` lifts off, swings ``height`` (m) above the higher of its lift-off and
-    landing sole centres at mid-swing and lands flat on ``surface`` (a name in the problem's
-    environment, the ground by default): at the fixed foothold ``(x, y, yaw)`` (world m, m, rad,
-    ``yaw`` 0 when ``None``; the sole centre on the surface plane above ``(x, y)``, see the module
-    docstring), or anywhere on the surface when ``x``, ``y`` and ``yaw`` are all ``None``.
+    """One step: ``contact`` lifts off, swings at least ``height`` (m) above the surfaces of its
+    lift-off and landing at mid-swing (its corners, :mod:`planner.swing`) and lands flat on
+    ``surface`` (a name in the problem's environment, the ground by default): at the fixed
+    foothold ``(x, y, yaw)`` (world m, m, rad, ``yaw`` 0 when ``None``; the sole centre on the
+    surface plane above ``(x, y)``, see the module docstring), or anywhere on the surface when
+    ``x``, ``y`` and ``yaw`` are all ``None``.
 
     ``double_support`` is the duration of the double support before the lift-off and
     ``single_support`` that of the swing: fixed (s) or ``(T_min, T_max)`` bounds (s).
@@ -301,8 +303,8 @@ def add_gait(
         Allowed error (m) of the mid-swing sole position.
     knots_double, knots_swing:
         Collocation intervals of each double support and of each swing (split between its halves,
-        rounded up to an even number); defaults: half of ``problem.knots_per_phase`` (at least 2)
-        and ``problem.knots_per_phase``.
+        rounded up to an even number); defaults: half of ``problem.intervals_per_phase`` (at least 2)
+        and ``problem.intervals_per_phase``.
     split_swing:
         Each swing as two phases, the mid-swing keyframe at their boundary (fixed or free
         durations); ``False``: one phase, the keyframe at its middle time (fixed durations only).
@@ -322,10 +324,10 @@ def add_gait(
     """
     landings = _check(problem, footsteps, split_swing)
     contacts = problem.robot.feet
-    default_double = max(2, problem.knots_per_phase // 2)
+    default_double = max(2, problem.intervals_per_phase // 2)
     n_double = problem._intervals("knots_double", default_double if knots_double is None else knots_double)
     n_swing = problem._intervals(
-        "knots_swing", problem.knots_per_phase if knots_swing is None else knots_swing
+        "knots_swing", problem.intervals_per_phase if knots_swing is None else knots_swing
     )
     n_swing += n_swing % 2
     problem.start_at_rest = bool(start_at_rest)
@@ -338,23 +340,27 @@ def add_gait(
     steps = []
     for step, landing in zip(footsteps, landings, strict=True):
         support = next(c for c in contacts if c != step.contact)
-        double = problem.phase({c: where[c].surface for c in contacts}, step.double_support, knots=n_double)
+        stances = {c: where[c].surface for c in contacts}
+        double = problem.phase(stances, step.double_support, intervals=n_double)
         stays = {support: where[support].surface}
         if split_swing:
             swing = tuple(
-                problem.phase(stays, _halves(step.single_support), knots=n_swing // 2) for _ in "12"
+                problem.phase(
+                    stays, _halves(step.single_support), intervals=n_swing // 2, swing_height=step.height
+                )
+                for _ in "12"
             )
             middle_at: float | Boundary = swing[0].end
         else:
             middle_at = sum(ph.duration for ph in problem.phases) + step.single_support / 2
-            swing = (problem.phase(stays, step.single_support, knots=n_swing),)
+            swing = (problem.phase(stays, step.single_support, intervals=n_swing, swing_height=step.height),)
         keyframes = []
         if com_tolerance is not None:
             s = where[support].position
             keyframes.append(problem.keyframe(at=double.end, com=[s[0], s[1], None], tolerance=com_tolerance))
         lift_off = where[step.contact]
         a, b = lift_off.position, landing.position
-        middle = [(a[0] + b[0]) / 2, (a[1] + b[1]) / 2, max(a[2], b[2]) + step.height]
+        middle = [(a[0] + b[0]) / 2, (a[1] + b[1]) / 2, None]  # the height: the swing's (planner.swing)
         keyframes.append(
             problem.keyframe(at=middle_at, frames={step.contact: middle}, tolerance=swing_tolerance)
         )
@@ -364,7 +370,7 @@ def add_gait(
             keyframes.append(problem.keyframe(at=swing[-1].end, frames={step.contact: target}))
         steps.append(Step(step, support, double, swing, lift_off, landing, tuple(keyframes)))
         where[step.contact] = landing
-    last = problem.phase({c: where[c].surface for c in contacts}, settle, knots=max(n_double, 2))
+    last = problem.phase({c: where[c].surface for c in contacts}, settle, intervals=max(n_double, 2))
     final = []
     if end_at_rest and com_tolerance is not None:
         a, b = (where[c].position for c in contacts)

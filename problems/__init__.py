@@ -1,6 +1,11 @@
 """Problem catalogue: each module has ``build(**params) -> Problem`` with documented parameters.
 
-A problem module states the catalogue robot it loads (``ROBOT``) and documents every
+The problems are named for the motion (``step``, ``walk``, ``stairs``, ...) and run on any biped
+of the catalogue (``-p robot=g1``), their footholds and default lengths fitted to it
+(:mod:`problems._common`); each ``talos_*`` name of :data:`ALIASES` is another name of one of
+them (Talos, the default robot, is what it was named for).
+
+A problem module states the catalogue robot it loads by default (``ROBOT``) and documents every
 ``build()`` parameter in the ``Parameters`` section of its docstring, numpy style, with
 the parameter's **unit** where numpy style puts a type (the type is ``build()``'s
 annotation; ``-`` for numbers without a unit, counts and names)::
@@ -16,9 +21,9 @@ annotation; ``-`` for numbers without a unit, counts and names)::
 (integers are integers, booleans are not numbers, numbers are finite), so that a value
 typed on the command line and one passed from Python get the same named error.
 
-Options several problems share live in one documented dataclass (the Talos problems':
-:class:`problems._talos.Options`), taken by ``build(..., options=DEFAULT)``: its fields are
-parameters of the problem like the others (``problems.build("talos_sway", knots=3)``), listed
+Options several problems share live in one documented dataclass (the biped problems':
+:class:`problems._common.Options`), taken by ``build(..., options=DEFAULT)``: its fields are
+parameters of the problem like the others (``problems.build("sway", knots=3)``), listed
 after ``build()``'s own, documented by the dataclass's docstring unless the module documents
 them itself.
 
@@ -47,19 +52,32 @@ from problems._script import failure, load_script
 
 OPTIONS = "options"  # a build() parameter of this name holds the problem's options dataclass
 NAMES = (
-    "talos_step",
-    "talos_sway",
-    "talos_single_support_twist",
+    "step",
+    "sway",
+    "twist",
     "paper_single_support",
-    "talos_walk",
-    "talos_turn",
-    "talos_walk_fast",
-    "talos_stairs",
-    "talos_slope",
-    "talos_stepping_stones",
-    "talos_hand_support",
+    "walk",
+    "turn",
+    "walk_fast",
+    "stairs",
+    "slope",
+    "stepping_stones",
+    "hand_support",
 )
-DEFAULT = "talos_step"
+ALIASES = {
+    "talos_step": "step",
+    "talos_sway": "sway",
+    "talos_single_support_twist": "twist",
+    "talos_walk": "walk",
+    "talos_turn": "turn",
+    "talos_walk_fast": "walk_fast",
+    "talos_stairs": "stairs",
+    "talos_slope": "slope",
+    "talos_stepping_stones": "stepping_stones",
+    "talos_hand_support": "hand_support",
+}
+"""Other names of catalogued problems: ``{alias: name}`` (each problem's docstring names its alias)."""
+DEFAULT = "step"
 
 
 @dataclass(frozen=True)
@@ -74,8 +92,13 @@ class Parameter:
 
 
 def available() -> list[str]:
-    """Names of the catalogued problems (the default first)."""
+    """Names of the catalogued problems (the default first; without the :data:`ALIASES`)."""
     return list(NAMES)
+
+
+def aliases(name: str) -> list[str]:
+    """The other names of catalogued problem ``name`` (:data:`ALIASES`)."""
+    return [alias for alias, target in ALIASES.items() if target == name]
 
 
 def get(name: str) -> types.ModuleType:
@@ -108,14 +131,15 @@ def load_module(name_or_path: str) -> types.ModuleType:
         raise ProblemError(f"a problem is a catalogue name or a script's path, got {name_or_path!r}",
                            name="problem", value=name_or_path)  # fmt: skip
     if not is_script(name_or_path):
-        if name_or_path not in NAMES:
+        if name_or_path not in (*NAMES, *ALIASES):
             raise ProblemError(
                 f"unknown problem {name_or_path!r}; available: {', '.join(NAMES)} "
-                "(or the path of a script.py with build(**params) -> Problem)",
+                f"(aliases: {', '.join(ALIASES)}), or the path of a script.py with "
+                "build(**params) -> Problem",
                 name="problem",
                 value=name_or_path,
             )
-        return importlib.import_module(f"problems.{name_or_path}")
+        return importlib.import_module(f"problems.{ALIASES.get(name_or_path, name_or_path)}")
     return load_script(name_or_path)
 
 

@@ -36,7 +36,7 @@ def sole_placements(robot: robots.Robot, q: np.ndarray | None = None) -> dict[st
 
 
 def test_phases_and_keyframes_of_two_steps(talos):
-    p = Problem(talos, knots_per_phase=6)
+    p = Problem(talos, intervals_per_phase=6)
     steps = [
         gait.Footstep(
             "right_foot", 0.2, -0.09, 0.1, double_support=0.5, single_support=(0.4, 1.2), height=0.07
@@ -68,8 +68,11 @@ def test_phases_and_keyframes_of_two_steps(talos):
         np.testing.assert_allclose(com.com[:2], supports[i][:2], atol=1e-12)
         assert np.isnan(com.com[2])
         assert middle.at == Boundary(first + 1, "end") and middle.tolerance == 0.005
-        expected = [(lift_offs[i][0] + footstep.x) / 2, (lift_offs[i][1] + footstep.y) / 2, footstep.height]
-        np.testing.assert_allclose(middle.frames[footstep.contact].position, expected, atol=1e-12)
+        expected = [(lift_offs[i][0] + footstep.x) / 2, (lift_offs[i][1] + footstep.y) / 2]
+        position = middle.frames[footstep.contact].position
+        np.testing.assert_allclose(position[:2], expected, atol=1e-12)
+        assert np.isnan(position[2])  # the height is a lower bound: the swing's (planner.swing)
+        assert [ph.swing_height for ph in step.swing] == [footstep.height] * 2
         assert landing.at == Boundary(first + 2, "end") and landing.tolerance == 0.0
         target = landing.frames[footstep.contact]
         np.testing.assert_allclose(target.position, [footstep.x, footstep.y, 0.0], atol=1e-12)
@@ -81,7 +84,7 @@ def test_phases_and_keyframes_of_two_steps(talos):
 
 
 def test_schedule_puts_each_foot_on_its_footholds(talos):
-    p = Problem(talos, knots_per_phase=4)
+    p = Problem(talos, intervals_per_phase=4)
     steps = gait.straight(3, 0.15, half_width=0.085, start=(0.0, 0.0))
     gait.add_gait(p, steps)
     s = schedule(p)
@@ -206,7 +209,7 @@ TERRAIN_STEPS = [
 
 def test_terrain_keyframes_are_where_the_surfaces_say(talos):
     environment = _stones()
-    p = Problem(talos, knots_per_phase=4, environment=environment)
+    p = Problem(talos, intervals_per_phase=4, environment=environment)
     g = gait.add_gait(p, TERRAIN_STEPS)
     assert [ph.surfaces for ph in p.phases] == [
         ("ground", "ground"),
@@ -242,9 +245,9 @@ def test_terrain_keyframes_are_where_the_surfaces_say(talos):
         np.testing.assert_allclose(com.com[:2], centres[step.support][:2], atol=1e-12)
         position = middle.frames[footstep.contact].position
         np.testing.assert_allclose(position[:2], (lift_off[:2] + landing[:2]) / 2, atol=1e-12)
-        # the swing height is taken above the higher of the two sole centres (up to stone 2, down
-        # from stone 1)
-        assert position[2] == pytest.approx(max(lift_off[2], landing[2]) + footstep.height, abs=1e-12)
+        # the height is the swing's, a lower bound above both surfaces (planner.swing)
+        assert np.isnan(position[2])
+        assert [ph.swing_height for ph in step.swing] == [footstep.height] * len(step.swing)
         centres[footstep.contact] = landing
     # the stances: fixed on stone 1 and on the ground (their in-plane pose), free on stone 2
     stances = {(st.contact, st.surface): st.placement for st in schedule(p).stances}
@@ -260,7 +263,7 @@ def test_terrain_keyframes_are_where_the_surfaces_say(talos):
 def test_a_swing_in_one_phase(talos):
     environment = _stones()
     step = gait.Footstep("right_foot", 0.24, -0.09, double_support=0.6, single_support=0.9, surface="stone_1")
-    split, one = (Problem(talos, knots_per_phase=3, environment=environment) for _ in range(2))
+    split, one = (Problem(talos, intervals_per_phase=3, environment=environment) for _ in range(2))
     gait.add_gait(split, [step], knots_double=3)
     g = gait.add_gait(one, [step], knots_double=3, split_swing=False)
     (swing,) = g.steps[0].swing
@@ -316,7 +319,7 @@ def test_solved_terrain_gait_lands_on_the_surfaces(talos):
     where the footsteps say; the swing sole at mid-swing above the higher of its two sole centres
     (the free landing: its surface's centre) by the step's height, within the swing tolerance."""
     environment = _stones()
-    p = Problem(talos, knots_per_phase=3, cwc_scale=0.9, environment=environment)
+    p = Problem(talos, intervals_per_phase=3, cwc_scale=0.9, environment=environment)
     steps = [dataclasses.replace(s, double_support=0.8, single_support=0.9) for s in TERRAIN_STEPS[:2]]
     g = gait.add_gait(p, steps, com_tolerance=0.02, swing_tolerance=0.02, knots_double=3)
     solution = planner.solve(p, verbose=False)

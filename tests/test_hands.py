@@ -16,9 +16,6 @@ import planner
 import problems
 import robots
 from planner import verification
-from planner.contact import ContactSurface, cone_from_spec
-from planner.environment import Environment, Surface
-from planner.errors import ContactError, RobotError
 from planner.clearance import (
     CLEARANCE_DEPTH,
     CLEARANCE_EDGE,
@@ -26,6 +23,9 @@ from planner.clearance import (
     clearance,
     clearance_margin,
 )
+from planner.contact import ContactSurface, cone_from_spec
+from planner.environment import Environment, Surface
+from planner.errors import ContactError, RobotError
 from planner.nlp import NLP
 from planner.problem import Problem
 

@@ -37,7 +37,14 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
     ("guess", ("planner.guess",)),
     (
         "nlp",
-        ("planner.layout", "planner.clearance", "planner.residuals", "planner.bounds", "planner.nlp"),
+        (
+            "planner.layout",
+            "planner.clearance",
+            "planner.swing",
+            "planner.residuals",
+            "planner.bounds",
+            "planner.nlp",
+        ),
     ),
     ("solver", ("planner.solver",)),
     (
