@@ -28,7 +28,7 @@ from hypothesis import strategies as st
 import planner
 import problems
 import robots
-from planner import solution as solution_module
+from planner import result_file
 from planner.cli import main
 from planner.errors import ResultFileError
 from planner.solution import Solution
@@ -118,7 +118,7 @@ def test_solver_results_load_exactly(tmp_path):
                         k: getattr(solution, k)
                         for k in ("stats", "parameters", "keyframes", "footholds", "cones", "true_cones")
                     },
-                    default=solution_module._json_default,
+                    default=result_file._json_default,
                 )
             ),
         }
@@ -434,6 +434,19 @@ def test_duplicate_members_are_refused(stored, tmp_path):
             np.lib.format.write_array(buffer, arrays["t"][::-1].copy())
             zf.writestr("t.npy", buffer.getvalue())
     rejected(path, "t.npy", "appears twice")
+
+
+def test_a_damaged_array_header_is_named(stored, tmp_path):
+    """An .npy header whose dict numpy cannot parse (a control byte where a key ends)."""
+    arrays, meta = stored
+    path = write(tmp_path / "header.npz", arrays, meta)
+    with zipfile.ZipFile(path) as zf:
+        members = {info.filename: zf.read(info) for info in zf.infolist()}
+    members["q.npy"] = members["q.npy"].replace(b"'shape': (", b"'shapm': (").replace(b"), }", b"), \x0e")
+    with zipfile.ZipFile(path, "w") as zf:
+        for name, data in members.items():
+            zf.writestr(name, data)
+    rejected(path, "q", "is not a cwc-planner result: member 'q' is not a readable array")
 
 
 # --------------------------------------------------------------------------- fuzz
