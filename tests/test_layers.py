@@ -31,7 +31,7 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
         ),
     ),
     ("models", ("planner.contact", "planner.dynamics", "robots")),
-    ("data", ("planner.problem", "planner.solution")),
+    ("data", ("planner.problem", "planner.result_file", "planner.solution")),
     ("problem builders", ("planner.gait",)),
     ("schedule", ("planner.schedule",)),
     ("guess", ("planner.guess",)),
