@@ -490,12 +490,10 @@ def _cmd_solve(args: argparse.Namespace) -> int:
     if not solution.success:
         print(f"worst violated constraint: {stats['worst_violation']} ({stats['max_violation']:.2e})")
     from planner.api import verify
-    from planner.contact import cone_from_spec
     from planner.stance_report import stance_stability
 
-    for contact, spec in solution.cones.items():
-        margins = cone_from_spec(spec).margins(solution.wrenches[contact][solution.loaded(contact)])
-        print(f"smallest CWC margin of {contact}: {margins.min():.4g} (N or N m)")
+    for contact, margin in solution.cwc_margins().items():
+        print(f"smallest CWC margin of {contact}: {margin:.4g} (N or N m)")
     report = verify(solution, robot)
     print(report)
     print(stance_stability(solution, robot))

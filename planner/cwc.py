@@ -169,6 +169,32 @@ def _as_wrenches(w: ArrayLike) -> NDArray[np.float64]:
     return w
 
 
+def _pressing(w: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The normal forces f_z of wrenches (..., 6) where they press (f_z > 0), NaN elsewhere."""
+    return np.where(w[..., 2] > 0.0, w[..., 2], np.nan)
+
+
+def centre_of_pressure(w: ArrayLike) -> NDArray[np.float64]:
+    r"""Centre of pressure :math:`(-\tau_y / f_z, \tau_x / f_z)` of wrenches taken at a frame's origin.
+
+    The point of the frame's xy plane where the wrench's moment has no x and y component
+    (for a sole wrench: the CoP in the sole frame).
+
+    Parameters
+    ----------
+    w :
+        Wrenches :math:`(f, \tau)` at the frame's origin, shape (..., 6), N and N m.
+
+    Returns
+    -------
+    :
+        Array of shape (..., 2), m, in the frame; NaN where :math:`f_z \leq 0` (no pressure).
+    """
+    w = _as_wrenches(w)
+    with np.errstate(invalid="ignore", over="ignore"):  # infinite or tiny normal forces
+        return np.stack([-w[..., 4], w[..., 3]], axis=-1) / _pressing(w)[..., None]
+
+
 def _as_placement(
     rotation: ArrayLike, translation: ArrayLike
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -541,6 +567,31 @@ class ContactWrenchCone:
         """
         return -self.rows(w)
 
+    def normalized_margins(self, w: ArrayLike) -> NDArray[np.float64]:
+        r"""Margins in the unit-free scale of the normal force: :math:`m_i = -U_i w / (-U_{i, f_z} f_z)`.
+
+        Each row's slack is divided by the part of it the normal force buys, so that
+        :math:`m_i = 1` for a pure normal force at the rectangle centre, 0 on the face and
+        negative outside the cone: :math:`1 \mp f_x / (\mu' f_z)` for the friction rows,
+        :math:`1 \mp \mathrm{cop}_x / X` and :math:`1 \mp \mathrm{cop}_y / Y` (centred) for the
+        CoP rows; the smallest of the four yaw-min rows is
+        :math:`(\tau_z - \tau_z^{\min}) / (\mu' (X + Y) f_z)`, of the yaw-max rows
+        :math:`(\tau_z^{\max} - \tau_z) / (\mu' (X + Y) f_z)`.
+
+        Parameters
+        ----------
+        w :
+            Wrenches in the contact frame at its origin, shape (..., 6).
+
+        Returns
+        -------
+        :
+            Array of shape (..., 16), rows ordered as :data:`ROW_NAMES`; NaN where
+            :math:`f_z \leq 0` (the ratios are undefined).
+        """
+        w = _as_wrenches(w)
+        return self.margins(w) / (-self._U[:, 2] * _pressing(w)[..., None])
+
     def contains(self, w: ArrayLike, tol: float = 0.0) -> NDArray[np.bool_]:
         r"""Whether wrenches are in the cone, i.e. :math:`U w \leq \mathrm{tol}`.
 
@@ -647,7 +698,7 @@ class ContactWrenchCone:
         return 0.5 * (tz_max - tz_min)
 
     def cop(self, w: ArrayLike) -> NDArray[np.float64]:
-        r"""Centre of pressure :math:`(-\tau_y / f_z, \tau_x / f_z)` in the contact frame.
+        r"""Centre of pressure of wrenches in the contact frame (:func:`centre_of_pressure`).
 
         Since the wrench is taken at the contact frame origin, this is the CoP's
         position in the contact frame, i.e. the ``center`` offset plus the CoP
@@ -655,19 +706,12 @@ class ContactWrenchCone:
         :math:`c + [-X, X] \times [-Y, Y]` (half sizes :math:`X, Y`) for every
         wrench of the cone with :math:`f_z > 0`.
 
-        Parameters
-        ----------
-        w :
-            Wrenches in the contact frame at its origin, shape (..., 6).
-
         Returns
         -------
         :
-            Array of shape (..., 2); infinite or NaN where :math:`f_z = 0`.
+            Array of shape (..., 2), m; NaN where :math:`f_z \leq 0`.
         """
-        w = _as_wrenches(w)
-        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            return np.stack([-w[..., 4], w[..., 3]], axis=-1) / w[..., 2:3]
+        return centre_of_pressure(w)
 
     def scaled(self, scale: float, mu: float | None = None) -> ContactWrenchCone:
         """Smaller cone for planning with safety margins.

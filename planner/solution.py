@@ -25,7 +25,7 @@ import numpy as np
 import pinocchio as pin
 
 from planner import result_file
-from planner.contact import loaded_points
+from planner.contact import cone_from_spec, loaded_points
 from planner.environment import Surface, surface_from_record
 from planner.files import atomic_write
 from planner.kinematics import foothold_placement, surface_placement
@@ -118,6 +118,27 @@ class Solution:
         active there and at both neighbouring points). Where it lifts off or touches down
         (active, but not at a neighbour) the planner fixes its wrench to zero."""
         return loaded_points(self.active[contact])
+
+    def cwc_margins(self, normalized: bool = False, min_force: float = 0.0) -> dict[str, float]:
+        """``{contact: smallest margin of its wrench in its planning cone}`` over the points where
+        the contact carries load (:meth:`loaded`) with a normal force of at least ``min_force`` N.
+
+        The margins are the slacks of the cone's face rows,
+        :meth:`~planner.cwc.ContactWrenchCone.margins` (N for the friction rows, N m for the CoP
+        and yaw rows), or with ``normalized`` the unit-free
+        :meth:`~planner.cwc.ContactWrenchCone.normalized_margins` (1 at the cone's centre line,
+        0 on a face); negative outside the cone. A contact without a cone (``cones``) or never
+        so loaded is left out.
+        """
+        out = {}
+        for contact, spec in self.cones.items():
+            wrenches = self.wrenches[contact]
+            wrenches = wrenches[self.loaded(contact) & (wrenches[:, 2] >= min_force)]
+            if len(wrenches):
+                cone = cone_from_spec(spec)
+                margins = cone.normalized_margins(wrenches) if normalized else cone.margins(wrenches)
+                out[contact] = float(np.min(margins))
+        return out
 
     def foothold_placement(self, key: str) -> pin.SE3:
         """World placement of the sole of stance ``key`` (``"<contact>@<first point>"``): its

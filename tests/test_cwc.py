@@ -523,9 +523,10 @@ def test_vectorized_api(cone, center, W, tol):
     assert np.array_equal(in_cone, cone.contains(W))
 
 
-def test_cop_of_zero_normal_force_is_not_finite():
-    cop = make_cone("talos").cop(np.array([[0, 0, 0, 0.1, 0, 0], [0, 0, 1, 0.01, -0.02, 0]]))
-    assert not np.isfinite(cop[0]).any()
+def test_cop_of_zero_or_pulling_normal_force_is_nan():
+    w = np.array([[0, 0, 0, 0.1, 0, 0], [0, 0, 1, 0.01, -0.02, 0], [0, 0, -1, 0.01, -0.02, 0]])
+    cop = make_cone("talos").cop(w)
+    assert np.isnan(cop[[0, 2]]).all()
     assert np.allclose(cop[1], [0.02, 0.01])
 
 

@@ -226,7 +226,7 @@ def test_sampled_configurations_stay_on_the_lie_group(robot, solution):
 # -------------------------------------------------------------------- CWC metrics
 def test_normalized_margins_are_one_at_the_centre_and_zero_on_the_faces():
     cone = wrench_metrics.cone_from_spec({"half_length": 0.1, "half_width": 0.05, "mu": 0.5})
-    np.testing.assert_allclose(wrench_metrics.normalized_margins(cone, [[0, 0, 100.0, 0, 0, 0]]), 1.0)
+    np.testing.assert_allclose(cone.normalized_margins([[0, 0, 100.0, 0, 0, 0]]), 1.0)
     on_faces = np.array([[50.0, 0, 100, 0, 0, 0], [0, 0, 100, 0, -10.0, 0], [0, 0, 100, 5.0, 0, 0]])
     np.testing.assert_allclose(wrench_metrics.smallest_margin(cone, on_faces), 0.0, atol=1e-12)
     rng = np.random.default_rng(0)

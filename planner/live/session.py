@@ -16,8 +16,8 @@ collision meshes and their CoM paths); any entry with a motion is saved with
 :meth:`Solution.save` (atomic; ``planner view`` and :meth:`Solution.load` read it).
 
 Margins are the smallest normalized CWC margin of each foot over its loaded points
-(:func:`planner.viz.wrench_metrics.smallest_margin`: 1 at the cone's centre line, 0 on a face,
-negative outside), in the planning cone.
+(:meth:`Solution.cwc_margins`: 1 at the cone's centre line, 0 on a face, negative outside), in
+the planning cone, where it carries at least :data:`LOADED_SHARE` of the robot's weight.
 """
 
 from __future__ import annotations
@@ -47,14 +47,14 @@ from planner.solution import Solution
 from planner.solver import DEFAULT_OPTIONS, Iteration
 from planner.viz import geometry
 from planner.viz.meshcat_viewer import draw_preview, draw_solution, start_server
-from planner.viz.wrench_metrics import smallest_margin, solution_cone
 
 COMPARE_NODE = "compare"
 GHOST_COLOURS = ((0.95, 0.55, 0.15, 0.35), (0.60, 0.30, 0.85, 0.35))
 """RGBA of the two compared entries' ghosts (orange, purple)."""
 CANCEL_GRACE_S = 5.0  # s a terminated solve process may take to exit before SIGKILL
 LOADED_SHARE = 0.05
-"""Share of the robot's weight above which a sole's margin counts (:func:`margins`)."""
+"""Share of the robot's weight above which a sole's margin counts (below it the normalized margin is
+set by a vanishing normal force: a sole unloading before lift-off)."""
 PROGRESS_KEPT = 200  # iterations of the running solve kept for the page
 
 
@@ -111,20 +111,6 @@ class Entry:
 
 def _finite(value: Any) -> float | None:
     return float(value) if value is not None and np.isfinite(value) else None
-
-
-def margins(solution: Solution, weight: float) -> dict[str, float]:
-    """``{contact: smallest normalized CWC margin}`` over the points where the contact carries at
-    least :data:`LOADED_SHARE` of the robot's ``weight`` (N) in its planning cone (below that the
-    ratio is set by a vanishing normal force: a sole unloading before lift-off). A contact never so
-    loaded is left out."""
-    out = {}
-    for contact in solution.cones:
-        wrenches = solution.wrenches[contact]
-        loaded = wrenches[solution.loaded(contact) & (wrenches[:, 2] >= LOADED_SHARE * weight)]
-        if len(loaded):
-            out[contact] = float(np.min(smallest_margin(solution_cone(solution, contact), loaded)))
-    return out
 
 
 class _Job:
@@ -324,7 +310,7 @@ class Session:
         entry.build_time = _finite(stats.get("build_time"))
         entry.solve_time = _finite(stats.get("solve_time"))
         robot = self.robot(solution)
-        entry.margins = margins(solution, robot.mass * GRAVITY)
+        entry.margins = solution.cwc_margins(normalized=True, min_force=LOADED_SHARE * robot.mass * GRAVITY)
         com = geometry.com_positions(robot.model, solution.q)
         entry.com = [[float(t), *map(float, c)] for t, c in zip(solution.t, com, strict=True)]
         if solution.success:

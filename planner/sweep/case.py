@@ -6,9 +6,9 @@ that builds and solves one case and returns its results as plain data: ``success
 ``build_time`` (the solution's ``stats["build_time"]``, s), ``cpu_time`` (CPU seconds of
 build + solve: less than their wall time when the case waited for a core),
 ``max_violation``, ``total_duration``, ``phase_durations``,
-``margin_<contact>``, and ``solution`` (the bytes of the saved
-:class:`~planner.solution.Solution` file, which the sweep writes to its store, so workers
-need no shared file system). Exceptions it raises are recorded as the case's error.
+``margin_<contact>`` (:meth:`~planner.solution.Solution.cwc_margins`), and ``solution``
+(the bytes of the saved :class:`~planner.solution.Solution` file, which the sweep writes to
+its store, so workers need no shared file system). Exceptions it raises are recorded as the case's error.
 
 :func:`run_case` is the real one; :func:`noop_case` solves nothing and serves to measure
 what the executors cost per case. Tests and benchmarks pass their own.
@@ -26,7 +26,6 @@ from typing import Any
 
 import problems
 from planner import solver
-from planner.contact import cone_from_spec
 from planner.nlp import NLP
 
 
@@ -36,13 +35,7 @@ def run_case(problem: str, params: dict[str, Any], ipopt: dict[str, Any]) -> dic
     solution = solver.solve_nlp(NLP(problems.build(problem, **params)), verbose=False, **ipopt)
     cpu = time.process_time() - cpu
     stats = solution.stats
-    margins = {}
-    for contact, spec in solution.cones.items():
-        loaded = solution.loaded(contact)
-        if loaded.any():
-            margins[f"margin_{contact}"] = float(
-                cone_from_spec(spec).margins(solution.wrenches[contact][loaded]).min()
-            )
+    margins = {f"margin_{contact}": margin for contact, margin in solution.cwc_margins().items()}
     with tempfile.TemporaryDirectory() as tmp:
         data = solution.save(Path(tmp) / "case.npz").read_bytes()
     return {

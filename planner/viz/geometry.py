@@ -16,6 +16,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from planner.constants import GRAVITY
+from planner.cwc import centre_of_pressure
 
 ARROW_LENGTH_PER_WEIGHT = 0.6
 """Length of a force arrow (m) for a force equal to the robot's weight m g."""
@@ -44,10 +45,10 @@ def com_positions(model: pin.Model, q: ArrayLike) -> NDArray[np.float64]:
 
 
 def cops_in_sole(wrenches: ArrayLike) -> NDArray[np.float64]:
-    """Centre of pressure ``(-ty/fz, tx/fz, 0)`` in the sole frame, (K, 3), m; NaN where fz <= 0."""
-    w = np.asarray(wrenches, dtype=float)
-    fz = np.where(w[:, 2] > 0.0, w[:, 2], np.nan)
-    return np.stack([-w[:, 4] / fz, w[:, 3] / fz, np.zeros(len(w))], axis=1)
+    """Centre of pressure ``(-ty/fz, tx/fz, 0)`` in the sole frame (:func:`planner.cwc.centre_of_pressure`
+    at z = 0), (K, 3), m; NaN where fz <= 0."""
+    cop = centre_of_pressure(wrenches)
+    return np.hstack([cop, np.zeros((len(cop), 1))])
 
 
 def cops_world(placements: ArrayLike, wrenches: ArrayLike) -> NDArray[np.float64]:

@@ -23,6 +23,7 @@ import pinocchio as pin
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
+from planner.cwc import centre_of_pressure
 from planner.errors import ResultFileError
 from planner.files import atomic_open
 from planner.stance_report import stance_stability
@@ -315,8 +316,7 @@ def net_cop(solution: Any, robot: Any) -> np.ndarray:
         f = np.einsum("kij,kj->ki", M[:, :3, :3], w[:, :3])
         force += f
         moment += np.einsum("kij,kj->ki", M[:, :3, :3], w[:, 3:]) + np.cross(M[:, :3, 3], f)
-    fz = np.where(force[:, 2] > 0.0, force[:, 2], np.nan)
-    return np.stack([-moment[:, 1] / fz, moment[:, 0] / fz], axis=1)
+    return centre_of_pressure(np.hstack([force, moment]))
 
 
 def plot_footsteps(solution: Any, robot: Any = None) -> Figure:

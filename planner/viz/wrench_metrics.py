@@ -4,15 +4,16 @@ Wrenches ``w = (fx, fy, fz, tx, ty, tz)`` (N, N m) are the ground's wrench on th
 in the sole frame at the sole centre, shape (K, 6). All results are NaN where
 ``fz <= 0`` (no contact force: the ratios are undefined).
 
-The **normalized margin** of face row i of the cone (``U w <= 0``) divides the row's slack
+The **normalized margin** of face row i of the cone (``U w <= 0``,
+:meth:`~planner.cwc.ContactWrenchCone.normalized_margins`) divides the row's slack
 ``-U_i w`` by the part of it that the normal force buys, ``-U_i[fz] * fz``:
 
     m_i = -U_i w / (-U_i[fz] fz) = 1 - (U_i w - U_i[fz] fz) / (-U_i[fz] fz)
 
 so that m_i = 1 for a pure normal force at the sole centre, 0 on the face, negative
 outside the cone. For the friction rows this is ``1 -+ fx / (mu fz)``, for the CoP rows
-``1 -+ cop_x / X``; every row is in the same unit-free scale, so their minimum says
-how close the wrench is to the cone's boundary.
+``1 -+ cop_x / X``; every row is in the same unit-free scale, so their minimum
+(:func:`smallest_margin`) says how close the wrench is to the cone's boundary.
 """
 
 from __future__ import annotations
@@ -51,17 +52,10 @@ def _normal_force(w: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.where(w[..., 2] > 0.0, w[..., 2], np.nan)
 
 
-def normalized_margins(cone: ContactWrenchCone, w: ArrayLike) -> NDArray[np.float64]:
-    """Normalized margin of each of the 16 face rows (see the module docstring), (K, 16)."""
-    w = np.asarray(w, dtype=float)
-    U = cone.face_matrix()
-    return cone.margins(w) / (-U[:, 2] * _normal_force(w)[..., None])
-
-
 def smallest_margin(cone: ContactWrenchCone, w: ArrayLike) -> NDArray[np.float64]:
     """Smallest normalized margin over the face rows, (K,): 1 at the cone's centre line,
     0 on its boundary, negative outside."""
-    return np.min(normalized_margins(cone, w), axis=-1)
+    return np.min(cone.normalized_margins(w), axis=-1)
 
 
 def normalized_components(cone: ContactWrenchCone, w: ArrayLike) -> dict[str, NDArray[np.float64]]:
@@ -75,7 +69,7 @@ def normalized_components(cone: ContactWrenchCone, w: ArrayLike) -> dict[str, ND
     w = np.asarray(w, dtype=float)
     fz = _normal_force(w)
     undefined = np.isnan(fz)
-    cop = np.where(undefined[..., None], np.nan, cone.cop(w))
+    cop = cone.cop(w)
     tz_min, tz_max = cone.yaw_bounds(w)
     mu = cone.friction_slope
 
