@@ -181,7 +181,7 @@ def _add_verify(sub: argparse._SubParsersAction) -> None:
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
-    from planner.sim.report import report_table, walk_table
+    from planner.sim.report import report_table
     from planner.sim.simulate import (
         check_speed,
         robustness,
@@ -190,6 +190,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         simulate,
         walk_reports,
     )
+    from planner.sim.walk_report import walk_table
     from planner.solution import Solution
 
     try:

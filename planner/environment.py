@@ -1,4 +1,5 @@
-r"""Contact surfaces as data: ground, stairs, ramps, stepping stones, tables, walls.
+r"""Contact surfaces as data: the ground and the surfaces of a scene (stairs, ramps, stepping
+stones, tables, walls: laid out by :mod:`planner.scenes`).
 
 A :class:`Surface` is a rectangle placed anywhere in the world: its frame S has its
 origin at the rectangle's centre, its x and y axes along the rectangle's length and
@@ -26,6 +27,7 @@ from typing import Any, Literal, Protocol, TypeVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from planner import scenes
 from planner.cwc import _CORNER_SIGNS, _as_placement, _is_zero, check_positive
 from planner.errors import ContactError
 
@@ -48,24 +50,6 @@ GROUND_TOLERANCE = 1e-9
 CONTACT_KINDS: tuple[str, ...] = ("foot", "hand")
 
 Expression = TypeVar("Expression")
-
-
-def rotation_rpy(roll: float, pitch: float, yaw: float) -> NDArray[np.float64]:
-    r"""Rotation :math:`R_z(\text{yaw}) R_y(\text{pitch}) R_x(\text{roll})` (angles in rad).
-
-    Returns
-    -------
-    :
-        Matrix (3, 3) whose columns are the rotated frame's axes in the world.
-    """
-    cr, sr, cp, sp, cy, sy = (f(a) for a in (roll, pitch, yaw) for f in (math.cos, math.sin))
-    return np.array(
-        [
-            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-            [-sp, cp * sr, cp * cr],
-        ]
-    )
 
 
 @dataclass(frozen=True)
@@ -521,7 +505,7 @@ class Environment:
         """A new environment with these surfaces added (e.g. a wall next to stairs)."""
         return Environment(None, [*self, *surfaces])
 
-    # ------------------------------------------------------------------ scenes
+    # ------------------------------------------------------------------ scenes (planner.scenes)
 
     @classmethod
     def flat(cls, mu: float) -> Environment:
@@ -530,29 +514,10 @@ class Environment:
 
     @classmethod
     def stairs(
-        cls,
-        n: int,
-        rise: float,
-        run: float,
-        width: float,
-        mu: float,
-        start_x: float = 0.3,
-        y: float = 0.0,
+        cls, n: int, rise: float, run: float, width: float, mu: float, start_x: float = 0.3, y: float = 0.0
     ) -> Environment:
-        """Ground and ``n`` steps going up along world +x.
-
-        Step k (named ``"step_k"``, k = 1..n) is the horizontal tread at z = k ``rise``
-        spanning x in [``start_x`` + (k - 1) ``run``, ``start_x`` + k ``run``], centred
-        at world y = ``y``, ``width`` wide (full sizes, m).
-        """
-        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
-            raise ContactError(f"n (steps) must be an integer >= 1, got {n!r}", name="n", value=n)
-        rise, run, width = (check_positive(k, v) for k, v in (("rise", rise), ("run", run), ("width", width)))
-        steps = [
-            Surface(f"step_{k}", np.eye(3), [start_x + (k - 0.5) * run, y, k * rise], run / 2, width / 2, mu)
-            for k in range(1, n + 1)
-        ]
-        return cls(mu, steps)
+        """Ground and ``n`` treads up along world +x (:func:`planner.scenes.stairs`), friction ``mu``."""
+        return cls._scene(mu, scenes.stairs(n, rise, run, width, start_x, y))
 
     @classmethod
     def ramp(
@@ -564,24 +529,8 @@ class Environment:
         start_x: float = 0.3,
         y: float = 0.0,
     ) -> Environment:
-        """Ground and a plane ``"ramp"`` rising along world +x by ``angle_deg`` degrees.
-
-        Its lower edge is the line x = ``start_x``, z = 0; ``length`` (along the slope)
-        and ``width`` are full sizes in m. The ramp frame's x axis points up the slope,
-        (cos a, 0, sin a); its normal is (-sin a, 0, cos a).
-        """
-        angle = float(angle_deg)
-        if not -90.0 < angle < 90.0:
-            raise ContactError(
-                f"angle_deg must be in (-90, 90) degrees, got {angle_deg!r}",
-                name="angle_deg",
-                value=angle_deg,
-            )
-        length, width = check_positive("length", length), check_positive("width", width)
-        a = math.radians(angle)
-        R = rotation_rpy(0.0, -a, 0.0)
-        centre = np.array([start_x, y, 0.0]) + 0.5 * length * R[:, 0]
-        return cls(mu, [Surface("ramp", R, centre, length / 2, width / 2, mu)])
+        """Ground and a ``"ramp"`` rising along world +x (:func:`planner.scenes.ramp`), friction ``mu``."""
+        return cls._scene(mu, scenes.ramp(angle_deg, length, width, start_x, y))
 
     @classmethod
     def stepping_stones(
@@ -592,28 +541,9 @@ class Environment:
         half_width: float = 0.15,
         ground: bool = False,
     ) -> Environment:
-        """Stones ``"stone_1"``, ... each ``(x, y, z)`` or ``(x, y, z, roll_deg, pitch_deg[, yaw_deg])``.
-
-        ``(x, y, z)`` is the centre of the stone's top face in the world, m; the angles
-        (degrees) tilt it (:func:`rotation_rpy`). Half sizes in m. No ground unless
-        ``ground`` (the stones cross a gap).
-        """
-        surfaces = []
-        for i, stone in enumerate(stones, start=1):
-            values = np.asarray(stone, dtype=float).ravel()
-            if values.size not in (3, 5, 6):
-                raise ContactError(
-                    f"stone {i} must be (x, y, z[, roll_deg, pitch_deg[, yaw_deg]]), got {stone!r}",
-                    name=f"stone_{i}",
-                    value=stone,
-                )
-            angles = np.radians(np.r_[values[3:], np.zeros(6 - max(values.size, 3))][:3])
-            surfaces.append(
-                Surface(f"stone_{i}", rotation_rpy(*angles), values[:3], half_length, half_width, mu)
-            )
-        if not surfaces:
-            raise ContactError("stones must hold at least one stone", name="stones", value=stones)
-        return cls(mu if ground else None, surfaces)
+        """Stones ``"stone_1"``, ... (:func:`planner.scenes.stepping_stones`), friction ``mu``; no
+        ground unless ``ground`` (the stones cross a gap)."""
+        return cls._scene(mu, scenes.stepping_stones(stones, half_length, half_width), ground)
 
     @classmethod
     def table(
@@ -625,9 +555,8 @@ class Environment:
         half_length: float = 0.4,
         half_width: float = 0.6,
     ) -> Environment:
-        """Ground and a horizontal ``"table"`` top at z = ``height`` (m), centred at (x, y), normal up."""
-        height = check_positive("height", height)
-        return cls(mu, [Surface("table", np.eye(3), [x, y, height], half_length, half_width, mu)])
+        """Ground and a horizontal ``"table"`` top (:func:`planner.scenes.table`), friction ``mu``."""
+        return cls._scene(mu, scenes.table(height, x, y, half_length, half_width))
 
     @classmethod
     def wall(
@@ -639,15 +568,11 @@ class Environment:
         half_length: float = 1.0,
         half_width: float = 1.0,
     ) -> Environment:
-        """Ground and a vertical ``"wall"`` at ``distance`` (m) from the world z axis, facing it.
+        """Ground and a vertical ``"wall"`` facing the world z axis (:func:`planner.scenes.wall`),
+        friction ``mu``."""
+        return cls._scene(mu, scenes.wall(distance, yaw_deg, height, half_length, half_width))
 
-        The wall's centre is ``distance`` (cos yaw, sin yaw, 0) + (0, 0, ``height``) with
-        ``yaw_deg`` in degrees (0: the wall is ahead, along +x); its outward normal is
-        -(cos yaw, sin yaw, 0), its x axis horizontal, (sin yaw, -cos yaw, 0), half size
-        ``half_length``, and its y axis vertical, up, half size ``half_width`` (m).
-        """
-        distance = check_positive("distance", distance)
-        c, s = math.cos(math.radians(yaw_deg)), math.sin(math.radians(yaw_deg))
-        R = np.array([[s, 0.0, -c], [-c, 0.0, -s], [0.0, 1.0, 0.0]])
-        centre = [distance * c, distance * s, height]
-        return cls(mu, [Surface("wall", R, centre, half_length, half_width, mu)])
+    @classmethod
+    def _scene(cls, mu: float, rectangles: Iterable[scenes.Rectangle], ground: bool = True) -> Environment:
+        """The rectangles as surfaces of friction ``mu``, and the ground (the same ``mu``) if ``ground``."""
+        return cls(mu if ground else None, [Surface(*rectangle, mu) for rectangle in rectangles])

@@ -7,7 +7,7 @@ no selected problem takes is an error), ``planner.transcribe`` and ``planner.sol
 median), ``planner.verify`` (pinocchio numerics), then
 ``planner.sim.simulate.simulate`` at each speed factor with each controller (defaults of
 :mod:`planner.sim.mjcf`, :mod:`planner.sim.qp_controller`, :mod:`planner.sim.tracking` and the
-event thresholds of :mod:`planner.sim.report`). A failed solve is replayed too (its status says
+event thresholds of :mod:`planner.sim.events`). A failed solve is replayed too (its status says
 so). The replays are deterministic: flat, tilt, slip and the events need no repeats.
 
 Derivatives: ``--derivatives compiled`` (default, as ``planner solve``) loads each block's compiled
@@ -27,7 +27,7 @@ torque tracking error of a contact (N, N m), the largest joint error (deg) and C
 plan (mm: "flat" says nothing of how far the controller left the plan), the time a joint sits at
 its torque limit (s), Ipopt's status. Below the table, every replay's own summary
 (``SimReport.summary()``: the events in time order, the light edges, the saturated joints), and
-the per-stance table of walks (``planner.sim.report.walk_table``).
+the per-stance table of walks (``planner.sim.walk_report.walk_table``).
 
 With ``--out DIR``: ``DIR/<label>.npz`` (``Solution.save``), ``DIR/<label>/<controller>/`` (the
 files of ``planner simulate --out``) and ``DIR/table.txt``, all written atomically; nothing is
@@ -53,8 +53,9 @@ from planner.cli import UserError, _parse_params  # noqa: E402
 from planner.errors import PlannerError, ProblemError  # noqa: E402
 from planner.files import atomic_write, check_writable  # noqa: E402
 from planner.problem import Problem  # noqa: E402
-from planner.sim.report import SimReport, walk_table  # noqa: E402
+from planner.sim.report import SimReport  # noqa: E402
 from planner.sim.simulate import check_controller, check_speed, save_results, simulate, walk_reports  # noqa: E402
+from planner.sim.walk_report import walk_table  # noqa: E402
 
 
 @dataclass(frozen=True)

@@ -11,10 +11,10 @@ import pinocchio as pin
 import pytest
 
 import robots
+from planner.sim.events import summarize
 from planner.sim.mjcf import build_model
 from planner.sim.qp_controller import QPGains, WholeBodyQP
 from planner.sim.reference import static_reference
-from planner.sim.report import summarize
 from planner.sim.simulate import bisect, simulate
 from planner.sim.tracking import JointPD, Push, track
 from planner.solution import Solution

@@ -21,9 +21,9 @@ from planner.environment import (
     corners_rows,
     fits,
     is_floor,
-    rotation_rpy,
 )
 from planner.errors import ContactError
+from planner.scenes import rotation_rpy
 
 SIGNS = np.array([[1, 1], [1, -1], [-1, -1], [-1, 1]])
 

@@ -15,9 +15,10 @@ import pytest
 import planner
 import robots
 from planner import gait
-from planner.environment import Environment, Surface, rotation_rpy
+from planner.environment import Environment, Surface
 from planner.errors import ContactError, ProblemError
 from planner.problem import Boundary, Problem
+from planner.scenes import rotation_rpy
 from planner.schedule import schedule
 
 FEET = ["left_foot", "right_foot"]

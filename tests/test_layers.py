@@ -26,6 +26,7 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
             "planner.assembly",
             "planner.codegen",
             "planner.kinematics",
+            "planner.scenes",
             "planner.environment",
             "planner.giwc",
         ),

@@ -18,11 +18,13 @@ import problems
 import robots
 from planner.cli import main
 from planner.errors import SimulationError
+from planner.sim.events import summarize, tilt_deg
 from planner.sim.measure import Recording, SideContacts, contact_forces
 from planner.sim.mjcf import SimOptions, build_model, inertia_errors, urdf_for_mujoco
+from planner.sim.plots import plot_cop, plot_tilt
 from planner.sim.qp_controller import WholeBodyQP
 from planner.sim.reference import from_solution, inverse_dynamics, static_reference
-from planner.sim.report import SideContact, plot_cop, plot_tilt, report_table, summarize, tilt_deg
+from planner.sim.report import SideContact, report_table
 from planner.sim.simulate import simulate
 from planner.sim.tracking import track
 from planner.solution import Solution

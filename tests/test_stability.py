@@ -21,9 +21,10 @@ from scipy.spatial import ConvexHull
 
 from planner.constants import GRAVITY_VECTOR
 from planner.cwc import ContactWrenchCone
-from planner.environment import Environment, rotation_rpy
+from planner.environment import Environment
 from planner.errors import ContactError
 from planner.giwc import WrenchCone, giwc, gravito_inertial_wrench, static_com_region
+from planner.scenes import rotation_rpy
 
 try:
     import cdd

@@ -17,10 +17,11 @@ import pytest
 import planner
 import problems
 import robots
-from planner.environment import Environment, Surface, rotation_rpy
+from planner.environment import Environment, Surface
 from planner.errors import ContactError, ProblemError
 from planner.kinematics import in_plane_pose, surface_placement
 from planner.problem import Problem
+from planner.scenes import rotation_rpy
 
 FEET = ["left_foot", "right_foot"]
 

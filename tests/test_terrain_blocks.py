@@ -23,10 +23,10 @@ from planner.environment import (
     SURFACE_THICKNESS,
     Environment,
     Surface,
-    rotation_rpy,
     solid,
     surface_record,
 )
+from planner.scenes import rotation_rpy
 from planner.sim.mjcf import SimModel, build_model
 
 TERRAIN = {  # catalogue problem -> its surfaces that stand on the ground (filled down to z = 0)

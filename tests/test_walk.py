@@ -17,8 +17,8 @@ import problems
 import robots
 from planner import timescaling
 from planner.constants import GRAVITY
-from planner.sim.report import walk_report
 from planner.sim.simulate import simulate
+from planner.sim.walk_report import walk_report
 from planner.viz import plots
 
 

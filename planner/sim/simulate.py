@@ -35,22 +35,15 @@ from planner.contact import ContactSurface
 from planner.errors import SimulationError
 from planner.files import atomic_open, atomic_write
 from planner.kinematics import foothold_of
+from planner.sim.events import Thresholds, summarize
 from planner.sim.measure import Recording
 from planner.sim.mjcf import SimModel, SimOptions, build_model
+from planner.sim.plots import plot_cop, plot_tilt
 from planner.sim.qp_controller import QPGains, WholeBodyQP
 from planner.sim.reference import Reference, from_solution
-from planner.sim.report import (
-    SimReport,
-    Thresholds,
-    WalkReport,
-    plot_cop,
-    plot_tilt,
-    report_table,
-    summarize,
-    walk_report,
-    walk_table,
-)
+from planner.sim.report import SimReport, report_table
 from planner.sim.tracking import Gains, JointPD, Push, track
+from planner.sim.walk_report import WalkReport, walk_report, walk_table
 from planner.solution import Solution
 from robots import Robot
 
@@ -170,7 +163,7 @@ def simulate(
         ``"pd"``, :class:`~planner.sim.qp_controller.QPGains` for ``"qp"``), event
         thresholds (defaults documented in :mod:`planner.sim.mjcf`,
         :mod:`planner.sim.tracking`, :mod:`planner.sim.qp_controller`,
-        :mod:`planner.sim.report`).
+        :mod:`planner.sim.events`).
     settle, hold:
         Seconds spent holding the first knot before the motion and the last one after it.
     sim:
@@ -314,7 +307,7 @@ def robustness_table(rows: list[Robustness]) -> str:
 
 
 def walk_reports(results: list[SimResult], solution: Solution) -> list[WalkReport] | None:
-    """The walk report of every replay (:func:`planner.sim.report.walk_report`), or ``None`` when
+    """The walk report of every replay (:func:`planner.sim.walk_report.walk_report`), or ``None`` when
     the plan is not a walk (no sole lands again)."""
     mass = robots.load(solution.robot).mass
     # the world (x, y, heading) of every foothold, also of those on stairs, ramps and stones
@@ -325,8 +318,8 @@ def walk_reports(results: list[SimResult], solution: Solution) -> list[WalkRepor
 
 def save_results(results: list[SimResult], solution: Solution, out: str | Path) -> list[Path]:
     """Write ``report.txt`` (table), ``report.json`` (reports), ``cop.png`` and ``tilt.png``
-    (see :func:`planner.sim.report.plot_cop` / ``plot_tilt``) into directory ``out``, and
-    ``walk.txt`` (:func:`planner.sim.report.walk_table`) for a walk."""
+    (see :func:`planner.sim.plots.plot_cop` / ``plot_tilt``) into directory ``out``, and
+    ``walk.txt`` (:func:`planner.sim.walk_report.walk_table`) for a walk."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     reports = [result.report for result in results]
