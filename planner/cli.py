@@ -167,7 +167,7 @@ def _add_verify(sub: argparse._SubParsersAction) -> None:
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
-    from planner.sim.report import report_table, walk_table
+    from planner.sim.report import report_table
     from planner.sim.simulate import (
         check_speed,
         robustness,
@@ -176,6 +176,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         simulate,
         walk_reports,
     )
+    from planner.sim.walk_report import walk_table
     from planner.solution import Solution
 
     try:

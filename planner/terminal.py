@@ -157,11 +157,7 @@ def solve_summary(solution: Solution) -> str:
 
 
 def cwc_margin_lines(solution: Solution) -> str:
-    """The smallest margin of each contact's planning cone over the points where it carries load."""
-    from planner.contact import cone_from_spec
-
-    lines = []
-    for contact, spec in solution.cones.items():
-        margins = cone_from_spec(spec).margins(solution.wrenches[contact][solution.loaded(contact)])
-        lines.append(f"smallest CWC margin of {contact}: {margins.min():.4g} (N or N m)")
-    return "\n".join(lines)
+    """The smallest margin of each contact's planning cone over the points where it carries load
+    (:meth:`~planner.solution.Solution.cwc_margins`)."""
+    return "\n".join(f"smallest CWC margin of {contact}: {margin:.4g} (N or N m)"
+                     for contact, margin in solution.cwc_margins().items())  # fmt: skip
