@@ -21,9 +21,13 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from planner.cwc import ContactWrenchCone, _is_zero, check_positive
+from planner import checks
+from planner.cwc import ContactWrenchCone, _is_zero
 from planner.environment import CONTACT_KINDS
 from planner.errors import ContactError
+
+PLANNING_SOLE = "the planning sole within the real one"
+"""Why a planning scale of the sole's half sizes is at most 1 (said by the errors that refuse one)."""
 
 
 @dataclass(frozen=True)
@@ -65,16 +69,14 @@ class ContactSurface:
                 f"frame must be a frame name, got {self.frame!r}", name="frame", value=self.frame
             )
         if not (_is_zero(self.half_length) and _is_zero(self.half_width)):
-            object.__setattr__(self, "half_length", check_positive("half_length", self.half_length))
-            object.__setattr__(self, "half_width", check_positive("half_width", self.half_width))
+            for key in ("half_length", "half_width"):
+                size = checks.positive(key, getattr(self, key), ContactError, note="m")
+                object.__setattr__(self, key, size)
         else:
             object.__setattr__(self, "half_length", 0.0)
             object.__setattr__(self, "half_width", 0.0)
-        object.__setattr__(self, "mu", check_positive("mu", self.mu))
-        if self.kind not in CONTACT_KINDS:
-            raise ContactError(
-                f"kind must be one of {CONTACT_KINDS}, got {self.kind!r}", name="kind", value=self.kind
-            )
+        object.__setattr__(self, "mu", checks.positive("mu", self.mu, ContactError))
+        checks.one_of("kind", self.kind, CONTACT_KINDS, ContactError)
 
     @property
     def is_point(self) -> bool:
@@ -97,14 +99,10 @@ class ContactSurface:
         friction:
             ``"pyramid"`` or ``"inscribed"``, see :class:`ContactWrenchCone`.
         """
-        cwc_scale = check_positive("cwc_scale", cwc_scale)
-        if cwc_scale > 1.0:
-            raise ContactError(
-                f"cwc_scale must be in (0, 1] (the planning sole within the real one), got {cwc_scale!r}",
-                name="cwc_scale",
-                value=cwc_scale,
-            )
-        mu = self.mu if mu is None else check_positive("mu", mu)
+        cwc_scale = checks.in_range(
+            "cwc_scale", cwc_scale, ContactError, 0.0, 1.0, low_open=True, note=PLANNING_SOLE
+        )
+        mu = self.mu if mu is None else checks.positive("mu", mu, ContactError)
         X, Y = cwc_scale * self.half_length, cwc_scale * self.half_width
         return ContactWrenchCone(X, Y, mu, friction=friction)
 

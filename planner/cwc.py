@@ -40,6 +40,7 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from planner import checks
 from planner.errors import ContactError
 
 FRICTION_MODELS: tuple[str, ...] = ("pyramid", "inscribed")
@@ -136,27 +137,9 @@ ROTATION_TOLERANCE = 1e-9
 """Largest entry of :math:`R^T R - I` and of :math:`\\det R - 1` accepted for a rotation matrix."""
 
 
-def check_positive(name: str, value: float) -> float:
-    """A finite positive number; booleans are refused (``True`` is not a size)."""
-    invalid = ContactError(f"{name} must be a finite positive number, got {value!r}", name=name, value=value)
-    if isinstance(value, (bool, np.bool_)):
-        raise invalid
-    try:
-        number = float(value)
-    except (TypeError, ValueError) as exc:
-        raise invalid from exc
-    if not math.isfinite(number) or number <= 0.0:
-        raise invalid
-    return number
-
-
 def _is_zero(value: object) -> bool:
     """A number (not a boolean) equal to zero."""
-    return (
-        isinstance(value, (int, float, np.integer, np.floating))
-        and not isinstance(value, (bool, np.bool_))
-        and value == 0
-    )
+    return checks.is_number(value) and value == 0
 
 
 def _as_wrenches(w: ArrayLike) -> NDArray[np.float64]:
@@ -179,12 +162,6 @@ def _as_placement(
         raise ContactError(
             f"rotation must be a (3, 3) matrix, got {rotation!r}", name="rotation", value=rotation
         ) from exc
-    try:
-        p = np.array(translation, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ContactError(
-            f"translation must be a 3-vector (m), got {translation!r}", name="translation", value=translation
-        ) from exc
     if R.shape != (3, 3) or not np.all(np.isfinite(R)):
         raise ContactError(
             f"rotation must be a finite (3, 3) matrix, got {R.tolist()}", name="rotation", value=R
@@ -197,10 +174,7 @@ def _as_placement(
             name="rotation",
             value=R,
         )
-    if p.shape != (3,) or not np.all(np.isfinite(p)):
-        raise ContactError(
-            f"translation must be a finite 3-vector (m), got {p.tolist()}", name="translation", value=p
-        )
+    p = checks.vector("translation", translation, 3, ContactError, note="m")
     return R, p
 
 
@@ -260,24 +234,11 @@ class ContactWrenchCone:
         if _is_zero(half_length) and _is_zero(half_width):
             self._half_length = self._half_width = 0.0
         else:
-            self._half_length = check_positive("half_length", half_length)
-            self._half_width = check_positive("half_width", half_width)
-        self._mu = check_positive("mu", mu)
-        if not isinstance(friction, str) or friction not in FRICTION_MODELS:
-            raise ContactError(
-                f"friction must be one of {FRICTION_MODELS}, got {friction!r}",
-                name="friction",
-                value=friction,
-            )
-        self._friction = friction
-        try:
-            c = np.array(center, dtype=float).reshape(2)
-        except (TypeError, ValueError) as exc:
-            raise ContactError(
-                f"center must be two numbers (x, y), got {center!r}", name="center", value=center
-            ) from exc
-        if not np.all(np.isfinite(c)):
-            raise ContactError(f"center must be finite, got {center!r}", name="center", value=center)
+            self._half_length = checks.positive("half_length", half_length, ContactError, note="m")
+            self._half_width = checks.positive("half_width", half_width, ContactError, note="m")
+        self._mu = checks.positive("mu", mu, ContactError)
+        self._friction = checks.one_of("friction", friction, FRICTION_MODELS, ContactError)
+        c = checks.vector("center", center, 2, ContactError, note="x, y in m")
         c.flags.writeable = False
         self._center = c
         c3 = np.array([c[0], c[1], 0.0])
@@ -688,7 +649,7 @@ class ContactWrenchCone:
         :
             New cone with the same friction model and centre.
         """
-        scale = check_positive("scale", scale)
+        scale = checks.positive("scale", scale, ContactError)
         return ContactWrenchCone(
             scale * self.half_length,
             scale * self.half_width,

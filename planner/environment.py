@@ -26,7 +26,8 @@ from typing import Any, Literal, Protocol, TypeVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from planner.cwc import _CORNER_SIGNS, _as_placement, _is_zero, check_positive
+from planner import checks
+from planner.cwc import _CORNER_SIGNS, _as_placement, _is_zero
 from planner.errors import ContactError
 
 GROUND = "ground"
@@ -178,8 +179,9 @@ class Surface:
             raise ContactError(f"surface name must be a non-empty string, got {self.name!r}", name="name")
         try:
             R, p = _as_placement(self.rotation, self.translation)
-            sizes = [check_positive(key, getattr(self, key)) for key in ("half_length", "half_width")]
-            mu = check_positive("mu", self.mu)
+            sizes = [checks.positive(key, getattr(self, key), ContactError, note="m")
+                     for key in ("half_length", "half_width")]  # fmt: skip
+            mu = checks.positive("mu", self.mu, ContactError)
         except ContactError as exc:
             reason = "zero area: " if exc.name in ("half_length", "half_width") else ""
             raise ContactError(
@@ -317,7 +319,10 @@ def _sole_sizes(sole: _Sole | Sequence[float]) -> tuple[float, float]:
                 name="sole",
                 value=sole,
             ) from exc
-    return check_positive("sole half_length", a), check_positive("sole half_width", b)
+    return (
+        checks.positive("sole half_length", a, ContactError, note="m"),
+        checks.positive("sole half_width", b, ContactError, note="m"),
+    )
 
 
 def corners_rows(surface: Surface, sole_half_length: float, sole_half_width: float) -> CornerRows:
@@ -330,8 +335,8 @@ def corners_rows(surface: Surface, sole_half_length: float, sole_half_width: flo
     if _is_zero(sole_half_length) and _is_zero(sole_half_width):
         a = b = 0.0
     else:
-        a = check_positive("sole_half_length", sole_half_length)
-        b = check_positive("sole_half_width", sole_half_width)
+        a = checks.positive("sole_half_length", sole_half_length, ContactError, note="m")
+        b = checks.positive("sole_half_width", sole_half_width, ContactError, note="m")
     L, W = surface.half_length, surface.half_width
     A, rhs = [], []
     for sx, sy in _CORNER_SIGNS:
@@ -413,12 +418,7 @@ def check_support(surface: Surface, contact_kind: Literal["foot", "hand"] = "foo
         Named after the surface, for a foot on a surface steeper than its friction angle;
         ``contact_kind`` if it is neither ``"foot"`` nor ``"hand"``.
     """
-    if contact_kind not in CONTACT_KINDS:
-        raise ContactError(
-            f"contact_kind must be one of {CONTACT_KINDS}, got {contact_kind!r}",
-            name="contact_kind",
-            value=contact_kind,
-        )
+    checks.one_of("contact_kind", contact_kind, CONTACT_KINDS, ContactError)
     if contact_kind == "foot" and not is_floor(surface):
         raise ContactError(
             f"surface {surface.name!r} tilts by {surface.tilt_deg():.1f} deg, more than its friction angle "
@@ -547,7 +547,8 @@ class Environment:
         """
         if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
             raise ContactError(f"n (steps) must be an integer >= 1, got {n!r}", name="n", value=n)
-        rise, run, width = (check_positive(k, v) for k, v in (("rise", rise), ("run", run), ("width", width)))
+        sizes = (("rise", rise), ("run", run), ("width", width))
+        rise, run, width = (checks.positive(k, v, ContactError) for k, v in sizes)
         steps = [
             Surface(f"step_{k}", np.eye(3), [start_x + (k - 0.5) * run, y, k * rise], run / 2, width / 2, mu)
             for k in range(1, n + 1)
@@ -577,7 +578,8 @@ class Environment:
                 name="angle_deg",
                 value=angle_deg,
             )
-        length, width = check_positive("length", length), check_positive("width", width)
+        length = checks.positive("length", length, ContactError)
+        width = checks.positive("width", width, ContactError)
         a = math.radians(angle)
         R = rotation_rpy(0.0, -a, 0.0)
         centre = np.array([start_x, y, 0.0]) + 0.5 * length * R[:, 0]
@@ -626,7 +628,7 @@ class Environment:
         half_width: float = 0.6,
     ) -> Environment:
         """Ground and a horizontal ``"table"`` top at z = ``height`` (m), centred at (x, y), normal up."""
-        height = check_positive("height", height)
+        height = checks.positive("height", height, ContactError)
         return cls(mu, [Surface("table", np.eye(3), [x, y, height], half_length, half_width, mu)])
 
     @classmethod
@@ -646,7 +648,7 @@ class Environment:
         -(cos yaw, sin yaw, 0), its x axis horizontal, (sin yaw, -cos yaw, 0), half size
         ``half_length``, and its y axis vertical, up, half size ``half_width`` (m).
         """
-        distance = check_positive("distance", distance)
+        distance = checks.positive("distance", distance, ContactError)
         c, s = math.cos(math.radians(yaw_deg)), math.sin(math.radians(yaw_deg))
         R = np.array([[s, 0.0, -c], [-c, 0.0, -s], [0.0, 1.0, 0.0]])
         centre = [distance * c, distance * s, height]

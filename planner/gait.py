@@ -54,6 +54,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from planner import checks
 from planner.environment import GROUND, Surface
 from planner.errors import ContactError, ProblemError
 from planner.kinematics import foothold_of, in_plane_pose
@@ -163,12 +164,6 @@ def _halves(duration: Duration) -> Duration:
     return duration / 2
 
 
-def _finite(value: Any) -> bool:
-    """Whether ``value`` is a finite real number (not a bool, a string or None)."""
-    number = isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool)
-    return number and math.isfinite(value)
-
-
 def _landing(problem: Problem, i: int, step: Footstep) -> Foothold:
     """The foothold of footstep ``i`` on its surface, checked (named errors, see :func:`add_gait`)."""
     try:
@@ -187,7 +182,8 @@ def _landing(problem: Problem, i: int, step: Footstep) -> Foothold:
                 value=None,
             )
         return Foothold(step.surface, surface.translation.copy(), None)
-    if not (_finite(step.x) and _finite(step.y) and (step.yaw is None or _finite(step.yaw))):
+    finite = checks.is_finite_number
+    if not (finite(step.x) and finite(step.y) and (step.yaw is None or finite(step.yaw))):
         raise ProblemError(
             f"footsteps[{i}] foothold (x, y, yaw) must be finite numbers (all None: anywhere on "
             f"{step.surface!r}), got {(step.x, step.y, step.yaw)}",
@@ -249,12 +245,7 @@ def _check(problem: Problem, footsteps: Sequence[Footstep], split_swing: bool) -
                 name=f"footsteps[{i}].contact",
                 value=step.contact,
             )
-        if not (_finite(step.height) and step.height >= 0):
-            raise ProblemError(
-                f"footsteps[{i}].height must be >= 0 (m), got {step.height!r}",
-                name=f"footsteps[{i}].height",
-                value=step.height,
-            )
+        checks.non_negative(f"footsteps[{i}].height", step.height, ProblemError, note="m")
         if not split_swing:
             for key in ("double_support", "single_support"):
                 if isinstance(getattr(step, key), (tuple, list)):
@@ -323,9 +314,11 @@ def add_gait(
     landings = _check(problem, footsteps, split_swing)
     contacts = problem.robot.feet
     default_double = max(2, problem.knots_per_phase // 2)
-    n_double = problem._intervals("knots_double", default_double if knots_double is None else knots_double)
-    n_swing = problem._intervals(
-        "knots_swing", problem.knots_per_phase if knots_swing is None else knots_swing
+    n_double = checks.integer(
+        "knots_double", default_double if knots_double is None else knots_double, ProblemError, 1
+    )
+    n_swing = checks.integer(
+        "knots_swing", problem.knots_per_phase if knots_swing is None else knots_swing, ProblemError, 1
     )
     n_swing += n_swing % 2
     problem.start_at_rest = bool(start_at_rest)
@@ -428,12 +421,6 @@ def _on_centreline(
     return out
 
 
-def _count(name: str, value: int, minimum: int = 1) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-        raise ProblemError(f"{name} must be an integer >= {minimum}, got {value!r}", name=name, value=value)
-    return value
-
-
 def straight(
     steps: int,
     length: float,
@@ -445,7 +432,7 @@ def straight(
     """``steps`` steps straight ahead along x, each landing ``length`` (m) ahead of the other sole
     (step ``i`` at ``x = start[0] + i * length``), the soles ``half_width`` (m) on each side of
     ``y = start[1]``; ``timing`` sets the :class:`Footstep` durations and height."""
-    _count("steps", steps)
+    steps = checks.integer("steps", steps, ProblemError, 1)
     x0, y0 = start
     return _on_centreline(
         [(x0 + i * length, y0, 0.0) for i in range(1, steps + 1)], first, half_width, timing
@@ -462,7 +449,8 @@ def turn(
     """Turn in place by ``angle`` (rad, positive to the left) in ``steps`` steps (even): pair ``j``
     turns both soles to heading ``angle * j / (steps / 2)`` about ``start`` (m), the sole on the
     side of the turn first, so the soles never differ by more than ``angle / (steps / 2)``."""
-    _count("steps", steps, 2)
+    angle = checks.finite("angle", angle, ProblemError, note="rad")
+    steps = checks.integer("steps", steps, ProblemError, 2)
     if steps % 2:
         raise ProblemError(
             f"a turn in place takes an even number of steps, got {steps}", name="steps", value=steps
@@ -484,9 +472,9 @@ def arc(
     """Walk along a circle of ``radius`` (m) through ``angle`` (rad, positive to the left) in
     ``steps`` steps: step ``i`` lands at arc angle ``angle * i / steps`` from ``start`` (m, heading
     along x), at its side of the centreline, heading along the tangent; the outer sole first."""
-    _count("steps", steps)
-    if not radius > 0:
-        raise ProblemError(f"radius must be > 0 (m), got {radius!r}", name="radius", value=radius)
+    steps = checks.integer("steps", steps, ProblemError, 1)
+    radius = checks.positive("radius", radius, ProblemError, note="m")
+    angle = checks.finite("angle", angle, ProblemError, note="rad")
     x0, y0 = start
     sign = 1.0 if angle >= 0 else -1.0
     poses = []

@@ -30,6 +30,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from planner import checks
 from planner.constants import GRAVITY_VECTOR
 from planner.cwc import ContactWrenchCone
 from planner.errors import ContactError
@@ -42,13 +43,7 @@ DUPLICATE_TOLERANCE = 1e-9
 
 
 def _as_point(name: str, value: ArrayLike, size: int = 3) -> NDArray[np.float64]:
-    try:
-        point = np.array(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ContactError(f"{name} must be {size} numbers, got {value!r}", name=name, value=value) from exc
-    if point.shape != (size,) or not np.all(np.isfinite(point)):
-        raise ContactError(f"{name} must be {size} finite numbers, got {value!r}", name=name, value=value)
-    return point
+    return checks.vector(name, value, size, ContactError)
 
 
 def _first_unique(rows: NDArray[np.float64], tolerance: float) -> NDArray[np.bool_]:
@@ -454,12 +449,7 @@ def gravito_inertial_wrench(
     :
         Wrench (6,): force in N, torque at :math:`O` in N m.
     """
-    if isinstance(mass, (bool, np.bool_)) or not (
-        isinstance(mass, (int, float)) and np.isfinite(mass) and mass > 0
-    ):
-        raise ContactError(
-            f"mass must be a finite positive number (kg), got {mass!r}", name="mass", value=mass
-        )
+    mass = checks.positive("mass", mass, ContactError, note="kg")
     force = mass * (_as_point("com_acceleration", com_acceleration) - _as_point("gravity", gravity))
     lever = _as_point("com", com) - _as_point("origin", origin)
     torque = _as_point("angular_momentum_rate", angular_momentum_rate) + np.cross(lever, force)

@@ -26,8 +26,6 @@ it (:mod:`planner.solver`).
 
 from __future__ import annotations
 
-import math
-import numbers
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -36,10 +34,12 @@ import numpy as np
 import pinocchio as pin
 
 import robots
+from planner import checks
+from planner.contact import PLANNING_SOLE
 from planner.cwc import FRICTION_MODELS
 from planner.dynamics import check_contact_model, check_dynamics
 from planner.environment import GROUND, Environment, check_support, fits
-from planner.errors import ContactError, PlannerError, ProblemError, RobotError
+from planner.errors import ContactError, ProblemError, RobotError
 from planner.kinematics import QUATERNION_TOLERANCE, unit_norm_blocks
 from planner.schemes import Scheme, scheme_named
 
@@ -147,37 +147,9 @@ class ContactOptions:
     mu: float
 
 
-def _number(name: str, value: Any) -> float:
-    """A finite real number: not a bool, ``None``, a string, NaN or an infinity."""
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real) or not math.isfinite(value):
-        raise ProblemError(f"{name} must be finite: a real number, got {value!r}", name=name, value=value)
-    return float(value)
-
-
-def _positive(name: str, value: Any) -> float:
-    number = _number(name, value)
-    if number <= 0:
-        raise ProblemError(f"{name} must be a positive number, got {value!r}", name=name, value=value)
-    return number
-
-
-def _nonnegative(name: str, value: Any) -> float:
-    number = _number(name, value)
-    if number < 0:
-        raise ProblemError(f"{name} must be >= 0, got {value!r}", name=name, value=value)
-    return number
-
-
-def _scale(name: str, value: Any) -> float:
-    """A planning scale of the sole's half sizes, in (0, 1]: the planning sole is never larger."""
-    number = _number(name, value)
-    if not 0 < number <= 1:
-        raise ProblemError(
-            f"{name} must be in (0, 1] (the planning sole within the real one), got {value!r}",
-            name=name,
-            value=value,
-        )
-    return number
+def _scale(value: Any) -> float:
+    """A planning scale ``cwc_scale`` of the sole's half sizes, in (0, 1]."""
+    return checks.in_range("cwc_scale", value, ProblemError, 0.0, 1.0, low_open=True, note=PLANNING_SOLE)
 
 
 def _flag(name: str, value: Any) -> bool:
@@ -190,17 +162,6 @@ def _name(kind: str, value: Any) -> str:
     if not isinstance(value, str):
         raise ProblemError(f"{kind} must be a name (a string), got {value!r}", name=kind, value=value)
     return value
-
-
-def _choice(name: str, value: Any, check: Callable[[str], str]) -> str:
-    """``value`` checked by one of the planner's ``check_*`` functions, as a named error."""
-    _name(name, value)
-    try:
-        return check(value)
-    except PlannerError:
-        raise
-    except ValueError as exc:
-        raise ProblemError(str(exc), name=name, value=value) from exc
 
 
 def _array(name: str, value: Any, free: bool = False) -> np.ndarray:
@@ -217,7 +178,7 @@ def _array(name: str, value: Any, free: bool = False) -> np.ndarray:
     for x in items:
         if free and x is None:
             continue
-        if isinstance(x, (bool, np.bool_)) or not isinstance(x, numbers.Real) or not math.isfinite(x):
+        if not checks.is_finite_number(x):
             what = "finite numbers or None (free)" if free else "finite numbers"
             raise ProblemError(f"{name} must hold {what}, got {value!r}", name=name, value=value)
     return np.array([np.nan if x is None else float(x) for x in items], dtype=float)
@@ -297,20 +258,14 @@ class Problem:
                 value=environment,
             )
         self.environment = environment
-        self.dynamics = _choice("dynamics", dynamics, check_dynamics)
+        self.dynamics = check_dynamics(dynamics)
         self.scheme: Scheme = scheme_named(_name("scheme", scheme))
-        self.knots_per_phase = self._intervals("knots_per_phase", knots_per_phase)
-        self.contact_model = _choice("contact_model", contact_model, check_contact_model)
-        if friction not in FRICTION_MODELS:
-            raise ProblemError(
-                f"friction must be 'pyramid' or 'inscribed', got {friction!r}",
-                name="friction",
-                value=friction,
-            )
-        self.friction = friction
+        self.knots_per_phase = checks.integer("knots_per_phase", knots_per_phase, ProblemError, 1)
+        self.contact_model = check_contact_model(contact_model)
+        self.friction = checks.one_of("friction", friction, FRICTION_MODELS, ProblemError)
         self._default_contact = (
-            _scale("cwc_scale", cwc_scale),
-            None if mu is None else _positive("mu", mu),
+            _scale(cwc_scale),
+            None if mu is None else checks.positive("mu", mu, ProblemError),
         )
         self._contact_overrides: dict[str, ContactOptions] = {}
         self.q0 = self._configuration("q0", robot.q0 if q0 is None else q0)
@@ -337,8 +292,8 @@ class Problem:
         surface = self._surface(name)
         scale, default_mu = self._default_contact
         self._contact_overrides[name] = ContactOptions(
-            _scale("cwc_scale", scale if cwc_scale is None else cwc_scale),
-            _positive("mu", (default_mu or surface.mu) if mu is None else mu),
+            _scale(scale if cwc_scale is None else cwc_scale),
+            checks.positive("mu", (default_mu or surface.mu) if mu is None else mu, ProblemError),
         )
 
     def contact_options(self, name: str) -> ContactOptions:
@@ -409,7 +364,7 @@ class Problem:
                 raise ProblemError(
                     f"a free duration is (T_min, T_max), got {duration!r}", name="duration", value=duration
                 )
-            lo, hi = (_positive("duration bound", d) for d in duration)
+            lo, hi = (checks.positive("duration bound", d, ProblemError, note="s") for d in duration)
             if lo > hi:
                 raise ProblemError(
                     f"duration bounds must satisfy T_min <= T_max, got {duration!r}",
@@ -418,7 +373,7 @@ class Problem:
                 )
             duration = (lo, hi)
             guess = (lo + hi) / 2 if duration_guess is None else duration_guess
-            guess = _positive("duration_guess", guess)
+            guess = checks.positive("duration_guess", guess, ProblemError, note="s")
             if not lo <= guess <= hi:
                 raise ProblemError(
                     f"duration_guess {guess} outside the bounds {duration}",
@@ -426,14 +381,15 @@ class Problem:
                     value=guess,
                 )
         else:
-            duration = guess = _positive("duration", duration)
-            if duration_guess is not None and _positive("duration_guess", duration_guess) != duration:
+            duration = guess = checks.positive("duration", duration, ProblemError, note="s")
+            fixed = duration_guess is None or checks.positive("duration_guess", duration_guess, ProblemError)
+            if fixed is not True and fixed != duration:
                 raise ProblemError(
                     f"duration_guess {duration_guess!r} given for a fixed duration {duration}",
                     name="duration_guess",
                     value=duration_guess,
                 )
-        intervals = self._intervals("knots", self.knots_per_phase if knots is None else knots)
+        intervals = checks.integer("knots", self.knots_per_phase if knots is None else knots, ProblemError, 1)
         phase = Phase(len(self.phases), tuple(contacts), tuple(surfaces), duration, intervals, guess)
         self.phases.append(phase)
         return phase
@@ -461,8 +417,8 @@ class Problem:
                     value=at,
                 )
         elif not isinstance(at, Boundary):
-            at = _nonnegative("keyframe time", at)
-        tolerance = _nonnegative("tolerance", tolerance)
+            at = checks.non_negative("keyframe time", at, ProblemError, note="s")
+        tolerance = checks.non_negative("tolerance", tolerance, ProblemError)
         if frames is not None and not isinstance(frames, Mapping):
             raise ProblemError(
                 f"frames must be a mapping {{frame: target}}, got {frames!r}", name="frames", value=frames
@@ -481,7 +437,8 @@ class Problem:
         """Add ``weight * integral of fn(knot) dt``; ``fn`` gets a :class:`planner.nlp.Knot`."""
         if not callable(fn):
             raise ProblemError("cost fn must be callable (knot -> CasADi scalar)", name="fn", value=fn)
-        self.costs.append(UserCost(fn, _number(f"weight of cost {name!r}", weight), _name("cost name", name)))
+        weight = checks.finite(f"weight of cost {name!r}", weight, ProblemError)
+        self.costs.append(UserCost(fn, weight, _name("cost name", name)))
 
     def minimize_time(self, weight: float = 1.0) -> None:
         """Add ``weight * total duration`` to the objective (give phases free durations)."""
@@ -495,7 +452,7 @@ class Problem:
                 name="weights",
                 value=key,
             )
-        self.weights[key] = _nonnegative(f"weight {key}", value)
+        self.weights[key] = checks.non_negative(f"weight {key}", value, ProblemError)
 
     # ------------------------------------------------------------ helpers
     def duration_guesses(self) -> np.ndarray:
@@ -528,13 +485,6 @@ class Problem:
                 value=name,
             )
         return self.robot.contacts[name]
-
-    @staticmethod
-    def _intervals(name: str, value: Any) -> int:
-        number = _number(name, value)
-        if not number.is_integer() or number < 1:
-            raise ProblemError(f"{name} must be a positive integer, got {value!r}", name=name, value=value)
-        return int(number)
 
     def _configuration(self, name: str, q: Any) -> np.ndarray:
         """A configuration (nq,): finite, its quaternions of unit norm within 1e-6 (then normalised)."""
@@ -583,7 +533,7 @@ class Problem:
                     raise ProblemError(
                         f"posture keyframes need 1-DoF joints; {joint!r} is not", name="posture", value=joint
                     )
-                out[joint] = _number(f"posture[{joint}]", value)
+                out[joint] = checks.finite(f"posture[{joint}]", value, ProblemError, note="rad or m")
             return out
         q = self._configuration("posture", posture)
         return {

@@ -47,6 +47,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from planner import checks
 from planner.errors import ProblemError
 
 
@@ -170,8 +171,4 @@ def scheme_named(name: str) -> Scheme:
     ProblemError
         If no scheme has that name (the message lists them).
     """
-    if not isinstance(name, str) or name not in SCHEMES:
-        raise ProblemError(
-            f"unknown scheme {name!r}; choose one of {', '.join(SCHEMES)}", name="scheme", value=name
-        )
-    return SCHEMES[name]
+    return SCHEMES[checks.one_of("scheme", name, SCHEMES, ProblemError)]

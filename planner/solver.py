@@ -50,6 +50,7 @@ import numpy as np
 import pinocchio as pin
 from threadpoolctl import threadpool_limits
 
+from planner import checks
 from planner.contact import cone_spec
 from planner.environment import GROUND, surface_record
 from planner.errors import ProblemError
@@ -59,6 +60,8 @@ if TYPE_CHECKING:
     from planner.nlp import NLP
 
 HSL_SOLVERS = ("ma27", "ma57", "ma77", "ma86", "ma97")
+DERIVATIVES = ("compiled", "assembled", "casadi")
+"""How :class:`IpoptSolver` gets the NLP's derivatives (see its docstring)."""
 DEFAULT_OPTIONS: dict[str, Any] = {
     "tol": 1e-6,
     "max_iter": 500,
@@ -109,9 +112,67 @@ def hsl_available() -> bool:
     return any(ctypes.util.find_library(name) for name in ("hsl", "coinhsl"))
 
 
+MAX_ITER = 10**6
+"""Largest ``max_iter`` taken (a walk of the catalogue takes a few hundred iterations)."""
+
+INTEGER_OPTIONS: dict[str, tuple[int, int]] = {
+    "max_iter": (0, MAX_ITER),
+    "acceptable_iter": (0, MAX_ITER),
+    "max_soc": (0, 1000),
+    "print_frequency_iter": (1, MAX_ITER),
+}
+"""Ipopt options that count (iterations, corrections): an integer in these bounds."""
+
+POSITIVE_OPTIONS: tuple[str, ...] = (
+    "tol",
+    "acceptable_tol",
+    "constr_viol_tol",
+    "dual_inf_tol",
+    "compl_inf_tol",
+    "acceptable_constr_viol_tol",
+    "acceptable_dual_inf_tol",
+    "acceptable_compl_inf_tol",
+    "max_wall_time",
+    "max_cpu_time",
+    "mu_init",
+    "bound_push",
+    "bound_frac",
+)
+"""Ipopt options that are tolerances, times or step sizes: a finite number > 0."""
+
+INT_RANGE = (-(2**31), 2**31 - 1)
+"""Ipopt's integer options are C ``int``s."""
+
+
+def check_numbers(options: dict[str, Any]) -> dict[str, Any]:
+    """``options`` with every number checked before Ipopt sees it (Ipopt takes NaN for a
+    tolerance and wraps a too large integer): the :data:`INTEGER_OPTIONS` integers in their
+    bounds, the :data:`POSITIVE_OPTIONS` finite and > 0, any other number finite (an
+    integer within a C ``int``). Names (strings) are left to Ipopt (:func:`check_options`).
+
+    Raises
+    ------
+    ProblemError
+        Named ``ipopt.NAME``, for the first number out of its bounds.
+    """
+    out = dict(options)
+    for key, value in options.items():
+        name = f"ipopt.{key}"
+        if key in INTEGER_OPTIONS:
+            out[key] = checks.integer(name, value, ProblemError, *INTEGER_OPTIONS[key])
+        elif key in POSITIVE_OPTIONS:
+            out[key] = checks.positive(name, value, ProblemError)
+        elif isinstance(value, (int, np.integer)) and checks.is_number(value):
+            out[key] = checks.integer(name, value, ProblemError, *INT_RANGE)
+        elif checks.is_number(value):
+            out[key] = checks.finite(name, value, ProblemError)
+    return out
+
+
 def ipopt_options(verbose: bool, options: dict[str, Any]) -> dict[str, Any]:
-    """Ipopt options from the defaults, the user's overrides and the HSL fallback."""
-    ipopt = {**DEFAULT_OPTIONS, **options}
+    """Ipopt options from the defaults, the user's overrides (:func:`check_numbers`) and the
+    HSL fallback."""
+    ipopt = {**DEFAULT_OPTIONS, **check_numbers(options)}
     # Ipopt's own pairing (tol 1e-8, acceptable_tol 1e-6): a tighter tol must not stop
     # early at a loose "acceptable" point
     ipopt.setdefault("acceptable_tol", 100 * ipopt["tol"])
@@ -240,12 +301,7 @@ class IpoptSolver:
         derivatives: str = "compiled",
         **options: Any,
     ) -> None:
-        if derivatives not in ("compiled", "assembled", "casadi"):
-            raise ProblemError(
-                f"derivatives must be 'compiled', 'assembled' or 'casadi', got {derivatives!r}",
-                name="derivatives",
-                value=derivatives,
-            )
+        checks.one_of("derivatives", derivatives, DERIVATIVES, ProblemError)
         self.nlp = nlp
         self.on_iteration = on_iteration
         self.printing = verbose or on_iteration is not None
@@ -388,8 +444,9 @@ def free_variables(nlp: NLP) -> int:
 
 
 def check_options(options: dict[str, Any]) -> None:
-    """Let Ipopt itself accept the options on a one-variable NLP (milliseconds), so that a
-    misspelt option fails before a long transcription; raises :class:`ProblemError`."""
+    """Check the numbers (:func:`check_numbers`), then let Ipopt itself accept the options
+    on a one-variable NLP (milliseconds), so that a misspelt option or an out-of-range value
+    fails before a long transcription; raises :class:`ProblemError`."""
     if not options:
         return
     x = ca.SX.sym("x")

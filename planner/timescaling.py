@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from planner import checks
 from planner.constants import GRAVITY
 from planner.contact import cone_from_spec
 from planner.errors import ProblemError
@@ -219,17 +220,10 @@ def time_scaling(
     tolerance:
         Violation (``U w / (m g)``) above which a cone counts as broken.
     """
-    factors = [float(k) for k in factors]
-    if not factors or min(factors) <= 0:
-        raise ProblemError(
-            f"time-scaling factors must be positive, got {factors!r}", name="factors", value=factors
-        )
-    if samples_per_interval < 1:
-        raise ProblemError(
-            f"samples_per_interval must be >= 1, got {samples_per_interval}",
-            name="samples_per_interval",
-            value=samples_per_interval,
-        )
+    factors = [checks.positive("factors", k, ProblemError, note="a time-scaling factor") for k in factors]
+    if not factors:
+        raise ProblemError("time_scaling needs at least one positive factor", name="factors", value=[])
+    samples_per_interval = checks.integer("samples_per_interval", samples_per_interval, ProblemError, 1)
     model, data = robot.model, robot.model.createData()
     weight = robot.mass * GRAVITY
     t = solution.t

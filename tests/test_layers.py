@@ -16,7 +16,7 @@ PACKAGES = ("planner", "robots", "problems")
 # bottom to top; a module belongs to the layer of its longest prefix (``planner`` itself, the
 # package's __init__, matches only exactly: a new module must be given a layer)
 LAYERS: list[tuple[str, tuple[str, ...]]] = [
-    ("base", ("planner.errors", "planner.files", "planner.constants")),
+    ("base", ("planner.errors", "planner.checks", "planner.files", "planner.constants")),
     (
         "math",
         (

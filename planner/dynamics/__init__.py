@@ -1,5 +1,6 @@
 """Constraint blocks each dynamics model adds at every point of the grid."""
 
+from planner import checks
 from planner.dynamics.centroidal import centroidal_residual
 from planner.dynamics.contacts import CONTACT_MODELS, ContactVariables, check_contact_model
 from planner.dynamics.whole_body import whole_body_residual
@@ -9,11 +10,8 @@ DYNAMICS = ("centroidal", "full")
 
 
 def check_dynamics(name: str) -> str:
-    if name not in DYNAMICS:
-        raise ProblemError(
-            f"unknown dynamics {name!r}; choose one of {', '.join(DYNAMICS)}", name="dynamics", value=name
-        )
-    return name
+    """``name`` if it is one of :data:`DYNAMICS`, else a :class:`ProblemError` listing them."""
+    return checks.one_of("dynamics", name, DYNAMICS, ProblemError)
 
 
 __all__ = [

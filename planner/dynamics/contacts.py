@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from planner import checks
 from planner.cwc import ContactWrenchCone, skew
 from planner.errors import ProblemError
 
@@ -32,13 +33,8 @@ CONTACT_MODELS = ("wrench", "corner_forces", "corner_forces_naive")
 
 
 def check_contact_model(name: str) -> str:
-    if name not in CONTACT_MODELS:
-        raise ProblemError(
-            f"unknown contact_model {name!r}; choose one of {', '.join(CONTACT_MODELS)}",
-            name="contact_model",
-            value=name,
-        )
-    return name
+    """``name`` if it is one of :data:`CONTACT_MODELS`, else a :class:`ProblemError` listing them."""
+    return checks.one_of("contact_model", name, CONTACT_MODELS, ProblemError)
 
 
 def corner_force_map(cone: ContactWrenchCone) -> np.ndarray:

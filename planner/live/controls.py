@@ -22,6 +22,7 @@ import numpy as np
 import pinocchio as pin
 
 import problems
+from planner import checks
 from planner.dynamics import DYNAMICS
 from planner.dynamics.contacts import CONTACT_MODELS
 from planner.errors import PlannerError, ProblemError
@@ -151,9 +152,7 @@ def _coordinate(value: Any, where: str) -> float | None:
     except ValueError:
         raise ProblemError(f"{where} must be a number (m) or empty (free), got {text!r}",
                            name=where, value=text) from None
-    if not math.isfinite(number):
-        raise ProblemError(f"{where} must be finite, got {text!r}", name=where, value=text)
-    return number
+    return checks.finite(where, number, ProblemError, note="m")
 
 
 def _point(value: Any, where: str) -> list[float | None]:

@@ -37,6 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from planner import checks
 from planner.constants import GRAVITY
 from planner.contact import external_forces, wrench_unit
 from planner.errors import SimulationError
@@ -122,10 +123,8 @@ def from_solution(solution: Solution, robot: Robot, speed: float = 1.0, step: fl
     the sampled, time-scaled motion (see the module docstring); at the knots of a
     consistent full-dynamics plan at ``speed == 1`` they are the planned ones.
     """
-    if not np.isfinite(speed) or speed <= 0:
-        raise SimulationError(f"speed factor must be finite and > 0, got {speed}", name="speed", value=speed)
-    if not np.isfinite(step) or step <= 0:
-        raise SimulationError(f"sampling step must be finite and > 0, got {step}", name="step", value=step)
+    speed = checks.positive("speed", speed, SimulationError, note="the speed factor")
+    step = checks.positive("step", step, SimulationError, note="the sampling step, s")
     times = _sample_times(solution.t, step)
     planned = solution.sample(times, robot.model)
     active = {c: solution.active_at(c, times) for c in solution.contacts}

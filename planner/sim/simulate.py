@@ -31,6 +31,7 @@ from pathlib import Path
 import numpy as np
 
 import robots
+from planner import checks
 from planner.contact import ContactSurface
 from planner.errors import SimulationError
 from planner.files import atomic_open, atomic_write
@@ -75,37 +76,40 @@ CONTROLLERS: dict[str, Callable] = {"qp": WholeBodyQP, "pd": JointPD}
 PUSH_DURATION = 0.1
 
 
+SPEEDS = (0.05, 20.0)
+"""Speed factors a replay takes (from 20 times slower to 20 times faster than planned): a
+replay lasts the plan's duration divided by the factor, and the soles' question is answered
+well inside this range."""
+
+MAX_PUSH = 1e4
+"""Largest push, N (for :data:`PUSH_DURATION` s: 1 kN s, about 10 m/s on a 100 kg robot)."""
+
+
 def check_speed(speed: float) -> float:
-    """``speed`` as a float, or a :class:`SimulationError` unless it is finite and > 0."""
-    value = float(speed)
-    if not math.isfinite(value) or value <= 0:
-        raise SimulationError(
-            f"speed factor must be finite and > 0, got {speed!r}", name="speed", value=speed
-        )
-    return value
+    """``speed`` as a float, or a :class:`SimulationError` unless it is a finite number in
+    :data:`SPEEDS`."""
+    low, high = SPEEDS
+    return checks.in_range("speed", speed, SimulationError, low, high, note="the speed factor")
+
+
+def check_push(magnitude: float, direction_deg: float = 0.0) -> tuple[float, float]:
+    """``(magnitude, direction_deg)`` as floats, or a :class:`SimulationError` unless the
+    magnitude is in [0, :data:`MAX_PUSH`] N and the heading finite (deg)."""
+    magnitude = checks.in_range("push", magnitude, SimulationError, 0.0, MAX_PUSH, note="N")
+    return magnitude, checks.finite("push_direction", direction_deg, SimulationError, note="deg")
 
 
 def check_controller(controller: str) -> str:
     """``controller`` if it names one of :data:`CONTROLLERS`, else a :class:`SimulationError`."""
-    if controller not in CONTROLLERS:
-        raise SimulationError(
-            f"unknown controller {controller!r}; choose from {', '.join(CONTROLLERS)}",
-            name="controller",
-            value=controller,
-        )
-    return controller
+    return checks.one_of("controller", controller, CONTROLLERS, SimulationError)
 
 
 def pelvis_push(magnitude: float, duration: float, direction_deg: float = 0.0) -> Push:
     """A horizontal push of ``magnitude`` N on the pelvis for :data:`PUSH_DURATION` s,
     centred on the middle of a motion of ``duration`` s; ``direction_deg`` is its heading
     in the world's xy plane (0 = +x, 90 = +y)."""
-    value = float(magnitude)
-    if not math.isfinite(value) or value < 0:
-        raise SimulationError(
-            f"push must be finite and >= 0 N, got {magnitude!r}", name="push", value=magnitude
-        )
-    heading = math.radians(float(direction_deg))
+    value, direction_deg = check_push(magnitude, direction_deg)
+    heading = math.radians(direction_deg)
     force = value * np.array([math.cos(heading), math.sin(heading), 0.0])
     return Push(force, max(0.0, duration / 2 - PUSH_DURATION / 2), PUSH_DURATION)
 
@@ -157,7 +161,7 @@ def simulate(
         interpolant; the feedforward torques are the inverse dynamics of the sampled,
         time-scaled motion, see :mod:`planner.sim.reference`.
     speeds:
-        Speed factors ``k`` (1.0 = as planned), finite and > 0.
+        Speed factors ``k`` (1.0 = as planned), in :data:`SPEEDS`.
     controller:
         ``"qp"`` or ``"pd"`` (see the module docstring).
     push, push_direction:
@@ -180,12 +184,12 @@ def simulate(
     Raises
     ------
     SimulationError
-        For a speed factor that is not finite and positive, a negative or non-finite
-        push, or an unknown controller (before any simulation).
+        For a speed factor outside :data:`SPEEDS`, a push outside [0, :data:`MAX_PUSH`] N
+        or a non-finite push heading, or an unknown controller (before any simulation).
     """
     speeds = [check_speed(speed) for speed in speeds]
     make = CONTROLLERS[check_controller(controller)]
-    pelvis_push(push, 1.0, push_direction)  # validates before any simulation
+    check_push(push, push_direction)
     robot = robot or robots.load(solution.robot)
     thresholds = thresholds or Thresholds()
     sim = sim or scene(solution, robot, options)
@@ -238,6 +242,8 @@ def robustness(
         check_controller(controller)
     for value in speeds:
         check_speed(value)
+    for value in pushes:
+        check_push(value, push_direction)
     robot = robot or robots.load(solution.robot)
     sim = sim or scene(solution, robot)
     return [

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TextIO
 
+from planner import checks
 from planner.errors import SweepError
 from planner.sweep.case import run_case
 from planner.sweep.executor import check_scheduler, open_executor, sigterm_as_exit, supervise
@@ -86,11 +87,10 @@ def run_sweep(
     "__main__":`` guard.
     """
     check_scheduler(scheduler)
-    if timeout is not None and not timeout > 0:
-        raise SweepError(f"--timeout must be a positive number of seconds, got {timeout!r}",
-                         name="timeout", value=timeout)  # fmt: skip
-    if workers is not None and workers < 1:
-        raise SweepError(f"--workers must be >= 1, got {workers}", name="workers", value=workers)
+    if timeout is not None:
+        timeout = checks.positive("--timeout", timeout, SweepError, note="seconds")
+    if workers is not None:
+        workers = checks.integer("--workers", workers, SweepError, 1)
     try:
         pickle.dumps(case_fn)
     except (pickle.PicklingError, AttributeError, TypeError) as exc:

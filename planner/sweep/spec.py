@@ -28,13 +28,13 @@ import ast
 import hashlib
 import itertools
 import json
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
+from planner import checks
 from planner.errors import ProblemError, SweepError
 
 # the result columns of a sweep's table (planner.sweep.store): no parameter may take their names
@@ -305,7 +305,7 @@ def _split(text: str, flag: str) -> tuple[str, str]:
 
 def _number(text: str, what: str, part: str) -> int | float:
     value = parse_value(part)
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+    if not checks.is_finite_number(value):
         raise SweepError(
             f"malformed range {text!r}: {what} {part.strip()!r} is not a number",
             name=text.partition("=")[0].strip(),
