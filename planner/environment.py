@@ -395,22 +395,13 @@ def fits(surface: Surface, sole: _Sole | Sequence[float]) -> bool:
     return True
 
 
-def is_floor(surface: Surface, max_tilt_deg: float | None = None) -> bool:
-    r"""Whether a foot can stand on the surface: its normal is at most ``max_tilt_deg`` from up.
-
-    The default bound is the friction angle :math:`\arctan \mu` of the surface: the
-    steepest slope on which a static foot under gravity alone does not slide (a vertical
-    force is in the Coulomb cone of the surface iff its tilt is at most that angle).
-    """
-    limit = math.degrees(math.atan(surface.mu)) if max_tilt_deg is None else float(max_tilt_deg)
-    return surface.tilt_deg() <= limit
-
-
 def check_support(surface: Surface, contact_kind: Literal["foot", "hand"] = "foot") -> Surface:
-    """The surface, if a contact of this kind may be made on it.
+    r"""The surface, if a contact of this kind may be made on it.
 
     A ``"hand"`` may push on any surface (walls, tables, ceilings); a ``"foot"`` only on a
-    floor (:func:`is_floor`).
+    floor: a surface whose normal is at most its friction angle :math:`\arctan \mu` from up,
+    the steepest slope on which a static foot under gravity alone does not slide (a vertical
+    force is in the Coulomb cone of the surface iff its tilt is at most that angle).
 
     Raises
     ------
@@ -419,10 +410,11 @@ def check_support(surface: Surface, contact_kind: Literal["foot", "hand"] = "foo
         ``contact_kind`` if it is neither ``"foot"`` nor ``"hand"``.
     """
     checks.one_of("contact_kind", contact_kind, CONTACT_KINDS, ContactError)
-    if contact_kind == "foot" and not is_floor(surface):
+    friction_angle = math.degrees(math.atan(surface.mu))
+    if contact_kind == "foot" and surface.tilt_deg() > friction_angle:
         raise ContactError(
             f"surface {surface.name!r} tilts by {surface.tilt_deg():.1f} deg, more than its friction angle "
-            f"atan(mu = {surface.mu:g}) = {math.degrees(math.atan(surface.mu)):.1f} deg: a foot cannot stand "
+            f"atan(mu = {surface.mu:g}) = {friction_angle:.1f} deg: a foot cannot stand "
             "on it (a hand can)",
             name=surface.name,
             value=surface.tilt_deg(),
@@ -506,10 +498,6 @@ class Environment:
     def fits(self, surface: str | Surface, sole: _Sole | Sequence[float]) -> bool:
         """:func:`fits` on the named surface."""
         return fits(self.surface(surface), sole)
-
-    def is_floor(self, surface: str | Surface, max_tilt_deg: float | None = None) -> bool:
-        """:func:`is_floor` of the named surface."""
-        return is_floor(self.surface(surface), max_tilt_deg)
 
     def check_support(
         self, surface: str | Surface, contact_kind: Literal["foot", "hand"] = "foot"

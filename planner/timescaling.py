@@ -123,12 +123,6 @@ def saturation(solution: Solution, robot: Robot, tol: float = 1e-4) -> Saturatio
     return Saturation(solution.t.copy(), [tuple(names) for names in cwc], torque)
 
 
-def active_rows(solution: Solution, robot: Robot, tol: float = 1e-4) -> list[set[str]]:
-    """Per knot, the set of saturated planning-CWC rows and torque limits (see :func:`saturation`)."""
-    result = saturation(solution, robot, tol)
-    return [set(c) | set(t) for c, t in zip(result.cwc, result.torque, strict=True)]
-
-
 @dataclass(frozen=True)
 class TimeScaling:
     """Result of :func:`time_scaling`.

@@ -190,6 +190,23 @@ def test_bad_ipopt_option_fails_before_any_stage(tmp_path) -> None:
     assert not any(stage in out for stage in STAGES)
 
 
+@pytest.mark.parametrize(
+    ("argv", "option"),
+    [
+        (["--max-iter", "99999999999999999999"], "ipopt.max_iter"),
+        (["-p", "ipopt.max_iter=1e30"], "ipopt.max_iter"),
+        (["-p", "ipopt.tol=nan"], "ipopt.tol"),
+        (["-p", "ipopt.tol=inf"], "ipopt.tol"),
+        (["-p", "ipopt.acceptable_tol=nan"], "ipopt.acceptable_tol"),
+    ],
+)
+def test_ipopt_numbers_out_of_bounds_fail_before_any_stage(tmp_path, argv, option) -> None:
+    code, out, err, _ = run(["solve", *PROBLEM, *argv, "--out", str(tmp_path / "x.npz")])
+    assert code == 2
+    assert err.startswith(f"planner solve: error: {option} must be "), err
+    assert not any(stage in out for stage in STAGES)
+
+
 @pytest.mark.parametrize("argv", [["--max-iter", "0"], ["--max-iter", "2.5"], ["--time-limit", "-1"],
                                   ["--time-limit", "inf"]])
 def test_bounds_must_be_positive(argv, capsys) -> None:

@@ -20,7 +20,6 @@ from planner.environment import (
     check_support,
     corners_rows,
     fits,
-    is_floor,
     rotation_rpy,
 )
 from planner.errors import ContactError
@@ -254,12 +253,14 @@ def test_a_sole_that_cannot_fit_is_named():
 # ----------------------------------------------------------------------------
 
 
-def test_floor_is_the_friction_angle():
+def test_a_foot_stands_up_to_the_friction_angle():
     for mu in (0.3, 0.8):
         limit = math.degrees(math.atan(mu))
-        assert is_floor(Environment.ramp(limit - 0.1, mu).surface("ramp"))
-        assert not is_floor(Environment.ramp(limit + 0.1, mu).surface("ramp"))
-    assert is_floor(Environment.ramp(40.0, 0.3).surface("ramp"), max_tilt_deg=45.0)
+        assert check_support(Environment.ramp(limit - 0.1, mu).surface("ramp"), "foot").name == "ramp"
+        with pytest.raises(ContactError, match="friction angle") as info:
+            check_support(Environment.ramp(limit + 0.1, mu).surface("ramp"), "foot")
+        assert info.value.name == "ramp"
+        assert check_support(Environment.ramp(limit + 0.1, mu).surface("ramp"), "hand").name == "ramp"
 
 
 def test_check_support():

@@ -4,6 +4,7 @@ friction per surface, swing clearance above surfaces, named errors."""
 from __future__ import annotations
 
 import dataclasses
+import types
 
 import casadi as ca
 import numpy as np
@@ -138,8 +139,9 @@ def test_hand_support_solves_and_verifies(with_hand):
 
 def test_the_hand_is_what_holds_the_com_beyond_the_toes(with_hand, without_hand):
     """Static equilibrium at the last point (v = a = 0), by an LP over contact forces: the feet
-    alone cannot hold the CoM at the target, the feet and the hand can; without the hand Ipopt
-    reports infeasibility at that point."""
+    alone cannot hold the CoM at the target, the feet and the hand can. The feet stand where
+    the problem puts them (their placements in ``q0``), so no plan without the hand reaches
+    the target in equilibrium, and Ipopt does not report one."""
     feet = ["left_foot", "right_foot"]
     com = _com(with_hand, -1)
     assert _static_lp(with_hand, [*feet, "right_hand"], -1, com[:2])
@@ -147,17 +149,13 @@ def test_the_hand_is_what_holds_the_com_beyond_the_toes(with_hand, without_hand)
     front = _static_lp(with_hand, feet, -1)
     assert com[0] - front > 0.05  # 5 cm beyond what the feet hold
 
-    assert not without_hand.success
-    assert "Infeasible" in without_hand.stats["status"], without_hand.stats
-    assert f"t = {without_hand.t[-1]:.3f} s" in without_hand.stats["worst_violation"]
-    # the failed iterate is no static plan: its CoM misses the target by what lies beyond the
-    # feet's static region, or the feet cannot hold it there and the balance rows break
-    reached, target = _com(without_hand, -1), problems.build("talos_hand_support").keyframes[-1].com[0]
-    front = _static_lp(without_hand, feet, -1)
-    if reached[0] <= front + 1e-4 or _static_lp(without_hand, feet, -1, reached[:2]):  # held (LP to 0.1 mm)
-        assert target - reached[0] >= target - front - 5e-3
-    else:
-        assert without_hand.stats["worst_violation"].startswith("dynamics"), without_hand.stats
+    problem = problems.build("talos_hand_support", use_hand=False)
+    at_start = types.SimpleNamespace(q=problem.q0[None], cones=with_hand.cones)
+    for foot in feet:
+        assert _placement(with_hand, foot, -1).isApprox(_placement(at_start, foot, 0), 1e-6)
+    # the largest CoM x the feet hold, over every CoM y: the target x lies beyond it
+    assert problem.keyframes[-1].com[0] > _static_lp(at_start, feet, 0) + 0.05
+    assert not without_hand.success, without_hand.stats
 
 
 def test_unknown_contact_and_a_hand_that_cannot_fit_are_named():

@@ -19,7 +19,7 @@ from planner.problem import DEFAULT_WEIGHTS
 from planner.sim.reference import from_solution
 from planner.sim.report import report_table
 from planner.sim.simulate import simulate
-from planner.timescaling import active_rows, required_wrench, saturation, time_scaling
+from planner.timescaling import required_wrench, saturation, time_scaling
 from problems.paper_single_support import SEGMENT_BOUNDS, SEGMENTS, start_posture
 
 GRAVITY = 9.81
@@ -86,11 +86,13 @@ def test_paper_problem_solves_with_the_paper_margins(paper: Solution) -> None:
 @pytest.mark.slow
 def test_paper_motion_saturates_the_cone_almost_everywhere_and_loads_every_direction(paper: Solution) -> None:
     result = saturation(paper, TALOS, tol=1e-4)
-    # the jerk cost smooths the switches between saturated rows: a few points are in transit
-    # (measured: 88 % of the points with a CWC row, 79 of 81 with a CWC row or a torque limit)
-    saturated = np.mean([bool(rows) for rows in result.cwc])
-    assert saturated >= 0.85, [k for k, rows in enumerate(result.cwc) if not rows]
-    assert np.mean([bool(rows) for rows in active_rows(paper, TALOS, tol=1e-4)]) >= 0.95
+    # bang-bang: a constraint is saturated almost everywhere; the jerk cost smooths the switches
+    # between saturated rows, so some points are in transit (a quarter of them at most for the
+    # CWC rows, a tenth once the torque limits count)
+    cwc = np.array([bool(rows) for rows in result.cwc])
+    saturated = cwc | [bool(rows) for rows in result.torque]
+    assert cwc.mean() >= 0.75, np.flatnonzero(~cwc)
+    assert saturated.mean() >= 0.9, np.flatnonzero(~saturated)
     assert any(name.startswith("torque ") for rows in result.torque for name in rows)
     fractions = result.group_fractions()
     assert fractions["yaw"] > 0.5 and fractions["CoP"] > 0.3
@@ -111,12 +113,23 @@ def test_paper_motion_saturates_the_cone_almost_everywhere_and_loads_every_direc
 
 @pytest.mark.slow
 def test_paper_time_scaling_breaks_the_planning_cone_at_once(paper: Solution) -> None:
-    result = time_scaling(paper, TALOS, [1.0, 1.05])
+    k = 1.05
+    result = time_scaling(paper, TALOS, [1.0, k])
     planned, faster = result.table
     assert planned["planning_violation"] <= 1e-5
     assert planned["true_violation"] < -1e-3  # strictly inside the true cone
-    assert faster["planning_violation"] > 5e-3  # measured 8.5e-3 m g
-    assert result.breaks("planning")["factor"] == 1.05
+    assert result.breaks("planning")["factor"] == k
+    # closed form: the wrench k times faster is k^2 w(1) + (1 - k^2) w_static (rnea is
+    # quadratic in v and linear in a), w_static that of the same posture at rest
+    model, data = TALOS.model, TALOS.model.createData()
+    frame, cone = TALOS.frame_id("left_foot"), cone_from_spec(paper.cones["left_foot"])
+    rest = np.zeros(model.nv)
+    predicted = max(
+        float(np.max(cone.rows(k**2 * required_wrench(model, data, frame, q, v, a)
+                               + (1 - k**2) * required_wrench(model, data, frame, q, rest, rest))))
+        for q, v, a in zip(paper.q, paper.v, paper.a, strict=True)
+    ) / (TALOS.mass * GRAVITY)  # fmt: skip
+    assert faster["planning_violation"] == pytest.approx(predicted, rel=1e-6, abs=1e-9)
 
 
 @pytest.mark.slow

@@ -97,7 +97,9 @@ def test_state_mapping_reproduces_pinocchio(name):
     velocity = np.zeros(6)
     for _ in range(3):
         q, v = _random_configuration(robot, rng), rng.normal(size=robot.nv)
-        mj_data = sim.make_data(q, v)
+        mj_data = mujoco.MjData(model)
+        mj_data.qpos[:], mj_data.qvel[:] = sim.state_map.to_mujoco(q, v)
+        mujoco.mj_forward(model, mj_data)
         pin.forwardKinematics(robot.model, data, q, v)
         pin.updateFramePlacements(robot.model, data)
         bodies = [f for f in robot.model.frames if f.type == pin.FrameType.BODY]
@@ -448,18 +450,31 @@ def test_cli_simulate(sway, tmp_path, capsys):
     assert (tmp_path / "sim" / "cop.png").stat().st_size > 0
     assert main(["simulate", str(path), "--speed", "fast"]) == 2
     capsys.readouterr()
-    for bad in ("inf", "nan", "0", "-1"):
+    for bad in ("inf", "nan", "0", "-1", "1e-9", "5e-324", "1e308", "1,1e-9"):
         assert main(["simulate", str(path), "--speed", bad]) == 2
         assert "speed" in capsys.readouterr().err
-    assert main(["simulate", str(path), "--push", "-5"]) == 2
-    assert "push" in capsys.readouterr().err
+    for flag, bad in (("--push", "-5"), ("--push", "1e12"), ("--push", "nan"),
+                      ("--push-direction", "nan"), ("--push-direction", "inf")):  # fmt: skip
+        assert main(["simulate", str(path), flag, bad]) == 2
+        assert flag[2:].replace("-", "_") in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("speed", [float("inf"), float("nan"), 0.0, -1.0])
-def test_speed_must_be_finite_and_positive(sway, speed) -> None:
+@pytest.mark.parametrize("speed", [float("inf"), float("nan"), 0.0, -1.0, 1e-9, 5e-324, 1e308])
+def test_speed_must_be_finite_and_in_range(sway, speed) -> None:
     with pytest.raises(SimulationError) as error:
         simulate(sway, [speed])
     assert error.value.name == "speed"
+
+
+@pytest.mark.parametrize(
+    ("push", "direction", "name"),
+    [(1e12, 0.0, "push"), (-5.0, 0.0, "push"), (float("nan"), 0.0, "push"),
+     (100.0, float("nan"), "push_direction"), (100.0, float("inf"), "push_direction")],
+)  # fmt: skip
+def test_push_must_be_bounded_and_finite(sway, push, direction, name) -> None:
+    with pytest.raises(SimulationError) as error:
+        simulate(sway, [1.0], push=push, push_direction=direction)
+    assert error.value.name == name
 
 
 def test_unknown_controller_is_named(sway) -> None:

@@ -154,7 +154,10 @@ def _data(sim: SimModel, shift: tuple[float, float, float] = (0.0, 0.0, 0.0)) ->
     """MuJoCo data with the robot in its reference posture ``q0``, moved by ``shift`` (m)."""
     q = sim.robot.q0.copy()
     q[:3] += shift
-    return sim.make_data(q)
+    data = mujoco.MjData(sim.model)
+    data.qpos[:], data.qvel[:] = sim.state_map.to_mujoco(q)
+    mujoco.mj_forward(sim.model, data)
+    return data
 
 
 @pytest.mark.parametrize("problem", list(TERRAIN))

@@ -144,25 +144,30 @@ def test_keyframe_ghosts_are_translucent_copies(robot, solution, commands):
 
 
 # ----------------------------------------------------------------- overlay geometry
-@pytest.mark.parametrize("contact", ["left_foot", "right_foot"])
-@pytest.mark.parametrize("k", [0, 10, 33])
-def test_force_arrow_starts_at_the_cop_in_world(robot, solution, contact, k):
+def cop_and_force(robot, solution, k: int, contact: str) -> tuple[np.ndarray, np.ndarray]:
+    """CoP and contact force in the world at knot ``k``, by pinocchio's frame placement and
+    force transform: the CoP is where the wrench has no moment about horizontal axes (the
+    sole flat at its frame's z = 0)."""
     data = robot.model.createData()
     pin.framesForwardKinematics(robot.model, data, solution.q[k])
     oMf = data.oMf[robot.model.getFrameId(robot.contacts[contact].frame)]
     w = solution.wrenches[contact][k]
     f, tau = w[:3], w[3:]
     cop = oMf.act(np.array([-tau[1] / f[2], tau[0] / f[2], 0.0]))
-    # The CoP is where the wrench has no moment about horizontal axes (sole flat on z = 0).
     world = oMf.act(pin.Force(f, tau))
     moment_at_cop = world.angular - np.cross(cop, world.linear)
     np.testing.assert_allclose(moment_at_cop[:2], 0.0, atol=1e-9)
-    assert cop[2] == pytest.approx(0.0, abs=1e-9)
+    return cop, world.linear
 
-    scale = 1e-3
-    start, end = geometry.force_arrow(solution, robot, k, contact, scale=scale)
-    np.testing.assert_allclose(start, cop, atol=1e-12)
-    np.testing.assert_allclose(end - start, scale * world.linear, atol=1e-12)
+
+@pytest.mark.parametrize("contact", ["left_foot", "right_foot"])
+@pytest.mark.parametrize("k", [0, 10, 33])
+def test_cop_and_force_in_world_follow_pinocchio(robot, solution, contact, k):
+    cop, force = cop_and_force(robot, solution, k, contact)
+    M = geometry.frame_placements(robot.model, solution.q, robot.contacts[contact].frame)
+    w = solution.wrenches[contact]
+    np.testing.assert_allclose(geometry.cops_world(M, w)[k], cop, atol=1e-12)
+    np.testing.assert_allclose(geometry.forces_world(M, w)[k], force, atol=1e-9)
 
 
 def test_viewer_arrows_follow_the_overlay_geometry(robot, solution, clips):
@@ -171,12 +176,12 @@ def test_viewer_arrows_follow_the_overlay_geometry(robot, solution, clips):
         force = clips[f"/meshcat/overlays/{contact}/force"]
         cop = clips[f"/meshcat/overlays/{contact}/cop"]
         for k in (0, 10, 30):  # knots with both feet on the ground
-            start, end = geometry.force_arrow(solution, robot, k, contact)
+            start, vector = cop_and_force(robot, solution, k, contact)
             t = solution.t[k]
             np.testing.assert_allclose(track_value(force[".position"], t), start, atol=1e-12)
             np.testing.assert_allclose(track_value(cop[".position"], t), start, atol=1e-12)
             length = track_value(force[".scale"], t)[2]
-            assert length == pytest.approx(np.linalg.norm(end - start))
+            assert length == pytest.approx(scale * np.linalg.norm(vector))
             assert length == pytest.approx(scale * np.linalg.norm(solution.wrenches[contact][k, :3]))
         shown = [track_value(force[".visible"], t) for t in solution.t]
         assert shown == list(solution.active[contact])

@@ -429,9 +429,6 @@ class Session:
             raise ProblemError(f"no entry {entry_id!r} in the history", name="id", value=entry_id)
         return found[0]
 
-    def default_path(self, entry_id: int) -> str:
-        return f"results/live-{self.name}-{entry_id}.npz"
-
     # ------------------------------------------------------------------ state
     def state(self) -> dict[str, Any]:
         """What the page polls: the solve under way, the history, what the scene shows."""

@@ -126,13 +126,6 @@ class SimModel:
         """MuJoCo id of the root link's body (the one with the free joint)."""
         return int(self.model.jnt_bodyid[self.state_map.free_joint])
 
-    def make_data(self, q: np.ndarray, v: np.ndarray | None = None) -> mujoco.MjData:
-        """Fresh :class:`mujoco.MjData` at pinocchio state ``(q, v)``, forward dynamics run."""
-        data = mujoco.MjData(self.model)
-        data.qpos[:], data.qvel[:] = self.state_map.to_mujoco(q, v)
-        mujoco.mj_forward(self.model, data)
-        return data
-
 
 def build_model(
     robot: Robot,

@@ -47,7 +47,7 @@ solution of the same contact set, every 2 ms (the torques are held over two 1 ms
 steps). ``scripts/bench_controller.py`` compares it with DAQP, OSQP and qpOASES on the
 same QPs.
 When it is infeasible (a push asking for more than the torque limits), it is solved again
-without the torque rows; MuJoCo then clamps the torques (counted in ``relaxed_steps``).
+without the torque rows; MuJoCo then clamps the torques.
 """
 
 from __future__ import annotations
@@ -159,8 +159,6 @@ class WholeBodyQP:
         (nj,) zeros: no joint damping is left to MuJoCo's actuators.
     solve_times:
         Wall time of each QP solve, s (the ProxQP call only).
-    relaxed_steps:
-        Number of steps solved without the torque-limit rows.
     problems:
         ``None``, or a list to which every QP solved is appended as ``(active contacts,
         H, g, A, b, C, l, u, x)`` (ProxQP's form: ``min x^T H x / 2 + g^T x``, ``A x = b``,
@@ -198,7 +196,6 @@ class WholeBodyQP:
         self._pack_reference()
         self._workspaces: dict[tuple[str, ...], _Workspace] = {}
         self.solve_times: list[float] = []
-        self.relaxed_steps = 0
         self.problems: list[tuple] | None = None
 
     def _pack_reference(self) -> None:
@@ -354,7 +351,6 @@ class WholeBodyQP:
             work.started = True
         qp.solve()
         if qp.results.info.status != proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED:
-            self.relaxed_steps += 1
             lower, upper = work.lower.copy(), work.upper.copy()
             lower[work.torque_rows], upper[work.torque_rows] = -1e20, 1e20
             qp.update(work.hessian, work.gradient, work.eq_a, work.eq_b, work.in_a, lower, upper)

@@ -67,11 +67,6 @@ class SE3:
         """Coordinates in A of the point with coordinates ``x`` in B."""
         return self.rotation @ x + self.translation
 
-    def act_motion(self, m: ca.SX) -> ca.SX:
-        """A motion expressed in B, re-expressed in A (at A's origin)."""
-        w = self.rotation @ m[3:]
-        return ca.vertcat(self.rotation @ m[:3] + ca.cross(self.translation, w), w)
-
     def act_inv_motion(self, m: ca.SX) -> ca.SX:
         """A motion expressed in A, re-expressed in B (at B's origin)."""
         rt = self.rotation.T

@@ -9,7 +9,6 @@ ground's wrench on the foot (N, N m), in the sole frame at the sole centre, as i
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -60,22 +59,6 @@ def forces_world(placements: ArrayLike, wrenches: ArrayLike) -> NDArray[np.float
     """Contact force in world coordinates, (K, 3), N."""
     M = np.asarray(placements, dtype=float)
     return np.einsum("kij,kj->ki", M[:, :3, :3], np.asarray(wrenches, dtype=float)[:, :3])
-
-
-def force_arrow(
-    solution: Any, robot: Any, k: int, contact: str, scale: float | None = None
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Start and end (world, m) of the force arrow of ``contact`` at knot ``k``.
-
-    The arrow starts at the CoP and points along the contact force; its length is
-    ``scale`` (m/N, default :func:`force_scale` of the robot's mass) times the force.
-    """
-    scale = force_scale(robot.mass) if scale is None else scale
-    frame = robot.contacts[contact].frame
-    M = frame_placements(robot.model, solution.q[k], frame)
-    w = np.asarray(solution.wrenches[contact][k], dtype=float)[None]
-    start = cops_world(M, w)[0]
-    return start, start + scale * forces_world(M, w)[0]
 
 
 def arrow_pose(start: ArrayLike, vector: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
