@@ -27,8 +27,8 @@ from typing import Any, Literal, Protocol, TypeVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from planner import scenes
-from planner.cwc import _CORNER_SIGNS, _as_placement, _is_zero, check_positive
+from planner import checks, scenes
+from planner.cwc import _CORNER_SIGNS, _as_placement, _is_zero
 from planner.errors import ContactError
 
 GROUND = "ground"
@@ -162,8 +162,9 @@ class Surface:
             raise ContactError(f"surface name must be a non-empty string, got {self.name!r}", name="name")
         try:
             R, p = _as_placement(self.rotation, self.translation)
-            sizes = [check_positive(key, getattr(self, key)) for key in ("half_length", "half_width")]
-            mu = check_positive("mu", self.mu)
+            sizes = [checks.positive(key, getattr(self, key), ContactError, note="m")
+                     for key in ("half_length", "half_width")]  # fmt: skip
+            mu = checks.positive("mu", self.mu, ContactError)
         except ContactError as exc:
             reason = "zero area: " if exc.name in ("half_length", "half_width") else ""
             raise ContactError(
@@ -315,7 +316,10 @@ def _sole_sizes(sole: _Sole | Sequence[float]) -> tuple[float, float]:
                 name="sole",
                 value=sole,
             ) from exc
-    return check_positive("sole half_length", a), check_positive("sole half_width", b)
+    return (
+        checks.positive("sole half_length", a, ContactError, note="m"),
+        checks.positive("sole half_width", b, ContactError, note="m"),
+    )
 
 
 def corners_rows(surface: Surface, sole_half_length: float, sole_half_width: float) -> CornerRows:
@@ -328,8 +332,8 @@ def corners_rows(surface: Surface, sole_half_length: float, sole_half_width: flo
     if _is_zero(sole_half_length) and _is_zero(sole_half_width):
         a = b = 0.0
     else:
-        a = check_positive("sole_half_length", sole_half_length)
-        b = check_positive("sole_half_width", sole_half_width)
+        a = checks.positive("sole_half_length", sole_half_length, ContactError, note="m")
+        b = checks.positive("sole_half_width", sole_half_width, ContactError, note="m")
     L, W = surface.half_length, surface.half_width
     A, rhs = [], []
     for sx, sy in _CORNER_SIGNS:
@@ -388,22 +392,13 @@ def fits(surface: Surface, sole: _Sole | Sequence[float]) -> bool:
     return True
 
 
-def is_floor(surface: Surface, max_tilt_deg: float | None = None) -> bool:
-    r"""Whether a foot can stand on the surface: its normal is at most ``max_tilt_deg`` from up.
-
-    The default bound is the friction angle :math:`\arctan \mu` of the surface: the
-    steepest slope on which a static foot under gravity alone does not slide (a vertical
-    force is in the Coulomb cone of the surface iff its tilt is at most that angle).
-    """
-    limit = math.degrees(math.atan(surface.mu)) if max_tilt_deg is None else float(max_tilt_deg)
-    return surface.tilt_deg() <= limit
-
-
 def check_support(surface: Surface, contact_kind: Literal["foot", "hand"] = "foot") -> Surface:
-    """The surface, if a contact of this kind may be made on it.
+    r"""The surface, if a contact of this kind may be made on it.
 
     A ``"hand"`` may push on any surface (walls, tables, ceilings); a ``"foot"`` only on a
-    floor (:func:`is_floor`).
+    floor: a surface whose normal is at most its friction angle :math:`\arctan \mu` from up,
+    the steepest slope on which a static foot under gravity alone does not slide (a vertical
+    force is in the Coulomb cone of the surface iff its tilt is at most that angle).
 
     Raises
     ------
@@ -411,16 +406,12 @@ def check_support(surface: Surface, contact_kind: Literal["foot", "hand"] = "foo
         Named after the surface, for a foot on a surface steeper than its friction angle;
         ``contact_kind`` if it is neither ``"foot"`` nor ``"hand"``.
     """
-    if contact_kind not in CONTACT_KINDS:
-        raise ContactError(
-            f"contact_kind must be one of {CONTACT_KINDS}, got {contact_kind!r}",
-            name="contact_kind",
-            value=contact_kind,
-        )
-    if contact_kind == "foot" and not is_floor(surface):
+    checks.one_of("contact_kind", contact_kind, CONTACT_KINDS, ContactError)
+    friction_angle = math.degrees(math.atan(surface.mu))
+    if contact_kind == "foot" and surface.tilt_deg() > friction_angle:
         raise ContactError(
             f"surface {surface.name!r} tilts by {surface.tilt_deg():.1f} deg, more than its friction angle "
-            f"atan(mu = {surface.mu:g}) = {math.degrees(math.atan(surface.mu)):.1f} deg: a foot cannot stand "
+            f"atan(mu = {surface.mu:g}) = {friction_angle:.1f} deg: a foot cannot stand "
             "on it (a hand can)",
             name=surface.name,
             value=surface.tilt_deg(),
@@ -504,10 +495,6 @@ class Environment:
     def fits(self, surface: str | Surface, sole: _Sole | Sequence[float]) -> bool:
         """:func:`fits` on the named surface."""
         return fits(self.surface(surface), sole)
-
-    def is_floor(self, surface: str | Surface, max_tilt_deg: float | None = None) -> bool:
-        """:func:`is_floor` of the named surface."""
-        return is_floor(self.surface(surface), max_tilt_deg)
 
     def check_support(
         self, surface: str | Surface, contact_kind: Literal["foot", "hand"] = "foot"

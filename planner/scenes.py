@@ -19,7 +19,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from planner.cwc import check_positive
+from planner import checks
 from planner.errors import ContactError
 
 
@@ -63,9 +63,9 @@ def stairs(
     spanning x in [``start_x`` + (k - 1) ``run``, ``start_x`` + k ``run``], centred
     at world y = ``y``, ``width`` wide (full sizes, m).
     """
-    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
-        raise ContactError(f"n (steps) must be an integer >= 1, got {n!r}", name="n", value=n)
-    rise, run, width = (check_positive(k, v) for k, v in (("rise", rise), ("run", run), ("width", width)))
+    n = checks.integer("n", n, ContactError, 1, note="steps")
+    sizes = (("rise", rise), ("run", run), ("width", width))
+    rise, run, width = (checks.positive(k, v, ContactError, note="m") for k, v in sizes)
     centres = [np.array([start_x + (k - 0.5) * run, y, k * rise]) for k in range(1, n + 1)]
     return [Rectangle(f"step_{k}", np.eye(3), c, run / 2, width / 2) for k, c in enumerate(centres, start=1)]
 
@@ -84,7 +84,8 @@ def ramp(
         raise ContactError(
             f"angle_deg must be in (-90, 90) degrees, got {angle_deg!r}", name="angle_deg", value=angle_deg
         )
-    length, width = check_positive("length", length), check_positive("width", width)
+    length = checks.positive("length", length, ContactError, note="m")
+    width = checks.positive("width", width, ContactError, note="m")
     R = rotation_rpy(0.0, -math.radians(angle), 0.0)
     centre = np.array([start_x, y, 0.0]) + 0.5 * length * R[:, 0]
     return [Rectangle("ramp", R, centre, length / 2, width / 2)]
@@ -118,7 +119,7 @@ def table(
     height: float, x: float = 0.5, y: float = 0.0, half_length: float = 0.4, half_width: float = 0.6
 ) -> list[Rectangle]:
     """A horizontal ``"table"`` top at z = ``height`` (m), centred at (x, y), normal up."""
-    height = check_positive("height", height)
+    height = checks.positive("height", height, ContactError, note="m")
     return [Rectangle("table", np.eye(3), np.array([x, y, height]), half_length, half_width)]
 
 
@@ -136,7 +137,7 @@ def wall(
     -(cos yaw, sin yaw, 0), its x axis horizontal, (sin yaw, -cos yaw, 0), half size
     ``half_length``, and its y axis vertical, up, half size ``half_width`` (m).
     """
-    distance = check_positive("distance", distance)
+    distance = checks.positive("distance", distance, ContactError, note="m")
     c, s = math.cos(math.radians(yaw_deg)), math.sin(math.radians(yaw_deg))
     R = np.array([[s, 0.0, -c], [-c, 0.0, -s], [0.0, 1.0, 0.0]])
     return [Rectangle("wall", R, np.array([distance * c, distance * s, height]), half_length, half_width)]

@@ -76,9 +76,9 @@ def test_swing_height_is_the_phases_else_the_problems(talos) -> None:
     right, left = found[1], found[0]
     assert (right.lift_off.last, right.touch_down.first, right.middle) == (2, 6, 4)
     assert (left.lift_off.last, left.touch_down.first, left.middle) == (8, 10, 9)
-    with pytest.raises(ProblemError, match="swing_height must be >= 0"):
+    with pytest.raises(ProblemError, match="swing_height must be finite and >= 0"):
         p.phase(FEET, 0.5, swing_height=-0.01)
-    with pytest.raises(ProblemError, match="swing_height must be >= 0"):
+    with pytest.raises(ProblemError, match="swing_height must be finite and >= 0"):
         Problem(talos, swing_height=-1.0)
 
 

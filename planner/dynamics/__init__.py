@@ -5,6 +5,7 @@
 model, instantiated with a contact's cone) the NLP asks for rows.
 """
 
+from planner import checks
 from planner.dynamics.centroidal import Centroidal
 from planner.dynamics.contacts import (
     CONTACT_MODELS,
@@ -25,11 +26,7 @@ DYNAMICS: dict[str, DynamicsModel] = {model.name: model for model in (Centroidal
 
 def check_dynamics(name: str) -> str:
     """``name`` if it is a key of :data:`DYNAMICS` (else a :class:`ProblemError` listing them)."""
-    if not isinstance(name, str) or name not in DYNAMICS:
-        raise ProblemError(
-            f"unknown dynamics {name!r}; choose one of {', '.join(DYNAMICS)}", name="dynamics", value=name
-        )
-    return name
+    return checks.one_of("dynamics", name, DYNAMICS, ProblemError)
 
 
 def dynamics_named(name: str) -> DynamicsModel:

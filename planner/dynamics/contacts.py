@@ -27,6 +27,7 @@ from typing import ClassVar
 import casadi as ca
 import numpy as np
 
+from planner import checks
 from planner.cwc import ContactWrenchCone, skew
 from planner.errors import ProblemError
 
@@ -189,13 +190,7 @@ CONTACT_MODELS: dict[str, type[ContactVariables]] = {
 
 def check_contact_model(name: str) -> str:
     """``name`` if it is a key of :data:`CONTACT_MODELS` (else a :class:`ProblemError` listing them)."""
-    if not isinstance(name, str) or name not in CONTACT_MODELS:
-        raise ProblemError(
-            f"unknown contact_model {name!r}; choose one of {', '.join(CONTACT_MODELS)}",
-            name="contact_model",
-            value=name,
-        )
-    return name
+    return checks.one_of("contact_model", name, CONTACT_MODELS, ProblemError)
 
 
 def contact_variables(name: str, cone: ContactWrenchCone) -> ContactVariables:
