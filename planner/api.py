@@ -52,4 +52,5 @@ def initial_guess(problem: Problem) -> tuple[np.ndarray, np.ndarray, list[tuple[
 def verify(solution: Solution, robot: robots.Robot | None = None, tolerance: float = 1e-6) -> Report:
     """Check ``solution`` with pinocchio numerics (:func:`planner.verification.check_solution`); ``robot``
     defaults to ``robots.load(solution.robot)``."""
-    return check_solution(solution, robot or robots.load(solution.robot), tolerance)
+    robot = robot or robots.load_for(solution.robot, solution.robot_source)
+    return check_solution(solution, robot, tolerance)

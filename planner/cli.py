@@ -158,7 +158,7 @@ def _cmd_verify(args: argparse.Namespace) -> int:
         message = f"--time-scaling takes comma-separated numbers, got {args.time_scaling!r}"
         raise UserError(message) from exc
     solution = Solution.load(args.result)
-    robot = robots.load(solution.robot)
+    robot = robots.load_for(solution.robot, solution.robot_source)
     report = verify(solution, robot)
     print(report)
     print(saturation(solution, robot))

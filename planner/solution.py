@@ -31,7 +31,7 @@ import pinocchio as pin
 import robots
 from planner.contact import loaded_points
 from planner.environment import Surface, surface_from_record
-from planner.errors import ResultFileError
+from planner.errors import ResultFileError, RobotError
 from planner.files import atomic_write
 from planner.kinematics import QUATERNION_TOLERANCE, foothold_placement, surface_placement, unit_norm_blocks
 from planner.schemes import SCHEMES, scheme_named
@@ -47,7 +47,11 @@ class Solution:
     Attributes
     ----------
     robot:
-        Catalogue name of the robot (``robots.load(robot)`` rebuilds its model).
+        What ``robots.load`` takes: a catalogue name, or the path of a URDF or robot file.
+    robot_source:
+        For a robot that is not in the catalogue, the record of its files and their SHA-256
+        (:meth:`robots.RobotSource.as_dict`; ``robots.load_for(robot, robot_source)`` loads it
+        and warns if they changed since); ``None`` for a catalogued robot.
     t:
         Knot times (K,), s, non-decreasing; phase boundaries appear once.
     q, v, a:
@@ -103,6 +107,7 @@ class Solution:
     keyframes: list[dict[str, Any]] = field(default_factory=list)
     footholds: dict[str, list[float]] = field(default_factory=dict)
     surfaces: dict[str, dict[str, Any]] = field(default_factory=dict)
+    robot_source: dict[str, Any] | None = None
     #: The solver's final state, for a warm start of a neighbouring problem: ``{"x", "lam_x",
     #: "lam_g"}`` (Ipopt's primal variables and multipliers, in the NLP's own scaling) and
     #: ``"layout"`` (digest of the NLP's variables and rows). In memory only: not saved.
@@ -218,6 +223,7 @@ class Solution:
             "keyframes": self.keyframes,
             "footholds": self.footholds,
             "surfaces": self.surfaces,
+            **({} if self.robot_source is None else {"robot_source": self.robot_source}),
         }
         try:
             text = json.dumps(meta, default=_json_default)
@@ -439,7 +445,7 @@ class _ResultFile:
         missing = [key for key in _META_KEYS if key not in meta]
         if missing:
             raise self.bad(missing[0], f"is missing from the metadata (missing: {', '.join(missing)})")
-        unknown = sorted(set(meta) - set(_META_KEYS) - {"surfaces"})  # optional: stances off the ground
+        unknown = sorted(set(meta) - set(_META_KEYS) - {"surfaces", "robot_source"})  # optional
         if unknown:
             raise self.bad(unknown[0], f"is not a metadata field of format {FORMAT_VERSION}", unknown)
         return meta
@@ -452,9 +458,11 @@ class _ResultFile:
         from planner.dynamics import DYNAMICS
 
         name = meta["robot"]
-        if not isinstance(name, str) or name not in robots.available():
-            raise self.bad("robot", f"must be a catalogued robot ({', '.join(robots.available())})", name)
-        robot = robots.load(name)
+        try:
+            robot = robots.load_for(name, meta.get("robot_source"))
+        except RobotError as error:
+            key = "robot_source" if error.name == "robot_source" else "robot"
+            raise self.bad(key, f"must be a catalogued robot or a robot path ({error})", name) from None
         model = robot.model
         contacts = meta["contacts"]
         if (
@@ -548,6 +556,7 @@ class _ResultFile:
             active={c: arrays[f"active/{c}"] for c in contacts},
             **{key: meta[key] for key in _META_KEYS[4:] if key != "robot"},
             surfaces=surfaces,
+            robot_source=meta.get("robot_source"),
         )
 
     def phases(self, meta: dict[str, Any], t: np.ndarray) -> None:

@@ -444,6 +444,7 @@ def to_solution(nlp: NLP, values: dict[str, Any], stats: dict[str, Any]) -> Solu
     }
     return Solution(
         robot=problem.robot.name,
+        robot_source=None if isinstance(problem.robot.source, str) else problem.robot.source.as_dict(),
         t=values["t"],
         q=values["q"],
         v=values["v"],

@@ -339,7 +339,7 @@ class Session:
     def robot(self, solution: Solution) -> robots.Robot:
         """The robot of ``solution`` (loaded once)."""
         if self._robot is None or self._robot.name != solution.robot:
-            self._robot = robots.load(solution.robot)
+            self._robot = robots.load_for(solution.robot, solution.robot_source)
         return self._robot
 
     # ------------------------------------------------------------------ scene

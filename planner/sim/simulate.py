@@ -186,7 +186,7 @@ def simulate(
     speeds = [check_speed(speed) for speed in speeds]
     make = CONTROLLERS[check_controller(controller)]
     pelvis_push(push, 1.0, push_direction)  # validates before any simulation
-    robot = robot or robots.load(solution.robot)
+    robot = robot or robots.load_for(solution.robot, solution.robot_source)
     thresholds = thresholds or Thresholds()
     sim = sim or scene(solution, robot, options)
     results = []
@@ -238,7 +238,7 @@ def robustness(
         check_controller(controller)
     for value in speeds:
         check_speed(value)
-    robot = robot or robots.load(solution.robot)
+    robot = robot or robots.load_for(solution.robot, solution.robot_source)
     sim = sim or scene(solution, robot)
     return [
         _robustness_of(solution, controller, speeds, pushes, steps, push_direction, robot, sim)
@@ -316,7 +316,7 @@ def robustness_table(rows: list[Robustness]) -> str:
 def walk_reports(results: list[SimResult], solution: Solution) -> list[WalkReport] | None:
     """The walk report of every replay (:func:`planner.sim.report.walk_report`), or ``None`` when
     the plan is not a walk (no sole lands again)."""
-    mass = robots.load(solution.robot).mass
+    mass = robots.load_for(solution.robot, solution.robot_source).mass
     # the world (x, y, heading) of every foothold, also of those on stairs, ramps and stones
     footholds = {key: foothold_of(solution.foothold_placement(key)).tolist() for key in solution.footholds}
     reports = [walk_report(r.recording, footholds, r.speed, mass) for r in results]
@@ -331,7 +331,7 @@ def save_results(results: list[SimResult], solution: Solution, out: str | Path) 
     out.mkdir(parents=True, exist_ok=True)
     reports = [result.report for result in results]
     recordings = {result.speed: result.recording for result in results}
-    soles = true_soles(solution, robots.load(solution.robot))
+    soles = true_soles(solution, robots.load_for(solution.robot, solution.robot_source))
     planning = {c: (cone["half_length"], cone["half_width"]) for c, cone in solution.cones.items()}
     paths = [out / "report.txt", out / "report.json", out / "cop.png", out / "tilt.png"]
     atomic_write(paths[0], (report_table(reports) + "\n").encode())

@@ -328,7 +328,7 @@ def _keyframe_postures(solution: Any) -> list[NDArray[np.float64]]:
 def _robot_of(solution: Any) -> Any:
     import robots
 
-    return robots.load(solution.robot)
+    return robots.load_for(solution.robot, solution.robot_source)
 
 
 # seven-segment digits for step numbers: segments in a 1 x 2 box, (x right, y up)

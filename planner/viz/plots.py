@@ -44,7 +44,7 @@ _COMPONENT_LABELS = {
 def _robot_of(solution: Any) -> Any:
     import robots
 
-    return robots.load(solution.robot)
+    return robots.load_for(solution.robot, solution.robot_source)
 
 
 def _times(solution: Any) -> np.ndarray:
