@@ -7,7 +7,7 @@
    meshes when it has none; :func:`robots.measure.measure_sole`), with "down" the direction from
    the CoM to the feet in the posture. The contact frame (``left_foot``, ``right_foot``) is put
    at the sole's centre, z into the foot, x along the sole's long axis towards where the robot
-   faces (``(left - right) x up``): a sole whose long axis is more than 45° off that direction
+   faces (``(left hip - right hip) x up``): a sole whose long axis is more than 45° off that direction
    is an error (its meshes are rotated), unless the spec gives the sole's size.
 3. A URDF frame that has a contact's name is renamed ``urdf/<name>`` (``Robot.renamed_frames``).
 4. The base is turned so that the soles face up (a URDF whose z axis is not up), and a small
@@ -26,7 +26,7 @@ from planner.errors import RobotError
 from planner.kinematics import foothold_of, foothold_placement, solve_ik
 from robots.measure import MAX_TILT, measure_hand, measure_sole
 from robots.packages import mesh_dirs
-from robots.robot import Robot, RobotSource, read_geometry
+from robots.robot import Robot, RobotSource, hip_joints, read_geometry
 from robots.spec import FOOT_NAMES, HAND_NAMES, RobotSpec
 
 SOLE_GEOMETRY = (pin.GeometryType.COLLISION, pin.GeometryType.VISUAL)
@@ -150,11 +150,17 @@ def _soles(
     soles = [measure_sole(model, geometry_models(), link, -(oMf.rotation.T @ up), spec.sole)
              for link, oMf in zip(spec.feet, feet, strict=True)]  # fmt: skip
     normal = -sum(oMf.rotation @ sole.normal for oMf, sole in zip(feet, soles, strict=True))
-    forward = np.cross(feet[0].translation - feet[1].translation, normal / np.linalg.norm(normal))
-    if np.linalg.norm(forward) < 1e-2:
+    pin.forwardKinematics(model, data, q)
+    try:
+        hips = hip_joints(model, [model.getFrameId(link) for link in spec.feet], spec.name)
+        left, right = (data.oMi[hip].translation for hip in hips)
+    except RobotError:  # a leg locked whole: the feet themselves
+        left, right = feet[0].translation, feet[1].translation
+    forward = np.cross(left - right, normal)
+    if np.linalg.norm(forward) < 1e-3 * np.linalg.norm(normal):
         raise RobotError(
-            f"the feet {spec.feet[0]!r} and {spec.feet[1]!r} of {spec.name} are not side by side in the "
-            "posture (robot file keys `feet`, `reference`, `posture`)",
+            f"the hips of the feet {spec.feet[0]!r} and {spec.feet[1]!r} of {spec.name} are not side by side "
+            "(robot file key `feet`)",
             name="feet",
             value=list(spec.feet),
         )
@@ -224,8 +230,8 @@ def _flatten_soles(model: pin.Model, q: np.ndarray, spec: RobotSpec) -> np.ndarr
     if max(errors.values()) > 1e-9:
         apart = ", ".join(f"{f} at {100 * h:+.1f} cm" for f, h in heights.items())
         raise RobotError(
-            f"the soles of {spec.name} cannot both be put flat on the ground from its posture ({apart} "
-            f"once the base is level; inverse kinematics is off by {max(errors.values()):.2g}): choose "
+            f"the soles of {spec.name} cannot both be put flat on the ground from its posture ({apart}; "
+            f"inverse kinematics is off by {max(errors.values()):.2g}): choose "
             "another reference configuration (robot file key `reference`) or set joint angles (`posture`)"
             + (", or keep more joints (`kept_joints`)" if spec.kept_joints else ""),
             name="posture",

@@ -240,19 +240,32 @@ class Robot:
     @functools.cached_property
     def leg_length(self) -> float:
         """Hip-to-sole height in :attr:`q0`, in m (mean of the legs): the height above its sole of
-        each leg's first joint below the joint where the two legs' chains part."""
-        model = self.model
-        chains = [list(model.supports[model.frames[self.frame_id(f)].parentJoint]) for f in self.feet[:2]]
-        common = next((i for i, (a, b) in enumerate(zip(*chains, strict=False)) if a != b), None)
-        if common is None or common >= min(map(len, chains)):
-            raise RobotError(f"the feet of {self.name!r} are on one kinematic chain", name="feet")
-        data = model.createData()
-        pin.framesForwardKinematics(model, data, self.q0)
+        each leg's hip, its first joint below the joint where the two legs' chains part."""
+        data = self.model.createData()
+        pin.framesForwardKinematics(self.model, data, self.q0)
+        hips = hip_joints(self.model, [self.frame_id(f) for f in self.feet[:2]], self.name)
         heights = [
-            data.oMi[chain[common]].translation[2] - data.oMf[self.frame_id(f)].translation[2]
-            for chain, f in zip(chains, self.feet[:2], strict=True)
+            data.oMi[hip].translation[2] - data.oMf[self.frame_id(foot)].translation[2]
+            for hip, foot in zip(hips, self.feet[:2], strict=True)
         ]
         return float(np.mean(heights))
+
+
+def hip_joints(model: pin.Model, feet: list[int], name: str) -> tuple[int, int]:
+    """The hips of two feet (frame indices): on each foot's chain of joints, the first joint
+    below the joint where the chains part.
+
+    Raises
+    ------
+    RobotError
+        If one foot is on the other's chain.
+    """
+    chains = [list(model.supports[model.frames[f].parentJoint]) for f in feet]
+    part = next((i for i, (a, b) in enumerate(zip(*chains, strict=False)) if a != b), None)
+    if part is None:  # a leg is locked whole (its foot moves with the base), or the feet share a chain
+        raise RobotError(f"the feet of {name!r} are not on two legs (robot file keys `feet`, `kept_joints`)",
+                         name="feet")  # fmt: skip
+    return chains[0][part], chains[1][part]
 
 
 def read_geometry(

@@ -97,8 +97,8 @@ def spec_of(source: str | os.PathLike) -> tuple[RobotSpec, RobotSource]:
     path = Path(source).expanduser()
     if not path.is_file():
         raise RobotError(
-            f"unknown robot {str(source)!r}: not one of the catalogue ({', '.join(catalogue.available())}) "
-            "and no such file (give a URDF or a robot file, docs/robots.md)",
+            f"unknown robot {str(source)!r}; available: {', '.join(catalogue.available())}, or the path of "
+            "a URDF or a robot file (docs/robots.md): there is no such file",
             name="robot",
             value=str(source),
         )
