@@ -46,7 +46,6 @@ def distrust(path: Path) -> str | None:
     directory from it up to :func:`cache_root` must be this user's and not group/other-writable
     (``lstat``: a symbolic link is judged itself, and is refused)."""
     root = cache_root()
-    uid = os.geteuid()
     try:
         chain = [path, *[p for p in path.parents if p == root or root in p.parents]]
     except ValueError:
@@ -56,12 +55,23 @@ def distrust(path: Path) -> str | None:
             info = os.lstat(item)
         except FileNotFoundError:
             continue
-        if stat.S_ISLNK(info.st_mode):
-            return f"{item} is a symbolic link"
-        if info.st_uid != uid:
-            return f"{item} belongs to user id {info.st_uid}, not to this user ({uid})"
-        if info.st_mode & (stat.S_IWGRP | stat.S_IWOTH):
-            return f"{item} is writable by others (mode {stat.S_IMODE(info.st_mode):o})"
+        why = distrust_stat(item, info)
+        if why is not None:
+            return why
+    return None
+
+
+def distrust_stat(path: Path, info: os.stat_result) -> str | None:
+    """Why the file or directory ``path`` whose status is ``info`` (an ``lstat``, or the
+    ``fstat`` of the open file) is not to be trusted, or ``None``: a symbolic link, another
+    user's, or writable by the group or others."""
+    uid = os.geteuid()
+    if stat.S_ISLNK(info.st_mode):
+        return f"{path} is a symbolic link"
+    if info.st_uid != uid:
+        return f"{path} belongs to user id {info.st_uid}, not to this user ({uid})"
+    if info.st_mode & (stat.S_IWGRP | stat.S_IWOTH):
+        return f"{path} is writable by others (mode {stat.S_IMODE(info.st_mode):o})"
     return None
 
 

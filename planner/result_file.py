@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 import robots
-from planner.errors import ResultFileError
+from planner.errors import ResultFileError, RobotError
 from planner.kinematics import QUATERNION_TOLERANCE, unit_norm_blocks
 from planner.schemes import SCHEMES
 
@@ -61,7 +61,8 @@ META_KEYS = (
     "keyframes",
     "footholds",
 )
-"""Keys every file's metadata holds (``surfaces`` is optional: stances off the ground)."""
+"""Keys every file's metadata holds (optional: ``surfaces``, for stances off the ground, and
+``robot_source``, for a robot loaded from its files)."""
 _FIELDS = (*META_KEYS[4:], "surfaces")  # metadata that is a Solution field as stored
 _CONE_KEYS = ("half_length", "half_width", "mu")
 _KEYFRAME_KEYS = ("t", "point", "q", "com", "frames", "posture", "tolerance")
@@ -105,6 +106,7 @@ def encode(fields: Mapping[str, Any], path: str | os.PathLike) -> bytes:
         "phase_durations": [float(d) for d in fields["phase_durations"]],
         "phase_knots": [int(k) for k in fields["phase_knots"]],
         **{key: fields[key] for key in _FIELDS[2:]},
+        **({} if fields.get("robot_source") is None else {"robot_source": fields["robot_source"]}),
     }
     try:
         text = json.dumps(meta, default=_json_default)
@@ -287,7 +289,7 @@ class _ResultFile:
         missing = [key for key in META_KEYS if key not in meta]
         if missing:
             raise self.bad(missing[0], f"is missing from the metadata (missing: {', '.join(missing)})")
-        unknown = sorted(set(meta) - set(META_KEYS) - {"surfaces"})  # optional: stances off the ground
+        unknown = sorted(set(meta) - set(META_KEYS) - {"surfaces", "robot_source"})  # optional
         if unknown:
             raise self.bad(unknown[0], f"is not a metadata field of format {FORMAT_VERSION}", unknown)
         return meta
@@ -304,7 +306,7 @@ class _ResultFile:
     # ------------------------------------------------------------ checking, field by field
     def fields(self, archive: zipfile.ZipFile, meta: dict[str, Any], headers: dict[str, _Header]) -> dict:
         """The checked fields of the solution (keyword arguments of ``Solution``)."""
-        robot = self.robot(meta["robot"])
+        robot = self.robot(meta["robot"], meta.get("robot_source"))
         contacts = self.contacts(meta["contacts"], robot)
         self.names(meta)
         K = self.headers(headers, contacts, robot)
@@ -331,12 +333,17 @@ class _ResultFile:
             "active": {c: arrays[f"active/{c}"] for c in contacts},
             **{key: meta[key] for key in _FIELDS[:-1]},
             "surfaces": surfaces,
+            "robot_source": meta.get("robot_source"),
         }
 
-    def robot(self, name: Any) -> robots.Robot:
-        if not isinstance(name, str) or name not in robots.available():
-            raise self.bad("robot", f"must be a catalogued robot ({', '.join(robots.available())})", name)
-        return robots.load(name)
+    def robot(self, name: Any, source: Any) -> robots.Robot:
+        """The result's robot (:func:`robots.load_for`: a catalogue name, or a path and the record
+        of its files)."""
+        try:
+            return robots.load_for(name, source)
+        except RobotError as error:
+            key = "robot_source" if error.name == "robot_source" else "robot"
+            raise self.bad(key, f"must be a catalogued robot or a robot path ({error})", name) from None
 
     def contacts(self, contacts: Any, robot: robots.Robot) -> list[str]:
         if (

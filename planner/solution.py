@@ -39,7 +39,11 @@ class Solution:
     Attributes
     ----------
     robot:
-        Catalogue name of the robot (``robots.load(robot)`` rebuilds its model).
+        What ``robots.load`` takes: a catalogue name, or the path of a URDF or robot file.
+    robot_source:
+        For a robot that is not in the catalogue, the record of its files and their SHA-256
+        (:meth:`robots.RobotSource.as_dict`; ``robots.load_for(robot, robot_source)`` loads it
+        and warns if they changed since); ``None`` for a catalogued robot.
     t:
         Knot times (K,), s, non-decreasing; phase boundaries appear once.
     q, v, a:
@@ -95,6 +99,7 @@ class Solution:
     keyframes: list[dict[str, Any]] = field(default_factory=list)
     footholds: dict[str, list[float]] = field(default_factory=dict)
     surfaces: dict[str, dict[str, Any]] = field(default_factory=dict)
+    robot_source: dict[str, Any] | None = None
     #: The solver's final state, for a warm start of a neighbouring problem: ``{"x", "lam_x",
     #: "lam_g"}`` (Ipopt's primal variables and multipliers, in the NLP's own scaling) and
     #: ``"layout"`` (digest of the NLP's variables and rows). In memory only: not saved.
@@ -163,7 +168,8 @@ class Solution:
     def sample(self, times: np.ndarray, model: pin.Model) -> dict[str, np.ndarray]:
         """Interpolate ``q, v, a`` and the wrenches at ``times`` (s) with the scheme's interpolant.
 
-        ``model`` is the robot's pinocchio model (``robots.load(solution.robot).model``).
+        ``model`` is the robot's pinocchio model (``robots.load_for(solution.robot,
+        solution.robot_source).model``).
         See :class:`planner.schemes.Trapezoidal` and :class:`planner.schemes.HermiteSimpson`
         for the interpolants. A time on a knot is taken at the start of the interval that
         begins there (the last knot: at the end of the last interval, reconstructed from the

@@ -142,7 +142,7 @@ def stance_stability(solution: Solution, robot: Robot) -> StabilityReport:
     solution :
         A planned motion.
     robot :
-        Its robot (``robots.load(solution.robot)``), for the centroidal dynamics.
+        Its robot (``robots.load_for(solution.robot, solution.robot_source)``), for the centroidal dynamics.
 
     Returns
     -------

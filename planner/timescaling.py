@@ -94,7 +94,7 @@ class Saturation:
 
 def saturation(solution: Solution, robot: Robot, tol: float = 1e-4) -> Saturation:
     """Planning-CWC rows and torque limits saturated at each knot of ``solution`` of ``robot``
-    (``robots.load(solution.robot)``).
+    (``robots.load_for(solution.robot, solution.robot_source)``).
 
     A CWC row is saturated where ``U w / (m g) >= -tol`` (for a CoP row ``tol`` is
     the CoP's distance to the planning edge in m, times ``f_z / (m g)``), at the knots
@@ -204,7 +204,7 @@ def time_scaling(
     solution:
         A planned motion; points where exactly one contact is active are evaluated.
     robot:
-        Its robot (``robots.load(solution.robot)``).
+        Its robot (``robots.load_for(solution.robot, solution.robot_source)``).
     factors:
         Speed-up factors ``k`` (> 0); ``k = 1`` is the motion as planned.
     samples_per_interval:

@@ -95,7 +95,7 @@ def dynamics_residual(
 
 def check_solution(solution: Solution, robot: Robot, tolerance: float = 1e-6) -> Report:
     """Dynamics, contacts, cones, limits and keyframes of a solution of ``robot``
-    (``robots.load(solution.robot)``; :func:`planner.verify` loads it)."""
+    (``robots.load_for(solution.robot, solution.robot_source)``; :func:`planner.verify` loads it)."""
     model = robot.model
     weight = robot.mass * GRAVITY
     frames = {c: robot.contacts[c].frame for c in solution.contacts}

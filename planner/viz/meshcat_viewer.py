@@ -328,7 +328,7 @@ def _keyframe_postures(solution: Any) -> list[NDArray[np.float64]]:
 def _robot_of(solution: Any) -> Any:
     import robots
 
-    return robots.load(solution.robot)
+    return robots.load_for(solution.robot, solution.robot_source)
 
 
 # seven-segment digits for step numbers: segments in a 1 x 2 box, (x right, y up)
@@ -412,7 +412,7 @@ def draw_solution(
 ) -> meshcat.Visualizer:
     """Draw a :class:`~planner.solution.Solution` into ``vis`` and start its animation.
 
-    ``robot`` defaults to ``robots.load(solution.robot)``; ``force_scale`` (m/N) to
+    ``robot`` defaults to ``robots.load_for(solution.robot, solution.robot_source)``; ``force_scale`` (m/N) to
     :func:`planner.viz.geometry.force_scale` of its mass. Returns ``vis``.
     """
     robot = _robot_of(solution) if robot is None else robot
