@@ -23,10 +23,9 @@ libraries of :mod:`planner.codegen`, cached on disk by a hash of the block; a bl
 cached yet is interpreted this time and compiled in the background for the next run).
 
 The block functions are created without common-subexpression elimination by default: on
-the Talos point block (a 9k-nonzero Lagrangian Hessian), ``cse=True`` took 3.4-7.8 s to
-create the function for 5 % fewer instructions and no faster evaluation (4.2 vs 4.3 ms
-per call), and gave the same iterates (``BlockNLP(..., cse=True)`` is the previous path,
-kept for ``scripts/bench_solve.py``'s baseline).
+the Talos point block CSE makes creating the function seconds slower for a few per cent fewer
+instructions, no faster evaluation and the same iterates (docs/benchmarks.md, "What each
+solver lever gives"); ``BlockNLP(..., cse=True)`` is ``scripts/bench_solve.py``'s baseline.
 """
 
 from __future__ import annotations

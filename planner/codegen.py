@@ -2,8 +2,9 @@
 
 CasADi's own code generator writes an SX function as **one** C function with one local
 variable per work-vector slot; for the Talos point block's Lagrangian Hessian that is 514k
-statements over 13.6k locals, which gcc -O1 compiles in 4-5 CPU minutes (-O0: 34 s, for
-code only 1.3-1.5x faster than the SX virtual machine). :func:`c_source` writes the same
+statements over 13.6k locals, which gcc takes minutes of CPU to compile at -O1 (and at -O0
+gives code little faster than the SX virtual machine; docs/benchmarks.md, "Compiled
+derivatives"). :func:`c_source` writes the same
 instructions as a sequence of ``chunk``-instruction C functions: a value used only inside
 its chunk is a local, a value used later lives in the work vector ``w``; both keep CasADi's
 slot numbers (``a12``, ``w[12]``), so that values alive at the same time never share one and
@@ -58,11 +59,8 @@ import numpy as np
 
 from planner import cache
 
-#: gcc flags. Measured on the Talos point block's Hessian (514k instructions, 13.7 MB of C;
-#: gcc CPU s / evaluation speed-up over CasADi's SX virtual machine): CasADi's one-function C
-#: at -O0 34 s / 1.3-1.5x, at -O1 4-5 min; chunks of 2000 at -O0 45 s / 0.8x, -O1 95 s / 3.4x,
-#: -Og 47 s / 3.5x; -Og in chunks of 200 / 500: 44 s / 35 s, the same speed-up (the Jacobian,
-#: 70k instructions, -Og: 7 s / 6.7x).
+#: gcc flags (with :data:`CHUNK`, the fastest compile for the full speed-up: docs/benchmarks.md,
+#: "Compiled derivatives").
 FLAGS = ("-Og",)
 #: Instructions per C function of the generated code.
 CHUNK = 500

@@ -68,8 +68,8 @@ DEFAULT_OPTIONS: dict[str, Any] = {
     "mu_strategy": "adaptive",
     "linear_solver": "mumps",
     "hessian_approximation": "exact",
-    # measured on talos_sway (N = 20): MUMPS' default scaling and ordering made each
-    # factorization 3x slower here (scripts/bench_solve.py)
+    # MUMPS' default scaling and ordering make each factorization several times slower on
+    # these NLPs (docs/benchmarks.md, "What each solver lever gives")
     "mumps_scaling": 0,
     "mumps_permuting_scaling": 0,
     "mumps_pivot_order": 0,

@@ -21,29 +21,8 @@ and without a smoothness cost the optimum exploits it (the normal force peaks at
 points, where the cone is checked, and sags between them; joint accelerations alternate
 in sign from knot to knot). Replayed in MuJoCo that plan tips the foot onto an edge even
 as planned. A small jerk cost (``jerk``, 1.2e-7) and Hermite-Simpson remove the chatter
-for a 15 % longer motion (2.38 s without it, former q-defects).
-
-Measured here (defaults: Hermite-Simpson, 40 intervals, jerk 1.2e-7, 2 loaded cores, q-defects
-integrating the acceleration polynomial exactly): T* = 2.748 s (the paper's HRP-4 path,
-retimed along a fixed path, took 7.3 s; here the path between key postures is free), 57 Ipopt
-iterations, 72 s solve + 5 s build. At least one planning-CWC row is saturated at 88 % of the
-points (yaw rows 83 %, CoP 48 %), a torque limit at 73 %, one or the other at 79 of 81 points.
-Replayed faster (:func:`planner.timescaling.time_scaling`) the planning cone breaks at once
-(k = 1.01, 1.7e-3 m g). Between the points (``samples_per_interval=4``) the planning cone is
-already left at 1.0x (1.2e-2 m g, CoP +x at 2.63 s) and the true cone at 1.1x; the inverse
-dynamics of the interpolated motion exceed a torque limit for 1.1 s in all (up to 1.14x; the
-support leg 0.32 s). In MuJoCo (``planner simulate``) joint PD keeps the sole flat at 1.0x
-(tilt 0.10 deg) and tips it onto an edge at 1.15x (0.50 s); the QP balance controller keeps it
-flat at 1.15x (tilt 0.15 deg) with a CoM 29 mm off the plan's.
-
-These MuJoCo outcomes are marginal, not a trend of a parameter. With jerk 1e-7 (T* 2.724 s,
-79 iterations; 2.733 s with the former q-defects) PD tips the sole at 1.0x, onto an edge at
-2.283 s (tilt 0.74 deg; former defects: flat, 0.13 deg): chest yaw and left shoulder roll ride
-their torque limits from 2.04 s and the joint error grows to 1.9 deg, although the plan keeps
-the CoP 3 cm inside the true sole there, and the QP falls at 1.15x. PD at 1.0x is flat with
-jerk 1.2e-7 to 2e-7 (T* 2.748 to 2.814 s) or with 50 to 70 intervals at 1e-7 (T* 2.706 to
-2.708 s), and tips again with jerk 5e-7 (T* 2.975 s, at 2.625 s); 15 % faster it tips in every
-case.
+for a longer motion. docs/paper.md has the measured plan, its replays and the study of the
+jerk weight, scheme and resolution.
 
 Parameters
 ----------

@@ -33,7 +33,7 @@ __all__ = ["OPTIONS", "ROBOT", "build"]
 OPTIONS = Options(knots=6)
 """Default options of this problem: 6 knots per phase (with 3 the swing still cuts a tread's corner
 by 6.3 mm inside a lift-off interval, where no clearance row holds between the points; with 6 by
-none, and the toe no longer touches a riser in MuJoCo)."""
+none, and the toe does not touch a riser in MuJoCo)."""
 
 TALOS_START = 0.15
 """World x (m) where the stairs start for Talos (6.0 cm ahead of its toes in ``q0``)."""

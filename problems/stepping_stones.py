@@ -38,8 +38,8 @@ from problems._common import ROBOT, Options, biped_problem, fit, terrain_gait
 __all__ = ["OPTIONS", "ROBOT", "build"]
 
 OPTIONS = Options(knots=3)
-"""Default options of this problem: 3 knots per phase (38 iterations, flat in MuJoCo at 1.0x with 0.4 deg
-of joint error; 6 take 37 iterations and track to 0.1 deg)."""
+"""Default options of this problem: 3 knots per phase (flat in MuJoCo at 1.0x; 6 track the joints
+more closely for a slower solve: docs/benchmarks.md, "MuJoCo replays")."""
 
 
 def build(
@@ -57,10 +57,10 @@ def build(
     half_length = 0.13 * fitted.sole if half_length is None else half_length
     half_width = 0.08 * fitted.sole if half_width is None else half_width
     clearance = fitted.length(clearance, 0.06)
-    # stone 1's back face 4 cm ahead of the right toe: at 0.22 m it was 4 mm ahead and the lifting
-    # toe hit it in MuJoCo (lift-off intervals have no clearance rows between their points); the
-    # stones 1 cm apart in y (half_width 0.08): at 0.09 they overlapped and stone 2's back corner,
-    # 3 cm higher, touched the right sole standing on stone 1
+    # stone 1's back face 4 cm ahead of the right toe: at 0.22 m it would be 4 mm ahead and the
+    # lifting toe hits it in MuJoCo (lift-off intervals have no clearance rows between their
+    # points); the stones 1 cm apart in y (half_width 0.08): at 0.09 they overlap and stone 2's
+    # back corner, 3 cm higher, touches the right sole standing on stone 1
     stones = [
         (fitted.ahead(0.26), right[1], fitted.length(None, 0.05), tilt, -tilt),
         (fitted.ahead(0.46), left[1], fitted.length(None, 0.08), -tilt, tilt),

@@ -1,13 +1,14 @@
-"""Convergence benchmark at tol 1e-6: the catalogue and the issue-13 sweep, today's collocation
-defects against the former ones, in one run.
+"""Convergence benchmark at tol 1e-6: the catalogue and a mu x cwc_scale sweep, the planner's
+collocation defects against plain ones, in one run.
 
 The planner's schemes integrate the piecewise-polynomial acceleration exactly, twice
-(:mod:`planner.schemes`). The baseline (``former``) is the q-defect they replaced: the
-trapezoid ``difference(q_k, q_k+1) = h/2 (v_k + v_k+1)`` and Hermite–Simpson's Hermite cubic of
+(:mod:`planner.schemes`: the ``exact`` path). The baseline (``plain``) is the velocity-trapezoid
+q-defect ``difference(q_k, q_k+1) = h/2 (v_k + v_k+1)`` and Hermite–Simpson's Hermite cubic of
 ``q`` from ``v`` at the ends; it is defined here only, as scheme subclasses put on the problem
-before transcription (same names, so a result's interpolant is today's; ``planner.verify``
-decides on the knots, which do not use it), and without the sole velocity rows the NLP now has
-where a stance begins and ends (``FormerNLP``).
+before transcription (same names, so a result's interpolant is the planner's; ``planner.verify``
+decides on the knots, which do not use it), and without the sole velocity rows the planner's NLP
+has where a stance begins and ends (``PlainNLP``: with the plain defects those rows are linearly
+dependent on the pose rows).
 
 Tables (wall s, one solve each, in this process, Ipopt's defaults: tol 1e-6):
 
@@ -48,16 +49,16 @@ SWEEP_CWC_SCALE = (0.5, 0.7, 0.9, 1.0)
 CONVERGED = "Solve_Succeeded"
 
 
-class FormerTrapezoidal(Trapezoidal):
-    """The former trapezoidal q-defect: the trapezoid of v, ``h/2 (v_k + v_k+1)``."""
+class PlainTrapezoidal(Trapezoidal):
+    """The velocity-trapezoid q-defect ``h/2 (v_k + v_k+1)`` and the trapezoid of a."""
 
     def defects(self, difference, q, v, a, h):  # noqa: D102
         (q0, q1), (v0, v1), (a0, a1) = q, v, a
         return ca.vertcat(difference(q0, q1) - h / 2 * (v0 + v1), v1 - v0 - h / 2 * (a0 + a1))
 
 
-class FormerHermiteSimpson(HermiteSimpson):
-    """The former Hermite–Simpson q-defects: the Hermite cubic of q from v at the ends and
+class PlainHermiteSimpson(HermiteSimpson):
+    """Hermite–Simpson with plain q-defects: the Hermite cubic of q from v at the ends and
     Simpson's rule of v."""
 
     def defects(self, difference, q, v, a, h):  # noqa: D102
@@ -71,11 +72,11 @@ class FormerHermiteSimpson(HermiteSimpson):
         )
 
 
-FORMER: dict[str, Scheme] = {s.name: s for s in (FormerTrapezoidal(), FormerHermiteSimpson())}
+PLAIN: dict[str, Scheme] = {s.name: s for s in (PlainTrapezoidal(), PlainHermiteSimpson())}
 
 
-class FormerNLP(NLP):
-    """The former rows: no sole velocity rows where a stance begins and ends (with the former
+class PlainNLP(NLP):
+    """The NLP without sole velocity rows where a stance begins and ends (with the plain
     defects they are linearly dependent on the pose rows)."""
 
     def _touchdown_liftoff_points(self) -> list[tuple[int, str, int]]:
@@ -83,13 +84,13 @@ class FormerNLP(NLP):
 
 
 def solve_case(name: str, path: str, time_limit: float, **params) -> dict:
-    """Build ``name`` with ``params``; for ``path == "former"`` put the former scheme on it and
-    transcribe it with the former rows; solve (Ipopt's ``max_wall_time`` = ``time_limit`` s) and
-    verify."""
+    """Build ``name`` with ``params``; for ``path == "plain"`` put the plain scheme on it and
+    transcribe it without the touch-down and lift-off velocity rows; solve (Ipopt's
+    ``max_wall_time`` = ``time_limit`` s) and verify."""
     problem = problems.build(name, **params)
-    if path == "former":
-        problem.scheme = FORMER[problem.scheme.name]
-        nlp = FormerNLP(problem)
+    if path == "plain":
+        problem.scheme = PLAIN[problem.scheme.name]
+        nlp = PlainNLP(problem)
     else:
         nlp = NLP(problem)
     solution = solve_nlp(nlp, verbose=False, max_wall_time=time_limit)
@@ -155,9 +156,9 @@ def main() -> None:
     parser.add_argument("--time-limit", type=float, default=300.0, help="Ipopt max_wall_time per solve (s)")
     parser.add_argument("--no-catalogue", action="store_true")
     parser.add_argument("--no-sweep", action="store_true")
-    parser.add_argument("--no-baseline", action="store_true", help="today's defects only")
+    parser.add_argument("--no-baseline", action="store_true", help="the planner's defects only")
     args = parser.parse_args()
-    paths = ["today"] if args.no_baseline else ["today", "former"]
+    paths = ["exact"] if args.no_baseline else ["exact", "plain"]
     start = time.perf_counter()
     if not args.no_catalogue:
         catalogue(args.problems.split(","), args.schemes.split(","), paths, args.knots, args.time_limit)

@@ -1,18 +1,18 @@
-"""Solve-time benchmark of catalogue problems: today's path against the previous one, in one run.
+"""Solve-time benchmark of catalogue problems: the planner's solve path against a baseline without
+its caches and compiled derivatives, in one run.
 
 Every run is a fresh Python process that imports the planner, loads the robot, builds the
 problem, transcribes it, creates Ipopt, solves and saves the result (what ``planner solve``
 does); the parent measures its wall time, the child each stage. Per problem and scheme:
 
-* ``base``: the previous path: the robot built from its files with its visual and collision
+* ``base``: the baseline: the robot built from its files with its visual and collision
   meshes (no cache), scipy imported (Bernoulli numbers, sparse patterns), the block derivative
   functions created with CSE (``NLP(problem, cse=True)``);
-* ``cold``: today's path with an empty cache directory (``XDG_CACHE_HOME`` a new temporary
+* ``cold``: the planner's path with an empty cache directory (``XDG_CACHE_HOME`` a new temporary
   directory): the robot is built and cached, the block derivatives are interpreted and queued
   for the background compiler (:mod:`planner.codegen`), which runs meanwhile, as on a user's
   first run (after each cold run but the first, its compiler is stopped);
-* ``cached``: the robot cache of a previous run, derivatives interpreted (``PLANNER_COMPILE=0``:
-  session 3's path);
+* ``cached``: the robot cache of a previous run, derivatives interpreted (``PLANNER_COMPILE=0``);
 * ``compiled``: the robot cache and the compiled derivatives of the first cold run, once its
   background compile finished (how long that took is printed, with ``compile.log``).
 
@@ -20,8 +20,8 @@ Times are wall clock (s), medians of ``--repeat`` runs, and the child process's 
 the ratios are base / mode. Per mode
 also the solve's CPU cost per iteration: the Lagrangian Hessian, the constraint Jacobian, the
 other functions (CasADi's ``t_proc_*``) and the rest (Ipopt itself, almost all MUMPS: the
-solve's process CPU time less the functions'). For talos_step (trapezoidal) the goals of issue 13
-are checked: ``compiled`` wall ≤ 1.5 s (second run), ``cold`` wall ≤ 4 s (first run), solve ≤
+solve's process CPU time less the functions'). For talos_step (trapezoidal) the solve-time
+targets are checked: ``compiled`` wall ≤ 1.5 s (second run), ``cold`` wall ≤ 4 s (first run), solve ≤
 0.5 s. ``--cli`` also times ``planner solve PROBLEM`` itself, twice, with the compiled cache.
 The last table is a warm start: talos_step solved, its last CoM keyframe moved 1 cm along its
 first free axis, then solved cold and warm-started from the first solution.
@@ -47,7 +47,7 @@ from pathlib import Path
 STAGES = ("imports", "robot", "transcription", "creation", "solve", "save", "total")
 MODES = ("base", "cold", "cached", "compiled")
 PER_ITERATION = ("hessian", "jacobian", "functions", "ipopt")
-GOALS = {  # issue 13, talos_step: (mode, column, seconds)
+GOALS = {  # solve-time targets of talos_step: (mode, column, seconds)
     "second run (compiled) wall": ("compiled", "wall", 1.5),
     "first run (cold) wall": ("cold", "wall", 4.0),
     "solver (compiled solve)": ("compiled", "solve", 0.5),
@@ -59,7 +59,7 @@ def run_once(name: str, scheme: str, mode: str, out: Path, params: dict) -> dict
     caller points ``XDG_CACHE_HOME`` at the mode's cache and sets ``PLANNER_COMPILE``)."""
     start = time.perf_counter()
     if mode == "base":
-        import scipy.sparse  # noqa: F401 - the previous solve path imported both
+        import scipy.sparse  # noqa: F401 - the baseline imports both
         import scipy.special  # noqa: F401
     import problems
     import robots
@@ -69,7 +69,7 @@ def run_once(name: str, scheme: str, mode: str, out: Path, params: dict) -> dict
     times = {"imports": time.perf_counter() - start}
     tick = time.perf_counter()
     robot = robots.load(problems.get(name).ROBOT)
-    if mode == "base":  # the previous load read every mesh
+    if mode == "base":  # the baseline reads every mesh
         robot.visual_model, robot.collision_model  # noqa: B018
     times["robot"] = time.perf_counter() - tick
     nlp = NLP(problems.build(name, scheme=scheme, **params), cse=mode == "base")
@@ -176,7 +176,7 @@ def wait_for_compiler(cache: Path, queue: bool = True, timeout: float = 3600.0) 
 
 def stop_compiler(cache: Path) -> None:
     """Stop the background compiler a cold run of this benchmark started in ``cache`` (its
-    session: the compiler and its gcc)."""
+    process group: the compiler and its gcc)."""
     from planner import codegen
 
     pid = codegen.compiler_running(codegen_dir(cache))
@@ -307,7 +307,7 @@ def main() -> None:
             )
     print(
         "wall: the process from start to saved result, seen by the parent; * iterations differ "
-        "between runs; base: previous path (meshes, scipy, CSE'd derivatives), cold: empty caches, "
+        "between runs; base: baseline (meshes, scipy, CSE'd derivatives), cold: empty caches, "
         "cached: robot cached, derivatives interpreted, compiled: robot and compiled derivatives cached; "
         "blocks: blocks with compiled derivatives"
     )

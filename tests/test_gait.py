@@ -186,9 +186,8 @@ def test_talos_legs_is_talos_with_only_its_legs(talos):
 
 
 def _stones(mu: float = 0.8) -> Environment:
-    """The ground and two stones like those of talos_stepping_stones until session 5 (0.26 x
-    0.18 m, tilted by 6 degrees in roll and pitch): stone 1 just ahead of the right sole, 5 cm
-    high; stone 2 ahead of the left sole, 8 cm high."""
+    """The ground and two stones (0.26 x 0.18 m, tilted by 6 degrees in roll and pitch): stone 1
+    just ahead of the right sole, 5 cm high; stone 2 ahead of the left sole, 8 cm high."""
     stones = [(0.22, -0.085, 0.05, 6.0, -6.0), (0.42, 0.085, 0.08, -6.0, 6.0)]
     return Environment.stepping_stones(stones, mu=mu, half_length=0.13, half_width=0.09, ground=True)
 

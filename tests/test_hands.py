@@ -1,4 +1,4 @@
-"""Hand contacts (issue 15): the Talos hand pads, talos_hand_support with and without the hand,
+"""Hand contacts: the Talos hand pads, talos_hand_support with and without the hand,
 friction per surface, swing clearance above surfaces, named errors."""
 
 from __future__ import annotations
@@ -435,7 +435,7 @@ def test_flat_ground_nlp_has_no_rows_between_the_points():
 
 def test_robustness_replays_on_the_solution_s_surfaces(with_hand, monkeypatch):
     """``planner simulate --robustness`` bisects in the same scene as ``planner simulate``: the
-    wall the hand leans on is in the MuJoCo model (it was left out, so the hand pushed on air)."""
+    wall the hand leans on is in the MuJoCo model (without it the hand would push on air)."""
     import planner.sim.simulate as simulate
 
     scenes = []

@@ -160,8 +160,8 @@ def test_no_import_cycle() -> None:
 
 
 def test_the_check_sees_lazy_and_type_checking_imports(tmp_path: Path) -> None:
-    """The reader counts imports inside functions and under TYPE_CHECKING (they were how the
-    old cycle held together), and a planted upward edge is reported by layer."""
+    """The reader counts imports inside functions and under TYPE_CHECKING (a cycle can hide
+    in either), and a planted upward edge is reported by layer."""
     source = tmp_path / "planted.py"
     source.write_text(
         "from typing import TYPE_CHECKING\n"

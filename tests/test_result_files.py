@@ -335,7 +335,8 @@ def test_non_finite_values_are_named(stored, tmp_path, key, index, value):
 
 
 def test_reversed_or_empty_time_is_rejected(stored, tmp_path, capsys):
-    """A reversed t once replayed in MuJoCo as 'flat'; now neither verify nor simulate gets it."""
+    """A reversed or empty t is refused on load, so neither verify nor simulate gets it (a
+    reversed t would replay in MuJoCo as 'flat')."""
     arrays, meta = stored
     reversed_t = {**arrays, "t": arrays["t"][::-1].copy()}
     path = write(tmp_path / "reversed.npz", reversed_t, meta)

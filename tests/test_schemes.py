@@ -121,8 +121,8 @@ def pinned_jacobian(rule, points_per_interval: int, intervals: int) -> np.ndarra
     return np.array(ca.Function("jacobian", [q, v, a], [jacobian])(0, 0, 0))
 
 
-def former_trapezoid(difference, q, v, a, h):
-    """The trapezoidal rule of q from v (the planner's q-defect before session 4)."""
+def velocity_trapezoid(difference, q, v, a, h):
+    """The plain trapezoidal q-defect: the trapezoid of v, ``h/2 (v_k + v_k+1)``."""
     return ca.vertcat(difference(q[0], q[1]) - h / 2 * (v[0] + v[1]), v[1] - v[0] - h / 2 * (a[0] + a[1]))
 
 
@@ -130,7 +130,7 @@ def former_trapezoid(difference, q, v, a, h):
 def test_a_coordinate_pinned_at_every_point_leaves_the_rows_independent(name: str) -> None:
     """A sole fixed at every point: the pose rows and the defects have full row rank, and the
     smallest singular value does not shrink with the number of intervals (no neutral mode);
-    the former trapezoidal q-defect fails this (its rows are dependent)."""
+    the plain velocity-trapezoid q-defect fails this (its rows are dependent)."""
     scheme = SCHEMES[name]
     smallest = []
     for intervals in (6, 24):
@@ -138,8 +138,8 @@ def test_a_coordinate_pinned_at_every_point_leaves_the_rows_independent(name: st
         assert np.linalg.matrix_rank(jacobian) == jacobian.shape[0]
         smallest.append(np.linalg.svd(jacobian, compute_uv=False).min())
     assert smallest[1] > 0.9 * smallest[0]
-    former = pinned_jacobian(former_trapezoid, 1, 6)
-    assert np.linalg.matrix_rank(former) == former.shape[0] - 1
+    plain = pinned_jacobian(velocity_trapezoid, 1, 6)
+    assert np.linalg.matrix_rank(plain) == plain.shape[0] - 1
 
 
 def test_row_names_follow_the_defects() -> None:

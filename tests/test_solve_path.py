@@ -53,7 +53,7 @@ def test_a_transcription_loads_no_scipy() -> None:
 
 
 def test_cse_baseline_has_the_same_derivatives() -> None:
-    """``BlockNLP(..., cse=True)`` (the previous path, the benchmark's baseline) evaluates the
+    """``BlockNLP(..., cse=True)`` (the benchmark's baseline) evaluates the
     same Jacobian and Hessian as the default, and both are CasADi's AD of the assembled NLP."""
     z, p = ca.SX.sym("z", 3), ca.SX.sym("p", 1)
     shared = ca.sin(z[0] * z[1]) + p

@@ -1,4 +1,4 @@
-"""Stances on environment surfaces in the NLP (issue 15 part 2).
+"""Stances on environment surfaces in the NLP.
 
 Oracles: pinocchio forward kinematics of the solved configurations (the sole frame's
 placement against the surface's plane, normal and rectangle, computed here from the

@@ -228,8 +228,8 @@ def test_rays_hit_the_riser(
 ) -> None:
     """A horizontal ray towards the block's ``side`` (-1: its face through the rectangle's -x edge,
     +1: the +x edge), at the block's y, 1 cm above the surface it skims (``over``), hits that face,
-    perpendicular to the rectangle (normal: ``side`` times the surface's x axis), where the former
-    slab (:data:`SURFACE_THICKNESS` under the rectangle) left a gap."""
+    perpendicular to the rectangle (normal: ``side`` times the surface's x axis), where a thin slab
+    (:data:`SURFACE_THICKNESS` under the rectangle) would leave a gap."""
     sim = sims[problem]
     data = _data(sim, shift=(-5.0, 0.0, 0.0))  # the robot out of the way
     surfaces = {s.name: s for s in _surfaces(problem)}

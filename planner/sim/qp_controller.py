@@ -18,11 +18,11 @@ the face matrix of :class:`~planner.cwc.ContactWrenchCone` of the simulated (tru
 its friction pyramid inscribed in the Coulomb cone (``friction="inscribed"``: |fx|, |fy| <=
 mu fz / sqrt 2, as MuJoCo's elliptic cone is round; the true pyramid's corner, |ft| = sqrt 2
 mu fz, let the QP count on friction MuJoCo does not give: on ``talos_hand_support``, whose
-plan takes |ft| = 0.70 fz of the wall's 0.6, the hand slipped at 1.18 s and the robot fell)
+plan takes |ft| = 0.70 fz of the wall's 0.6, the hand would slip at 1.18 s and the robot fall)
 and its half sizes times ``QPGains.cwc_scale`` (0.9): a wrench on the true
 cone's CoP boundary puts MuJoCo's soft sole on a line contact (two corners carry it), which
-the report counts as tipping; measured standing under a forward push of the pelvis, the
-true cone (1.0) gave line contacts from 150 N on, 0.95 none at 300 N, 0.85 none at 400 N.
+the report counts as tipping; standing under a forward push of the pelvis, the true cone
+(1.0) gives line contacts from 150 N on, 0.95 none at 300 N, 0.85 none at 400 N.
 
 Tasks (costs), each a desired acceleration from the reference plus PD feedback:
 

@@ -12,7 +12,7 @@ Modules: :mod:`~planner.sweep.spec` (axes and cases), :mod:`~planner.sweep.execu
 
 Warm starts across neighbouring cases are not implemented: cases run in parallel, so a
 neighbour's solution is rarely available, and on these problems warm-starting Ipopt after
-a small parameter change cut iterations by 0-50%, inconsistently (measured once, not kept).
+a small parameter change cuts iterations by 0-50 %, inconsistently.
 """
 
 from planner.sweep.case import noop_case, run_case

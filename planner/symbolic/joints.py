@@ -68,10 +68,10 @@ def _piecewise(
 _EXP_THETA2_MAX = 0.25  # theta^2, theta the rotation angle
 _LOG_SIN2_MAX = 0.01  # sin^2(theta/2)
 
-# Bernoulli numbers B_0, B_2, ..., B_14 (the log series needs up to B_14) as the planner's results
-# were computed with them (scipy.special.bernoulli, whose import cost 0.1 s): within 1.7e-12 of
-# the exact values (tests/test_solve_path.py), a difference below 1e-16 in the series, but
-# the exact values change the iterates of the fragile talos_sway problem.
+# Bernoulli numbers B_0, B_2, ..., B_14 (the log series needs up to B_14) as
+# scipy.special.bernoulli gives them, tabulated (importing scipy costs 0.1 s): within 1.7e-12 of
+# the exact values (tests/test_solve_path.py), a difference below 1e-16 in the series, but the
+# exact values would change the iterates of the fragile talos_sway problem.
 _BERNOULLI_EVEN = (
     1.0,
     0.16666666666666666,
