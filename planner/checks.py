@@ -39,6 +39,7 @@ __all__ = [
     "integer",
     "is_finite_number",
     "is_number",
+    "is_zero",
     "non_negative",
     "one_of",
     "positive",
@@ -56,6 +57,11 @@ def is_number(value: Any) -> bool:
 def is_finite_number(value: Any) -> bool:
     """Whether ``value`` is a real number (:func:`is_number`) and neither NaN nor infinite."""
     return is_number(value) and math.isfinite(float(value))
+
+
+def is_zero(value: Any) -> bool:
+    """Whether ``value`` is a real number (:func:`is_number`) equal to zero."""
+    return is_number(value) and value == 0
 
 
 def _fail(error: type[PlannerError], name: str, value: Any, must: str, note: str) -> PlannerError:

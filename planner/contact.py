@@ -22,7 +22,7 @@ import numpy as np
 import pinocchio as pin
 
 from planner import checks
-from planner.cwc import ContactWrenchCone, _is_zero
+from planner.cwc import ContactWrenchCone
 from planner.environment import CONTACT_KINDS
 from planner.errors import ContactError
 
@@ -68,7 +68,7 @@ class ContactSurface:
             raise ContactError(
                 f"frame must be a frame name, got {self.frame!r}", name="frame", value=self.frame
             )
-        if not (_is_zero(self.half_length) and _is_zero(self.half_width)):
+        if not (checks.is_zero(self.half_length) and checks.is_zero(self.half_width)):
             for key in ("half_length", "half_width"):
                 size = checks.positive(key, getattr(self, key), ContactError, note="m")
                 object.__setattr__(self, key, size)

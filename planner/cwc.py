@@ -42,6 +42,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from planner import checks
 from planner.errors import ContactError
+from planner.wrench import as_wrenches, centre_of_pressure, placement, pressing_force, wrench_transform
 
 FRICTION_MODELS: tuple[str, ...] = ("pyramid", "inscribed")
 
@@ -74,134 +75,6 @@ pieces of :math:`\\tau_z \\geq \\tau_z^{\\min}` and :math:`\\tau_z \\leq
 
 _CORNER_SIGNS = np.array([[1.0, 1.0], [1.0, -1.0], [-1.0, -1.0], [-1.0, 1.0]])
 _YAW_SIGNS = np.array([[1.0, 1.0], [1.0, -1.0], [-1.0, 1.0], [-1.0, -1.0]])
-
-
-def skew(v: ArrayLike) -> NDArray[np.float64]:
-    r"""Skew-symmetric matrix :math:`[v]_\times` such that :math:`[v]_\times u = v \times u`.
-
-    Parameters
-    ----------
-    v :
-        Vector of shape (3,).
-
-    Returns
-    -------
-    :
-        Matrix of shape (3, 3).
-    """
-    x, y, z = np.asarray(v, dtype=float)
-    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
-
-
-def wrench_transform(rotation: ArrayLike, translation: ArrayLike) -> NDArray[np.float64]:
-    r"""Dual adjoint matrix :math:`\mathrm{Ad}^*_{{}^A M_B}` mapping wrenches from B to A.
-
-    Let :math:`{}^A M_B = (R, p)` be the placement of frame B in frame A:
-    the columns of :math:`R` are B's axes in A's coordinates and :math:`p` is B's
-    origin in A's coordinates. A wrench :math:`w_B = (f_B, \tau_B)` expressed in
-    B and taken at B's origin is, expressed in A and taken at A's origin,
-
-    .. math::
-
-        f_A = R f_B, \qquad \tau_A = R \tau_B + p \times R f_B,
-
-    that is :math:`w_A = \mathrm{Ad}^*_{{}^A M_B} w_B` with
-
-    .. math::
-
-        \mathrm{Ad}^*_{{}^A M_B} = \begin{bmatrix} R & 0 \\ [p]_\times R & R \end{bmatrix}.
-
-    This is pinocchio's ``pin.SE3(R, p).act(pin.Force(f_B, tau_B))``.
-
-    Parameters
-    ----------
-    rotation :
-        Rotation matrix :math:`R` of shape (3, 3).
-    translation :
-        Translation :math:`p` of shape (3,).
-
-    Returns
-    -------
-    :
-        Matrix of shape (6, 6).
-    """
-    R = np.asarray(rotation, dtype=float).reshape(3, 3)
-    ad = np.zeros((6, 6))
-    ad[:3, :3] = R
-    ad[3:, 3:] = R
-    ad[3:, :3] = skew(translation) @ R
-    return ad
-
-
-ROTATION_TOLERANCE = 1e-9
-"""Largest entry of :math:`R^T R - I` and of :math:`\\det R - 1` accepted for a rotation matrix."""
-
-
-def _is_zero(value: object) -> bool:
-    """A number (not a boolean) equal to zero."""
-    return checks.is_number(value) and value == 0
-
-
-def _as_wrenches(w: ArrayLike) -> NDArray[np.float64]:
-    try:
-        w = np.asarray(w, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ContactError(f"w must be numbers of shape (..., 6), got {w!r}", name="w", value=w) from exc
-    if w.ndim == 0 or w.shape[-1] != 6:
-        raise ContactError(f"w must have shape (..., 6), got {w.shape}", name="w", value=w.shape)
-    return w
-
-
-def _pressing(w: NDArray[np.float64]) -> NDArray[np.float64]:
-    """The normal forces f_z of wrenches (..., 6) where they press (f_z > 0), NaN elsewhere."""
-    return np.where(w[..., 2] > 0.0, w[..., 2], np.nan)
-
-
-def centre_of_pressure(w: ArrayLike) -> NDArray[np.float64]:
-    r"""Centre of pressure :math:`(-\tau_y / f_z, \tau_x / f_z)` of wrenches taken at a frame's origin.
-
-    The point of the frame's xy plane where the wrench's moment has no x and y component
-    (for a sole wrench: the CoP in the sole frame).
-
-    Parameters
-    ----------
-    w :
-        Wrenches :math:`(f, \tau)` at the frame's origin, shape (..., 6), N and N m.
-
-    Returns
-    -------
-    :
-        Array of shape (..., 2), m, in the frame; NaN where :math:`f_z \leq 0` (no pressure).
-    """
-    w = _as_wrenches(w)
-    with np.errstate(invalid="ignore", over="ignore"):  # infinite or tiny normal forces
-        return np.stack([-w[..., 4], w[..., 3]], axis=-1) / _pressing(w)[..., None]
-
-
-def _as_placement(
-    rotation: ArrayLike, translation: ArrayLike
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """``(R, p)`` checked: R a rotation matrix (orthonormal, det +1 within 1e-9), p a finite 3-vector (m)."""
-    try:
-        R = np.array(rotation, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ContactError(
-            f"rotation must be a (3, 3) matrix, got {rotation!r}", name="rotation", value=rotation
-        ) from exc
-    if R.shape != (3, 3) or not np.all(np.isfinite(R)):
-        raise ContactError(
-            f"rotation must be a finite (3, 3) matrix, got {R.tolist()}", name="rotation", value=R
-        )
-    error = max(np.abs(R.T @ R - np.eye(3)).max(), abs(np.linalg.det(R) - 1.0))
-    if not error <= ROTATION_TOLERANCE:
-        raise ContactError(
-            f"rotation must be a rotation matrix (orthonormal, det +1 within {ROTATION_TOLERANCE:g}; "
-            f"off by {error:.3g}), got {R.tolist()}",
-            name="rotation",
-            value=R,
-        )
-    p = checks.vector("translation", translation, 3, ContactError, note="m")
-    return R, p
 
 
 class ContactWrenchCone:
@@ -257,7 +130,7 @@ class ContactWrenchCone:
         friction: Literal["pyramid", "inscribed"] = "pyramid",
         center: ArrayLike = (0.0, 0.0),
     ) -> None:
-        if _is_zero(half_length) and _is_zero(half_width):
+        if checks.is_zero(half_length) and checks.is_zero(half_width):
             self._half_length = self._half_width = 0.0
         else:
             self._half_length = checks.positive("half_length", half_length, ContactError, note="m")
@@ -452,9 +325,9 @@ class ContactWrenchCone:
         ------
         ContactError
             If ``rotation`` is not a rotation matrix (orthonormal with determinant +1
-            within :data:`ROTATION_TOLERANCE`) or ``translation`` not a finite 3-vector.
+            within :data:`planner.wrench.ROTATION_TOLERANCE`) or ``translation`` not a finite 3-vector.
         """
-        R, p = _as_placement(rotation, translation)
+        R, p = placement(rotation, translation)
         return self._U @ wrench_transform(R.T, -R.T @ p)
 
     def span_matrix_in(self, rotation: ArrayLike, translation: ArrayLike) -> NDArray[np.float64]:
@@ -473,14 +346,14 @@ class ContactWrenchCone:
         :
             Matrix :math:`\mathrm{Ad}^*_{{}^A M_C} V` of shape (6, 16) ((6, 4) for a
             point contact), see
-            :func:`wrench_transform`.
+            :func:`planner.wrench.wrench_transform`.
 
         Raises
         ------
         ContactError
             As :meth:`face_matrix_in`.
         """
-        return wrench_transform(*_as_placement(rotation, translation)) @ self._V
+        return wrench_transform(*placement(rotation, translation)) @ self._V
 
     def rows(self, w: ca.SX | ca.MX | ca.DM | ArrayLike) -> ca.SX | ca.MX | ca.DM | NDArray:
         r"""Left-hand sides :math:`U w` of the face inequalities :math:`U w \leq 0`.
@@ -508,7 +381,7 @@ class ContactWrenchCone:
             return ca.mtimes(ca.DM(self._U), w)
         # an explicit sum, not a matrix product, so that a wrench gets bit-identical
         # rows whatever the batch it comes in (BLAS kernels sum in varying orders)
-        return np.sum(_as_wrenches(w)[..., None, :] * self._U, axis=-1)
+        return np.sum(as_wrenches(w)[..., None, :] * self._U, axis=-1)
 
     def margins(self, w: ArrayLike) -> NDArray[np.float64]:
         r"""Slack :math:`-U w` of each face inequality, in physical units.
@@ -550,8 +423,8 @@ class ContactWrenchCone:
             Array of shape (..., 16), rows ordered as :data:`ROW_NAMES`; NaN where
             :math:`f_z \leq 0` (the ratios are undefined).
         """
-        w = _as_wrenches(w)
-        return self.margins(w) / (-self._U[:, 2] * _pressing(w)[..., None])
+        w = as_wrenches(w)
+        return self.margins(w) / (-self._U[:, 2] * pressing_force(w)[..., None])
 
     def contains(self, w: ArrayLike, tol: float = 0.0) -> NDArray[np.bool_]:
         r"""Whether wrenches are in the cone, i.e. :math:`U w \leq \mathrm{tol}`.
@@ -571,7 +444,7 @@ class ContactWrenchCone:
         """
         if isinstance(tol, (bool, np.bool_)) or not (isinstance(tol, (int, float)) and tol >= 0):
             raise ContactError(f"tol must be a number >= 0 (N, N m), got {tol!r}", name="tol", value=tol)
-        w = _as_wrenches(w)
+        w = as_wrenches(w)
         with np.errstate(invalid="ignore"):  # inf * 0 in the rows of a non-finite wrench
             inside = np.all(self.margins(w) >= -tol, axis=-1)
         return inside & np.all(np.isfinite(w), axis=-1)
@@ -606,7 +479,7 @@ class ContactWrenchCone:
         :
             Two arrays of shape (...).
         """
-        fx, fy, fz, tx, ty, _ = np.moveaxis(_as_wrenches(w), -1, 0)
+        fx, fy, fz, tx, ty, _ = np.moveaxis(as_wrenches(w), -1, 0)
         X, Y, mu = self.half_length, self.half_width, self.friction_slope
         cx, cy = self.center
         # moments at the centre: tau_center = tau_origin - c x f
@@ -659,7 +532,7 @@ class ContactWrenchCone:
         return 0.5 * (tz_max - tz_min)
 
     def cop(self, w: ArrayLike) -> NDArray[np.float64]:
-        r"""Centre of pressure of wrenches in the contact frame (:func:`centre_of_pressure`).
+        r"""Centre of pressure of wrenches in the contact frame (:func:`planner.wrench.centre_of_pressure`).
 
         Since the wrench is taken at the contact frame origin, this is the CoP's
         position in the contact frame, i.e. the ``center`` offset plus the CoP

@@ -28,8 +28,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from planner import checks, scenes
-from planner.cwc import _CORNER_SIGNS, _as_placement, _is_zero
+from planner.cwc import _CORNER_SIGNS
 from planner.errors import ContactError
+from planner.wrench import placement
 
 GROUND = "ground"
 """Name of the ground surface."""
@@ -161,7 +162,7 @@ class Surface:
         if not isinstance(self.name, str) or not self.name:
             raise ContactError(f"surface name must be a non-empty string, got {self.name!r}", name="name")
         try:
-            R, p = _as_placement(self.rotation, self.translation)
+            R, p = placement(self.rotation, self.translation)
             sizes = [checks.positive(key, getattr(self, key), ContactError, note="m")
                      for key in ("half_length", "half_width")]  # fmt: skip
             mu = checks.positive("mu", self.mu, ContactError)
@@ -329,7 +330,7 @@ def corners_rows(surface: Surface, sole_half_length: float, sole_half_width: flo
     +y, -y (j = 0..3), in the surface frame. A point contact (both half sizes 0) has its four
     corners at its origin.
     """
-    if _is_zero(sole_half_length) and _is_zero(sole_half_width):
+    if checks.is_zero(sole_half_length) and checks.is_zero(sole_half_width):
         a = b = 0.0
     else:
         a = checks.positive("sole_half_length", sole_half_length, ContactError, note="m")

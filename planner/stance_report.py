@@ -11,7 +11,7 @@ stance with the CoM's distance to its boundary.
 
 Conventions: SI units, world z up. Wrenches are in the world frame at the stance's origin
 :math:`O` (the mean of its contact frames' origins); margins in N (see
-:meth:`planner.giwc.WrenchCone.margin`) and in units of the robot's weight m g.
+:meth:`planner.wrench_cone.WrenchCone.margin`) and in units of the robot's weight m g.
 """
 
 from __future__ import annotations

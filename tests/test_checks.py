@@ -116,6 +116,12 @@ def test_vector_takes_exactly_its_size_of_finite_numbers() -> None:
         assert info.value.name == "center" and "2 finite numbers" in str(info.value)
 
 
+def test_zero_is_a_number_equal_to_zero() -> None:
+    """A point contact is asked for with sizes 0; ``False`` (equal to 0 in Python) is no size."""
+    assert all(checks.is_zero(value) for value in [0, 0.0, -0.0, np.float32(0.0), np.int64(0), np.array(0.0)])
+    assert not any(checks.is_zero(value) for value in [*NOT_NUMBERS, NAN, 1e-300, np.zeros(1)])
+
+
 # --------------------------------------------------------------------------- the product's callers
 def test_the_cone_and_the_surfaces_refuse_with_contact_errors() -> None:
     from planner import ContactWrenchCone

@@ -20,7 +20,8 @@ from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 from scipy.optimize import linprog
 
-from planner.cwc import ROW_NAMES, ContactWrenchCone, wrench_transform
+from planner.cwc import ROW_NAMES, ContactWrenchCone
+from planner.wrench import wrench_transform
 
 LP_OPTIONS = {"primal_feasibility_tolerance": 1e-10, "dual_feasibility_tolerance": 1e-10}
 LP_BATCH = 500  # independent LPs solved as one block-diagonal LP

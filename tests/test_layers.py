@@ -30,6 +30,7 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
     (
         "math",
         (
+            "planner.wrench",
             "planner.cwc",
             "planner.schemes",
             "planner.symbolic",
@@ -38,6 +39,7 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
             "planner.kinematics",
             "planner.scenes",
             "planner.environment",
+            "planner.wrench_cone",
             "planner.giwc",
         ),
     ),

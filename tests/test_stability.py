@@ -23,8 +23,9 @@ from planner.constants import GRAVITY_VECTOR
 from planner.cwc import ContactWrenchCone
 from planner.environment import Environment
 from planner.errors import ContactError
-from planner.giwc import WrenchCone, giwc, gravito_inertial_wrench, static_com_region
+from planner.giwc import giwc, gravito_inertial_wrench, static_com_region
 from planner.scenes import rotation_rpy
+from planner.wrench_cone import WrenchCone
 
 try:
     import cdd

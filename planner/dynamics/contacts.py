@@ -28,8 +28,9 @@ import casadi as ca
 import numpy as np
 
 from planner import checks
-from planner.cwc import ContactWrenchCone, skew
+from planner.cwc import ContactWrenchCone
 from planner.errors import ProblemError
+from planner.wrench import skew
 
 
 def corner_force_map(cone: ContactWrenchCone) -> np.ndarray:

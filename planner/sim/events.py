@@ -52,9 +52,9 @@ import numpy as np
 
 from planner.constants import GRAVITY
 from planner.contact import ContactSurface
-from planner.cwc import centre_of_pressure
 from planner.sim.measure import Recording
 from planner.sim.report import ContactReport, SideContact, SimReport
+from planner.wrench import centre_of_pressure
 
 #: A torque counts as saturated from this fraction of its limit on (QP controllers sit on it).
 SATURATION = 1.0 - 1e-3

@@ -8,9 +8,9 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 
 from planner.contact import ContactSurface
-from planner.cwc import centre_of_pressure
 from planner.sim.events import tilt_deg
 from planner.sim.measure import Recording
+from planner.wrench import centre_of_pressure
 
 
 def plot_cop(

@@ -15,7 +15,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from planner.constants import GRAVITY
-from planner.cwc import centre_of_pressure
+from planner.wrench import centre_of_pressure
 
 ARROW_LENGTH_PER_WEIGHT = 0.6
 """Length of a force arrow (m) for a force equal to the robot's weight m g."""
@@ -44,7 +44,7 @@ def com_positions(model: pin.Model, q: ArrayLike) -> NDArray[np.float64]:
 
 
 def cops_in_sole(wrenches: ArrayLike) -> NDArray[np.float64]:
-    """Centre of pressure ``(-ty/fz, tx/fz, 0)`` in the sole frame (:func:`planner.cwc.centre_of_pressure`
+    """Centre of pressure ``(-ty/fz, tx/fz, 0)`` in the sole frame (:func:`planner.wrench.centre_of_pressure`
     at z = 0), (K, 3), m; NaN where fz <= 0."""
     cop = centre_of_pressure(wrenches)
     return np.hstack([cop, np.zeros((len(cop), 1))])

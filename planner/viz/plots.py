@@ -23,7 +23,6 @@ import pinocchio as pin
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
-from planner.cwc import centre_of_pressure
 from planner.errors import ResultFileError
 from planner.files import atomic_open
 from planner.stance_report import stance_stability
@@ -33,6 +32,7 @@ from planner.viz.wrench_metrics import (
     smallest_margin,
     solution_cone,
 )
+from planner.wrench import centre_of_pressure
 
 _COMPONENT_LABELS = {
     "fx/(mu fz)": r"$f_x / (\mu f_z)$",
