@@ -24,8 +24,11 @@ REQUIRED = (
     "planner.problem.Problem.minimize_time",
     "planner.problem.DEFAULT_WEIGHTS",
     "planner.solution.Solution",
-    "robots.catalogue.Robot",
-    "robots.catalogue.load",
+    "robots.robot.Robot",
+    "robots.robot.Stance",
+    "robots.robot.RobotSource",
+    "robots.sources.load",
+    "robots.sources.load_for",
 )
 REQUIRED_DEFAULT = "required"
 NO_DEFAULT = "-"
@@ -215,14 +218,14 @@ def test_the_check_sees_a_missing_parameter_and_a_wrong_default(tmp_path) -> Non
     text = PAGE.read_text()
     row = text.index("| `duration_guess` |", text.index("### `planner.problem.Problem.phase`"))
     broken = text[:row] + text[text.index("\n", row) + 1 :]
-    broken = broken.replace("| `knots_per_phase` | `20` |", "| `knots_per_phase` | `8` |")
+    broken = broken.replace("| `intervals_per_phase` | `20` |", "| `intervals_per_phase` | `8` |")
     page = tmp_path / "reference.md"
     page.write_text(broken)
     found = errors(page)
     assert len(found) == 2, found
     text = "\n".join(found)
     assert "Problem.phase: parameter 'duration_guess' (default None) is not documented" in text
-    assert "parameter 'knots_per_phase' is documented with default `8`, the code has 20" in text
+    assert "parameter 'intervals_per_phase' is documented with default `8`, the code has 20" in text
 
 
 def test_the_page_documents_what_it_claims() -> None:
