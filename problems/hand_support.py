@@ -2,7 +2,7 @@
 
 A vertical wall panel (oriented like :meth:`planner.environment.Environment.wall`) stands
 ``distance`` ahead of the world origin, facing the robot. In a first phase on both feet the
-right hand reaches the wall: its pad (``right_hand``, :func:`robots.catalogue._measure_hand`)
+right hand reaches the wall: its pad (``right_hand``, :func:`robots.measure.measure_hand`)
 lands flat on it at (``distance``, ``hand_y``, ``hand_z``). In a second phase the hand pushes
 on the wall while the CoM moves forward to ``com_x``, where the robot ends in static
 equilibrium (``Problem(end_static=True)``: zero velocity and acceleration at the last point).
