@@ -31,10 +31,12 @@ kept for ``scripts/bench_solve.py``'s baseline).
 
 from __future__ import annotations
 
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
+from numpy.typing import ArrayLike
 
 from planner import codegen
 
@@ -81,6 +83,69 @@ class Block:
         self.names += [(name, point) for name in names]
 
 
+class Constants:
+    """Numbers a block function takes as parameters rather than as constants in its expression.
+
+    Problems that differ only in such numbers (friction, cone sizes, weights, targets, surface
+    placements) then build the same function, so they share its compiled derivatives (the cache
+    key is a hash of the expression, :func:`planner.codegen.key`). Each call returns an SX
+    matrix of the numbers' shape and records them; the function takes :attr:`symbol` among its
+    parameters and every instance gets :attr:`values`.
+    """
+
+    def __init__(self, name: str = "c") -> None:
+        self.name = name
+        self._symbols: list[ca.SX] = []
+        self._values: list[np.ndarray] = []
+
+    def dense(self, values: ArrayLike) -> ca.SX:
+        """Every entry a parameter (an offset, a target)."""
+        dm = ca.DM(np.atleast_1d(np.asarray(values, float)))
+        return self._add(ca.DM(ca.Sparsity.dense(*dm.shape), dm.nonzeros()))
+
+    def sparse(self, values: ArrayLike) -> ca.SX:
+        """The zeros structural, the other entries parameters: ``U z`` keeps the Jacobian pattern
+        of ``U``, a zero weight drops its term, so the zero pattern is part of the function."""
+        return self._add(ca.sparsify(ca.DM(np.atleast_1d(np.asarray(values, float)))))
+
+    def sparse_each(self, values: Mapping[str, ArrayLike]) -> Mapping[str, ca.SX]:
+        """:meth:`sparse` of each of ``values`` when it is first looked up (an unused one is no
+        parameter)."""
+        return _OnDemand(self, values)
+
+    def _add(self, dm: ca.DM) -> ca.SX:
+        nz = ca.SX.sym(f"{self.name}{len(self._symbols)}", dm.nnz())
+        self._symbols.append(nz)
+        self._values.append(np.array(dm.nonzeros(), float))
+        return ca.SX(dm.sparsity(), nz) if dm.nnz() else ca.SX(dm.sparsity())
+
+    @property
+    def symbol(self) -> ca.SX:
+        """The parameters (column), in the order of the calls."""
+        return ca.vertcat(*self._symbols) if self._symbols else ca.SX(0, 1)
+
+    @property
+    def values(self) -> np.ndarray:
+        """Their values, in the same order."""
+        return np.concatenate(self._values) if self._values else np.zeros(0)
+
+
+class _OnDemand(Mapping):
+    def __init__(self, constants: Constants, values: Mapping[str, ArrayLike]) -> None:
+        self._constants, self._values, self._made = constants, values, {}
+
+    def __getitem__(self, name: str) -> ca.SX:
+        if name not in self._made:
+            self._made[name] = self._constants.sparse(self._values[name])
+        return self._made[name]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._values)
+
+    def __len__(self) -> int:
+        return len(self._values)
+
+
 def _scatter(n_rows: int, targets: np.ndarray) -> ca.DM:
     """Sparse 0/1 matrix (n_rows x len(targets)) adding entry j into row targets[j] (< 0: dropped)."""
     keep = np.flatnonzero(targets >= 0)
@@ -109,6 +174,8 @@ class BlockNLP:
         self.names = [name for b in blocks for name in b.names]
         #: Blocks whose derivatives came compiled from the cache (:meth:`derivatives`).
         self.compiled_blocks = 0
+        #: Blocks interpreted this time whose function waits for the background compiler.
+        self.queued_blocks = 0
         self._derivatives: dict[bool, tuple[ca.MX, ca.MX, ca.MX]] = {}
         self._assemble()
 
@@ -144,18 +211,23 @@ class BlockNLP:
 
     def _block_derivatives(self, compiled: bool) -> list[tuple[ca.Function, ca.Function, ca.Function]]:
         """(gradient, Jacobian, Hessian) functions of every block: from the compiled cache when
-        ``compiled`` (:mod:`planner.codegen`; a miss is interpreted and queued for compiling)."""
-        functions = [block.function for block in self.blocks]
+        ``compiled`` (:mod:`planner.codegen`; a miss is interpreted and queued for compiling),
+        built once for blocks of the same function (the same :func:`planner.codegen.key`)."""
+        keys = [codegen.key(block.function) for block in self.blocks]
+        functions = dict(zip(keys, (block.function for block in self.blocks), strict=True))
         on = compiled and codegen.available()
-        cached = [codegen.load(fn) if on else None for fn in functions]
-        missing = [fn for fn, found in zip(functions, cached, strict=True) if found is None]
+        cached = {k: codegen.load(fn) if on else None for k, fn in functions.items()}
+        missing = [fn for k, fn in functions.items() if cached[k] is None]
         if on and missing:
             codegen.compile_later(missing)
-        self.compiled_blocks = sum(found is not None for found in cached)
-        return [
-            found if found is not None else codegen.derivative_functions(fn, self.cse)
-            for fn, found in zip(functions, cached, strict=True)
-        ]
+            waiting = codegen.queued()
+            self.queued_blocks = sum(cached[k] is None and k in waiting for k in keys)
+        self.compiled_blocks = sum(cached[k] is not None for k in keys)
+        built = {
+            k: cached[k] if cached[k] is not None else codegen.derivative_functions(fn, self.cse)
+            for k, fn in functions.items()
+        }
+        return [built[k] for k in keys]
 
     def derivatives(self, compiled: bool = False) -> tuple[ca.MX, ca.MX, ca.MX]:
         """The objective gradient (n), the constraint Jacobian (n_g x n) and the upper triangle

@@ -17,7 +17,7 @@ from collections.abc import Mapping
 import casadi as ca
 import numpy as np
 
-from planner.assembly import Block
+from planner.assembly import Block, Constants
 from planner.contact import ContactSurface
 from planner.environment import GROUND, Environment, Solid, Surface, box_under
 from planner.layout import Layout
@@ -68,8 +68,19 @@ def clearance_box(surface: Surface) -> Solid:
     return box_under(surface, CLEARANCE_DEPTH, clearance_margin(surface))
 
 
-def clearance(surface: Surface, point: ca.SX) -> ca.SX:
-    r"""Clearance (m, >= 0 required) of a world point (3,) off ``surface``: smooth, for swing rows.
+def surface_parameters(surface: Surface, constants: Constants) -> tuple[ca.SX, ca.SX, ca.SX]:
+    """The numbers of ``surface`` :func:`clearance` uses as parameters of ``constants``: its rotation
+    transposed (its zeros structural), its centre (m) and its :func:`clearance_box`'s half sizes (m)."""
+    rotation_t, centre = constants.sparse(surface.rotation.T), constants.dense(surface.translation)
+    return rotation_t, centre, constants.dense(clearance_box(surface).half_sizes)
+
+
+def clearance(
+    surface: Surface, point: ca.SX, parameters: tuple[ca.SX, ca.SX, ca.SX] | None = None
+) -> ca.SX:
+    r"""Clearance (m, >= 0 required) of a world point (3,) off ``surface``: smooth, for swing rows;
+    ``parameters``: the surface's numbers as parameters (:func:`surface_parameters`; by default
+    the numbers themselves), the ground's are always numbers.
 
     With :math:`(u, v, h)` the point in the surface frame (in-plane, and height along the
     outward normal), the row is :math:`h` for the ground (the point above z = 0), and for any
@@ -89,14 +100,17 @@ def clearance(surface: Surface, point: ca.SX) -> ca.SX:
     would keep a foot stepping up above the step's plane from lift-off on) or a max over
     surfaces of the height above each (not differentiable), it is smooth in :math:`q`.
     """
-    local = ca.mtimes(ca.DM(surface.rotation.T), point - ca.DM(surface.translation))
     if surface.name == GROUND:
-        return local[2]
+        return ca.mtimes(ca.DM(surface.rotation.T), point - ca.DM(surface.translation))[2]
+    if parameters is None:
+        half_sizes = clearance_box(surface).half_sizes
+        parameters = (ca.DM(surface.rotation.T), ca.DM(surface.translation), ca.DM(half_sizes))
+    rotation_t, translation, half_sizes = parameters
+    local = ca.mtimes(rotation_t, point - translation)
     eps = CLEARANCE_EDGE
-    box = clearance_box(surface)
-    half_length, half_width, half_depth = (float(h) for h in box.half_sizes)
+    half_length, half_width, half_depth = ca.vertsplit(half_sizes)
 
-    def inside(coordinate: ca.SX, half: float) -> ca.SX:
+    def inside(coordinate: ca.SX, half: ca.SX) -> ca.SX:
         return 1 / (1 + ca.exp(-(half - ca.sqrt(coordinate**2 + eps**2)) / eps))
 
     window = inside(local[0], half_length) * inside(local[1], half_width)
@@ -136,13 +150,25 @@ class SwingClearance:
         """Whether rows hold between the points too: the environment has a surface other than the ground."""
         return any(name != GROUND for name in self.environment.names)
 
-    def rows(self, contact: str, position: ca.SX, rotation: ca.SX) -> list[ca.SX]:
+    def parameters(self, contact: str, constants: Constants) -> dict[str, tuple[ca.SX, ca.SX, ca.SX]]:
+        """:func:`surface_parameters` of each of :meth:`surfaces` but the ground, by name."""
+        names = [name for name in self.surfaces(contact) if name != GROUND]
+        return {name: surface_parameters(self.environment.surface(name), constants) for name in names}
+
+    def rows(
+        self,
+        contact: str,
+        position: ca.SX,
+        rotation: ca.SX,
+        parameters: Mapping[str, tuple[ca.SX, ca.SX, ca.SX]],
+    ) -> list[ca.SX]:
         """The :func:`clearance` (m) of ``contact``'s swing points off each of :meth:`surfaces`,
-        surface by surface, for its frame at world ``position`` (3,) and ``rotation`` (3, 3)."""
+        surface by surface, for its frame at world ``position`` (3,) and ``rotation`` (3, 3), the
+        surfaces' numbers from :meth:`parameters`."""
         corners = self.soles[contact].swing_points()
         points = [position + ca.mtimes(rotation[:, :2], ca.DM(xy)) for xy in corners]
         return [
-            clearance(self.environment.surface(name), point)
+            clearance(self.environment.surface(name), point, parameters.get(name))
             for name in self.surfaces(contact)
             for point in points
         ]
@@ -171,8 +197,9 @@ class SwingClearance:
         (not active at any of its points), on the scheme's own interpolant
         ``q(s) = integrate(q_l, dq(s))`` (:meth:`planner.schemes.Scheme.interpolate`: the curve
         :meth:`planner.solution.Solution.sample` gives and MuJoCo replays):
-        z = (x_l, [x_m,] x_r, T_p), p = (qref_l, 1 / N_p), ``qref`` (n_points, nq) the reference
-        configurations. None unless :meth:`between_points`: the flat-ground NLP is unchanged.
+        z = (x_l, [x_m,] x_r, T_p), p = (qref_l, 1 / N_p, the surfaces' :meth:`parameters`),
+        ``qref`` (n_points, nq) the reference configurations. None unless :meth:`between_points`:
+        the flat-ground NLP is unchanged.
 
         Not in the intervals where the contact lifts off or touches down: there the smooth block's
         overhang (:func:`clearance_margin`, 6.2 cm) would make a toe that lifts off the ground
@@ -201,17 +228,22 @@ class SwingClearance:
             left = sym.integrate(q0, xs[0][sl["dq"]])
             v, a = [x[sl["v"]] for x in xs], [x[sl["a"]] for x in xs]
             frame = sym.frame_placement(self.soles[c].frame)
+            constants = Constants()
+            surfaces = self.parameters(c, constants)
             rows = []
             for fraction in fractions:
                 dq = grid.scheme.interpolate(v, a, 0, duration * inv_n, fraction).dq
-                rows += self.rows(c, *frame(sym.integrate(left, dq)))
+                rows += self.rows(c, *frame(sym.integrate(left, dq)), surfaces)
             function = ca.Function(
                 f"swing_interval_{c}",
-                [ca.vertcat(*xs, duration), ca.vertcat(q0, inv_n)],
+                [ca.vertcat(*xs, duration), ca.vertcat(q0, inv_n, constants.symbol)],
                 [ca.vertcat(*rows), ca.SX(0)],
             )
             index = [layout.interval_index(p, points) for _, p, points in swinging]
-            params = [np.r_[qref[points[0]], 1.0 / grid.intervals_per_phase[p]] for _, p, points in swinging]
+            params = [
+                np.r_[qref[points[0]], 1.0 / grid.intervals_per_phase[p], constants.values]
+                for _, p, points in swinging
+            ]
             block = Block(function, np.array(index, int), np.array(params))
             base = self.row_names(c)
             for instance, (n, _, points) in enumerate(swinging):

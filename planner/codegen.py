@@ -15,13 +15,15 @@ The cache: :func:`load` returns the compiled (gradient, Jacobian, Lagrangian Hes
 block function from ``$XDG_CACHE_HOME/cwc-planner/codegen/KEY.so`` (default ``~/.cache``),
 ``KEY`` a hash of the function's serialized expression, the CasADi version, the compiler and
 its flags, and this module's source. On a miss the caller uses the interpreted functions and
-:func:`compile_later` queues the block (``KEY.casadi``) for **one** detached, niced background
-process (a lock file, ``compile.lock``, lets one run at a time) that compiles every queued
-block, checks the library against the SX functions at a random point and moves it into place
-with ``os.replace``; it outlives the process that started it. A gcc that runs longer than
-:data:`GCC_TIMEOUT_S` is killed. A failure is logged in ``compile.log`` and leaves ``KEY.failed``
-stamped with the compiler's version and this module's source: not retried until either changes
-(a gcc killed by a signal is no failure of the block: it is queued again at its next use). A
+:func:`compile_later` queues the block (``KEY.casadi``) for **one** detached background process
+at idle priority (:func:`idle_priority`; a lock file, ``compile.lock``, lets one run at a time)
+that compiles every queued block, checks the library against the SX functions at a random point
+and moves it into place with ``os.replace``; it outlives the process that started it. A gcc
+that uses more than :data:`GCC_TIMEOUT_S` of CPU is killed and its block marked failed. A
+failure is logged in ``compile.log`` and leaves ``KEY.failed`` stamped with the compiler's
+version and this module's source: not retried until either changes (a gcc killed by another
+signal, or after :data:`GCC_WALL_S` of waiting for a core, is no failure of the block: it is
+queued again at its next use). A
 library is loaded only when it and its directory are the user's own and writable by nobody else
 (:mod:`planner.cache`: loading a library runs its constructors), its bytes match the SHA-256 its
 compiler recorded (``KEY.sha256``: the dynamic loader would crash on a truncated file) and it
@@ -44,6 +46,7 @@ import functools
 import hashlib
 import math
 import os
+import resource
 import shutil
 import signal
 import subprocess
@@ -69,9 +72,15 @@ CHUNK = 500
 #: Queued blocks beyond which no more are queued (a sweep of structurally different cases
 #: would otherwise queue minutes of compiling that no later run reuses).
 MAX_QUEUED = 8
-#: Seconds one gcc may run before it is killed and its block marked failed (the largest block,
-#: the full-dynamics Hessian, compiles in about a minute of CPU).
+#: CPU seconds one gcc may use before it is killed and its block marked failed (the largest
+#: block, the full-dynamics Hessian, compiles in about a minute of CPU).
 GCC_TIMEOUT_S = 900.0
+#: Wall seconds one gcc may run before it is killed and its block queued again at its next use
+#: (no failure: at idle priority on a busy machine a gcc may wait long for a core).
+GCC_WALL_S = 4 * 3600.0
+#: Bytes the compiled libraries of the cache may take: after each compile the least recently
+#: used ones (their ``KEY.sha256`` is touched at every load) are deleted until they fit.
+CACHE_LIMIT_BYTES = 256 * 2**20
 DERIVATIVES = ("gradient", "jacobian", "hessian")
 
 #: C expressions of CasADi's scalar operations ({0}, {1}: operand names, never expressions).
@@ -357,6 +366,8 @@ def load(fn: ca.Function) -> tuple[ca.Function, ...] | None:
         sizes = [f.size1_in(0) for f in functions] + [f.size1_in(1) for f in functions]
         if sizes != [fn.size1_in(0)] * 3 + [fn.size1_in(1)] * 3:
             raise ValueError(f"{library.name} has inputs of sizes {sizes}")
+        with contextlib.suppress(OSError):
+            os.utime(library.with_suffix(".sha256"))  # its last use (evict)
         return functions
     except (OSError, RuntimeError, ValueError, AttributeError) as error:
         _log(directory, f"{library.name} ignored and deleted: {error}")
@@ -405,6 +416,16 @@ def compiler_running(directory: str | os.PathLike | None = None) -> int | None:
     return None
 
 
+def queued(directory: str | os.PathLike | None = None) -> set[str]:
+    """Keys of the blocks waiting for the compiler in ``directory`` (default :func:`cache_dir`)."""
+    return {path.stem for path in Path(directory or cache_dir()).glob("*.casadi")}
+
+
+def log_path() -> Path:
+    """The compiler's log, ``compile.log`` in :func:`cache_dir`."""
+    return cache_dir() / "compile.log"
+
+
 def compile_later(functions: Sequence[ca.Function]) -> bool:
     """Queue the derivatives of block ``functions`` for compiling and start the background
     compiler unless one runs; returns whether it was started. A block already compiled,
@@ -451,14 +472,33 @@ def compile_later(functions: Sequence[ca.Function]) -> bool:
         return False
 
 
-def background_compiler(directory: str) -> None:
-    """The detached process :func:`compile_later` starts: its own session, nice 19, SIGTERM
-    unwinding (temporary files removed; the next run queues the block again), then
-    :func:`compile_queue`."""
-    with contextlib.suppress(OSError):
-        os.setsid()
+def idle_priority() -> None:
+    """Run this process, and the processes it starts, only on CPU time nothing else wants:
+    nice 19, scheduling policy ``SCHED_IDLE`` and nice 19 for its session's autogroup
+    (``/proc/self/autogroup``). With the kernel's autogroup scheduling each session is a group
+    of equal weight whatever its processes' nice values or policies, so a process in a session
+    of its own takes a whole core's share from a busy caller unless its autogroup is niced
+    (measured: ``scripts/bench_background.py``, docs/benchmarks.md); ``SCHED_IDLE`` holds where
+    no autogroup applies (a process in a cgroup of its own user's). Each step that the system
+    refuses is skipped. ``PLANNER_COMPILE_IDLE=0`` keeps nice 19 alone (for tests that wait
+    for the compiler on a busy machine, where an idle-priority one may wait minutes for a core)."""
     with contextlib.suppress(OSError):
         os.nice(19)
+    if os.environ.get("PLANNER_COMPILE_IDLE", "1") == "0":
+        return
+    with contextlib.suppress(OSError, AttributeError):
+        os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
+    with contextlib.suppress(OSError):
+        Path("/proc/self/autogroup").write_text("19")
+
+
+def background_compiler(directory: str) -> None:
+    """The detached process :func:`compile_later` starts: its own session at
+    :func:`idle_priority`, SIGTERM unwinding (temporary files removed; the next run queues the
+    block again), then :func:`compile_queue`."""
+    with contextlib.suppress(OSError):
+        os.setsid()
+    idle_priority()
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(1))
     compile_queue(directory)
 
@@ -479,9 +519,42 @@ def compile_queue(directory: str | os.PathLike) -> None:
                 return
             if cache.distrust(queue[0]) is None:
                 _compile_one(queue[0])
+                evict(directory, keep=queue[0].stem)
             else:  # not the user's own: not read, not compiled
                 _log(directory, f"{queue[0].name} dropped: {cache.distrust(queue[0])}")
                 queue[0].unlink(missing_ok=True)
+
+
+def evict(directory: str | os.PathLike, limit: int | None = None, keep: str | None = None) -> list[str]:
+    """Delete the least recently used compiled blocks of ``directory`` (their last use: the
+    modification time of ``KEY.sha256``, touched by :func:`load`) until their libraries take at
+    most ``limit`` bytes (default :data:`CACHE_LIMIT_BYTES`), never block ``keep``; returns the
+    keys deleted (logged). Files that are not the user's own are neither counted nor deleted."""
+    directory = Path(directory)
+    limit = CACHE_LIMIT_BYTES if limit is None else limit
+    entries = []
+    for library in directory.glob("*.so"):
+        stamp = library.with_suffix(".sha256")
+        with contextlib.suppress(OSError):
+            if cache.trusted(library):
+                used = stamp.stat().st_mtime_ns if stamp.exists() else 0
+                entries.append((used, library.stat().st_size, library))
+    total = sum(size for _, size, _ in entries)
+    deleted = []
+    for _, size, library in sorted(entries, key=lambda entry: entry[0]):
+        if total <= limit:
+            break
+        if library.stem == keep:
+            continue
+        for path in (library, library.with_suffix(".sha256")):
+            with contextlib.suppress(OSError):
+                path.unlink()
+        total -= size
+        deleted.append(library.stem)
+    if deleted:
+        over = f"cache over {limit / 2**20:g} MB"
+        _log(directory, f"evicted {len(deleted)} least recently used block(s) ({over}): {', '.join(deleted)}")
+    return deleted
 
 
 def _compile_one(source: Path) -> None:
@@ -499,10 +572,7 @@ def _compile_one(source: Path) -> None:
             c_file, library = Path(tmp) / f"{k}.c", Path(tmp) / f"{k}.so"
             c_file.write_text(c_source(functions, CHUNK, tag=k))
             before = os.times()
-            subprocess.run(
-                ["gcc", "-shared", "-fPIC", *FLAGS, "-o", str(library), str(c_file)],
-                check=True, capture_output=True, text=True, timeout=GCC_TIMEOUT_S,
-            )
+            _gcc(["gcc", "-shared", "-fPIC", *FLAGS, "-o", str(library), str(c_file)], Path(tmp) / "gcc.out")
             after = os.times()
             digest = _digest(library)
             _check(functions, _load_library(library, k, digest))
@@ -514,16 +584,38 @@ def _compile_one(source: Path) -> None:
             _log(directory, f"{k}.so compiled: {size:.1f} MB of C, gcc {gcc:.1f} s CPU, "
                  f"{time.perf_counter() - start:.1f} s in all")
     except subprocess.CalledProcessError as error:
-        if error.returncode < 0:  # gcc killed by a signal (an OOM kill, a user): the block is fine
+        if error.returncode == -signal.SIGXCPU:  # its CPU limit (_cpu_limit)
+            _mark_failed(directory, k, f"gcc used more than {GCC_TIMEOUT_S:g} s of CPU and was killed")
+        elif error.returncode < 0:  # gcc killed by a signal (an OOM kill, a user): the block is fine
             _log(directory, f"{k}: gcc killed by signal {-error.returncode}; queued again at its next use")
         else:
             _mark_failed(directory, k, f"gcc exited with {error.returncode}: {error.stderr or ''}")
     except subprocess.TimeoutExpired:
-        _mark_failed(directory, k, f"gcc ran more than {GCC_TIMEOUT_S:g} s and was killed")
+        _log(directory, f"{k}: gcc ran more than {GCC_WALL_S:g} s and was killed; queued again at next use")
     except Exception as error:  # noqa: BLE001 - a background failure is logged, never raised
         _mark_failed(directory, k, f"{type(error).__name__}: {error}")
     finally:
         source.unlink(missing_ok=True)
+
+
+def _cpu_limit() -> None:
+    """In gcc's process before it runs: SIGXCPU after :data:`GCC_TIMEOUT_S` of CPU (its cc1 and
+    as inherit the limit)."""
+    seconds = math.ceil(GCC_TIMEOUT_S)
+    resource.setrlimit(resource.RLIMIT_CPU, (seconds, seconds + 1))
+
+
+def _gcc(command: list[str], output: Path) -> None:
+    """Run gcc under :func:`_cpu_limit`, its output into the file ``output`` (no pipe for a cc1
+    left behind to hold open); killed after :data:`GCC_WALL_S` (``subprocess.TimeoutExpired``).
+    A non-zero exit raises ``subprocess.CalledProcessError`` with gcc's output."""
+    with open(output, "w+") as f:
+        done = subprocess.run(command, stdout=f, stderr=subprocess.STDOUT, timeout=GCC_WALL_S,
+                              preexec_fn=_cpu_limit, check=False)  # fmt: skip
+        if done.returncode:
+            f.seek(0)
+            text = f.read()
+            raise subprocess.CalledProcessError(done.returncode, command, text, text)
 
 
 @functools.cache

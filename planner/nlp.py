@@ -45,7 +45,7 @@ import numpy as np
 import pinocchio as pin
 
 from planner import swing
-from planner.assembly import Block, BlockNLP
+from planner.assembly import Block, BlockNLP, Constants
 from planner.bounds import variable_bounds
 from planner.clearance import SwingClearance
 from planner.dynamics import contact_variables, dynamics_named
@@ -116,7 +116,7 @@ class NLP:
 
     # ------------------------------------------------------------ assembly
     def _build(self) -> None:
-        self.point_function = self.residuals.point_function()
+        self.point_function, self.point_constants = self.residuals.point_function()
         blocks = [self._point_block(), self._interval_block()]
         blocks += self.swing.interval_blocks(self.sym, self.layout, self.guess.q)
         blocks += [blk for blk in (self._keyframe_block(i) for i in range(len(self.keyframes))) if blk]
@@ -143,10 +143,11 @@ class NLP:
         qref = ca.SX.sym("qref", self.nq)
         weights = ca.SX.sym("quadrature", 2)
         planes = ca.SX.sym("planes", 12 * nc)
-        dyn, ceq, cineq, swing, velocity, running = self.point_function(x, qref, footholds, planes)
+        constants = ca.SX.sym("constants", len(self.point_constants))
+        dyn, ceq, cineq, swing, velocity, running = self.point_function(x, qref, footholds, planes, constants)
         function = ca.Function(
             "point_block",
-            [ca.vertcat(x, footholds, durations), ca.vertcat(qref, weights, planes)],
+            [ca.vertcat(x, footholds, durations), ca.vertcat(qref, weights, planes, constants)],
             [ca.vertcat(dyn, ceq, cineq, swing, velocity), ca.dot(weights, durations) * running],
         )
         quadrature = self.grid.quadrature_matrix()
@@ -157,8 +158,9 @@ class NLP:
             durations_columns = [self.layout.t_index(pa), self.layout.t_index(pb)]
             index.append(np.concatenate([self.layout.x_index(k), *stance_columns, durations_columns]))
             wb = quadrature[pb, k] if pb != pa else 0.0
+            weights_k = [quadrature[pa, k], wb]
             params.append(
-                np.concatenate([self.guess.q[k], [quadrature[pa, k], wb], self._plane_parameters(k)])
+                np.concatenate([self.guess.q[k], weights_k, self._plane_parameters(k), self.point_constants])
             )
         block = Block(function, np.array(index, int), np.array(params))
         sizes = [dyn.shape[0], ceq.shape[0], cineq.shape[0], swing.shape[0]]
@@ -210,20 +212,25 @@ class NLP:
 
     def _interval_block(self) -> Block:
         """Collocation defects, wrench rate and jerk of every interval: z = (x_l, [x_m,] x_r, T_p)."""
-        interval = self.residuals.interval_function()
+        interval, values = self.residuals.interval_function()
         s = self.grid.points_per_interval
         xs = [ca.SX.sym(f"x{j}", self.n_x) for j in range(s + 1)]
         qrefs = [ca.SX.sym(f"qref{j}", self.nq) for j in range(s + 1)]
         duration, inv_n = ca.SX.sym("T"), ca.SX.sym("inv_n")
-        defects, rate = interval(*xs, *qrefs, duration * inv_n)
+        constants = ca.SX.sym("constants", len(values))
+        defects, rate = interval(*xs, *qrefs, duration * inv_n, constants)
         function = ca.Function(
-            "interval_block", [ca.vertcat(*xs, duration), ca.vertcat(*qrefs, inv_n)], [defects, rate]
+            "interval_block",
+            [ca.vertcat(*xs, duration), ca.vertcat(*qrefs, inv_n, constants)],
+            [defects, rate],
         )
         index, params = [], []
         for p, points in zip(self.grid.interval_phase(), self.grid.interval_points(), strict=True):
             index.append(self.layout.interval_index(p, points))
             params.append(
-                np.concatenate([*(self.guess.q[k] for k in points), [1.0 / self.grid.intervals_per_phase[p]]])
+                np.concatenate(
+                    [*(self.guess.q[k] for k in points), [1.0 / self.grid.intervals_per_phase[p]], values]
+                )
             )
         block = Block(function, np.array(index, int), np.array(params))
         names = self.problem.scheme.row_names(self.nv)
@@ -232,15 +239,17 @@ class NLP:
         return block
 
     def _keyframe_block(self, i: int) -> Block | None:
-        """CoM and frame targets of keyframe i (postures are bounds): z = x_k."""
+        """CoM and frame targets of keyframe i (postures are bounds): z = x_k, p = (qref_k, the
+        targets); keyframes targeting the same axes of the same frames share the function."""
         kf, k = self.keyframes[i], self.keyframe_points[i]
         x, qref = ca.SX.sym("x", self.n_x), ca.SX.sym("qref", self.nq)
         q = self.sym.integrate(qref, x[self.slices["dq"]])
+        constants = Constants("target")
         rows, names = [], []
         if kf.com is not None:
             com = self.sym.com(q)
             for a in np.flatnonzero(np.isfinite(kf.com)):
-                rows.append(com[a] - kf.com[a])
+                rows.append(com[a] - constants.dense(kf.com[a]))
                 names.append(f"keyframe CoM {'xyz'[a]}")
         for frame, target in kf.frames.items():
             if frame in self.contacts and self.active[self.contacts.index(frame), k]:
@@ -254,15 +263,17 @@ class NLP:
                 )
             position, rotation = self.sym.frame_placement(frame)(q)
             for a in np.flatnonzero(np.isfinite(target.position)):
-                rows.append(position[a] - target.position[a])
+                rows.append(position[a] - constants.dense(target.position[a]))
                 names.append(f"keyframe {frame} position {'xyz'[a]}")
             if target.rotation is not None:
-                rows.append(orientation_error(ca.DM(target.rotation), rotation))
+                rows.append(orientation_error(constants.dense(target.rotation), rotation))
                 names += [f"keyframe {frame} orientation {a}" for a in "xyz"]
         if not rows:
             return None
-        function = ca.Function(f"keyframe_{i}", [x, qref], [ca.vertcat(*rows), ca.SX(0)])
-        block = Block(function, self.layout.x_index(k)[None, :], self.guess.q[k][None, :])
+        p = ca.vertcat(qref, constants.symbol)
+        function = ca.Function("keyframe", [x, p], [ca.vertcat(*rows), ca.SX(0)])
+        params = np.concatenate([self.guess.q[k], constants.values])
+        block = Block(function, self.layout.x_index(k)[None, :], params[None, :])
         block.select(0, 0, names, -kf.tolerance, kf.tolerance, k)
         return block
 
@@ -297,14 +308,10 @@ class NLP:
         return block
 
     def _time_block(self) -> Block:
-        durations = ca.SX.sym("T", self.grid.n_phases)
-        function = ca.Function(
-            "time",
-            [durations, ca.SX.sym("p", 0)],
-            [ca.SX(0, 1), self.problem.weights["time"] * ca.sum1(durations)],
-        )
+        durations, weight = ca.SX.sym("T", self.grid.n_phases), ca.SX.sym("weight")
+        function = ca.Function("time", [durations, weight], [ca.SX(0, 1), weight * ca.sum1(durations)])
         index = np.array([[self.layout.t_index(p) for p in range(self.grid.n_phases)]])
-        return Block(function, index, np.zeros((1, 0)))
+        return Block(function, index, np.array([[self.problem.weights["time"]]]))
 
     # ------------------------------------------------------------ results
     def unpack(self, x: np.ndarray) -> dict[str, Any]:

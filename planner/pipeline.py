@@ -18,7 +18,14 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from planner.errors import OutputError
-from planner.terminal import Progress, Stages, cwc_margin_lines, solve_summary
+from planner.terminal import (
+    Progress,
+    Stages,
+    compile_note,
+    cwc_margin_lines,
+    derivatives_detail,
+    solve_summary,
+)
 
 if TYPE_CHECKING:
     from planner.solution import Solution
@@ -77,6 +84,7 @@ def solve_problem(
     """
     import problems
     import robots
+    from planner import codegen
     from planner.api import transcribe, verify
     from planner.solver import IpoptSolver, check_options, free_variables
     from planner.stance_report import stance_stability
@@ -113,7 +121,11 @@ def solve_problem(
     with stages.running("creating the solver"):
         solver = IpoptSolver(nlp, verbose=not quiet, on_iteration=progress, **ipopt)
     bounds = [f"{key} {ipopt[key]}" for key in ("max_iter", "max_wall_time") if key in ipopt]
-    stages.done("solver created", solver.creation_time, ", ".join(["Ipopt", *bounds]))
+    compiled = [derivatives_detail(nlp.block_nlp)] if codegen.available() else []
+    stages.done("solver created", solver.creation_time, ", ".join(["Ipopt", *bounds, *compiled]))
+    note = compile_note(nlp.block_nlp, codegen.log_path())
+    if note:
+        stages.say(note)
 
     solution = solver.solve(timings={"robot_time": robot_time, "problem_time": problem_time})
     if progress:

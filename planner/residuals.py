@@ -19,6 +19,7 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 
+from planner.assembly import Constants
 from planner.clearance import SwingClearance
 from planner.constants import GRAVITY
 from planner.contact import wrench_unit
@@ -119,45 +120,58 @@ class Residuals:
         """Whether a stance is on a surface that is not horizontal (else the sole pose rows leave
         the rotation parameters out: the same rows, and Hessian pattern, as on flat ground)."""
 
-    def point_function(self) -> ca.Function:
-        """The per-point SX function: ``(x, qref, footholds, planes) -> (dynamics, contact
-        equalities, contact inequalities, swing clearance, sole velocity, running cost)``, each
-        of all contacts; ``planes`` holds each contact's surface placement: per contact the
-        rotation (row-major) and centre (m) in the world (12 entries)."""
+    def point_function(self) -> tuple[ca.Function, np.ndarray]:
+        """The per-point SX function: ``(x, qref, footholds, planes, constants) -> (dynamics,
+        contact equalities, contact inequalities, swing clearance, sole velocity, running cost)``,
+        each of all contacts; ``planes`` holds each contact's surface placement: per contact the
+        rotation (row-major) and centre (m) in the world (12 entries); ``constants`` the problem's
+        numbers (:class:`planner.assembly.Constants`: the contact models' matrices, the weights,
+        the reference posture, the surfaces the soles clear), whose values come second."""
         nc = len(self.contacts)
         x = ca.SX.sym("x", self.n_x)
         qref = ca.SX.sym("qref", self.problem.robot.model.nq)
         target = ca.SX.sym("target", 3 * nc)
         planes = ca.SX.sym("planes", 12 * nc)
+        constants = Constants()
+        m = {c: self.contact_vars[c].symbolic(constants) for c in self.contacts}
         v, a, tau = x[self.slices["v"]], x[self.slices["a"]], x[self.slices["tau"]]
         q = self.sym.integrate(qref, x[self.slices["dq"]])
         z = {c: x[self.slices[c]] for c in self.contacts}
-        w = {c: self.contact_vars[c].wrench(z[c]) for c in self.contacts}
+        w = {c: self.contact_vars[c].wrench(z[c], m[c]) for c in self.contacts}
         frames = [self.problem.robot.contacts[c].frame for c in self.contacts]
         wrenches = [w[c] for c in self.contacts]
         dynamics = self.dynamics.residual(
             self.sym, frames, q, v, a, wrenches, tau, self.weight, self.tau_scale
         )
-        equalities, inequalities, swing = self.contact_rows(q, z, target, planes)
+        equalities, inequalities, swing = self.contact_rows(q, z, target, planes, m, constants)
         velocities = ca.vertcat(*[self.sym.frame_velocity(frame)(q, v) for frame in frames])
-        running = self.running_cost(q, v, a, w, tau)
-        return ca.Function(
+        running = self.running_cost(q, v, a, w, tau, constants)
+        function = ca.Function(
             "point",
-            [x, qref, target, planes],
+            [x, qref, target, planes, constants.symbol],
             [dynamics, equalities, inequalities, swing, velocities, running],
-            ["x", "qref", "target", "planes"],
+            ["x", "qref", "target", "planes", "constants"],
             ["dynamics", "contact_eq", "contact_ineq", "swing", "sole_velocity", "running"],
             {"cse": True},
         )
+        return function, constants.values
 
     def contact_rows(
-        self, q: ca.SX, z: dict[str, ca.SX], target: ca.SX, planes: ca.SX
+        self,
+        q: ca.SX,
+        z: dict[str, ca.SX],
+        target: ca.SX,
+        planes: ca.SX,
+        m: Mapping[str, Mapping[str, ca.SX]],
+        constants: Constants,
     ) -> tuple[ca.SX, ca.SX, ca.SX]:
         """Per contact: sole pose on its foothold ``target`` (x, y, yaw in the plane whose
         rotation and centre ``planes`` holds) plus the contact model's equalities; the contact
         model's inequalities (CWC rows); the swing clearance (m) of the contact's swing points
         (:meth:`planner.clearance.SwingClearance.rows`, kept >= 0 while the contact is off the
-        surfaces)."""
+        surfaces). ``m``: each contact model's matrices
+        (:meth:`planner.dynamics.ContactVariables.symbolic`); the surfaces are parameters of
+        ``constants``."""
         equalities, inequalities, swing = [], [], []
         for i, c in enumerate(self.contacts):
             surface = self.problem.robot.contacts[c]
@@ -173,11 +187,11 @@ class Residuals:
                 ca.vertcat(
                     position - (plane[9:] + in_plane),
                     orientation_error(sole_rotation, rotation),
-                    self.contact_vars[c].equalities(z[c]),
+                    self.contact_vars[c].equalities(z[c], m[c]),
                 )
             )
-            inequalities.append(self.contact_vars[c].inequalities(z[c]))
-            swing += self.swing.rows(c, position, rotation)
+            inequalities.append(self.contact_vars[c].inequalities(z[c], m[c]))
+            swing += self.swing.rows(c, position, rotation, self.swing.parameters(c, constants))
         return ca.vertcat(*equalities), ca.vertcat(*inequalities), ca.vertcat(*swing)
 
     def contact_row_names(self, contact: str, kind: str) -> list[str]:
@@ -190,21 +204,24 @@ class Residuals:
             return self.contact_vars[contact].inequality_names()
         return self.swing.row_names(contact)
 
-    def running_cost(self, q: ca.SX, v: ca.SX, a: ca.SX, w: dict[str, ca.SX], tau: ca.SX) -> ca.SX:
+    def running_cost(
+        self, q: ca.SX, v: ca.SX, a: ca.SX, w: dict[str, ca.SX], tau: ca.SX, constants: Constants
+    ) -> ca.SX:
         """The integrand of the default costs (:data:`planner.problem.DEFAULT_WEIGHTS`) and the
         user's: wrenches ``w`` are in m g, torques in the planning sole's
-        :func:`planner.contact.wrench_unit` (the CoP shift they cause)."""
-        weights = self.problem.weights
-        posture = self.sym.difference(ca.DM(self.problem.q0), q)[6:]
-        units = {c: ca.DM(wrench_unit(cone.half_length, cone.half_width)) for c, cone in self.cones.items()}
+        :func:`planner.contact.wrench_unit` (the CoP shift they cause). The weights (a zero one
+        drops its term), the reference posture and the units are parameters of ``constants``."""
+        weight = constants.sparse_each(self.problem.weights)
+        posture = self.sym.difference(constants.dense(self.problem.q0), q)[6:]
+        units = {c: constants.dense(wrench_unit(k.half_length, k.half_width)) for c, k in self.cones.items()}
         running = (
-            weights["posture"] * ca.sumsqr(posture)
-            + weights["velocity"] * ca.sumsqr(v)
-            + weights["acceleration"] * ca.sumsqr(a)
-            + weights["wrench"] * sum(ca.sumsqr(w[c] / units[c]) for c in self.contacts)
+            weight["posture"] * ca.sumsqr(posture)
+            + weight["velocity"] * ca.sumsqr(v)
+            + weight["acceleration"] * ca.sumsqr(a)
+            + weight["wrench"] * sum(ca.sumsqr(w[c] / units[c]) for c in self.contacts)
         )
         if self.dynamics.torques:
-            running += weights["torque"] * ca.sumsqr(tau)
+            running += weight["torque"] * ca.sumsqr(tau)
         knot = Knot(
             q,
             v,
@@ -219,12 +236,14 @@ class Residuals:
                 raise ProblemError(
                     f"cost {cost.name!r} must return a CasADi scalar", name=f"cost {cost.name}", value=term
                 )
-            running += cost.weight * term
+            running += constants.sparse(cost.weight) * term
         return running
 
-    def interval_function(self) -> ca.Function:
-        """The per-interval SX function: ``(x_0..x_s, qref_0..qref_s, h) -> (defects, rate cost)``
-        of an interval of length ``h`` (s) through its ``s + 1`` points."""
+    def interval_function(self) -> tuple[ca.Function, np.ndarray]:
+        """The per-interval SX function: ``(x_0..x_s, qref_0..qref_s, h, constants) -> (defects,
+        rate cost)`` of an interval of length ``h`` (s) through its ``s + 1`` points, and the
+        values of ``constants`` (the rate weights, the contact models' matrices:
+        :class:`planner.assembly.Constants`)."""
         s = self.problem.scheme.points_per_interval
         xs = [ca.SX.sym(f"x{j}", self.n_x) for j in range(s + 1)]
         qrefs = [ca.SX.sym(f"qref{j}", self.problem.robot.model.nq) for j in range(s + 1)]
@@ -237,10 +256,12 @@ class Residuals:
             [x[self.slices["a"]] for x in xs],
             h,
         )
-        weights = self.problem.weights
-        rate = weights["jerk"] * _rate([x[self.slices["a"]] for x in xs], h / s)
+        constants = Constants()
+        weight = constants.sparse_each(self.problem.weights)
+        rate = weight["jerk"] * _rate([x[self.slices["a"]] for x in xs], h / s)
         for c in self.contacts:
-            rate += weights["wrench_rate"] * _rate(
-                [self.contact_vars[c].wrench(x[self.slices[c]]) for x in xs], h / s
-            )
-        return ca.Function("interval", [*xs, *qrefs, h], [defects, rate], {"cse": True})
+            m = self.contact_vars[c].symbolic(constants)
+            wrenches = [self.contact_vars[c].wrench(x[self.slices[c]], m) for x in xs]
+            rate += weight["wrench_rate"] * _rate(wrenches, h / s)
+        function = ca.Function("interval", [*xs, *qrefs, h, constants.symbol], [defects, rate], {"cse": True})
+        return function, constants.values

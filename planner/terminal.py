@@ -16,6 +16,9 @@ from collections.abc import Iterator, Sequence
 from typing import IO, TYPE_CHECKING
 
 if TYPE_CHECKING:
+    from pathlib import Path
+
+    from planner.assembly import BlockNLP
     from planner.solution import Solution
     from planner.solver import Iteration
     from problems import Parameter
@@ -161,3 +164,20 @@ def cwc_margin_lines(solution: Solution) -> str:
     (:meth:`~planner.solution.Solution.cwc_margins`)."""
     return "\n".join(f"smallest CWC margin of {contact}: {margin:.4g} (N or N m)"
                      for contact, margin in solution.cwc_margins().items())  # fmt: skip
+
+
+def derivatives_detail(block_nlp: BlockNLP) -> str:
+    """How many of the NLP's blocks got compiled derivatives from the cache, e.g.
+    ``compiled derivatives for 4 of 6 blocks``."""
+    return f"compiled derivatives for {block_nlp.compiled_blocks} of {len(block_nlp.blocks)} blocks"
+
+
+def compile_note(block_nlp: BlockNLP, log: Path) -> str:
+    """What the planner left compiling: the blocks queued for the background compiler (their
+    derivatives interpreted this time), where its log is and how to turn it off; empty when
+    nothing is queued."""
+    if not block_nlp.queued_blocks:
+        return ""
+    return (f"note: {block_nlp.queued_blocks} block(s) interpreted this time and queued for compiling in the "
+            f"background at idle priority, for the next solve of this structure (log: {log}; "
+            "PLANNER_COMPILE=0 turns compiling off)")  # fmt: skip

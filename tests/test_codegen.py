@@ -8,6 +8,7 @@ from __future__ import annotations
 import fcntl
 import os
 import shutil
+import signal
 import subprocess
 import sys
 import time
@@ -29,6 +30,7 @@ def cache(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
             pytest.fail("gcc is missing (Debian package gcc)")
         pytest.skip("gcc is missing")
     monkeypatch.setenv("PLANNER_COMPILE", "1")
+    monkeypatch.setenv("PLANNER_COMPILE_IDLE", "0")  # waited for: at idle priority it may starve
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
     yield codegen.cache_dir()
     _wait(codegen.cache_dir())  # leave no compiler running
@@ -229,14 +231,17 @@ def test_a_solve_with_compiled_derivatives_matches_the_interpreted_one() -> None
     np.testing.assert_allclose(solutions[2], solutions[0], rtol=0, atol=1e-9)
 
 
-def test_the_compiler_outlives_the_process_that_started_it() -> None:
+def test_the_compiler_outlives_the_process_that_started_it(monkeypatch: pytest.MonkeyPatch) -> None:
     """A process queues a block and exits at once; the compiler goes on in its own session at
-    nice 19 (read from /proc while it runs) and the library appears."""
+    idle priority (nice 19, SCHED_IDLE, its autogroup at nice 19: read from /proc while it runs).
+    Then it is stopped with its gcc (``os.killpg``): on a busy machine it may wait minutes for a
+    core (the other tests compile at nice 19 alone, and see the libraries appear)."""
     z, p = ca.SX.sym("z", 6), ca.SX.sym("p", 1)
     expression = p[0]
     for i in range(400):  # big enough to take a while to compile
         expression = ca.sin(expression * z[i % 6] + z[(i + 1) % 6]) + 0.1 * expression
     fn = ca.Function("chain", [z, p], [ca.vertcat(expression, z[0] * expression), expression**2])
+    monkeypatch.delenv("PLANNER_COMPILE_IDLE")
     code = (
         "import sys, casadi\n"
         "from planner import codegen\n"
@@ -250,10 +255,28 @@ def test_the_compiler_outlives_the_process_that_started_it() -> None:
         time.sleep(0.01)  # the compiler starts (Python, casadi) and takes the lock
     assert pid is not None, "no compiler seen after its parent exited"
     assert os.getsid(pid) == pid and pid != os.getpid()
-    stat = Path(f"/proc/{pid}/stat").read_text()
-    assert int(stat.rsplit(")", 1)[1].split()[16]) == 19  # field 19 of proc(5): nice
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    assert int(fields[16]) == 19  # field 19 of proc(5): nice
+    assert int(fields[38]) == os.SCHED_IDLE  # field 41: policy
+    autogroup = Path(f"/proc/{pid}/autogroup")
+    if autogroup.exists() and Path("/proc/sys/kernel/sched_autogroup_enabled").read_text().strip() == "1":
+        assert autogroup.read_text().split()[-1] == "19", autogroup.read_text()
+    os.killpg(pid, signal.SIGKILL)
+    for queued in codegen.cache_dir().glob("*.casadi"):
+        queued.unlink()
     _wait(codegen.cache_dir())
-    assert codegen.load(fn) is not None, (codegen.cache_dir() / "compile.log").read_text()
+    deadline = time.monotonic() + 60
+    while _alive(pid):  # nothing of it is left (a zombie is dead: its parent, init, reaps it)
+        assert time.monotonic() < deadline, f"the compiler {pid} survived SIGKILL"
+        time.sleep(0.05)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (FileNotFoundError, ProcessLookupError):
+        return False
+    return state != "Z"
 
 
 _PLANTED = r"""
@@ -295,17 +318,27 @@ def test_a_library_someone_else_could_have_written_is_never_loaded(
     assert library.exists(), "another user's file is left alone, not deleted"
 
 
-def test_a_hung_gcc_times_out_and_its_failure_is_retried_after_the_compiler_changes(
-    monkeypatch: pytest.MonkeyPatch,
+def _fake_gcc(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, body: str) -> None:
+    """A ``gcc`` on the PATH that runs ``body`` when asked to compile."""
+    fake = tmp_path / "bin"
+    fake.mkdir()
+    (fake / "gcc").write_text(f'#!/bin/sh\ncase "$1" in -dump*) echo 99;; *) {body};; esac\n')
+    (fake / "gcc").chmod(0o755)
+    monkeypatch.setenv("PATH", f"{fake}{os.pathsep}{os.environ['PATH']}")
+
+
+def test_a_gcc_over_its_cpu_limit_fails_and_its_failure_is_retried_after_the_compiler_changes(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
+    _fake_gcc(tmp_path, monkeypatch, "while :; do :; done")
     fn = _function()
     directory = codegen.cache_dir()
     codegen.cache.make_private(directory)
-    monkeypatch.setattr(codegen, "GCC_TIMEOUT_S", 0.01)
+    monkeypatch.setattr(codegen, "GCC_TIMEOUT_S", 1.0)
     (directory / f"{codegen.key(fn)}.casadi").write_text(fn.serialize())
-    codegen.compile_queue(directory)  # in this process, with the 10 ms limit
+    codegen.compile_queue(directory)  # in this process, with the 1 s CPU limit
     failed = directory / f"{codegen.key(fn)}.failed"
-    assert "ran more than" in failed.read_text()
+    assert "s of CPU" in failed.read_text()
     assert not list(directory.glob(".*"))  # no temporary directory left
     with codegen._lock(directory) as free:
         assert free, "the lock is released after the timeout"
@@ -318,6 +351,23 @@ def test_a_hung_gcc_times_out_and_its_failure_is_retried_after_the_compiler_chan
     assert (directory / f"{codegen.key(fn)}.casadi").exists(), "a failure with another compiler is retried"
     assert not failed.exists()
     (directory / f"{codegen.key(fn)}.casadi").unlink()  # not compiled here
+
+
+def test_a_gcc_waiting_past_its_wall_limit_is_killed_and_queued_again(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """At idle priority a gcc may wait long for a core: past :data:`GCC_WALL_S` it is killed, and
+    the block is no failure (here a gcc that sleeps)."""
+    _fake_gcc(tmp_path, monkeypatch, "exec sleep 30")
+    fn = _function()
+    directory = codegen.cache_dir()
+    codegen.cache.make_private(directory)
+    monkeypatch.setattr(codegen, "GCC_WALL_S", 0.2)
+    (directory / f"{codegen.key(fn)}.casadi").write_text(fn.serialize())
+    codegen.compile_queue(directory)
+    assert not (directory / f"{codegen.key(fn)}.failed").exists()
+    assert "queued again" in (directory / "compile.log").read_text()
+    assert not list(directory.glob(".*"))  # no temporary directory left
 
 
 def test_a_gcc_killed_by_a_signal_does_not_mark_its_block_failed(
@@ -335,3 +385,31 @@ def test_a_gcc_killed_by_a_signal_does_not_mark_its_block_failed(
     codegen.compile_queue(directory)
     assert not (directory / f"{codegen.key(fn)}.failed").exists()
     assert "killed by signal 9" in (directory / "compile.log").read_text()
+
+
+def test_the_cache_keeps_within_its_size_by_evicting_the_least_recently_used() -> None:
+    directory = codegen.cache_dir()
+    codegen.cache.make_private(directory)
+    keys = [f"{i:032x}" for i in range(6)]
+    for age, k in enumerate(keys):  # keys[0] the least recently used
+        (directory / f"{k}.so").write_bytes(b"\0" * 1000)
+        stamp = directory / f"{k}.sha256"
+        stamp.write_text("digest\n")
+        os.utime(stamp, ns=(10**18 + age * 10**9, 10**18 + age * 10**9))
+    os.utime(directory / f"{keys[1]}.sha256")  # used just now: the most recent
+    deleted = codegen.evict(directory, limit=3500, keep=keys[0])
+    assert deleted == keys[2:5]
+    left = sorted(path.stem for path in directory.glob("*.so"))
+    assert left == sorted([keys[0], keys[1], keys[5]])
+    assert sum(path.stat().st_size for path in directory.glob("*.so")) <= 3500
+    assert not any((directory / f"{k}.sha256").exists() for k in deleted)
+    assert "evicted 3" in (directory / "compile.log").read_text()
+
+
+def test_a_load_marks_the_block_used() -> None:
+    fn = _function()
+    _compile(fn)
+    stamp = codegen.cache_dir() / f"{codegen.key(fn)}.sha256"
+    os.utime(stamp, ns=(10**18, 10**18))
+    assert codegen.load(fn) is not None
+    assert stamp.stat().st_mtime_ns > 10**18

@@ -63,5 +63,6 @@ def test_jerk_cost_of_a_linear_acceleration_is_its_slope_squared(scheme: str) ->
         x = rng.normal(size=nlp.n_x)  # everything else is irrelevant to the jerk
         x[nlp.slices["a"]] = a0 + c * h * j / s
         xs.append(x)
-    _, cost = nlp.residuals.interval_function()(*xs, *[problem.q0] * (s + 1), h)
+    interval, constants = nlp.residuals.interval_function()
+    _, cost = interval(*xs, *[problem.q0] * (s + 1), h, constants)
     assert float(cost) == pytest.approx(float(c @ c) * h, rel=1e-12)

@@ -21,6 +21,7 @@ sole centre: ``w = sum_i (f_i, c_i x f_i)``.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import ClassVar
 
@@ -28,6 +29,7 @@ import casadi as ca
 import numpy as np
 
 from planner import checks
+from planner.assembly import Constants
 from planner.cwc import ContactWrenchCone, skew
 from planner.errors import ProblemError
 
@@ -60,6 +62,11 @@ class ContactVariables(ABC):
     ----------
     cone:
         The planning cone (its sizes and friction slope are used by every model).
+
+    The rows are linear in the model's :meth:`matrices` (the cone's face matrix, the pyramid
+    rows, the corner force map). The SX methods take them as ``m``: the SX matrices of
+    :meth:`symbolic` (block parameters, so that another friction or cone scale builds the same
+    function), or, by default, the numbers.
     """
 
     name: ClassVar[str]  # the contact model's name (a key of CONTACT_MODELS)
@@ -72,12 +79,24 @@ class ContactVariables(ABC):
         """The contact model's name (:attr:`name`)."""
         return self.name
 
-    def wrench(self, z: ca.SX) -> ca.SX:
+    @abstractmethod
+    def matrices(self) -> dict[str, np.ndarray]:
+        """The numeric matrices the rows are linear in, by name."""
+
+    def symbolic(self, constants: Constants) -> Mapping[str, ca.SX]:
+        """:meth:`matrices` as parameters of ``constants`` (their zeros structural), each when
+        first used."""
+        return constants.sparse_each(self.matrices())
+
+    def _m(self, m: Mapping[str, ca.SX] | None) -> Mapping[str, ca.SX | ca.DM]:
+        return m if m is not None else {name: ca.DM(value) for name, value in self.matrices().items()}
+
+    def wrench(self, z: ca.SX, m: Mapping[str, ca.SX] | None = None) -> ca.SX:
         """Scaled wrench ``w / (m g)`` at the sole centre, in the sole frame."""
         return z[:6]
 
     @abstractmethod
-    def inequalities(self, z: ca.SX) -> ca.SX:
+    def inequalities(self, z: ca.SX, m: Mapping[str, ca.SX] | None = None) -> ca.SX:
         """Rows that must be ``<= 0``."""
 
     @abstractmethod
@@ -92,7 +111,7 @@ class ContactVariables(ABC):
         """The variables held at 0 by their bounds (none)."""
         return range(0)
 
-    def equalities(self, z: ca.SX) -> ca.SX:
+    def equalities(self, z: ca.SX, m: Mapping[str, ca.SX] | None = None) -> ca.SX:
         """Rows that must be ``= 0`` (none)."""
         return ca.SX(0, 1)
 
@@ -115,8 +134,12 @@ class WrenchVariables(ContactVariables):
     name = "wrench"
     size = 6
 
-    def inequalities(self, z: ca.SX) -> ca.SX:  # noqa: D102 (see ContactVariables)
-        return self.cone.rows(z)
+    def matrices(self) -> dict[str, np.ndarray]:
+        """The cone's face matrix ``U``."""
+        return {"U": self.cone.face_matrix()}
+
+    def inequalities(self, z: ca.SX, m: Mapping[str, ca.SX] | None = None) -> ca.SX:  # noqa: D102
+        return ca.mtimes(self._m(m)["U"], z)
 
     def inequality_names(self) -> list[str]:  # noqa: D102 (see ContactVariables)
         return [f"CWC {name}" for name in self.cone.row_names()]
@@ -132,10 +155,9 @@ class WrenchVariables(ContactVariables):
         return np.array([0, 0, share, 0, 0, 0], float)
 
 
-def _pyramids(cone: ContactWrenchCone, forces: ca.SX) -> ca.SX:
-    """The 16 pyramid rows (``<= 0``) of the four corner forces ``forces`` (12,)."""
-    p = ca.DM(np.kron(np.eye(4), pyramid_rows(cone.friction_slope)))
-    return ca.mtimes(p, forces)
+def _corner_matrices(cone: ContactWrenchCone) -> dict[str, np.ndarray]:
+    """The 16 pyramid rows ``P`` (``P f <= 0``) of the four corner forces and their map ``G``."""
+    return {"P": np.kron(np.eye(4), pyramid_rows(cone.friction_slope)), "G": corner_force_map(cone)}
 
 
 class CornerForces(ContactVariables):
@@ -145,15 +167,19 @@ class CornerForces(ContactVariables):
     name = "corner_forces"
     size = 18
 
-    def inequalities(self, z: ca.SX) -> ca.SX:  # noqa: D102 (see ContactVariables)
-        return _pyramids(self.cone, z[6:])
+    def matrices(self) -> dict[str, np.ndarray]:
+        """The pyramid rows ``P`` and the corner force map ``G``."""
+        return _corner_matrices(self.cone)
+
+    def inequalities(self, z: ca.SX, m: Mapping[str, ca.SX] | None = None) -> ca.SX:  # noqa: D102
+        return ca.mtimes(self._m(m)["P"], z[6:])
 
     def inequality_names(self) -> list[str]:  # noqa: D102 (see ContactVariables)
         return list(PYRAMID_ROW_NAMES)
 
-    def equalities(self, z: ca.SX) -> ca.SX:
+    def equalities(self, z: ca.SX, m: Mapping[str, ca.SX] | None = None) -> ca.SX:
         """The lifted net wrench: ``w - G f`` (6 rows)."""
-        return z[:6] - ca.mtimes(ca.DM(corner_force_map(self.cone)), z[6:])
+        return z[:6] - ca.mtimes(self._m(m)["G"], z[6:])
 
     def equality_names(self) -> list[str]:  # noqa: D102 (see ContactVariables)
         return [f"net wrench lift row {r}" for r in range(6)]
@@ -169,11 +195,15 @@ class NaiveCornerForces(ContactVariables):
     name = "corner_forces_naive"
     size = 12
 
-    def wrench(self, z: ca.SX) -> ca.SX:  # noqa: D102 (see ContactVariables)
-        return ca.mtimes(ca.DM(corner_force_map(self.cone)), z)
+    def matrices(self) -> dict[str, np.ndarray]:
+        """The pyramid rows ``P`` and the corner force map ``G``."""
+        return _corner_matrices(self.cone)
 
-    def inequalities(self, z: ca.SX) -> ca.SX:  # noqa: D102 (see ContactVariables)
-        return _pyramids(self.cone, z)
+    def wrench(self, z: ca.SX, m: Mapping[str, ca.SX] | None = None) -> ca.SX:  # noqa: D102
+        return ca.mtimes(self._m(m)["G"], z)
+
+    def inequalities(self, z: ca.SX, m: Mapping[str, ca.SX] | None = None) -> ca.SX:  # noqa: D102
+        return ca.mtimes(self._m(m)["P"], z)
 
     def inequality_names(self) -> list[str]:  # noqa: D102 (see ContactVariables)
         return list(PYRAMID_ROW_NAMES)
