@@ -1,4 +1,4 @@
-"""Command line: ``planner robots | problems | solve | view | plot | ...``.
+"""Command line: ``planner robots | problems | solve | view | plot | export | ...``.
 
 Each subcommand is registered by a ``_add_<name>`` function that declares its
 arguments and points ``func`` at the code that runs it; heavy imports happen
@@ -43,6 +43,10 @@ class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
         if action.default is None or action.default is False or action.default == []:
             return action.help
         return super()._get_help_string(action)
+
+
+class _RawHelpFormatter(_HelpFormatter, argparse.RawDescriptionHelpFormatter):
+    """Keeps the line breaks of a description and an epilog (a table of choices)."""
 
 
 class _Parser(argparse.ArgumentParser):
@@ -236,6 +240,48 @@ def _add_simulate(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--steps", type=int, default=3, help="halvings per bisection (after both ends)")
     p.add_argument("--out", metavar="DIR", help="also write report.txt/.json, cop.png, tilt.png")
     p.set_defaults(func=_cmd_simulate)
+
+
+def _cmd_export(args: argparse.Namespace) -> int:
+    from planner.export import default_path, export, format_named
+
+    chosen = format_named(args.format)
+    chosen.check()
+    out = check_writable(args.out or default_path(args.result, args.format), "file", option="--out")
+    from planner.solution import Solution
+
+    samples = export(Solution.load(args.result), out, args.format, args.rate)
+    print(f"wrote {out}: {args.format}, {len(samples.t)} samples at {args.rate:g} Hz "
+          f"({samples.t[-1] - samples.t[0]:.3f} s), tau {samples.header['tau']}")
+    return 0
+
+
+def _add_export(sub: argparse._SubParsersAction) -> None:
+    import textwrap
+
+    from planner.export import FORMATS
+
+    formats = "\n".join(
+        textwrap.fill(fmt.holds, 100, initial_indent=f"  {name:<17} ", subsequent_indent=" " * 20)
+        for name, fmt in FORMATS.items()
+    )
+    p = sub.add_parser(
+        "export", help="write a result at a control rate for controllers, data tools and log viewers",
+        formatter_class=_RawHelpFormatter,
+        description="Samples the motion at --rate Hz on the scheme's interpolant (t0 + k / rate up to the\n"
+        "end) and writes time, q, v, a, tau (planned with full dynamics, else inverse dynamics with the\n"
+        "contact wrenches), each contact's wrench in its sole frame and in world axes, CoP, CoM,\n"
+        "centroidal momentum and its rate, and the contact states, with joint names and units.\n"
+        "See docs/export.md.",
+        epilog=f"formats:\n{formats}",
+    )  # fmt: skip
+    p.add_argument("result", help="solution file (.npz) written by `planner solve`")
+    p.add_argument("--format", choices=list(FORMATS), default="csv", help="file format (see below)")
+    p.add_argument("--rate", type=_positive(float), default=100.0, metavar="HZ", help="sample rate, Hz")
+    p.add_argument("--out", metavar="PATH",
+                   help="output file (default: RESULT with the format's suffix; joint_trajectory: "
+                   "YAML if it ends in .yaml or .yml)")  # fmt: skip
+    p.set_defaults(func=_cmd_export)
 
 
 def _parse_params(pairs: list[str]) -> dict[str, object]:
@@ -522,6 +568,7 @@ COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [
     _add_plot,
     _add_simulate,
     _add_verify,
+    _add_export,
     _add_sweep,
     _add_sweep_plot,
 ]

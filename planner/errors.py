@@ -74,3 +74,7 @@ class ViewerError(PlannerError):
 class MissingExtraError(PlannerError):
     """A feature whose optional dependencies (an extra of ``cwc-planner``) are not installed;
     ``name`` is the extra and the message the command that installs it."""
+
+
+class ExportError(PlannerError):
+    """An export that cannot be written: an unknown format, a rate that gives no or too many samples."""

@@ -1,13 +1,17 @@
 """The optional parts of the planner (the extras of ``pyproject.toml``) and the modules each
 brings, checked before a feature that needs them starts.
 
-========  =============================  ==============================================
-extra     modules                        what needs them
-========  =============================  ==============================================
-``sim``   ``mujoco``, ``proxsuite``      ``planner simulate``, :mod:`planner.sim`
-``sweep`` ``dask``, ``distributed``      ``planner sweep --scheduler``
-``test``  ``playwright``                 :mod:`planner.viz.browser` (tests, images)
-========  =============================  ==============================================
+==========  ===============================  ==============================================
+extra       packages                         what needs them
+==========  ===============================  ==============================================
+``sim``     ``mujoco``, ``proxsuite``        ``planner simulate``, :mod:`planner.sim`
+``sweep``   ``dask``, ``distributed``        ``planner sweep --scheduler``
+``export``  ``pyarrow``, ``foxglove-sdk``,    ``planner export --format parquet|mcap|rrd``
+            ``rerun-sdk``                    (:mod:`planner.export`)
+``test``    ``playwright``                   :mod:`planner.viz.browser` (tests, images)
+==========  ===============================  ==============================================
+
+The extra ``export`` also brings ``mcap``, to read the MCAP files back in Python.
 
 ``scripts/demo`` installs the runtime only (``scripts/_venv.sh runtime``), ``scripts/test`` every
 extra (``scripts/_venv.sh all``).
@@ -23,12 +27,15 @@ from pathlib import Path
 from planner.errors import MissingExtraError
 
 DISTRIBUTION = "cwc-planner"
-#: extra -> the modules of its packages that the planner imports (each named as its package)
+#: extra -> the packages of it that the planner imports
 EXTRAS: dict[str, tuple[str, ...]] = {
     "sim": ("mujoco", "proxsuite"),
     "sweep": ("dask", "distributed"),
+    "export": ("pyarrow", "foxglove-sdk", "rerun-sdk"),
     "test": ("playwright",),
 }
+#: package -> the module it is imported as, where the names differ
+MODULES: dict[str, str] = {"foxglove-sdk": "foxglove", "rerun-sdk": "rerun"}
 
 
 def source_tree() -> Path | None:
@@ -47,8 +54,8 @@ def install_command(extra: str) -> str:
 
 
 def missing(extra: str) -> list[str]:
-    """The modules of ``extra`` that cannot be imported."""
-    return [name for name in EXTRAS[extra] if importlib.util.find_spec(name) is None]
+    """The packages of ``extra`` whose module cannot be imported."""
+    return [name for name in EXTRAS[extra] if importlib.util.find_spec(MODULES.get(name, name)) is None]
 
 
 def require(extra: str, what: str) -> None:

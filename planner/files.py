@@ -1,9 +1,10 @@
 """Atomic file output: write to a temporary file beside the target, then rename.
 
-Every file the planner writes (solutions, plots, HTML views, sweep tables) goes through
-:func:`atomic_open`, so an interrupted write leaves the previous file or none. Commands
-call :func:`check_writable` on their output paths before any work, so a mistyped path
-fails at once instead of after a long solve.
+Every file the planner writes (solutions, plots, HTML views, sweep tables, exports) goes
+through :func:`atomic_open` (or :func:`atomic_path`, for a library that writes a file by name),
+so an interrupted write leaves the previous file or none. Commands call :func:`check_writable`
+on their output paths before any work, so a mistyped path fails at once instead of after a
+long solve.
 """
 
 from __future__ import annotations
@@ -37,6 +38,27 @@ def atomic_open(path: str | os.PathLike, mode: str = "wb") -> Iterator[IO]:
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+@contextlib.contextmanager
+def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
+    """A temporary path beside ``path`` for a library that writes files by name; it replaces
+    ``path`` when the block succeeds (a failed block leaves ``path`` untouched and removes it).
+    The file gets the usual permissions, as with :func:`atomic_open`."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    os.close(fd)
+    tmp = Path(name)
+    try:
+        yield tmp
+        umask = os.umask(0)
+        os.umask(umask)
+        tmp.chmod(0o666 & ~umask)
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
         raise
 
 

@@ -166,7 +166,8 @@ class Solution:
 
     # ------------------------------------------------------------------ interpolation
     def sample(self, times: np.ndarray, model: pin.Model) -> dict[str, np.ndarray]:
-        """Interpolate ``q, v, a`` and the wrenches at ``times`` (s) with the scheme's interpolant.
+        """Interpolate ``q, v, a``, the wrenches and the joint torques (``"tau"``, full dynamics
+        only) at ``times`` (s) with the scheme's interpolant.
 
         ``model`` is the robot's pinocchio model (``robots.load_for(solution.robot,
         solution.robot_source).model``).
@@ -181,6 +182,7 @@ class Solution:
         starts = np.arange(0, len(self.t) - 1, stride)
         out = {"q": [], "v": [], "a": []}
         wrenches: dict[str, list] = {c: [] for c in self.contacts}
+        torques: list[np.ndarray] = []
         for time in times:
             i = int(np.clip(np.searchsorted(self.t[starts], time, side="right") - 1, 0, len(starts) - 1))
             k = starts[i]
@@ -192,7 +194,11 @@ class Solution:
             out["a"].append(point.a)
             for c in self.contacts:
                 wrenches[c].append(sum(weight * self.wrenches[c][j] for j, weight in point.weights))
+            if self.tau is not None:
+                torques.append(sum(weight * self.tau[j] for j, weight in point.weights))
         result = {key: np.array(value) for key, value in out.items()}
+        if self.tau is not None:
+            result["tau"] = np.array(torques)
         result["t"] = times
         result["wrenches"] = {c: np.array(w) for c, w in wrenches.items()}
         return result

@@ -92,3 +92,29 @@ def test_a_bad_scheduler_is_named_before_the_extra(monkeypatch) -> None:
     with pytest.raises(MissingExtraError):
         check_scheduler("tcp://127.0.0.1:8786")
     check_scheduler(None)  # the local pool needs no extra
+
+
+@pytest.mark.parametrize("fmt", ["parquet", "mcap", "rrd"])
+def test_an_export_without_its_libraries_names_the_extra(tmp_path, monkeypatch, fmt) -> None:
+    without(monkeypatch, "rerun")
+    monkeypatch.setattr(Solution, "load", lambda *a: pytest.fail("loaded the result before the check"))
+    code, out, err = run(["export", str(tmp_path / "result.npz"), "--format", fmt])
+    assert code == 2 and out == "" and "Traceback" not in err
+    assert "extra 'export'" in err and "not installed: rerun-sdk" in err
+    assert extras.install_command("export") in err and not list(tmp_path.iterdir())
+
+
+def test_the_plain_exports_need_no_extra(tmp_path, monkeypatch) -> None:
+    from conftest import synthetic_solution
+
+    import robots
+    from planner.export import FORMATS, export
+
+    for module in ("pyarrow", "foxglove", "rerun"):
+        without(monkeypatch, module)
+    robot = robots.load("talos")
+    solution = synthetic_solution(robot, 11, 1.0)
+    for name in ("csv", "json", "joint_trajectory"):
+        assert FORMATS[name].extra is None
+        export(solution, tmp_path / f"out.{name}", name, 10.0, robot)
+        assert (tmp_path / f"out.{name}").stat().st_size > 0
