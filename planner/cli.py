@@ -193,6 +193,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         check_speed(speed)
     if args.out:
         check_writable(args.out, "dir", option="--out")
+    videos = _videos(args, speeds)
     solution = Solution.load(args.result)
     if args.robustness:
         controllers = ["qp", "pd"]
@@ -202,9 +203,13 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
                           steps=args.steps, push_direction=args.push_direction)  # fmt: skip
         print(robustness_table(rows))
         return 0
-    results = simulate(
-        solution, speeds, controller=args.controller, push=args.push, push_direction=args.push_direction
-    )
+    import robots
+    from planner.sim.simulate import scene
+
+    robot = robots.load_for(solution.robot, solution.robot_source)
+    sim = scene(solution, robot)
+    results = simulate(solution, speeds, controller=args.controller, push=args.push,
+                       push_direction=args.push_direction, robot=robot, sim=sim)  # fmt: skip
     print(f"controller: {args.controller}" + (f", push {args.push:g} N" if args.push else ""))
     print(report_table([result.report for result in results]))
     walks = walk_reports(results, solution)
@@ -214,7 +219,31 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     if args.out:
         for path in save_results(results, solution, args.out):
             print(path)
+    if videos:
+        from planner.sim.video import render_video
+
+        for result, path in zip(results, videos, strict=True):
+            frames = render_video(sim, result, path, args.fps, *videos[path])
+            print(f"wrote {path}: {frames} frames at {args.fps:g} fps ({result.speed:g}x)")
     return 0
+
+
+def _videos(args: argparse.Namespace, speeds: list[float]) -> dict[Path, tuple[int, int]]:
+    """``{video path: (width, height)}`` of ``planner simulate --video``, one per speed (the speed
+    in the name when there are several), checked before any simulation."""
+    if not args.video:
+        return {}
+    if args.robustness:
+        raise UserError("--video renders replays; --robustness runs many (give --speed instead)")
+    from planner.sim.video import check_video
+
+    width, sep, height = args.size.partition("x")
+    if not sep or not width.isdigit() or not height.isdigit():
+        raise UserError(f"--size takes WIDTHxHEIGHT in pixels, e.g. 640x480, got {args.size!r}")
+    path = check_video(args.video, args.fps, int(width), int(height))
+    paths = [path] if len(speeds) == 1 else [path.with_name(f"{path.stem}_{k:g}x{path.suffix}")
+                                             for k in speeds]  # fmt: skip
+    return {check_writable(p, "file", option="--video"): (int(width), int(height)) for p in paths}
 
 
 def _add_simulate(sub: argparse._SubParsersAction) -> None:
@@ -239,6 +268,11 @@ def _add_simulate(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--max-push", type=float, default=800.0, help="upper end of the push bisection, N")
     p.add_argument("--steps", type=int, default=3, help="halvings per bisection (after both ends)")
     p.add_argument("--out", metavar="DIR", help="also write report.txt/.json, cop.png, tilt.png")
+    p.add_argument("--video", metavar="FILE",
+                   help="render each replay (MuJoCo, offscreen) with the plan as a ghost: .mp4 or .gif; "
+                   "several speeds: FILE_<speed>x.mp4")  # fmt: skip
+    p.add_argument("--fps", type=_positive(float), default=30.0, help="frames per second of --video")
+    p.add_argument("--size", default="640x480", metavar="WxH", help="frame size of --video, pixels")
     p.set_defaults(func=_cmd_simulate)
 
 

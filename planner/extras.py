@@ -1,15 +1,16 @@
 """The optional parts of the planner (the extras of ``pyproject.toml``) and the modules each
 brings, checked before a feature that needs them starts.
 
-==========  ===============================  ==============================================
-extra       packages                         what needs them
-==========  ===============================  ==============================================
-``sim``     ``mujoco``, ``proxsuite``        ``planner simulate``, :mod:`planner.sim`
-``sweep``   ``dask``, ``distributed``        ``planner sweep --scheduler``
-``export``  ``pyarrow``, ``foxglove-sdk``,    ``planner export --format parquet|mcap|rrd``
-            ``rerun-sdk``                    (:mod:`planner.export`)
-``test``    ``playwright``                   :mod:`planner.viz.browser` (tests, images)
-==========  ===============================  ==============================================
+==========  ===================================  ==============================================
+extra       packages                             what needs them
+==========  ===================================  ==============================================
+``sim``     ``mujoco``, ``proxsuite``            ``planner simulate``, :mod:`planner.sim`
+``sweep``   ``dask``, ``distributed``            ``planner sweep --scheduler``
+``export``  ``pyarrow``, ``foxglove-sdk``,       ``planner export --format parquet|mcap|rrd``
+            ``rerun-sdk``, ``imageio-ffmpeg``    (:mod:`planner.export`), ``planner simulate
+                                                 --video`` (:mod:`planner.sim.video`)
+``test``    ``playwright``                       :mod:`planner.viz.browser` (tests, images)
+==========  ===================================  ==============================================
 
 The extra ``export`` also brings ``mcap``, to read the MCAP files back in Python.
 
@@ -31,11 +32,15 @@ DISTRIBUTION = "cwc-planner"
 EXTRAS: dict[str, tuple[str, ...]] = {
     "sim": ("mujoco", "proxsuite"),
     "sweep": ("dask", "distributed"),
-    "export": ("pyarrow", "foxglove-sdk", "rerun-sdk"),
+    "export": ("pyarrow", "foxglove-sdk", "rerun-sdk", "imageio-ffmpeg"),
     "test": ("playwright",),
 }
 #: package -> the module it is imported as, where the names differ
-MODULES: dict[str, str] = {"foxglove-sdk": "foxglove", "rerun-sdk": "rerun"}
+MODULES: dict[str, str] = {
+    "foxglove-sdk": "foxglove",
+    "rerun-sdk": "rerun",
+    "imageio-ffmpeg": "imageio_ffmpeg",
+}
 
 
 def source_tree() -> Path | None:

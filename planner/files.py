@@ -43,12 +43,13 @@ def atomic_open(path: str | os.PathLike, mode: str = "wb") -> Iterator[IO]:
 
 @contextlib.contextmanager
 def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
-    """A temporary path beside ``path`` for a library that writes files by name; it replaces
-    ``path`` when the block succeeds (a failed block leaves ``path`` untouched and removes it).
-    The file gets the usual permissions, as with :func:`atomic_open`."""
+    """A temporary path beside ``path`` (with its suffix, for a library that picks the file type
+    from it) for a library that writes files by name; it replaces ``path`` when the block
+    succeeds (a failed block leaves ``path`` untouched and removes it). The file gets the usual
+    permissions, as with :func:`atomic_open`."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    fd, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=f".tmp{path.suffix}")
     os.close(fd)
     tmp = Path(name)
     try:

@@ -20,6 +20,8 @@ SWAYING_JOINTS = {
 }
 PLANNING = {"scale": 0.7, "mu": 0.4}  # planning cone: sole half sizes times 0.7, mu 0.4
 os.environ["PLANNER_COMPILE"] = "0"  # no background compiles (2 cores); tests/test_codegen.py turns it on
+if not os.environ.get("DISPLAY"):  # as planner.sim does, before any test module imports mujoco
+    os.environ.setdefault("MUJOCO_GL", "egl")
 
 
 def synthetic_solution(

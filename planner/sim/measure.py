@@ -116,6 +116,7 @@ class Recording:
     side: dict[str, np.ndarray] = field(default_factory=dict)
     side_dist: dict[str, np.ndarray] = field(default_factory=dict)
     side_force: dict[str, np.ndarray] = field(default_factory=dict)
+    qpos: np.ndarray | None = None
 
 
 def contact_forces(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
@@ -241,6 +242,7 @@ class Recorder:
                 joint_error,
                 torque_ratio,
                 self._sides.measure(data, world_force),
+                data.qpos.copy(),
             )
         )
 
@@ -269,6 +271,7 @@ class Recorder:
             side={n: np.array([row[10].get(n, NO_SIDE)[0] for row in rows], dtype=int) for n in names},
             side_dist={n: np.array([row[10].get(n, NO_SIDE)[1] for row in rows]) for n in names},
             side_force={n: np.array([row[10].get(n, NO_SIDE)[2] for row in rows]) for n in names},
+            qpos=np.array([row[11] for row in rows]),
         )
 
 

@@ -1,0 +1,72 @@
+"""``planner simulate --video``: MuJoCo's offscreen renderer and ffmpeg, checked by decoding the
+file (frame count, size, frames that change over time). The replay is short: the synthetic
+Talos sway of tests/conftest.py under the joint PD, with little settling and holding."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import synthetic_solution
+
+import robots
+from planner.errors import SimulationError
+
+imageio_ffmpeg = pytest.importorskip("imageio_ffmpeg")
+from planner.sim.simulate import scene, simulate  # noqa: E402
+from planner.sim.video import check_video, frame_steps, render_video  # noqa: E402
+
+ROBOT = robots.load("talos")
+FPS, WIDTH, HEIGHT = 10.0, 96, 64
+
+
+@pytest.fixture(scope="module")
+def replay():
+    solution = synthetic_solution(ROBOT, 11, 1.0)
+    sim = scene(solution, ROBOT)
+    (result,) = simulate(solution, controller="pd", robot=ROBOT, sim=sim, settle=0.1, hold=0.1)
+    return sim, result
+
+
+def decoded(path) -> tuple[dict, list[np.ndarray]]:
+    frames = imageio_ffmpeg.read_frames(str(path))
+    meta = next(frames)
+    width, height = meta["size"]
+    return meta, [np.frombuffer(f, np.uint8).reshape(height, width, 3) for f in frames]
+
+
+def test_an_mp4_has_a_frame_per_step_of_the_rate_and_they_change(replay, tmp_path) -> None:
+    sim, result = replay
+    path = tmp_path / "sway.mp4"
+    count = render_video(sim, result, path, FPS, WIDTH, HEIGHT)
+    t = result.recording.t
+    assert count == int(np.floor((t[-1] - t[0]) * FPS + 1e-9)) + 1
+    meta, frames = decoded(path)
+    assert meta["codec"] == "h264" and meta["size"] == (WIDTH, HEIGHT) and meta["fps"] == FPS
+    assert len(frames) == count
+    assert all(frame.std() > 1.0 for frame in frames)  # not blank
+    changes = [np.abs(b.astype(int) - a).mean() for a, b in zip(frames[:-1], frames[1:], strict=False)]
+    assert np.abs(frames[-1].astype(int) - frames[0]).mean() > 0.5
+    assert sum(c > 0.05 for c in changes) > len(changes) // 3  # the robot moves in most of them
+    assert [p.name for p in tmp_path.iterdir()] == ["sway.mp4"]
+
+
+def test_a_gif(replay, tmp_path) -> None:
+    sim, result = replay
+    count = render_video(sim, result, tmp_path / "sway.gif", FPS, WIDTH, HEIGHT, planned=False)
+    meta, frames = decoded(tmp_path / "sway.gif")
+    assert meta["codec"].startswith("gif") and len(frames) == count and meta["size"] == (WIDTH, HEIGHT)
+
+
+def test_frames_take_the_nearest_step() -> None:
+    t = np.arange(-100, 401) * 1e-3  # 1 ms steps from -0.1 s to 0.4 s
+    steps = frame_steps(t, 10.0)
+    np.testing.assert_allclose(t[steps], np.arange(6) * 0.1 - 0.1, atol=1e-12)
+
+
+@pytest.mark.parametrize(("path", "fps", "width", "height", "name"), [
+    ("out.avi", 30, 640, 480, "video"), ("out.mp4", 0, 640, 480, "fps"), ("out.mp4", 30, 641, 480, "width"),
+    ("out.gif", 30, 640, 8, "height"), ("out.mp4", 30, 640.5, 480, "width")])  # fmt: skip
+def test_bad_video_options_are_named(path, fps, width, height, name) -> None:
+    with pytest.raises(SimulationError) as error:
+        check_video(path, fps, width, height)
+    assert error.value.name == name
