@@ -14,7 +14,8 @@ Entities (world z up, m):
                            ``<component> [<unit>]`` (``series/wrench_sole/left_foot``, ...); the
                            contact states as 0 and 1
 
-The recording property ``cwc_planner`` holds the export's header (values as JSON text). Rerun
+The recording property ``cwc_planner`` holds the export's header (values as JSON text); the
+default blueprint shows the robot beside a tab of plots per quantity, on ``time``. Rerun
 stores the transforms, arrows and points in float32 (its format's precision); the series are
 float64.
 """
@@ -71,6 +72,17 @@ def visual_archetypes(visual: Visual) -> list:
     return [place, rr.Ellipsoids3D(half_sizes=[visual.size / 2], colors=[rgba], fill_mode="solid")]
 
 
+def blueprint(samples: Samples) -> Any:
+    """The layout the viewer opens with: the robot in 3-D beside a tab of plots per quantity, on
+    the timeline ``time``."""
+    import rerun.blueprint as rrb
+
+    plots = [rrb.TimeSeriesView(origin=entity("series", *q.key), name=q.name) for q in samples.quantities]
+    scene = rrb.Spatial3DView(origin="/", contents=["/robot/**", "/forces/**", "/com"], name="robot")
+    return rrb.Blueprint(rrb.Horizontal(scene, rrb.Tabs(*plots), column_shares=[3, 2]),
+                         rrb.TimePanel(timeline=TIMELINE))  # fmt: skip
+
+
 class RerunFormat(Format):
     name = "rrd"
     suffix = ".rrd"
@@ -89,7 +101,8 @@ class RerunFormat(Format):
         times = [rr.TimeColumn(TIMELINE, duration=samples.t)]
         with atomic_path(path) as tmp:
             rec = rr.RecordingStream(APPLICATION, recording_id=uuid.uuid4())
-            rec.save(tmp)
+            rec.set_log_time_enabled(False)  # one timeline, the motion's
+            rec.save(tmp, default_blueprint=blueprint(samples))
             header = {key: json.dumps(value) for key, value in samples.header.items()}
             rec.send_property("cwc_planner", rr.AnyValues(**header))
             rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
