@@ -1,4 +1,4 @@
-"""Command line: ``planner robots | problems | solve | view | plot | ...``.
+"""Command line: ``planner robots | problems | solve | view | plot | export | ...``.
 
 Each subcommand is registered by a ``_add_<name>`` function that declares its
 arguments and points ``func`` at the code that runs it; heavy imports happen
@@ -43,6 +43,10 @@ class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
         if action.default is None or action.default is False or action.default == []:
             return action.help
         return super()._get_help_string(action)
+
+
+class _RawHelpFormatter(_HelpFormatter, argparse.RawDescriptionHelpFormatter):
+    """Keeps the line breaks of a description and an epilog (a table of choices)."""
 
 
 class _Parser(argparse.ArgumentParser):
@@ -189,6 +193,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         check_speed(speed)
     if args.out:
         check_writable(args.out, "dir", option="--out")
+    videos = _videos(args, speeds)
     solution = Solution.load(args.result)
     if args.robustness:
         controllers = ["qp", "pd"]
@@ -198,9 +203,13 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
                           steps=args.steps, push_direction=args.push_direction)  # fmt: skip
         print(robustness_table(rows))
         return 0
-    results = simulate(
-        solution, speeds, controller=args.controller, push=args.push, push_direction=args.push_direction
-    )
+    import robots
+    from planner.sim.simulate import scene
+
+    robot = robots.load_for(solution.robot, solution.robot_source)
+    sim = scene(solution, robot)
+    results = simulate(solution, speeds, controller=args.controller, push=args.push,
+                       push_direction=args.push_direction, robot=robot, sim=sim)  # fmt: skip
     print(f"controller: {args.controller}" + (f", push {args.push:g} N" if args.push else ""))
     print(report_table([result.report for result in results]))
     walks = walk_reports(results, solution)
@@ -210,7 +219,31 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     if args.out:
         for path in save_results(results, solution, args.out):
             print(path)
+    if videos:
+        from planner.sim.video import render_video
+
+        for result, path in zip(results, videos, strict=True):
+            frames = render_video(sim, result, path, args.fps, *videos[path])
+            print(f"wrote {path}: {frames} frames at {args.fps:g} fps ({result.speed:g}x)")
     return 0
+
+
+def _videos(args: argparse.Namespace, speeds: list[float]) -> dict[Path, tuple[int, int]]:
+    """``{video path: (width, height)}`` of ``planner simulate --video``, one per speed (the speed
+    in the name when there are several), checked before any simulation."""
+    if not args.video:
+        return {}
+    if args.robustness:
+        raise UserError("--video renders replays; --robustness runs many (give --speed instead)")
+    from planner.sim.video import check_video
+
+    width, sep, height = args.size.partition("x")
+    if not sep or not width.isdigit() or not height.isdigit():
+        raise UserError(f"--size takes WIDTHxHEIGHT in pixels, e.g. 640x480, got {args.size!r}")
+    path = check_video(args.video, args.fps, int(width), int(height))
+    paths = [path] if len(speeds) == 1 else [path.with_name(f"{path.stem}_{k:g}x{path.suffix}")
+                                             for k in speeds]  # fmt: skip
+    return {check_writable(p, "file", option="--video"): (int(width), int(height)) for p in paths}
 
 
 def _add_simulate(sub: argparse._SubParsersAction) -> None:
@@ -235,7 +268,54 @@ def _add_simulate(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--max-push", type=float, default=800.0, help="upper end of the push bisection, N")
     p.add_argument("--steps", type=int, default=3, help="halvings per bisection (after both ends)")
     p.add_argument("--out", metavar="DIR", help="also write report.txt/.json, cop.png, tilt.png")
+    p.add_argument("--video", metavar="FILE",
+                   help="render each replay (MuJoCo, offscreen) with the plan as a ghost: .mp4 or .gif; "
+                   "several speeds: FILE_<speed>x.mp4")  # fmt: skip
+    p.add_argument("--fps", type=_positive(float), default=30.0, help="frames per second of --video")
+    p.add_argument("--size", default="640x480", metavar="WxH", help="frame size of --video, pixels")
     p.set_defaults(func=_cmd_simulate)
+
+
+def _cmd_export(args: argparse.Namespace) -> int:
+    from planner.export import default_path, export, format_named
+
+    chosen = format_named(args.format)
+    chosen.check()
+    out = check_writable(args.out or default_path(args.result, args.format), "file", option="--out")
+    from planner.solution import Solution
+
+    samples = export(Solution.load(args.result), out, args.format, args.rate)
+    print(f"wrote {out}: {args.format}, {len(samples.t)} samples at {args.rate:g} Hz "
+          f"({samples.t[-1] - samples.t[0]:.3f} s), tau {samples.header['tau']}")
+    return 0
+
+
+def _add_export(sub: argparse._SubParsersAction) -> None:
+    import textwrap
+
+    from planner.export import FORMATS
+
+    formats = "\n".join(
+        textwrap.fill(fmt.holds, 100, initial_indent=f"  {name:<17} ", subsequent_indent=" " * 20)
+        for name, fmt in FORMATS.items()
+    )
+    p = sub.add_parser(
+        "export", help="write a result at a control rate for controllers, data tools and log viewers",
+        formatter_class=_RawHelpFormatter,
+        description="Samples the motion at --rate Hz on the scheme's interpolant (t0 + k / rate up to the\n"
+        "end) and writes time, q, v, a, tau (planned with full dynamics, else inverse dynamics with the\n"
+        "contact wrenches), each contact's wrench in its sole frame and in world axes, CoP, CoM,\n"
+        "centroidal momentum and its rate, and the contact states, with joint names and units.\n"
+        "See docs/export.md.",
+        epilog=f"formats:\n{formats}",
+    )  # fmt: skip
+    p.add_argument("result", help="solution file (.npz) written by `planner solve`")
+    p.add_argument("--format", choices=list(FORMATS), default="csv", help="file format (see below)")
+    p.add_argument("--rate", type=_positive(float), default=100.0, metavar="HZ", help="sample rate, Hz")
+    p.add_argument("--out", metavar="PATH",
+                   help="output file (default: RESULT with the format's suffix; joint_trajectory: "
+                   "YAML if it ends in .yaml or .yml)")  # fmt: skip
+    p.set_defaults(func=_cmd_export)
 
 
 def _parse_params(pairs: list[str]) -> dict[str, object]:
@@ -522,6 +602,7 @@ COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [
     _add_plot,
     _add_simulate,
     _add_verify,
+    _add_export,
     _add_sweep,
     _add_sweep_plot,
 ]
