@@ -256,7 +256,9 @@ def test_the_page_in_chromium_warm_resolve_named_error_save_ghosts_loopback(tmp_
     require_browser()
     from playwright.sync_api import sync_playwright
 
-    heartbeat = 20.0
+    # a redraw of the scene can hold the page's event loop, its heartbeats too, for many seconds on
+    # a loaded machine: the server must not take that for a closed page
+    heartbeat = 60.0
     command = [sys.executable, "-m", "planner.cli", "live", PROBLEM, "-p", "knots=3",
                "--heartbeat", str(heartbeat)]
     cli = subprocess.Popen(command, stdout=subprocess.PIPE, env=dict(os.environ, OMP_NUM_THREADS="1"))
