@@ -3,6 +3,9 @@ checked with pinocchio forward kinematics of the solution; verification reports 
 
 from __future__ import annotations
 
+import re
+from pathlib import Path
+
 import casadi as ca
 import numpy as np
 import pinocchio as pin
@@ -17,6 +20,7 @@ from planner.schedule import schedule
 from planner.swing import middle_point, swing_runs, swings
 
 FEET = ["left_foot", "right_foot"]
+ROOT = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
@@ -105,25 +109,52 @@ def test_a_shuffle_has_no_swing_height_rows(talos) -> None:
 
 
 # ------------------------------------------------------------------ solved, checked with pinocchio
-@pytest.mark.slow
-def test_the_readme_ten_lines_lift_the_swing_foot(talos) -> None:
-    p = ten_lines(talos, [0.19, -0.085, 0.0], scheme="hermite-simpson", intervals_per_phase=8, cwc_scale=0.9)
-    solution = planner.solve(p, verbose=False)
-    assert solution.success
-    assert peak(talos, solution, "right_foot") >= 0.04
-    assert planner.verify(solution).ok
+def readme_ten_lines(landing: list[float] | None = None) -> str:
+    """The code block under README.md's "Ten lines", as printed, or with the right foot's landing
+    ``landing`` (m) in place of the printed one."""
+    section = (ROOT / "README.md").read_text().split("## Ten lines", 1)[1]
+    block = re.search(r"```python\n(.*?)```", section, re.S).group(1)
+    if landing is None:
+        return block
+    block, found = re.subn(r'(frames=\{"right_foot": )\[[^\]]*\]', rf"\g<1>{landing!r}", block)
+    assert found == 1, "the README's ten lines land the right foot with frames={'right_foot': [...]}"
+    return block
+
+
+def run(block: str, directory: Path, monkeypatch: pytest.MonkeyPatch) -> dict:
+    """Run a code block in ``directory`` (where it saves its result); its namespace."""
+    monkeypatch.chdir(directory)
+    namespace: dict = {}
+    exec(compile(block, "README.md (ten lines)", "exec"), namespace)
+    return namespace
 
 
 @pytest.mark.slow
-def test_a_side_step_cannot_slide_along_the_floor(talos) -> None:
-    p = ten_lines(talos, [-0.0143, -0.235, 0.0], intervals_per_phase=4, cwc_scale=0.9)
-    solution = planner.solve(p, verbose=False)
+def test_the_readme_ten_lines_lift_the_swing_foot(tmp_path, monkeypatch) -> None:
+    """Run as printed, the README's step lifts the right sole's every corner 4 cm or more."""
+    ran = run(readme_ten_lines(), tmp_path, monkeypatch)
+    robot, solution = ran["robot"], ran["sol"]
+    assert solution.success and planner.verify(solution).ok
+    assert peak(robot, solution, "right_foot") >= 0.04
+
+
+@pytest.mark.slow
+def test_a_side_step_cannot_slide_along_the_floor(talos, tmp_path, monkeypatch) -> None:
+    """The ten lines with the right foot landing 15 cm to its side: the sole is off the floor by
+    4 cm or more at mid-swing (not slid along it)."""
+    right = talos.placement("right_foot").translation
+    landing = [round(float(right[0]), 4), round(float(right[1]) - 0.15, 4), 0.0]
+    ran = run(readme_ten_lines(landing), tmp_path, monkeypatch)
+    robot, p, solution = ran["robot"], ran["p"], ran["sol"]
     assert solution.success
+    end = solution.q[-1]
+    np.testing.assert_allclose(robot.placement("right_foot", end).translation, landing, atol=1e-6)
     middle = swings(p, schedule(p))[0].middle
-    assert lowest_corner(talos, solution.q[middle], "right_foot") >= p.swing_height - 1e-6
+    assert lowest_corner(robot, solution.q[middle], "right_foot") >= 0.04
+    assert peak(robot, solution, "right_foot") >= 0.04
     report = planner.verify(solution)
     (check,) = [c for c in report.checks if c.name.startswith("swing of right_foot")]
-    assert check.ok and check.worst >= p.swing_height - 1e-6
+    assert check.ok and check.worst >= 0.04
 
 
 @pytest.mark.slow

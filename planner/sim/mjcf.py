@@ -5,6 +5,10 @@ The URDF is edited as text (XML) before MuJoCo reads it:
 * ``package://`` and relative mesh paths become absolute paths;
 * meshes MuJoCo cannot decode (e.g. COLLADA ``.dae``) are replaced by boxes: the
   bounding box of the vertices pinocchio (hpp-fcl/assimp) loaded from the same file;
+* a link that moves (the root, or the child of a joint that is not fixed) without mass, as
+  between the joints of a URDF's ball-like hip or ankle (example-robot-data's human), gets
+  ``MASSLESS_MASS`` kg and ``MASSLESS_INERTIA`` kg m^2 (MuJoCo refuses a moving body of zero
+  mass): 1e-8 kg, far below the 1e-6 to which the inertias are checked against pinocchio's;
 * a ``<mujoco><compiler discardvisual="true" balanceinertia="true" strippath="false"
   fusestatic="false"/></mujoco>`` element keeps every link as its own body.
 
@@ -60,6 +64,9 @@ COMPILER = (
     '<mujoco><compiler discardvisual="true" balanceinertia="true" strippath="false"'
     ' fusestatic="false"/></mujoco>'
 )
+
+MASSLESS_MASS = 1e-8  # kg, the mass MuJoCo simulates for a moving link the URDF gives none
+MASSLESS_INERTIA = 1e-12  # kg m^2, its principal moments (1e-8 kg at 1 cm)
 
 SOLE_THICKNESS = 0.01  # m, thickness of the sole boxes
 SURFACE_PREFIX = "surface_"  # MuJoCo name of a terrain block's geom: prefix + surface name
@@ -268,6 +275,7 @@ def urdf_for_mujoco(robot: Robot) -> str:
     meshes, and the ``<mujoco><compiler .../></mujoco>`` extension."""
     root = ET.parse(robot.urdf_path).getroot()
     _fix_locked_joints(root, robot.locked)
+    _give_massless_links_a_trace(root)
     loaded = {
         str(Path(geom.meshPath).resolve()): geom
         for geometry_model in (robot.collision_model, robot.visual_model)
@@ -300,7 +308,7 @@ def _fix_locked_joints(root: ET.Element, locked: dict[str, float]) -> None:
     at ``origin * Trans(axis q)``), which is what ``pin.buildReducedModel`` folds into the
     child's placement; the fixed joint takes that placement as its origin.
     """
-    for joint in root.iter("joint"):
+    for joint in root.findall("joint"):
         name = joint.get("name")
         if name not in locked:
             continue
@@ -324,6 +332,25 @@ def _fix_locked_joints(root: ET.Element, locked: dict[str, float]) -> None:
         for tag in ("axis", "limit", "dynamics", "mimic", "safety_controller", "calibration"):
             for child in joint.findall(tag):
                 joint.remove(child)
+
+
+def _give_massless_links_a_trace(root: ET.Element) -> None:
+    """Give every moving link without mass (no ``<inertial>``, or a mass of 0) the inertial
+    ``MASSLESS_MASS``, ``MASSLESS_INERTIA`` at its origin."""
+    statics = {j.find("child").get("link") for j in root.findall("joint") if j.get("type") == "fixed"}
+    for link in root.findall("link"):
+        if link.get("name") in statics:
+            continue
+        inertial = link.find("inertial")
+        mass = inertial.find("mass") if inertial is not None else None
+        if mass is not None and float(mass.get("value", "0")) > 0:
+            continue
+        if inertial is not None:
+            link.remove(inertial)
+        inertial = ET.SubElement(link, "inertial")
+        ET.SubElement(inertial, "mass", value=f"{MASSLESS_MASS:g}")
+        moment = f"{MASSLESS_INERTIA:g}"
+        ET.SubElement(inertial, "inertia", ixx=moment, iyy=moment, izz=moment, ixy="0", ixz="0", iyz="0")
 
 
 def inertia_errors(sim: SimModel) -> dict[str, float]:
