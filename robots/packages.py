@@ -62,6 +62,15 @@ def resolve(uri: str, near: Path, given: Iterable[Path] = (), key: str = "packag
     for d in dirs:
         if (d / package / rest).is_file():
             return d / package / rest
+    holding = [str(d / package) for d in dirs if (d / package).is_dir()]
+    if holding:
+        raise RobotError(
+            f"{near}: {uri!r} not found: the folder of package {package!r} ({', '.join(holding)}) has no "
+            f"{rest}; correct the path in the URDF, or add the directory that holds a folder {package!r} "
+            f"with that file to `{key}` in the robot file (docs/robots.md)",
+            name=key,
+            value=uri,
+        )
     tried = ", ".join(str(d) for d in dirs) or "nowhere"
     raise RobotError(
         f"{near}: {uri!r} not found: package {package!r} is in none of the package directories "

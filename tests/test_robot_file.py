@@ -195,8 +195,11 @@ def test_helpers_are_pinocchios_numbers(tmp_path: Path) -> None:
 
 # ------------------------------------------------------------------ failures, named
 def test_a_bare_urdf_whose_feet_have_no_telling_names(tmp_path: Path) -> None:
-    with pytest.raises(RobotError, match=r"cannot tell the feet.*write a robot file.*feet = \[left, right\]"):
+    with pytest.raises(
+        RobotError, match=r"cannot tell the feet.*write a robot file.*feet = \[left, right\]"
+    ) as error:
         robots.load(str(biped(tmp_path, names=("paw_a", "paw_b"))))
+    assert error.value.name == "feet"
 
 
 def test_a_missing_link_is_named(tmp_path: Path) -> None:
@@ -227,6 +230,8 @@ def test_a_posture_the_ik_cannot_flatten(tmp_path: Path) -> None:
     ) as e:
         robots.load(str(path))
     assert e.value.name == "posture"
+    heights = re.search(r"left_foot at ([-+.\d]+) cm, right_foot at ([-+.\d]+) cm", str(e.value))
+    assert float(heights[2]) - float(heights[1]) == pytest.approx(10.0)  # the soles' heights, 10 cm apart
 
 
 def test_meshes_in_the_urdfs_own_package_folder(tmp_path: Path) -> None:
@@ -250,8 +255,9 @@ def test_meshes_not_found_name_the_package_and_the_key(tmp_path: Path) -> None:
     (tmp_path / "human.urdf").write_text(text)
     with pytest.raises(
         RobotError, match=r"package 'elsewhere' is in none of the package directories.*`package_dirs`"
-    ):
+    ) as error:
         robots.load(str(tmp_path / "human.urdf"))
+    assert (error.value.name, error.value.value) == ("package_dirs", "elsewhere")
     # the key it names fixes it
     (tmp_path / "meshes" / "elsewhere").mkdir(parents=True)
     shutil.copytree(HUMAN.parents[1] / "meshes", tmp_path / "meshes" / "elsewhere" / "meshes")
@@ -259,6 +265,61 @@ def test_meshes_not_found_name_the_package_and_the_key(tmp_path: Path) -> None:
         tmp_path, 'urdf = "human.urdf"\nfeet = ["left_foot", "right_foot"]\npackage_dirs = ["meshes"]\n'
     )
     assert robots.load(str(path)).package_dirs == ((tmp_path / "meshes").resolve(),)
+
+
+def test_a_mesh_missing_from_its_package_folder_is_named(tmp_path: Path) -> None:
+    """The package's folder is found but the mesh is not in it: the error names the folder, the
+    file and the key."""
+    package = tmp_path / "my_human"
+    (package / "robots").mkdir(parents=True)
+    shutil.copytree(HUMAN.parents[1] / "meshes", package / "meshes")
+    (package / "meshes" / "foot_mesh.STL").unlink()
+    text = HUMAN.read_text().replace(
+        "package://example-robot-data/robots/human_description/", "package://my_human/"
+    )
+    (package / "robots" / "human.urdf").write_text(text)
+    with pytest.raises(
+        RobotError,
+        match=rf"folder of package 'my_human' \({re.escape(str(package))}\) has no meshes/foot_mesh\.STL",
+    ) as error:
+        robots.load(str(package / "robots" / "human.urdf"))
+    assert (error.value.name, error.value.value) == (
+        "package_dirs",
+        "package://my_human/meshes/foot_mesh.STL",
+    )
+
+
+def test_a_foot_without_geometry_is_named(tmp_path: Path) -> None:
+    urdf = biped(tmp_path)
+    urdf.write_text(re.sub(r"<collision>.*?</collision>", "", urdf.read_text()))
+    with pytest.raises(
+        RobotError, match=r"foot 'left_foot' has no collision or visual geometry.*`feet`"
+    ) as e:
+        robots.load(str(urdf))
+    assert (e.value.name, e.value.value) == ("feet", "left_foot")
+
+
+def test_an_unreadable_urdf_is_named(tmp_path: Path) -> None:
+    urdf = biped(tmp_path)
+    urdf.write_text(urdf.read_text()[:200])
+    with pytest.raises(RobotError, match=r"cannot read the URDF .*biped\.urdf") as error:
+        robots.load(str(urdf))
+    assert error.value.name == "urdf"
+
+
+@pytest.mark.parametrize(
+    ("hands", "message"),
+    [
+        ('["left_leg", "right_palm"]', r"no link or frame 'right_palm' \(robot file key `hands`\)"),
+        ('["left_leg", "right_leg"]', r"hand 'left_leg' has no collision geometry.*`hands`"),
+    ],
+)
+def test_hand_mistakes_are_named(tmp_path: Path, hands: str, message: str) -> None:
+    biped(tmp_path)
+    path = robot_file(tmp_path, f'urdf = "biped.urdf"\nfeet = ["left_foot", "right_foot"]\nhands = {hands}\n')
+    with pytest.raises(RobotError, match=message) as error:
+        robots.load(str(path))
+    assert error.value.name == "hands"
 
 
 @pytest.mark.parametrize(
@@ -290,6 +351,41 @@ def test_meshes_not_found_name_the_package_and_the_key(tmp_path: Path) -> None:
             "not a dir",
         ),
         ("urdf = [\n", "robot", "not valid TOML"),
+        ('urdf = "biped.urdf"\nfeet = "left_foot"\n', "feet", r"must be \[left, right\]"),
+        ('urdf = 3\nfeet = ["left_foot", "right_foot"]\n', "urdf", "must be a path"),
+        (
+            'urdf = "biped.urdf"\nsrdf = "none.srdf"\nfeet = ["left_foot", "right_foot"]\n',
+            "srdf",
+            "not found",
+        ),
+        (
+            'urdf = "package://nowhere_pkg/biped.urdf"\nfeet = ["left_foot", "right_foot"]\n',
+            "urdf",
+            "package 'nowhere_pkg' is in none",
+        ),
+        (
+            'urdf = "biped.urdf"\nfeet = ["left_foot", "right_foot"]\nhands = ["a"]\n',
+            "hands",
+            r"\[left, right\]",
+        ),
+        ('urdf = "biped.urdf"\nfeet = ["left_foot", "right_foot"]\nhand_mu = 0\n', "hand_mu", "> 0"),
+        ('urdf = "biped.urdf"\nfeet = ["left_foot", "right_foot"]\nreference = 1\n', "reference", "string"),
+        ('urdf = "biped.urdf"\nfeet = ["left_foot", "right_foot"]\nposture = 1\n', "posture", "table"),
+        (
+            'urdf = "biped.urdf"\nfeet = ["left_foot", "right_foot"]\n[posture]\nleft_hip = true\n',
+            "posture.left_hip",
+            "finite angle",
+        ),
+        (
+            'urdf = "biped.urdf"\nfeet = ["left_foot", "right_foot"]\n[sole]\nlength = 0.2\nwidth = -1\n',
+            "sole.width",
+            "> 0",
+        ),
+        (
+            'urdf = "biped.urdf"\nfeet = ["left_foot", "right_foot"]\npackage_dirs = "x"\n',
+            "package_dirs",
+            "list",
+        ),
     ],
 )
 def test_robot_file_mistakes_are_named(tmp_path: Path, text: str, key: str, message: str) -> None:
@@ -302,13 +398,17 @@ def test_robot_file_mistakes_are_named(tmp_path: Path, text: str, key: str, mess
 def test_an_unknown_reference_lists_the_srdfs(tmp_path: Path) -> None:
     path = robot_file(tmp_path, f'urdf = "{ICUB}"\nsrdf = "{ICUB.parents[1] / "srdf" / "icub.srdf"}"\n'
                                 'reference = "crouching"\nfeet = ["l_sole", "r_sole"]\n')  # fmt: skip
-    with pytest.raises(RobotError, match=r"no reference configuration 'crouching'.*it has: half_sitting"):
+    with pytest.raises(
+        RobotError, match=r"no reference configuration 'crouching'.*it has: half_sitting"
+    ) as error:
         robots.load(str(path))
+    assert error.value.name == "reference"
 
 
 def test_no_such_robot_or_file() -> None:
-    with pytest.raises(RobotError, match=r"unknown robot 'hrp4'; available: talos.*no such file"):
+    with pytest.raises(RobotError, match=r"unknown robot 'hrp4'; available: talos.*no such file") as error:
         robots.load("hrp4")
+    assert error.value.name == "robot"
 
 
 # ------------------------------------------------------------------ results carry their robot

@@ -6,6 +6,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import warnings
+import xml.etree.ElementTree as ET
 
 import mujoco
 import numpy as np
@@ -20,7 +21,7 @@ from planner.cli import main
 from planner.errors import SimulationError
 from planner.sim.events import summarize, tilt_deg
 from planner.sim.measure import Recording, SideContacts, contact_forces
-from planner.sim.mjcf import SimOptions, build_model, inertia_errors, urdf_for_mujoco
+from planner.sim.mjcf import MASSLESS_MASS, SimOptions, build_model, inertia_errors, urdf_for_mujoco
 from planner.sim.plots import plot_cop, plot_tilt
 from planner.sim.qp_controller import WholeBodyQP
 from planner.sim.reference import from_solution, inverse_dynamics, static_reference
@@ -87,6 +88,27 @@ def test_unreadable_meshes_become_boxes():
     assert ".dae" not in text and "<box" in text and "package://" not in text
     with pytest.warns(UserWarning, match="RShoulderYaw"):
         build_model(robot)
+
+
+def test_massless_moving_links_compile(tmp_path, monkeypatch):
+    """example-robot-data's human chains its hip and ankle joints through links without mass,
+    which MuJoCo refuses as moving bodies: they get MASSLESS_MASS, and the model is pinocchio's
+    to 1e-6 (masses, inertias)."""
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    robot = robots.load(
+        str(robots.share_dir() / "example-robot-data/robots/human_description/robots/human.urdf")
+    )
+    massless = [
+        link.get("name")
+        for link in ET.parse(robot.urdf_path).getroot().findall("link")
+        if link.find("inertial") is None
+    ]
+    assert len(massless) > 4  # hips and ankles of both legs at least
+    sim = build_model(robot)
+    masses = {sim.model.body(name).mass[0] for name in massless}
+    assert masses == {MASSLESS_MASS}
+    assert abs(sim.model.body_mass.sum() - robot.mass) < 1e-6 * robot.mass
+    assert max(inertia_errors(sim).values()) <= 1e-6
 
 
 # ------------------------------------------------------------------------------ mapping
