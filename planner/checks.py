@@ -10,7 +10,12 @@ parentheses after the requirement.
 
 A number is a real number that is not a boolean (``True`` is not a size): a Python or
 numpy integer or float, or a 0-d numeric numpy array; never a string or ``None``. NaN and
-the infinities are not finite.
+the infinities are not finite. A point in the world (a target, a surface's centre) is at most
+:data:`WORLD_RADIUS` from the origin along each axis: beyond it the planner's arithmetic
+(inverse kinematics, bounds) overflows long before a robot could get there.
+
+Text a user types (a ``-p`` value, a sweep's grid value, a field of the live page) is read by
+:func:`literal`, at most :data:`MAX_TEXT` characters.
 
 >>> from planner.errors import ContactError
 >>> positive("mu", 0.7, ContactError)
@@ -23,6 +28,7 @@ planner.errors.ContactError: unknown friction 'cone'; choose one of pyramid, ins
 
 from __future__ import annotations
 
+import ast
 import math
 import numbers
 from collections.abc import Iterable
@@ -34,16 +40,28 @@ from numpy.typing import NDArray
 from planner.errors import PlannerError
 
 __all__ = [
+    "MAX_TEXT",
+    "WORLD_RADIUS",
     "finite",
+    "flag",
     "in_range",
     "integer",
     "is_finite_number",
     "is_number",
+    "literal",
     "non_negative",
+    "numbers_of",
     "one_of",
     "positive",
+    "text",
     "vector",
 ]
+
+WORLD_RADIUS = 1e4
+"""m: the largest magnitude of a world coordinate a user gives (10 km; a CoM target of 1e20 m
+makes the initial guess's inverse kinematics singular, 1e300 its bounds NaN)."""
+MAX_TEXT = 10_000
+"""Characters of one typed value (a robot file's path, a tuple of numbers fit well within)."""
 
 
 def is_number(value: Any) -> bool:
@@ -133,6 +151,20 @@ def integer(
     return number
 
 
+def flag(name: str, value: Any, error: type[PlannerError]) -> bool:
+    """``value`` as a bool if it is ``True`` or ``False`` (a numpy boolean too; not 0 or 1)."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise error(f"{name} must be True or False, got {value!r}", name=name, value=value)
+    return bool(value)
+
+
+def text(name: str, value: Any, error: type[PlannerError]) -> str:
+    """``value`` if it is a string."""
+    if not isinstance(value, str):
+        raise error(f"{name} must be a name (a string), got {value!r}", name=name, value=value)
+    return value
+
+
 def one_of(name: str, value: Any, choices: Iterable[str], error: type[PlannerError]) -> str:
     """``value`` if it is one of the names ``choices``; the message lists them."""
     names = tuple(choices)
@@ -142,11 +174,63 @@ def one_of(name: str, value: Any, choices: Iterable[str], error: type[PlannerErr
 
 
 def vector(
-    name: str, value: Any, size: int, error: type[PlannerError], *, note: str = ""
+    name: str, value: Any, size: int, error: type[PlannerError], *, bound: float = math.inf, note: str = ""
 ) -> NDArray[np.float64]:
-    """``value`` as a new float array of shape ``(size,)`` if it holds ``size`` finite numbers."""
+    """``value`` as a new float array of shape ``(size,)`` if it holds ``size`` finite numbers,
+    each at most ``bound`` in magnitude."""
     items = value.tolist() if isinstance(value, np.ndarray) else value
     fits = isinstance(items, (list, tuple)) and len(items) == size and all(map(is_finite_number, items))
     if not fits:
         raise _fail(error, name, value, f"{size} finite numbers", note)
+    if any(abs(x) > bound for x in items):
+        raise _fail(error, name, value, f"{size} numbers within +-{bound:g}", note)
     return np.array([float(x) for x in items], dtype=float)
+
+
+def numbers_of(
+    name: str, value: Any, error: type[PlannerError], *, free: bool = False, bound: float = math.inf
+) -> NDArray[np.float64]:
+    """``value`` (a sequence or a numeric array, any shape) as a flat float array of finite
+    numbers at most ``bound`` in magnitude; with ``free``, ``None`` entries become NaN (free
+    axes). NaN and the infinities are refused even where ``None`` is allowed: only ``None``
+    means free."""
+    if isinstance(value, np.ndarray) and value.dtype.kind in "iuf":
+        items = value.ravel().tolist()
+    elif isinstance(value, (list, tuple)):
+        items = list(value)
+    else:
+        raise error(f"{name} must be a sequence of numbers, got {value!r}", name=name, value=value)
+    for x in items:
+        if free and x is None:
+            continue
+        if not is_finite_number(x):
+            what = "finite numbers or None (free)" if free else "finite numbers"
+            raise error(f"{name} must hold {what}, got {value!r}", name=name, value=value)
+        if abs(x) > bound:
+            raise error(f"{name} must hold numbers within +-{bound:g}, got {value!r}", name=name, value=value)
+    return np.array([np.nan if x is None else float(x) for x in items], dtype=float)
+
+
+def literal(name: str, typed: str, error: type[PlannerError]) -> Any:
+    """What a user typed for ``name``: a Python literal (a number, a bool, ``None``, a string in
+    quotes, a tuple or list of them), a float where Python reads one (``nan``, ``inf``: the
+    parameter's own check then names it), else the text itself, stripped.
+
+    Raises ``error`` for text longer than :data:`MAX_TEXT` characters (before reading it) and
+    for text nested too deeply to read.
+    """
+    if not isinstance(typed, str):
+        raise error(f"{name} must be text, got {typed!r}", name=name, value=typed)
+    if len(typed) > MAX_TEXT:
+        short = typed[:80] + "..."
+        raise error(f"{name} must be at most {MAX_TEXT} characters, got {len(typed)}", name=name, value=short)
+    try:
+        return ast.literal_eval(typed.strip())
+    except (ValueError, SyntaxError, TypeError):
+        pass
+    except (MemoryError, RecursionError):
+        raise error(f"{name} is nested too deeply to read", name=name, value=typed[:80] + "...") from None
+    try:
+        return float(typed)
+    except ValueError:
+        return typed.strip()

@@ -181,7 +181,8 @@ def centre_of_pressure(w: ArrayLike) -> NDArray[np.float64]:
 def _as_placement(
     rotation: ArrayLike, translation: ArrayLike
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """``(R, p)`` checked: R a rotation matrix (orthonormal, det +1 within 1e-9), p a finite 3-vector (m)."""
+    """``(R, p)`` checked: R a rotation matrix (orthonormal, det +1 within 1e-9), p a finite 3-vector
+    (m) within :data:`planner.checks.WORLD_RADIUS` of the origin along each axis."""
     try:
         R = np.array(rotation, dtype=float)
     except (TypeError, ValueError) as exc:
@@ -200,7 +201,7 @@ def _as_placement(
             name="rotation",
             value=R,
         )
-    p = checks.vector("translation", translation, 3, ContactError, note="m")
+    p = checks.vector("translation", translation, 3, ContactError, bound=checks.WORLD_RADIUS, note="m")
     return R, p
 
 

@@ -57,6 +57,11 @@ DEFAULT_WEIGHTS: dict[str, float] = {
 }
 
 
+PHASE_DURATIONS = (1e-3, 1e4)
+"""s: the shortest and the longest phase (a phase of 1e-300 s makes the initial guess's
+velocities overflow, one of 1e300 s the dynamics rows' derivatives)."""
+
+
 @dataclass(frozen=True)
 class Boundary:
     """The start or the end of a phase, usable as a keyframe time."""
@@ -157,41 +162,15 @@ def _deprecated(old: str, new: str) -> None:
     warnings.warn(f"{old} is deprecated: use {new} (they count intervals)", DeprecationWarning, stacklevel=3)
 
 
+def _seconds(name: str, value: Any) -> float:
+    """A phase's duration or duration bound (s), positive and in :data:`PHASE_DURATIONS`."""
+    value = checks.positive(name, value, ProblemError, note="s")
+    return checks.in_range(name, value, ProblemError, *PHASE_DURATIONS, note="s")
+
+
 def _scale(value: Any) -> float:
     """A planning scale ``cwc_scale`` of the sole's half sizes, in (0, 1]."""
     return checks.in_range("cwc_scale", value, ProblemError, 0.0, 1.0, low_open=True, note=PLANNING_SOLE)
-
-
-def _flag(name: str, value: Any) -> bool:
-    if not isinstance(value, (bool, np.bool_)):
-        raise ProblemError(f"{name} must be True or False, got {value!r}", name=name, value=value)
-    return bool(value)
-
-
-def _name(kind: str, value: Any) -> str:
-    if not isinstance(value, str):
-        raise ProblemError(f"{kind} must be a name (a string), got {value!r}", name=kind, value=value)
-    return value
-
-
-def _array(name: str, value: Any, free: bool = False) -> np.ndarray:
-    """A flat float array of finite numbers; with ``free``, ``None`` entries become NaN (free axes).
-
-    NaN and infinities are refused even where ``None`` is allowed: only ``None`` means free.
-    """
-    if isinstance(value, np.ndarray) and value.dtype.kind in "iuf":
-        items = value.ravel().tolist()
-    elif isinstance(value, (list, tuple)):
-        items = list(value)
-    else:
-        raise ProblemError(f"{name} must be a sequence of numbers, got {value!r}", name=name, value=value)
-    for x in items:
-        if free and x is None:
-            continue
-        if not checks.is_finite_number(x):
-            what = "finite numbers or None (free)" if free else "finite numbers"
-            raise ProblemError(f"{name} must hold {what}, got {value!r}", name=name, value=value)
-    return np.array([np.nan if x is None else float(x) for x in items], dtype=float)
 
 
 class Problem:
@@ -283,7 +262,7 @@ class Problem:
             )
         self.environment = environment
         self.dynamics = check_dynamics(dynamics)
-        self.scheme: Scheme = scheme_named(_name("scheme", scheme))
+        self.scheme: Scheme = scheme_named(checks.text("scheme", scheme, ProblemError))
         self.intervals_per_phase = checks.integer("intervals_per_phase", intervals_per_phase, ProblemError, 1)
         self.contact_model = check_contact_model(contact_model)
         self.friction = checks.one_of("friction", friction, FRICTION_MODELS, ProblemError)
@@ -300,12 +279,12 @@ class Problem:
             )
         for key, value in (weights or {}).items():
             self.set_weight(key, value)
-        self.start_posture = _flag("start_posture", start_posture)
-        self.start_at_rest = _flag("start_at_rest", start_at_rest)
-        self.end_at_rest = _flag("end_at_rest", end_at_rest)
-        self.end_static = _flag("end_static", end_static)
+        self.start_posture = checks.flag("start_posture", start_posture, ProblemError)
+        self.start_at_rest = checks.flag("start_at_rest", start_at_rest, ProblemError)
+        self.end_at_rest = checks.flag("end_at_rest", end_at_rest, ProblemError)
+        self.end_static = checks.flag("end_static", end_static, ProblemError)
         self.swing_height = checks.non_negative("swing_height", swing_height, ProblemError, note="m")
-        self.name = _name("name", name)
+        self.name = checks.text("name", name, ProblemError)
         self.parameters: dict[str, Any] = {}
         self.phases: list[Phase] = []
         self.keyframes: list[Keyframe] = []
@@ -360,8 +339,10 @@ class Problem:
 
         ``contacts`` lists the supporting contacts (on the ground), or maps each to the
         name of the environment surface it is on (``{"left_foot": "step_1",
-        "right_foot": "ground"}``). ``duration`` is a fixed duration (s) or ``(T_min,
-        T_max)`` for a free one; ``intervals`` is the number of collocation intervals
+        "right_foot": "ground"}``); an empty list is a flight phase (nothing supports the
+        robot: its centre of mass falls freely), which a problem may have between phases with
+        contacts. ``duration`` is a fixed duration (s) or ``(T_min, T_max)`` for a free one,
+        within :data:`PHASE_DURATIONS`; ``intervals`` is the number of collocation intervals
         (``intervals_per_phase`` by default; ``knots``, the name it had, is accepted with a
         :class:`DeprecationWarning`). ``swing_height`` (m, >= 0) is the height the soles that
         swing during this phase rise to at mid-swing (the problem's ``swing_height`` by
@@ -400,7 +381,7 @@ class Problem:
                 raise ProblemError(
                     f"a free duration is (T_min, T_max), got {duration!r}", name="duration", value=duration
                 )
-            lo, hi = (checks.positive("duration bound", d, ProblemError, note="s") for d in duration)
+            lo, hi = (_seconds("duration bound", d) for d in duration)
             if lo > hi:
                 raise ProblemError(
                     f"duration bounds must satisfy T_min <= T_max, got {duration!r}",
@@ -417,7 +398,7 @@ class Problem:
                     value=guess,
                 )
         else:
-            duration = guess = checks.positive("duration", duration, ProblemError, note="s")
+            duration = guess = _seconds("duration", duration)
             fixed = duration_guess is None or checks.positive("duration_guess", duration_guess, ProblemError)
             if fixed is not True and fixed != duration:
                 raise ProblemError(
@@ -483,7 +464,7 @@ class Problem:
         if not callable(fn):
             raise ProblemError("cost fn must be callable (knot -> CasADi scalar)", name="fn", value=fn)
         weight = checks.finite(f"weight of cost {name!r}", weight, ProblemError)
-        self.costs.append(UserCost(fn, weight, _name("cost name", name)))
+        self.costs.append(UserCost(fn, weight, checks.text("cost name", name, ProblemError)))
 
     def minimize_time(self, weight: float = 1.0) -> None:
         """Add ``weight * total duration`` to the objective (give phases free durations)."""
@@ -533,7 +514,7 @@ class Problem:
 
     def _configuration(self, name: str, q: Any) -> np.ndarray:
         """A configuration (nq,): finite, its quaternions of unit norm within 1e-6 (then normalised)."""
-        q = _array(name, q)
+        q = checks.numbers_of(name, q, ProblemError, bound=checks.WORLD_RADIUS)
         if q.shape != (self.robot.nq,):
             raise ProblemError(
                 f"{name} must have nq = {self.robot.nq} entries, got {q.shape[0]}",
@@ -552,8 +533,9 @@ class Problem:
         return pin.normalize(self.robot.model, q)
 
     def _vector(self, name: str, value: Any) -> np.ndarray:
-        """A point (3,) in m, ``None`` entries free (stored as NaN)."""
-        array = _array(name, value, free=True)
+        """A point (3,) in m, ``None`` entries free (stored as NaN), each coordinate within
+        :data:`planner.checks.WORLD_RADIUS`."""
+        array = checks.numbers_of(name, value, ProblemError, free=True, bound=checks.WORLD_RADIUS)
         if array.shape != (3,):
             raise ProblemError(
                 f"{name} must have 3 entries (None for free), got {value!r}", name=name, value=value
@@ -592,12 +574,13 @@ class Problem:
             raise RobotError(f"frames keys must be frame names, got {name!r}", name="frames", value=name)
         self.robot.frame_id(name)
         if isinstance(target, pin.SE3):
-            rotation = _array(f"frames[{name}].rotation", target.rotation).reshape(3, 3)
+            rotation = checks.numbers_of(f"frames[{name}].rotation", target.rotation, ProblemError)
+            rotation = rotation.reshape(3, 3)
             if not np.allclose(rotation.T @ rotation, np.eye(3), atol=1e-9) or np.linalg.det(rotation) <= 0:
                 raise ProblemError(
                     f"frames[{name}].rotation must be a rotation matrix (orthonormal, det +1)",
                     name=f"frames[{name}]",
                     value=rotation.tolist(),
                 )
-            return FrameTarget(_array(f"frames[{name}]", target.translation), rotation)
+            return FrameTarget(self._vector(f"frames[{name}]", target.translation), rotation)
         return FrameTarget(self._vector(f"frames[{name}]", target))

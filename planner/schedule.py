@@ -211,13 +211,20 @@ def schedule(problem: Problem) -> Schedule:
     Raises
     ------
     ProblemError
-        If the problem has no phase, a keyframe is misplaced, a foothold is off the ground,
-        or lift-off and touch-down leave nothing to carry the robot.
+        If the problem has no phase or no contact in any phase, a keyframe is misplaced, a
+        foothold is off the ground, or lift-off and touch-down leave nothing to carry the robot.
     """
     if not problem.phases:
         raise ProblemError("the problem has no phase: add one with Problem.phase()", name="phases", value=0)
     grid = TimeGrid(problem.scheme, tuple(ph.intervals for ph in problem.phases))
     contacts = problem.contacts
+    if not contacts:
+        raise ProblemError(
+            "no phase has a contact: nothing ever supports the robot (flight phases go between "
+            "phases with contacts)",
+            name="contacts",
+            value=[],
+        )
     phases = grid.point_phases()
     active = np.array(
         [[any(c in problem.phases[p].contacts for p in ps) for ps in phases] for c in contacts],

@@ -116,6 +116,46 @@ def test_vector_takes_exactly_its_size_of_finite_numbers() -> None:
         assert info.value.name == "center" and "2 finite numbers" in str(info.value)
 
 
+def test_numbers_of_takes_finite_numbers_none_only_where_free_and_bounds_them() -> None:
+    out = checks.numbers_of("com", [0.1, None, 2], ProblemError, free=True, bound=checks.WORLD_RADIUS)
+    assert out[0] == 0.1 and np.isnan(out[1]) and out[2] == 2.0
+    assert checks.numbers_of("q", np.eye(2), ProblemError).tolist() == [1.0, 0.0, 0.0, 1.0]
+    for value, free in [([0.1, None], False), ([0.1, NAN], True), ([INF], True), ("abc", False),
+                        (3.0, False), ([True], False), (np.array(["a"]), False)]:  # fmt: skip
+        refused(lambda value=value, free=free: checks.numbers_of("com", value, ProblemError, free=free),
+                ProblemError, "com", value)  # fmt: skip
+    far = [0.0, 1e300, None]
+    error = refused(lambda: checks.numbers_of("com", far, ProblemError, free=True, bound=1e4),
+                    ProblemError, "com", far)  # fmt: skip
+    assert "within +-10000" in str(error)
+    with pytest.raises(ContactError, match=r"3 numbers within \+-10000"):
+        checks.vector("translation", [0.0, 0.0, -2e4], 3, ContactError, bound=1e4)
+
+
+def test_flags_and_texts_are_of_their_type() -> None:
+    assert checks.flag("end_static", np.bool_(True), ProblemError) is True
+    assert checks.text("name", "walk", ProblemError) == "walk"
+    for value in [0, 1, "yes", None]:
+        refused(lambda value=value: checks.flag("end_static", value, ProblemError), ProblemError,
+                "end_static", value)  # fmt: skip
+    for value in [0, b"walk", None, ["walk"]]:
+        refused(lambda value=value: checks.text("name", value, ProblemError), ProblemError, "name", value)
+
+
+def test_typed_text_is_read_as_a_literal_within_its_length() -> None:
+    assert checks.literal("knots", " 3 ", ProblemError) == 3
+    assert checks.literal("ellipse", "(0.03, 0.03)", ProblemError) == (0.03, 0.03)
+    assert math.isnan(checks.literal("mu", "nan", ProblemError))
+    assert checks.literal("scheme", " hermite-simpson ", ProblemError) == "hermite-simpson"
+    assert checks.literal("robot", "(" * 1000, ProblemError) == "(" * 1000  # not Python: the text itself
+    for typed in ["3" * 100_000, "(" * 100_000, "-" * (checks.MAX_TEXT + 1)]:
+        with pytest.raises(SweepError) as info:
+            checks.literal("sway", typed, SweepError)
+        assert info.value.name == "sway" and f"at most {checks.MAX_TEXT} characters" in str(info.value)
+    with pytest.raises(SweepError, match="nested too deeply"):
+        checks.literal("sway", "-" * (checks.MAX_TEXT - 1) + "1", SweepError)
+
+
 # --------------------------------------------------------------------------- the product's callers
 def test_the_cone_and_the_surfaces_refuse_with_contact_errors() -> None:
     from planner import ContactWrenchCone

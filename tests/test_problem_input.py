@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+import math
+
 import pytest
 
 import planner
 import problems
+import robots
 from planner import Problem
+from planner.errors import PlannerError, ProblemError
 
 
 def test_infeasible_keyframe_is_reported_before_solving() -> None:
@@ -71,3 +75,92 @@ def test_keyframe_outside_horizon() -> None:
     p.keyframe(at=3.0, com=[0.0, 0.0, 0.8])
     with pytest.raises(ValueError, match="after the end of the horizon"):
         planner.transcribe(p)
+
+
+@pytest.mark.parametrize(
+    ("build", "name"),
+    [
+        (lambda p: p.keyframe(at=1.0, com=[0.0, 1e300, None]), "com"),
+        (lambda p: p.keyframe(at=1.0, com=[-2e4, 0.0, None]), "com"),
+        (lambda p: p.keyframe(at=1.0, frames={"left_sole_link": [1e300, 0, 0]}), "frames[left_sole_link]"),
+        (lambda p: p.phase(["left_foot"], 1e-300), "duration"),
+        (lambda p: p.phase(["left_foot"], 1e300), "duration"),
+        (lambda p: p.phase(["left_foot"], (1e-9, 1.0)), "duration bound"),
+    ],
+)
+def test_numbers_beyond_the_worlds_size_or_a_phases_length_are_named(build, name: str) -> None:
+    """Finite numbers that overflow the planner's arithmetic (a target 1e300 m away makes the
+    NLP's bounds NaN, a phase of 1e-300 s its initial velocities infinite) are refused by name."""
+    with pytest.raises(ProblemError) as info:
+        build(Problem("talos"))
+    assert info.value.name == name and name in str(info.value)
+
+
+def test_a_catalogue_target_that_overflows_is_named_when_the_problem_is_built() -> None:
+    with pytest.raises(ProblemError) as info:
+        problems.build("talos_sway", knots=3, sway=1e300)
+    assert info.value.name == "com"
+    robot = robots.load("talos")
+    far = robot.q0.copy()
+    far[0] = 1e300
+    with pytest.raises(ProblemError, match="q0"):
+        Problem(robot, q0=far)
+
+
+def test_a_flight_phase_goes_between_phases_with_contacts() -> None:
+    """A phase without contacts is a flight phase: it transcribes between supported phases (its
+    points load no contact), and a problem that never touches anything is refused by name."""
+    p = Problem("talos", intervals_per_phase=2)
+    p.phase(["left_foot", "right_foot"], 0.5)
+    flight = p.phase([], 0.1)
+    p.phase(["left_foot", "right_foot"], 0.5)
+    nlp = planner.transcribe(p)
+    inside = nlp.grid.phase_start_point(flight.index) + 1
+    assert not nlp.schedule.active[:, inside].any()
+    alone = Problem("talos", intervals_per_phase=2)
+    alone.phase([], 0.3)
+    with pytest.raises(ProblemError) as info:
+        planner.transcribe(alone)
+    assert info.value.name == "contacts" and "no phase has a contact" in str(info.value)
+
+
+ODD = [math.nan, math.inf, 1e300, -1e300, 10**30, "a", None, [1.0], True, (), {}, object()]
+
+
+def _problem_calls():
+    """``(what, call)``: each argument of the problem's construction given each odd value."""
+    problem_options = {"intervals_per_phase": 4, "cwc_scale": 1.0, "mu": 0.7, "weights": {},
+                       "swing_height": 0.05, "name": "", "q0": None, "start_posture": True}  # fmt: skip
+    for key in problem_options:
+        for value in ODD:
+            yield f"Problem({key}={value!r})", lambda key=key, value=value: Problem("talos", **{key: value})
+    phase = {"contacts": ["left_foot", "right_foot"], "duration": 1.0, "intervals": 2, "duration_guess": None,
+             "swing_height": None}  # fmt: skip
+    for key in phase:
+        for value in ODD:
+            yield f"phase({key}={value!r})", lambda key=key, value=value: Problem("talos").phase(
+                **{**phase, key: value}
+            )
+    keyframe = {"at": 0.5, "posture": None, "com": [None, 0.0, None], "frames": None, "tolerance": 0.0}
+    for key in keyframe:
+        for value in [*ODD, [0.0, math.inf, None], {"left_sole_link": math.nan}]:
+            yield f"keyframe({key}={value!r})", lambda k=key, v=value: _keyframe(**{**keyframe, k: v})
+
+
+def _keyframe(**arguments):
+    p = Problem("talos")
+    p.phase(["left_foot", "right_foot"], 1.0, intervals=2)
+    p.keyframe(**arguments)
+
+
+CALLS = dict(_problem_calls())
+
+
+@pytest.mark.parametrize("what", list(CALLS))
+def test_any_value_of_any_argument_is_accepted_or_named(what: str) -> None:
+    """Fuzz of the problem's construction: every odd value of every argument is either accepted
+    or refused with a PlannerError that has a name; never another exception."""
+    try:
+        CALLS[what]()
+    except PlannerError as exc:
+        assert exc.name, what
