@@ -7,7 +7,8 @@ coefficient (``Environment.stairs(...)`` and its siblings). A rectangle's frame 
 (:class:`planner.environment.Surface`): origin at the centre, x and y along the length and the
 width, z along the outward normal.
 
-Conventions: SI units (m, rad unless a parameter says ``_deg``), world z up.
+Conventions: SI units (m, rad unless a parameter says ``_deg``), world z up. Every number is
+checked (:mod:`planner.checks`): a bad one raises :class:`~planner.errors.ContactError` naming it.
 """
 
 from __future__ import annotations
@@ -21,6 +22,9 @@ from numpy.typing import NDArray
 
 from planner import checks
 from planner.errors import ContactError
+
+MAX_STEPS = 1000
+"""Treads of a staircase, at most."""
 
 
 class Rectangle(NamedTuple):
@@ -63,9 +67,10 @@ def stairs(
     spanning x in [``start_x`` + (k - 1) ``run``, ``start_x`` + k ``run``], centred
     at world y = ``y``, ``width`` wide (full sizes, m).
     """
-    n = checks.integer("n", n, ContactError, 1, note="steps")
+    n = checks.integer("n", n, ContactError, 1, MAX_STEPS, note="steps")
     sizes = (("rise", rise), ("run", run), ("width", width))
     rise, run, width = (checks.positive(k, v, ContactError, note="m") for k, v in sizes)
+    start_x, y = _coordinates(start_x=start_x, y=y)
     centres = [np.array([start_x + (k - 0.5) * run, y, k * rise]) for k in range(1, n + 1)]
     return [Rectangle(f"step_{k}", np.eye(3), c, run / 2, width / 2) for k, c in enumerate(centres, start=1)]
 
@@ -79,13 +84,14 @@ def ramp(
     and ``width`` are full sizes in m. The ramp frame's x axis points up the slope,
     (cos a, 0, sin a); its normal is (-sin a, 0, cos a).
     """
-    angle = float(angle_deg)
+    angle = checks.finite("angle_deg", angle_deg, ContactError, note="degrees")
     if not -90.0 < angle < 90.0:
         raise ContactError(
             f"angle_deg must be in (-90, 90) degrees, got {angle_deg!r}", name="angle_deg", value=angle_deg
         )
     length = checks.positive("length", length, ContactError, note="m")
     width = checks.positive("width", width, ContactError, note="m")
+    start_x, y = _coordinates(start_x=start_x, y=y)
     R = rotation_rpy(0.0, -math.radians(angle), 0.0)
     centre = np.array([start_x, y, 0.0]) + 0.5 * length * R[:, 0]
     return [Rectangle("ramp", R, centre, length / 2, width / 2)]
@@ -99,9 +105,11 @@ def stepping_stones(
     ``(x, y, z)`` is the centre of the stone's top face in the world, m; the angles
     (degrees) tilt it (:func:`rotation_rpy`). Half sizes in m.
     """
+    if not isinstance(stones, (list, tuple, np.ndarray)):
+        raise ContactError(f"stones must be a list of stones, got {stones!r}", name="stones", value=stones)
     rectangles = []
     for i, stone in enumerate(stones, start=1):
-        values = np.asarray(stone, dtype=float).ravel()
+        values = checks.numbers_of(f"stone_{i}", stone, ContactError, bound=checks.WORLD_RADIUS)
         if values.size not in (3, 5, 6):
             raise ContactError(
                 f"stone {i} must be (x, y, z[, roll_deg, pitch_deg[, yaw_deg]]), got {stone!r}",
@@ -120,6 +128,7 @@ def table(
 ) -> list[Rectangle]:
     """A horizontal ``"table"`` top at z = ``height`` (m), centred at (x, y), normal up."""
     height = checks.positive("height", height, ContactError, note="m")
+    x, y = _coordinates(x=x, y=y)
     return [Rectangle("table", np.eye(3), np.array([x, y, height]), half_length, half_width)]
 
 
@@ -138,6 +147,13 @@ def wall(
     ``half_length``, and its y axis vertical, up, half size ``half_width`` (m).
     """
     distance = checks.positive("distance", distance, ContactError, note="m")
-    c, s = math.cos(math.radians(yaw_deg)), math.sin(math.radians(yaw_deg))
+    yaw = math.radians(checks.finite("yaw_deg", yaw_deg, ContactError, note="degrees"))
+    c, s = math.cos(yaw), math.sin(yaw)
+    (height,) = _coordinates(height=height)
     R = np.array([[s, 0.0, -c], [-c, 0.0, -s], [0.0, 1.0, 0.0]])
     return [Rectangle("wall", R, np.array([distance * c, distance * s, height]), half_length, half_width)]
+
+
+def _coordinates(**values: float) -> list[float]:
+    """World coordinates (m) of a scene's placement, each a finite number."""
+    return [checks.finite(name, value, ContactError, note="m") for name, value in values.items()]

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 from scipy.spatial import ConvexHull
 
+from planner import checks
 from planner.environment import (
     GROUND,
     Environment,
@@ -176,6 +177,50 @@ def test_bad_scene_parameters_are_named(build, name):
     with pytest.raises(ContactError) as info:
         build()
     assert info.value.name == name
+
+
+SCENES = {
+    "flat": (Environment.flat, {"mu": 0.7}),
+    "stairs": (Environment.stairs, {"n": 2, "rise": 0.1, "run": 0.3, "width": 1.0, "mu": 0.7,
+                                    "start_x": 0.3, "y": 0.0}),
+    "ramp": (Environment.ramp, {"angle_deg": 10.0, "mu": 0.7, "length": 2.0, "width": 1.0,
+                                "start_x": 0.3, "y": 0.0}),
+    "stepping_stones": (Environment.stepping_stones, {"stones": [(0.0, 0.0, 0.0)], "mu": 0.7,
+                                                      "half_length": 0.15, "half_width": 0.15}),
+    "table": (Environment.table, {"height": 0.8, "mu": 0.7, "x": 0.5, "y": 0.0, "half_length": 0.4,
+                                  "half_width": 0.6}),
+    "wall": (Environment.wall, {"distance": 1.0, "mu": 0.7, "yaw_deg": 0.0, "height": 1.0,
+                                "half_length": 1.0, "half_width": 1.0}),
+}  # fmt: skip
+"""Every scene constructor of Environment with arguments it accepts."""
+ODD_VALUES = [math.nan, math.inf, -math.inf, 1e300, -1e300, 10**9, "a", None, [1.0], True, ()]
+ODD_STONES = [[("a", "b", "c")], [(0, 0, math.inf)], [(0, 0, 0, math.nan, 0)], [(0, 0, 0, 1e300, 0)],
+              [(1e300, 0, 0)], [None], ["abc"], [(0, 0, 0, 0)], [[(0, 0, 0)]], 5]  # fmt: skip
+
+
+def _fuzz_cases():
+    for scene, (_, good) in SCENES.items():
+        for argument in good:
+            for value in ODD_VALUES:
+                yield scene, argument, value
+    for stones in ODD_STONES:
+        yield "stepping_stones", "stones", stones
+
+
+@pytest.mark.parametrize(("scene", "argument", "value"), list(_fuzz_cases()))
+def test_every_scene_argument_is_checked(scene, argument, value):
+    """Any value of any argument of a scene gives a named ContactError or surfaces whose every
+    number is finite and within the world's radius, never another exception."""
+    build, good = SCENES[scene]
+    try:
+        environment = build(**{**good, argument: value})
+    except ContactError as exc:
+        assert exc.name and "Traceback" not in str(exc)
+        return
+    for surface in environment:
+        assert np.isfinite(surface.rotation).all() and np.isfinite(surface.translation).all()
+        assert np.abs(surface.translation).max() <= checks.WORLD_RADIUS
+        assert math.isfinite(surface.half_length) and math.isfinite(surface.mu)
 
 
 # ----------------------------------------------------------------------------
