@@ -17,6 +17,11 @@ from typing import IO
 
 from planner.errors import OutputError
 
+NAME_MAX = 255
+"""Bytes of one file name (every Linux file system's limit)."""
+PATH_MAX = 4096
+"""Bytes of a whole path (Linux's limit)."""
+
 
 @contextlib.contextmanager
 def atomic_open(path: str | os.PathLike, mode: str = "wb") -> Iterator[IO]:
@@ -27,7 +32,8 @@ def atomic_open(path: str | os.PathLike, mode: str = "wb") -> Iterator[IO]:
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    # the name's first 50 characters: the temporary name fits NAME_MAX whenever the name does
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name[:50]}.", suffix=".tmp")
     try:
         umask = os.umask(0)
         os.umask(umask)
@@ -49,8 +55,10 @@ def atomic_write(path: str | os.PathLike, data: bytes) -> None:
 def check_writable(path: str | os.PathLike, kind: str = "file", option: str | None = None) -> Path:
     """Check, before any work is done, that ``path`` can be written as a ``kind`` (``"file"``/``"dir"``).
 
-    A file must not be an existing directory; a directory must not be an existing file.
-    Missing parents are fine (they are created when writing), but the nearest existing
+    The path must be one the OS can take: no NUL character, text the file system encodes (no
+    lone surrogate), each name at most :data:`NAME_MAX` bytes and the whole at most
+    :data:`PATH_MAX`. A file must not be an existing directory; a directory must not be an
+    existing file. Missing parents are fine (they are created when writing), but the nearest existing
     ancestor must be a directory (not a file: "under a file") in which a file can be
     created. That last point is asked of the OS itself, by creating and removing a
     temporary file there: permission bits alone say nothing for root, read-only mounts
@@ -78,19 +86,27 @@ def check_writable(path: str | os.PathLike, kind: str = "file", option: str | No
     if kind not in ("file", "dir"):
         raise ValueError(f"kind must be 'file' or 'dir', got {kind!r}")
     path = Path(path)
-    label = f"{option} {path}" if option else str(path)
-    name = option or str(path)
+    text = str(path).encode("utf-8", "backslashreplace").decode()  # printable, whatever it holds
+    shown = text if len(text) <= 200 else f"{text[:100]}... ({len(text)} characters)"
+    label = f"{option} {shown}" if option else shown
+    name = option or shown
 
     def fail(reason: str) -> OutputError:
         return OutputError(f"cannot write {label}: {reason}", name=name, value=str(path))
 
-    if kind == "file" and path.is_dir():
-        raise fail("it is an existing directory (give a file name)")
-    if kind == "dir" and path.exists() and not path.is_dir():
-        raise fail("it is an existing file, not a directory")
-    here = path if kind == "dir" and path.is_dir() else path.parent
-    while not here.exists() and here != here.parent:
-        here = here.parent
+    why = _unusable(path)
+    if why is not None:
+        raise fail(why)
+    try:
+        if kind == "file" and path.is_dir():
+            raise fail("it is an existing directory (give a file name)")
+        if kind == "dir" and path.exists() and not path.is_dir():
+            raise fail("it is an existing file, not a directory")
+        here = path if kind == "dir" and path.is_dir() else path.parent
+        while not here.exists() and here != here.parent:
+            here = here.parent
+    except OSError as exc:
+        raise fail(exc.strerror or str(exc)) from None
     if not here.is_dir():
         raise fail(f"{here} is a file, not a directory")
     try:
@@ -100,3 +116,20 @@ def check_writable(path: str | os.PathLike, kind: str = "file", option: str | No
     os.close(fd)
     os.unlink(probe)
     return path
+
+
+def _unusable(path: Path) -> str | None:
+    """Why the OS cannot take ``path`` as a file name at all, or ``None``."""
+    text = str(path)
+    if "\0" in text:
+        return "it contains a NUL character"
+    try:
+        encoded = os.fsencode(text)
+    except UnicodeEncodeError:
+        return "it is not text a file name can hold (a lone surrogate)"
+    if len(encoded) > PATH_MAX:
+        return f"it is {len(encoded)} bytes long, more than the {PATH_MAX} a path may have"
+    longest = max((os.fsencode(part) for part in path.parts), key=len, default=b"")
+    if len(longest) > NAME_MAX:
+        return f"a name in it is {len(longest)} bytes long, more than the {NAME_MAX} a file name may have"
+    return None

@@ -27,7 +27,7 @@ import problems
 from planner import Solution
 from planner.cli import build_parser, main
 from planner.errors import OutputError, ProblemError
-from planner.files import check_writable
+from planner.files import NAME_MAX, atomic_write, check_writable
 from planner.solver import IpoptSolver
 
 PROBLEM = ["talos_sway", "-p", "knots=3"]
@@ -407,6 +407,33 @@ def test_other_outputs_are_checked_before_anything(tmp_path, case, monkeypatch) 
     file_instead = tmp_path / "a-file"
     code, out, err, _ = run(["plot", str(result), "--out", str(file_instead)])
     assert code == 2 and "is an existing file" in err
+
+
+@pytest.mark.parametrize(
+    ("name", "reason"),
+    [
+        ("a" * 296 + ".npz", "a name in it is 300 bytes long"),
+        ("a/" * 2500 + "x.npz", "more than the 4096 a path may have"),
+        ("a\0b.npz", "NUL"),
+        ("\ud800.npz", "lone surrogate"),
+    ],
+)
+def test_a_path_the_os_cannot_take_is_a_named_error(tmp_path, name, reason) -> None:
+    """Too long a name or path, a NUL, a lone surrogate: refused by name before any stage, where
+    the OS's own refusal (ENAMETOOLONG, ValueError, UnicodeEncodeError) was a traceback."""
+    code, out, err, _ = run(["solve", *PROBLEM, "--out", str(tmp_path / name)])
+    assert code == 2 and out == ""
+    assert err.startswith("planner solve: error: cannot write --out ") and reason in err, err
+    assert "Traceback" not in err
+
+
+def test_the_longest_file_name_is_written_atomically(tmp_path) -> None:
+    """A name of NAME_MAX bytes passes the check and is written: the temporary file beside it
+    has a name that fits too."""
+    target = tmp_path / ("r" * (NAME_MAX - 4) + ".npz")
+    assert check_writable(target, option="--out") == target
+    atomic_write(target, b"data")
+    assert target.read_bytes() == b"data" and [p.name for p in tmp_path.iterdir()] == [target.name]
 
 
 def test_check_writable_accepts_what_can_be_written(tmp_path) -> None:
