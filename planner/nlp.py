@@ -54,6 +54,7 @@ from planner.errors import ProblemError
 from planner.guess import InitialGuess, initial_guess
 from planner.layout import Layout
 from planner.problem import Problem
+from planner.problem_size import check_size
 from planner.residuals import Knot, Residuals, orientation_error
 from planner.schedule import Schedule, schedule
 
@@ -67,8 +68,12 @@ class NLP:
         """Work out the schedule (:func:`planner.schedule.schedule`), compute the initial guess
         (:func:`planner.guess.initial_guess`) and (unless ``build=False``) build the NLP;
         ``transcription_time`` is the wall time (s) all this took. ``cse``: the block derivative
-        functions with common-subexpression elimination (:class:`planner.assembly.BlockNLP`)."""
+        functions with common-subexpression elimination (:class:`planner.assembly.BlockNLP`).
+
+        Raises :class:`ProblemError` first of all for a problem larger than the limit
+        (:func:`planner.problem_size.check_size`)."""
         start = time.perf_counter()
+        check_size(problem)  # before any work: a refusal with the estimate, in microseconds
         self.problem = problem
         self.cse = cse
         self.schedule: Schedule = schedule(problem)

@@ -50,6 +50,7 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
         "nlp",
         (
             "planner.layout",
+            "planner.problem_size",
             "planner.clearance",
             "planner.swing",
             "planner.residuals",

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import time
 
 import pytest
 
@@ -11,6 +12,8 @@ import problems
 import robots
 from planner import Problem
 from planner.errors import PlannerError, ProblemError
+from planner.nlp import NLP
+from planner.problem_size import MAX_VARIABLES, layout_of, max_variables
 
 
 def test_infeasible_keyframe_is_reported_before_solving() -> None:
@@ -164,3 +167,54 @@ def test_any_value_of_any_argument_is_accepted_or_named(what: str) -> None:
         CALLS[what]()
     except PlannerError as exc:
         assert exc.name, what
+
+
+# --------------------------------------------------------------------------- problem size
+VARIANTS = [{}, {"scheme": "hermite-simpson"}, {"dynamics": "full"}, {"contact_model": "corner_forces"}]
+
+
+@pytest.mark.parametrize("name", problems.available())
+def test_the_size_counted_from_the_problem_is_the_nlps(name) -> None:
+    for variant in VARIANTS:
+        try:
+            problem = problems.build(name, **variant)
+        except ProblemError:
+            continue  # a variant the problem does not take (full dynamics of a hand problem)
+        assert layout_of(problem).n_variables == NLP(problem, build=False).n_variables, variant
+
+
+LARGE = [("talos_sway", {"knots": 100_000}), ("walk", {"steps": 1000, "step_length": 0.04})]
+
+
+@pytest.mark.parametrize(("name", "params"), LARGE)
+def test_a_problem_too_large_is_refused_with_its_size_before_transcription(name, params, monkeypatch) -> None:
+    """``knots=100000`` (37.8M variables) transcribed for minutes and 1,000 footsteps for 105 s:
+    both are refused at once, the error giving the size and how to transcribe it anyway."""
+    monkeypatch.delenv("PLANNER_MAX_VARIABLES", raising=False)
+    problem = problems.build(name, **params)
+    expected = layout_of(problem)
+    start = time.perf_counter()
+    with pytest.raises(ProblemError) as info:
+        planner.transcribe(problem)
+    assert time.perf_counter() - start < 1.0  # refused before any transcription (which takes minutes)
+    assert info.value.name == "variables" and info.value.value == expected.n_variables > MAX_VARIABLES
+    message = str(info.value)
+    assert f"{expected.n_variables:,} variables" in message and f"{expected.n_points:,} points" in message
+    assert f"PLANNER_MAX_VARIABLES={expected.n_variables}" in message
+
+
+def test_the_limit_is_set_by_the_environment(monkeypatch) -> None:
+    small = problems.build("talos_sway", knots=3)
+    size = layout_of(small).n_variables
+    monkeypatch.setenv("PLANNER_MAX_VARIABLES", str(size - 1))
+    with pytest.raises(ProblemError, match=f"more than {size - 1:,}"):
+        planner.transcribe(small)
+    monkeypatch.setenv("PLANNER_MAX_VARIABLES", str(size))
+    assert planner.transcribe(small).n_variables == size
+    monkeypatch.setenv("PLANNER_MAX_VARIABLES", "0")
+    assert max_variables() is None
+    for text in ["-5", "lots", "1e6", ""]:
+        monkeypatch.setenv("PLANNER_MAX_VARIABLES", text)
+        with pytest.raises(ProblemError) as info:
+            planner.transcribe(small)
+        assert info.value.name == "PLANNER_MAX_VARIABLES"
