@@ -18,14 +18,14 @@ import problems
 import robots
 from planner.cli import main
 from planner.errors import SimulationError
-from planner.sim.events import summarize, tilt_deg
+from planner.sim.events import Thresholds, summarize, tilt_deg
 from planner.sim.measure import Recording, SideContacts, contact_forces
 from planner.sim.mjcf import SimOptions, build_model, inertia_errors, urdf_for_mujoco
 from planner.sim.plots import plot_cop, plot_tilt
 from planner.sim.qp_controller import WholeBodyQP
 from planner.sim.reference import from_solution, inverse_dynamics, static_reference
 from planner.sim.report import SideContact, report_table
-from planner.sim.simulate import simulate
+from planner.sim.simulate import robustness, simulate
 from planner.sim.tracking import track
 from planner.solution import Solution
 
@@ -483,6 +483,73 @@ def test_unknown_controller_is_named(sway) -> None:
     with pytest.raises(SimulationError) as error:
         simulate(sway, [1.0], controller="lqr")
     assert error.value.name == "controller" and "qp, pd" in str(error.value)
+
+
+def test_a_motion_too_short_to_replay_is_named(sway, tmp_path, capsys) -> None:
+    """A failed solve can leave a 3 ns plan: its replay was simulated into nonsense (wrench errors
+    of 1e19 N); it is refused by name before any simulation, from Python and from the CLI."""
+    instant = dataclasses.replace(sway, t=sway.t * 1.5e-9, phase_durations=[3e-9])
+    with pytest.raises(SimulationError) as error:
+        simulate(instant, [1.0])
+    assert error.value.name == "duration" and "3e-09 s" in str(error.value)
+    with pytest.raises(SimulationError):
+        robustness(instant, ["pd"])
+    path = instant.save(tmp_path / "instant.npz")
+    assert main(["simulate", str(path)]) == 2
+    assert "error: the replay of this 3e-09 s motion" in capsys.readouterr().err
+
+
+class _Simulated(Exception):
+    """Raised in place of building the MuJoCo scene: the arguments were all accepted."""
+
+
+ODD = [float("nan"), float("inf"), -1.0, 0.0, 1e300, 1e-300, 10**9, "1", None, True, [1.0], ()]
+SIMULATE_ARGUMENTS = {"speeds": [1.0], "controller": "qp", "push": 0.0, "push_direction": 0.0,
+                      "settle": 0.5, "hold": 1.0}  # fmt: skip
+
+
+def _simulator_calls():
+    for key in SIMULATE_ARGUMENTS:
+        for value in ODD:
+            yield f"simulate({key}={value!r})", ("simulate", key, value)
+    for key, low in (("speeds", 0.5), ("pushes", 0.0)):
+        for value in ODD:
+            yield f"robustness({key}=({low}, {value!r}))", ("robustness", key, (low, value))
+    for value in ODD:
+        yield f"robustness(steps={value!r})", ("robustness", "steps", value)
+    for cls in (SimOptions, Thresholds):
+        for field in dataclasses.fields(cls):
+            for value in ODD:
+                yield f"{cls.__name__}({field.name}={value!r})", (cls, field.name, value)
+
+
+SIMULATOR_CALLS = dict(_simulator_calls())
+
+
+@pytest.mark.parametrize("what", list(SIMULATOR_CALLS))
+def test_fuzz_every_simulator_option_is_accepted_or_named(sway, monkeypatch, what) -> None:
+    """Every odd value of every argument of simulate and robustness and of every field of the
+    simulator's options and thresholds: refused with a SimulationError naming it, or accepted
+    (the scene is then built: here, a sentinel), never another exception."""
+    import planner.sim.simulate as module
+
+    def scene(*args, **kwargs):
+        raise _Simulated
+
+    monkeypatch.setattr(module, "scene", scene)
+    target, key, value = SIMULATOR_CALLS[what]
+    try:
+        if target == "simulate":
+            arguments = {**SIMULATE_ARGUMENTS, key: value}
+            simulate(sway, arguments.pop("speeds"), **arguments)
+        elif target == "robustness":
+            robustness(sway, ["pd"], **{key: value})
+        else:
+            target(**{key: value})
+    except SimulationError as exc:
+        assert exc.name, what
+    except _Simulated:
+        pass
 
 
 def test_qp_cone_lies_inside_mujocos_round_cone(talos_sim):

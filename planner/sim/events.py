@@ -50,9 +50,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from planner import checks
 from planner.constants import GRAVITY
 from planner.contact import ContactSurface
 from planner.cwc import centre_of_pressure
+from planner.errors import SimulationError
 from planner.sim.measure import Recording
 from planner.sim.report import ContactReport, SideContact, SimReport
 
@@ -72,6 +74,14 @@ class Thresholds:
     fall_fraction: float = 0.6
     plan_tolerance: float = 1e-3
     side_gap: float = 0.02
+
+    def __post_init__(self) -> None:
+        """Each threshold a finite number >= 0 (``fall_fraction`` in (0, 1]); a
+        :class:`SimulationError` names the one that is not."""
+        for name in ("tilt_deg", "slip", "yaw_deg", "edge_duration", "edge_load", "plan_tolerance"):
+            checks.non_negative(name, getattr(self, name), SimulationError)
+        checks.non_negative("side_gap", self.side_gap, SimulationError)
+        checks.in_range("fall_fraction", self.fall_fraction, SimulationError, 0.0, 1.0, low_open=True)
 
 
 def summarize(

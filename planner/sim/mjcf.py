@@ -48,8 +48,10 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
+from planner import checks
 from planner.contact import ContactSurface
 from planner.environment import Surface, solid
+from planner.errors import SimulationError
 from planner.sim.mapping import StateMap
 from robots import Robot
 
@@ -91,6 +93,21 @@ class SimOptions:
     solref: tuple[float, float] = (0.005, 1.0)
     solimp: tuple[float, float, float, float, float] = (0.95, 0.99, 0.001, 0.5, 2.0)
     impratio: float = 10.0
+
+    def __post_init__(self) -> None:
+        """Each setting checked (a :class:`SimulationError` naming it): the timestep in [1e-5,
+        0.01] s, ``solref`` a time constant of at least two timesteps and a positive damping
+        ratio, ``solimp`` MuJoCo's ranges, ``impratio`` in [1, 100]."""
+        step = checks.in_range("timestep", self.timestep, SimulationError, 1e-5, 0.01, note="s")
+        timeconst, damping = checks.vector("solref", self.solref, 2, SimulationError)
+        checks.in_range("solref[0]", timeconst, SimulationError, 2 * step, 1.0, note="s, >= 2 timesteps")
+        checks.in_range("solref[1]", damping, SimulationError, 0.0, 100.0, low_open=True)
+        dmin, dmax, width, midpoint, power = checks.vector("solimp", self.solimp, 5, SimulationError)
+        for name, value in (("solimp[0]", dmin), ("solimp[1]", dmax), ("solimp[3]", midpoint)):
+            checks.in_range(name, value, SimulationError, 0.0, 1.0, low_open=True)
+        checks.in_range("solimp[2]", width, SimulationError, 0.0, 1.0, low_open=True, note="m")
+        checks.in_range("solimp[4]", power, SimulationError, 1.0, 100.0)
+        checks.in_range("impratio", self.impratio, SimulationError, 1.0, 100.0)
 
 
 @dataclass(frozen=True)

@@ -77,6 +77,15 @@ well inside this range."""
 MAX_PUSH = 1e4
 """Largest push, N (for :data:`PUSH_DURATION` s: 1 kN s, about 10 m/s on a 100 kg robot)."""
 
+MAX_STEPS = 20
+"""Halvings of a robustness bisection, at most (20 halve the range a million times)."""
+
+REPLAY = (0.01, 600.0)
+"""Seconds a replay (the plan's duration over the speed factor) lasts, at least and at most: ten
+simulator steps (a 3 ns plan, which a failed solve can leave, has nothing to replay), and ten
+minutes of simulated time (tens of minutes of computing); also the bounds of ``settle`` and
+``hold``, from 0."""
+
 
 def check_speed(speed: float) -> float:
     """``speed`` as a float, or a :class:`SimulationError` unless it is a finite number in
@@ -90,6 +99,21 @@ def check_push(magnitude: float, direction_deg: float = 0.0) -> tuple[float, flo
     magnitude is in [0, :data:`MAX_PUSH`] N and the heading finite (deg)."""
     magnitude = checks.in_range("push", magnitude, SimulationError, 0.0, MAX_PUSH, note="N")
     return magnitude, checks.finite("push_direction", direction_deg, SimulationError, note="deg")
+
+
+def check_replay(duration: float, speed: float) -> float:
+    """The length (s) of the replay of a ``duration`` s plan at ``speed``, or a
+    :class:`SimulationError` naming ``duration`` unless it is within :data:`REPLAY`."""
+    low, high = REPLAY
+    replay = duration / check_speed(speed)
+    if not low <= replay <= high:
+        raise SimulationError(
+            f"the replay of this {duration:.3g} s motion at {speed:g}x would last {replay:.3g} s: a replay "
+            f"lasts from {low:g} to {high:g} s (a result of a failed solve may have no motion)",
+            name="duration",
+            value=duration,
+        )
+    return replay
 
 
 def check_controller(controller: str) -> str:
@@ -177,10 +201,19 @@ def simulate(
     Raises
     ------
     SimulationError
-        For a speed factor outside :data:`SPEEDS`, a push outside [0, :data:`MAX_PUSH`] N
-        or a non-finite push heading, or an unknown controller (before any simulation).
+        For a speed factor outside :data:`SPEEDS`, a replay shorter or longer than
+        :data:`REPLAY` (:func:`check_replay`), ``settle`` or ``hold`` outside ``[0, REPLAY[1]]``,
+        a push outside [0, :data:`MAX_PUSH`] N or a non-finite push heading, or an unknown
+        controller (before any simulation).
     """
+    if not isinstance(speeds, (list, tuple, np.ndarray)):
+        raise SimulationError(f"speeds must be a list of speed factors, got {speeds!r}", name="speeds",
+                              value=speeds)
     speeds = [check_speed(speed) for speed in speeds]
+    for speed in speeds:
+        check_replay(solution.duration, speed)
+    settle, hold = (checks.in_range(k, v, SimulationError, 0.0, REPLAY[1], note="s")
+                    for k, v in (("settle", settle), ("hold", hold)))  # fmt: skip
     make = CONTROLLERS[check_controller(controller)]
     check_push(push, push_direction)
     robot = robot or robots.load_for(solution.robot, solution.robot_source)
@@ -233,8 +266,11 @@ def robustness(
     ``pushes`` (N, at 1.0x), ``steps`` halvings each after testing both ends."""
     for controller in controllers:
         check_controller(controller)
+    speeds = tuple(checks.vector("speeds", speeds, 2, SimulationError, note="the bisection's ends"))
+    pushes = tuple(checks.vector("pushes", pushes, 2, SimulationError, note="the bisection's ends, N"))
     for value in speeds:
-        check_speed(value)
+        check_replay(solution.duration, value)
+    steps = checks.integer("steps", steps, SimulationError, 0, MAX_STEPS, note="halvings")
     for value in pushes:
         check_push(value, push_direction)
     robot = robot or robots.load_for(solution.robot, solution.robot_source)
