@@ -23,6 +23,7 @@ import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
+from planner import checks
 from planner.errors import OutputError, PlannerError, ProblemError
 from planner.files import check_writable
 from planner.terminal import Stages, parameter_table, robots_table
@@ -239,23 +240,16 @@ def _add_simulate(sub: argparse._SubParsersAction) -> None:
 
 
 def _parse_params(pairs: list[str]) -> dict[str, object]:
-    """``key=value`` pairs; values parsed as Python literals when they are (``3``, ``0.5``,
-    ``(0.03, 0.03)``, ``True``), as floats when Python reads them so (``nan``, ``inf``),
-    else strings. Whether a value fits its parameter is checked by ``problems.build``."""
-    import ast
-
+    """``key=value`` pairs, each value read by :func:`planner.checks.literal` (a Python literal:
+    ``3``, ``0.5``, ``(0.03, 0.03)``, ``True``; a float where Python reads one: ``nan``, ``inf``;
+    else the text; at most ``MAX_TEXT`` characters). Whether a value fits its parameter is
+    checked by ``problems.build``."""
     params: dict[str, object] = {}
     for pair in pairs:
         key, sep, text = pair.partition("=")
         if not sep or not key.strip():
             raise UserError(f"parameter {pair!r} is not key=value")
-        try:
-            params[key.strip()] = ast.literal_eval(text)
-        except (ValueError, SyntaxError, TypeError, MemoryError, RecursionError):
-            try:
-                params[key.strip()] = float(text)
-            except ValueError:
-                params[key.strip()] = text
+        params[key.strip()] = checks.literal(key.strip(), text, ProblemError)
     return params
 
 
@@ -447,6 +441,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         seed=args.seed,
         fixed=_parse_params(args.param),
         ipopt=_parse_params(args.ipopt),
+        max_cases=MAX_CASES if args.max_cases is None else args.max_cases,
     )
     out = args.out or f"results/sweep-{args.problem}"
     report = run_sweep(
@@ -472,7 +467,10 @@ def _add_sweep(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--random", action="append", default=[], metavar="NAME=LOW:HIGH",
                    help="a uniformly sampled parameter (repeatable; needs --samples)")
     p.add_argument("--samples", type=int, default=0, help="number of random draws")
-    p.add_argument("--seed", type=int, default=0, help="seed of the random draws")
+    p.add_argument("--seed", type=int, default=0, help="seed of the random draws (>= 0)")
+    p.add_argument("--max-cases", type=int, metavar="N",
+                   help="refuse a sweep of more than N cases, before any is made "
+                   "(default: planner.sweep.spec.MAX_CASES)")
     p.add_argument("-p", "--param", action="append", default=[], metavar="KEY=VALUE",
                    help="a fixed build() parameter (repeatable)")
     p.add_argument("--ipopt", action="append", default=[], metavar="KEY=VALUE",

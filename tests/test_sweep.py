@@ -17,10 +17,12 @@ import os
 import re
 import shutil
 import signal
+import statistics
 import subprocess
 import sys
 import textwrap
 import time
+import tracemalloc
 from pathlib import Path
 
 import casadi
@@ -35,6 +37,8 @@ from planner.errors import SweepError
 from planner.sweep import make_spec, noop_case, parse_grid, read_manifest, read_results, run_case, run_sweep
 from planner.sweep.executor import open_executor, supervise
 from planner.sweep.plots import plot_sweep
+from planner.sweep.progress import clock, plan
+from planner.sweep.spec import MAX_CASES
 
 PROBLEM = "talos_sway"
 FIXED = {"knots": 3}
@@ -415,7 +419,26 @@ def test_the_progress_bar_is_drawn_at_once_and_redrawn_while_cases_run(tmp_path:
     run_sweep(make_spec(PROBLEM, grid=["duration=0.1"]), tmp_path / "log", stream=log,
               case_fn=functools.partial(marked_case, str(tmp_path)))  # fmt: skip
     lines = log.getvalue().splitlines()
-    assert len(lines) == 2 and " 0/1 " in lines[0] and " 1/1 100%" in lines[1]
+    said = "1 case: 0 finished, 1 to run on 1 worker; the time of a case is known once one finishes"
+    assert lines[0] == f"planner sweep {PROBLEM}: {said} (then the ETA)"
+    assert len(lines) == 3 and " 0/1 " in lines[1] and " 1/1 100%" in lines[2]
+
+
+def test_the_plan_is_said_before_the_sweep_starts_with_an_estimate_from_finished_ones(tmp_path: Path) -> None:
+    """The case count and an estimate come before any case runs (10,000 cases were planned without a
+    word): the estimate is the median time of the cases finished in the directory, per worker."""
+    out = tmp_path / "sweep"
+    first_two = make_spec(PROBLEM, grid=["duration=0.1,0.2"])
+    run_sweep(first_two, out, workers=1, case_fn=noop_case, progress=False)
+    times = sorted(row["wall_time"] for row in read_results(out))
+    log = io.StringIO()
+    run_sweep(make_spec(PROBLEM, grid=["duration=0.1,0.2,0.3,0.4,0.5,0.6"]), out, workers=2,
+              case_fn=noop_case, stream=log)  # fmt: skip
+    first = log.getvalue().splitlines()[0]
+    each = statistics.median(times)
+    assert first.startswith(f"planner sweep {PROBLEM}: 6 cases: 2 finished, 4 to run on 2 workers, about ")
+    assert first.endswith(f"about {clock(2 * each)} at {clock(each)} a case (the median of 2 finished)")
+    assert plan(5, 0, 2, []) == "5 cases: 5 finished, 0 to run"
 
 
 # ---------------------------------------------------------------- Dask's sockets
@@ -485,6 +508,64 @@ def test_bad_input_is_a_clear_error_before_any_solve(argv, message, tmp_path: Pa
     out = tmp_path / "sweep"
     assert main(["sweep", PROBLEM, *argv, "--out", str(out)]) == 2
     assert message in capsys.readouterr().err
+    assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    ("arguments", "name"),
+    [
+        ({"random": ["duration=1:3"], "samples": 1_000_000_000}, "cases"),
+        ({"grid": ["duration=0:0.1:100000000"]}, "duration"),
+        ({"grid": ["mu=0.1:0.9:40", "cwc_scale=0.1:1.0:40"]}, "cases"),
+        ({"grid": ["mu=" + ",".join(["0.5"] * 1001)]}, "cases"),
+    ],
+)
+def test_a_sweep_of_too_many_cases_is_refused_before_any_is_made(arguments, name) -> None:
+    """``--samples 1000000000`` and ``--grid sway=0:0.1:100000000`` built their cases up to a
+    MemoryError at 1.9 GB: refused at once (microseconds, kilobytes) with the count and the
+    override; ``max_cases`` raises the cap."""
+    tracemalloc.start()
+    start = time.perf_counter()
+    with pytest.raises(SweepError) as refused:
+        make_spec(PROBLEM, **arguments)
+    elapsed = time.perf_counter() - start
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    assert refused.value.name == name and "more than max_cases = 1,000" in str(refused.value)
+    assert f"--max-cases {refused.value.value}" in str(refused.value)
+    assert elapsed < 1.0 and peak < 10e6, (elapsed, peak)
+    if refused.value.value <= 10_000:
+        assert make_spec(PROBLEM, **arguments, max_cases=10_000).n_cases == refused.value.value
+
+
+def test_the_cap_counts_cases_without_making_them_and_the_cli_overrides_it(tmp_path: Path, capsys) -> None:
+    spec = make_spec(PROBLEM, grid=["mu=0.1:0.9:10", "knots=2,3"], random=["duration=1:3"], samples=50)
+    assert spec.n_cases == len(spec.cases()) == 1000 == MAX_CASES
+    out = tmp_path / "sweep"
+    assert main(["sweep", PROBLEM, "--grid", "mu=0.1:0.9:1001", "--out", str(out)]) == 2
+    assert "1,001 cases, more than max_cases = 1,000; give --max-cases 1001" in capsys.readouterr().err
+    assert main(["sweep", PROBLEM, "--grid", "mu=0.1:0.9:3", "--max-cases", "2", "--out", str(out)]) == 2
+    assert "3 cases, more than max_cases = 2" in capsys.readouterr().err
+    assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    ("argv", "name"),
+    [
+        (["--grid", "mu=0.5", "--seed", "-1"], "seed"),
+        (["--random", "duration=1:3", "--samples", "-2"], "samples"),
+        (["--grid", "sway=" + "1" * 100_000], "sway"),
+        (["--grid", "sway=0:" + "1" * 100_000 + ":3"], "sway"),
+        (["--grid", "mu=0.5", "-p", "sway=" + "(" * 100_000], "sway"),
+        (["--grid", "mu=0.5", "--max-cases", "0"], "max_cases"),
+    ],
+)
+def test_a_bad_seed_count_or_overlong_value_is_a_named_error(argv, name, tmp_path: Path, capsys) -> None:
+    """``--seed -1`` was numpy's ValueError and a grid value of 100,000 characters a traceback."""
+    out = tmp_path / "sweep"
+    assert main(["sweep", PROBLEM, *argv, "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("planner sweep: error: ") and name in err and "Traceback" not in err
     assert not out.exists()
 
 

@@ -15,6 +15,7 @@ An error about a keyframe names it: ``keyframes[1].frames[right_foot]``.
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -27,9 +28,9 @@ from planner.dynamics import DYNAMICS
 from planner.dynamics.contacts import CONTACT_MODELS
 from planner.errors import PlannerError, ProblemError
 from planner.problem import Keyframe, Problem
+from planner.problem_size import check_size
 from planner.schemes import SCHEMES
 from planner.solver import DEFAULT_OPTIONS, check_options
-from planner.sweep.spec import parse_value
 
 CHOICES: dict[str, tuple[str, ...]] = {
     "scheme": tuple(SCHEMES),
@@ -46,6 +47,9 @@ SOLVER_OPTIONS: tuple[tuple[str, str], ...] = (
 """Ipopt options the page offers, with their meaning (defaults: :data:`planner.solver.DEFAULT_OPTIONS`)."""
 
 AXES = ("x", "y", "z")
+FILE_OPTIONS = ("output_file", "option_file_name", "hsllib", "pardisolib")
+"""Ipopt options that name a file to write (its log), read (an options file) or load (a linear
+solver's library): a request from the page cannot set them."""
 
 
 @dataclass(frozen=True)
@@ -137,9 +141,15 @@ def _jsonable(value: Any) -> Any:
 
 
 def _text(value: Any, where: str) -> str:
+    """A field's text (a number as its text, ``None`` as an empty field), at most ``MAX_TEXT``
+    characters."""
     if isinstance(value, bool) or not isinstance(value, (str, int, float)) and value is not None:
         raise ProblemError(f"{where} must be a field's text, got {value!r}", name=where, value=value)
-    return "" if value is None else str(value)
+    text = "" if value is None else str(value)
+    if len(text) > checks.MAX_TEXT:
+        raise ProblemError(f"{where} must be at most {checks.MAX_TEXT} characters, got {len(text)}",
+                           name=where, value=text[:80] + "...")
+    return text
 
 
 def _coordinate(value: Any, where: str) -> float | None:
@@ -165,8 +175,10 @@ def read_request(body: Any) -> Request:
     """A :class:`Request` from the page's JSON: ``{"params": {name: text}, "keyframes":
     {index: {"com": [3 texts], "frames": {frame: [3 texts]}}}, "ipopt": {name: text}}``.
 
-    Texts are read as on the command line (``planner.sweep.spec.parse_value``: Python literals,
-    else the text); an empty Ipopt field leaves Ipopt's default; coordinates are numbers or empty.
+    Texts are read as on the command line (:func:`planner.checks.literal`: Python literals, else
+    the text), each at most :data:`planner.checks.MAX_TEXT` characters; an empty Ipopt field
+    leaves Ipopt's default, and the options that name a file (:data:`FILE_OPTIONS`) are refused;
+    a keyframe's index is a decimal number (ASCII digits); coordinates are numbers or empty.
 
     Raises
     ------
@@ -183,16 +195,25 @@ def read_request(body: Any) -> Request:
     for key, section in sections.items():
         if not isinstance(section, dict):
             raise ProblemError(f"{key} must be an object, got {section!r}", name=key, value=section)
-    params = {key: parse_value(_text(text, key)) for key, text in sections["params"].items()}
-    ipopt = {
-        key: parse_value(_text(text, f"ipopt.{key}"))
-        for key, text in sections["ipopt"].items()
-        if _text(text, f"ipopt.{key}").strip()
+    params = {
+        key: checks.literal(key, _text(text, key), ProblemError) for key, text in sections["params"].items()
     }
+    ipopt = {}
+    for key, text in sections["ipopt"].items():
+        if key in FILE_OPTIONS:
+            raise ProblemError(f"ipopt.{key} names a file: the page does not let Ipopt read, write or "
+                               "load files (planner solve -p ipopt.NAME=... does)",
+                               name=f"ipopt.{key}", value=text)  # fmt: skip
+        if _text(text, f"ipopt.{key}").strip():
+            ipopt[key] = checks.literal(f"ipopt.{key}", _text(text, f"ipopt.{key}"), ProblemError)
     keyframes: dict[int, dict[str, Any]] = {}
     for index, targets in sections["keyframes"].items():
+        if not re.fullmatch("[0-9]{1,6}", index):
+            shown = index if len(index) <= 20 else f"{index[:20]}..."
+            raise ProblemError(f"keyframes: {shown!r} is not a keyframe's index (a number)",
+                               name=f"keyframes[{shown}]", value=shown)
         where = f"keyframes[{index}]"
-        if not str(index).isdigit() or not isinstance(targets, dict) or set(targets) - {"com", "frames"}:
+        if not isinstance(targets, dict) or set(targets) - {"com", "frames"}:
             raise ProblemError(f"{where} must be {{'com': [x, y, z], 'frames': {{frame: [x, y, z]}}}}",
                                name=where, value=targets)
         frames = targets.get("frames") or {}
@@ -207,7 +228,8 @@ def read_request(body: Any) -> Request:
 
 def build(name: str, request: Request) -> Problem:
     """The problem of ``request``: built with its parameters, its keyframe targets set, its Ipopt
-    options checked by Ipopt itself (:func:`planner.solver.check_options`).
+    options checked by Ipopt itself (:func:`planner.solver.check_options`), its size by
+    :func:`planner.problem_size.check_size`.
 
     Raises
     ------
@@ -217,6 +239,7 @@ def build(name: str, request: Request) -> Problem:
     """
     problem = problems.build(name, **request.params)
     check_options(request.ipopt)
+    check_size(problem)
     for index in request.keyframes:
         if index >= len(problem.keyframes):
             raise ProblemError(

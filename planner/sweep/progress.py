@@ -1,7 +1,10 @@
-"""Plain-text progress bar (ETA, running success rate) and the end-of-sweep summary."""
+"""Plain-text progress bar (ETA, running success rate), the plan said before a sweep starts and
+the end-of-sweep summary."""
 
 from __future__ import annotations
 
+import math
+import statistics
 import time
 from collections import Counter
 from typing import Any, TextIO
@@ -69,6 +72,25 @@ class Progress:
         self.written = time.perf_counter()
         self.stream.write(("\r\x1b[K" if self.tty else "") + self.line() + ("" if self.tty else "\n"))
         self.stream.flush()
+
+
+def plan(total: int, to_run: int, slots: int | None, times: list[float]) -> str:
+    """What a sweep is about to do, said before it starts: its cases, how many are finished, how
+    many run on how many ``slots`` (``None``: a Dask scheduler's), and an estimate of the time from
+    the wall ``times`` (s) of cases already finished in its directory (their median), if any."""
+    done = total - to_run
+    text = f"{total:,} case{'' if total == 1 else 's'}: {done:,} finished, {to_run:,} to run"
+    if to_run and slots:
+        text += f" on {slots} worker{'s' if slots > 1 else ''}"
+    if not to_run:
+        return text
+    known = [float(t) for t in times if isinstance(t, (int, float)) and math.isfinite(t)]
+    if not known:
+        return text + "; the time of a case is known once one finishes (then the ETA)"
+    each = statistics.median(known)
+    waves = math.ceil(to_run / slots) if slots else to_run
+    estimate = "" if not slots else f", about {clock(each * waves)}"
+    return text + f"{estimate} at {clock(each)} a case (the median of {len(known)} finished)"
 
 
 def failure_kind(row: dict[str, Any]) -> str:

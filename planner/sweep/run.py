@@ -16,7 +16,7 @@ from planner import checks
 from planner.errors import SweepError
 from planner.sweep.case import run_case
 from planner.sweep.executor import check_scheduler, open_executor, sigterm_as_exit, supervise
-from planner.sweep.progress import Progress, summarize
+from planner.sweep.progress import Progress, plan, summarize
 from planner.sweep.spec import SweepSpec
 from planner.sweep.store import Store, check_out, locked
 
@@ -70,8 +70,9 @@ def run_sweep(
     case_fn:
         The top-level function that runs a case (see :mod:`planner.sweep.case`).
     progress, stream:
-        Whether to show the progress bar, and where (default: ``sys.stderr``). It is drawn at
-        once and redrawn every :data:`TICK` seconds on a terminal (elapsed time, cases
+        Whether to say the plan (:func:`planner.sweep.progress.plan`: the cases, how many run,
+        an estimate of the time) and show the progress bar, and where (default: ``sys.stderr``).
+        The bar is drawn at once and redrawn every :data:`TICK` seconds on a terminal (elapsed time, cases
         running), else one line per finished case.
     repair:
         Drop the bad rows of a corrupt ``results.csv`` (their cases run again) and rebuild a
@@ -106,6 +107,11 @@ def run_sweep(
         for line in store.repaired:
             print(f"repaired {directory}: {line}", file=stream)
         todo = [case for case in cases if not store.finished(case.id, retry_failed)]
+        if progress:
+            slots = None if scheduler else min(workers or os.cpu_count() or 1, max(len(todo), 1))
+            times = [row.get("wall_time") for row in store.rows.values()]
+            print(f"planner sweep {spec.problem}: {plan(len(cases), len(todo), slots, times)}", file=stream,
+                  flush=True)  # fmt: skip
         start = time.perf_counter()
         done = _run(store, todo, spec, workers, scheduler, timeout, case_fn, progress, stream)
     rows = [store.rows[case.id] for case in cases]

@@ -14,8 +14,10 @@ integers when both ends are written as integers.
 ``NAME`` is a parameter of the problem's ``build()`` or an Ipopt option written ``ipopt.NAME``
 (e.g. ``ipopt.tol=1e-6,1e-8``). The cases are the Cartesian product of the grid axes, crossed
 with the random samples (every grid point gets the same draws, so the grid points are compared
-on common random numbers). Everything is checked here, before any solve: unknown names,
-empty or malformed axes, Ipopt options Ipopt rejects.
+on common random numbers). Everything is checked here, before any solve and before the list of
+cases is made: unknown names, empty or malformed axes, values longer than
+:data:`planner.checks.MAX_TEXT` characters, Ipopt options Ipopt rejects, a negative seed, and
+more cases than ``max_cases`` (:data:`MAX_CASES` unless told otherwise).
 
 A case's id is a hash of the problem name, its build() parameters and its Ipopt options, so
 it does not depend on the order of the axes or on the sweep a case belongs to: that is what
@@ -24,10 +26,10 @@ lets a rerun (or a larger sweep in the same directory) skip finished cases.
 
 from __future__ import annotations
 
-import ast
 import hashlib
 import itertools
 import json
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -56,6 +58,9 @@ RESULT_COLUMNS = (
 )
 
 IPOPT_PREFIX = "ipopt."
+MAX_CASES = 1000
+"""Cases a sweep may have unless told otherwise (``make_spec(max_cases=)``, ``planner sweep
+--max-cases``): a mistyped count (``--samples 1000000000``) is refused before anything is made."""
 
 
 @dataclass(frozen=True)
@@ -108,6 +113,11 @@ class SweepSpec:
     ipopt: dict[str, Any] = field(default_factory=dict)
 
     @property
+    def n_cases(self) -> int:
+        """How many cases :meth:`cases` makes (counted, not made)."""
+        return math.prod(len(a.values) for a in self.grid) * max(self.samples, 1)
+
+    @property
     def varied(self) -> list[str]:
         """Names of the swept parameters (grid axes first)."""
         return [a.name for a in self.grid] + [a.name for a in self.random]
@@ -148,18 +158,12 @@ def case_id(problem: str, params: dict[str, Any], ipopt: dict[str, Any]) -> str:
     return hashlib.sha1(text.encode()).hexdigest()[:12]
 
 
-def parse_value(text: str) -> Any:
-    """A Python literal (number, bool, None, string in quotes), else the text itself."""
-    try:
-        return ast.literal_eval(text.strip())
-    except (ValueError, SyntaxError):
-        return text.strip()
-
-
-def parse_grid(text: str, integer: bool | None = None) -> GridAxis:
+def parse_grid(text: str, integer: bool | None = None, max_cases: int | None = None) -> GridAxis:
     """``NAME=v1,v2,...`` or ``NAME=start:stop:n`` (raises ``SweepError`` naming the problem).
 
-    ``integer`` says whether a range gives integers (``None``: when its ends are integers).
+    ``integer`` says whether a range gives integers (``None``: when its ends are integers); a
+    range of more than ``max_cases`` values is refused before they are made. Each value is read
+    by :func:`planner.checks.literal`.
     """
     name, body = _split(text, "--grid")
     if ":" in body:
@@ -169,13 +173,15 @@ def parse_grid(text: str, integer: bool | None = None) -> GridAxis:
                 f"malformed grid range {text!r}: expected {name}=start:stop:count", name=name, value=text
             )
         start, stop = (_number(text, what, p) for what, p in zip(("start", "stop"), parts[:2], strict=True))
-        count = parse_value(parts[2])
+        count = checks.literal(name, parts[2], SweepError)
         if not isinstance(count, int) or isinstance(count, bool) or count < 1:
             raise SweepError(
                 f"malformed grid range {text!r}: count {parts[2]!r} is not a positive integer",
                 name=name,
                 value=text,
             )
+        if max_cases is not None and count > max_cases:
+            raise _too_many(f"grid range {name}={body}", count, max_cases, name)
         values = np.linspace(start, stop, count)
         if integer is None:
             integer = isinstance(start, int) and isinstance(stop, int)
@@ -194,7 +200,7 @@ def parse_grid(text: str, integer: bool | None = None) -> GridAxis:
                          name=name, value=text)  # fmt: skip
     if not all(items):
         raise SweepError(f"malformed grid {text!r}: an empty value between commas", name=name, value=text)
-    return GridAxis(name, tuple(parse_value(item) for item in items))
+    return GridAxis(name, tuple(checks.literal(name, item, SweepError) for item in items))
 
 
 def parse_random(text: str, integer: bool | None = None) -> RandomAxis:
@@ -230,12 +236,21 @@ def make_spec(
     seed: int = 0,
     fixed: dict[str, Any] | None = None,
     ipopt: dict[str, Any] | None = None,
+    max_cases: int | None = MAX_CASES,
 ) -> SweepSpec:
-    """Parse and check a sweep; every mistake is a ``SweepError`` raised before any solve."""
+    """Parse and check a sweep; every mistake is a ``SweepError`` raised before any solve, and
+    before any case is made. ``max_cases``: the most cases the sweep may have (``None``: no
+    limit)."""
     import problems
 
+    samples = checks.integer("samples", samples, SweepError, 0)
+    seed = checks.integer("seed", seed, SweepError, 0, note="numpy's seeds are >= 0")
+    if max_cases is not None:
+        max_cases = checks.integer("max_cases", max_cases, SweepError, 1)
     known = problems.parameters(problem)  # raises for an unknown problem
-    grid_axes = tuple(a if isinstance(a, GridAxis) else parse_grid(a, _integer(a, known)) for a in grid)
+    grid_axes = tuple(
+        a if isinstance(a, GridAxis) else parse_grid(a, _integer(a, known), max_cases) for a in grid
+    )
     random_axes = tuple(
         a if isinstance(a, RandomAxis) else parse_random(a, _integer(a, known)) for a in random
     )
@@ -265,8 +280,21 @@ def make_spec(
         raise SweepError(
             f"parameter(s) {', '.join(clash)} clash with result columns of the table", name=clash[0]
         )
+    spec = SweepSpec(problem, grid_axes, random_axes, samples, seed, fixed, ipopt)
+    if max_cases is not None and spec.n_cases > max_cases:
+        sizes = [f"{len(a.values)} {a.name}" for a in grid_axes] + ([f"{samples} samples"] if samples else [])
+        raise _too_many(f"the sweep ({' x '.join(sizes)})", spec.n_cases, max_cases, "cases")
     _check_ipopt(ipopt, [a for a in grid_axes + random_axes if _is_ipopt(a.name)])
-    return SweepSpec(problem, grid_axes, random_axes, samples, seed, fixed, ipopt)
+    return spec
+
+
+def _too_many(what: str, count: int, max_cases: int, name: str) -> SweepError:
+    return SweepError(
+        f"{what} makes {count:,} cases, more than max_cases = {max_cases:,}; give --max-cases "
+        f"{count} (make_spec(max_cases={count})) to run them all",
+        name=name,
+        value=count,
+    )
 
 
 def _check_ipopt(fixed: dict[str, Any], axes: list[GridAxis | RandomAxis]) -> None:
@@ -304,7 +332,7 @@ def _split(text: str, flag: str) -> tuple[str, str]:
 
 
 def _number(text: str, what: str, part: str) -> int | float:
-    value = parse_value(part)
+    value = checks.literal(text.partition("=")[0].strip(), part, SweepError)
     if not checks.is_finite_number(value):
         raise SweepError(
             f"malformed range {text!r}: {what} {part.strip()!r} is not a number",
