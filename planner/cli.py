@@ -398,12 +398,13 @@ def _add_solve(sub: argparse._SubParsersAction) -> None:
 
 
 def _cmd_live(args: argparse.Namespace) -> int:
-    from planner.live.server import HEARTBEAT_S, serve
+    from planner.live.server import HEARTBEAT_S, check_port, serve
     from planner.live.session import Session
 
+    check_port(args.port)
     params = _parse_params(args.param)
     print(f"planner live {args.problem}: starting the meshcat viewer and the solver ...", flush=True)
-    session = Session(args.problem, params)
+    session = Session(args.problem, params, save_dir=args.save_dir)
 
     def announce(url: str) -> None:
         print(f"planner live {args.problem}: open {url}  (Ctrl-C to stop)", flush=True)
@@ -425,6 +426,9 @@ def _add_live(sub: argparse._SubParsersAction) -> None:
     p.add_argument("-p", "--param", action="append", default=[], metavar="KEY=VALUE",
                    help="a build() parameter to start from, e.g. knots=4 (repeatable)")
     p.add_argument("--port", type=int, default=0, help="port on 127.0.0.1, 0 for a free one")
+    p.add_argument("--save-dir", metavar="DIR",
+                   help="where the page's relative save paths go (default: planner.live.session.SAVE_DIR "
+                   "under the working directory; the page shows it)")
     p.add_argument("--heartbeat", type=_positive(float), metavar="SECONDS",
                    help="stop once the page has sent no heartbeat for SECONDS (default: 30)")
     p.set_defaults(func=_cmd_live)
@@ -432,6 +436,7 @@ def _add_live(sub: argparse._SubParsersAction) -> None:
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
     from planner.sweep import make_spec, run_sweep
+    from planner.sweep.spec import MAX_CASES
 
     spec = make_spec(
         args.problem,

@@ -94,11 +94,17 @@ def spec_of(source: str | os.PathLike) -> tuple[RobotSpec, RobotSource]:
         raise RobotError(
             f"robot must be a catalogue name or a path, got {source!r}", name="robot", value=source
         )
-    path = Path(source).expanduser()
-    if not path.is_file():
+    why = "there is no such file"
+    try:
+        path = Path(source).expanduser()
+        found = path.is_file()
+    except (OSError, ValueError, RuntimeError) as exc:  # too long a name, a NUL, an unknown ~user
+        found, why = False, f"no file can have that name ({getattr(exc, 'strerror', None) or exc})"
+    if not found:
+        shown = str(source) if len(str(source)) <= 200 else f"{str(source)[:100]}..."
         raise RobotError(
-            f"unknown robot {str(source)!r}; available: {', '.join(catalogue.available())}, or the path of "
-            "a URDF or a robot file (docs/robots.md): there is no such file",
+            f"unknown robot {shown!r}; available: {', '.join(catalogue.available())}, or the path of "
+            f"a URDF or a robot file (docs/robots.md): {why}",
             name="robot",
             value=str(source),
         )

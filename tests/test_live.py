@@ -31,12 +31,13 @@ from test_loopback import alive, descendants, is_loopback, kill_all, listening_o
 
 import problems
 import robots
-from planner.errors import PlannerError, ViewerError
+from planner import checks
+from planner.cli import main
+from planner.errors import PlannerError, ProblemError, ViewerError
 from planner.live.server import LiveServer, serve
-from planner.live.session import Session
+from planner.live.session import SAVE_DIR, Session
 from planner.schemes import SCHEMES
 from planner.solution import Solution
-from planner.sweep.spec import parse_value
 from planner.viz import browser, geometry
 
 PROBLEM = "talos_sway"
@@ -73,6 +74,7 @@ def served():
 def test_the_controls_are_the_problems_parameters_and_keyframe_targets(served):
     status, controls = call(served, "GET", "/api/controls")
     assert status == 200
+    assert controls["save_dir"] == str(served.session.save_dir) == str(Path(SAVE_DIR).resolve())
     described = problems.describe(PROBLEM)
     assert [p["name"] for p in controls["parameters"]] == [p.name for p in described]
     assert [p["unit"] for p in controls["parameters"]] == [p.unit for p in described]
@@ -94,7 +96,8 @@ def test_the_controls_are_the_problems_parameters_and_keyframe_targets(served):
 )
 def test_a_bad_parameter_gets_the_planners_named_error(served, params):
     with pytest.raises(PlannerError) as expected:  # the same values given to the catalogue directly
-        problems.build(PROBLEM, **{**PARAMS, **{k: parse_value(v) for k, v in params.items()}})
+        typed = {k: checks.literal(k, v, ProblemError) for k, v in params.items()}
+        problems.build(PROBLEM, **{**PARAMS, **typed})
     before = len(call(served, "GET", "/api/state")[1]["history"])
     status, answer = call(served, "POST", "/api/solve", {"params": params})
     assert status == 400
@@ -130,6 +133,105 @@ def test_a_bad_field_gets_a_named_error_not_a_traceback(served, body, name):
 def test_a_body_that_is_not_json_is_refused_by_name(served):
     status, answer = call(served, "POST", "/api/solve", raw=b"{not json")
     assert status == 400 and answer["kind"] == "JSON" and "not JSON" in answer["error"]
+
+
+@pytest.mark.parametrize(
+    ("body", "name"),
+    [
+        ({"keyframes": {"\u00b2": {"com": ["", "0", ""]}}}, "keyframes[\u00b2]"),  # "²".isdigit()
+        ({"keyframes": {"\u0663": {"com": ["", "0", ""]}}}, "keyframes[\u0663]"),  # Arabic-Indic 3
+        ({"keyframes": {"1" * 100_000: {"com": ["", "0", ""]}}}, "keyframes[" + "1" * 20 + "...]"),
+        ({"params": {"sway": "1" * 100_000}}, "sway"),
+        ({"params": {"sway": "(" * 100_000}}, "sway"),
+        ({"params": {"sway": "1e300"}}, "com"),
+        ({"keyframes": {"0": {"com": ["", "1e300", ""]}}}, "keyframes[0].com"),
+        ({"keyframes": {"0": {"com": ["", "1" * 100_000, ""]}}}, "keyframes[0].com.y"),
+        ({"params": {"knots": "100000"}}, "variables"),
+        ({"ipopt": {"output_file": "/tmp/ipopt.log"}}, "ipopt.output_file"),
+        ({"ipopt": {"hsllib": "/tmp/libevil.so"}}, "ipopt.hsllib"),
+    ],
+)
+def test_odd_fields_get_the_planners_error_not_a_500(served, body, name):
+    status, answer = call(served, "POST", "/api/solve", body)
+    assert status == 400, answer
+    assert answer["name"] == name and answer["kind"] == "ProblemError"
+    assert call(served, "GET", "/api/state")[1]["running"] is None
+
+
+@pytest.mark.parametrize(
+    ("raw", "why"),
+    [
+        (b"[" * 100_000 + b"]" * 100_000, "nested too deeply"),  # a RecursionError in json.loads
+        (b'{"params": {"knots": ' + b"[" * 200 + b"]" * 200 + b"}}", "nested more than 16 levels"),
+        (b'{"params": {"knots": ' + b"9" * 5000 + b"}}", "not JSON"),  # int() refuses 5,000 digits
+        (b'{"params": {"knots": "\\ud800"}}', "must be"),
+    ],
+)
+def test_a_body_too_deep_or_unreadable_is_a_400_and_the_server_goes_on(served, raw, why):
+    status, answer = call(served, "POST", "/api/solve", raw=raw)
+    assert status == 400 and why in answer["error"], answer
+    assert call(served, "GET", "/api/state")[0] == 200
+
+
+def test_a_chunked_body_is_refused_not_read_as_empty(served):
+    """A chunked body (no Content-Length) was read as no body: a default solve started."""
+    before = call(served, "GET", "/api/state")[1]["history"]
+    connection = http.client.HTTPConnection("127.0.0.1", served.server_address[1], timeout=60)
+    connection.request("POST", "/api/solve", body=iter([b'{"params": {"knots": "4"}}']),
+                       headers={"Content-Type": "application/json"}, encode_chunked=True)
+    response = connection.getresponse()
+    assert response.status == 411 and "Content-Length" in json.loads(response.read())["error"]
+    connection.close()
+    assert call(served, "GET", "/api/state")[1]["history"] == before
+
+
+@pytest.mark.parametrize(
+    ("path", "reason"),
+    [
+        ("a\0b.npz", "NUL"),
+        ("a" * 296 + ".npz", "300 bytes long"),
+        ("a/" * 2500 + "x.npz", "a path may have"),
+        ("\ud800.npz", "lone surrogate"),
+        ("~no-such-user-here/x.npz", "no home directory"),
+        ("x.txt", "ends in .npz"),
+    ],
+)
+def test_a_save_path_the_os_cannot_take_is_a_400_naming_path(served, path, reason):
+    status, answer = call(served, "POST", "/api/save", {"id": 1, "path": path})
+    assert status == 400 and answer["kind"] == "OutputError" and answer["name"] == "path", answer
+    assert reason in answer["error"]
+
+
+LIVE_ODD = ["\u00b2", "-1", "", " ", "nan", "inf", "1e300", "1" * 100_000, "(" * 5000, "\x00", "\ud800",
+            None, True, 1e300, -1, [], {}, [[[]]]]  # fmt: skip
+
+
+def _live_fuzz():
+    for value in LIVE_ODD:
+        for key in ("knots", "sway", "mu", "robot", "scheme", "no_such_parameter"):
+            yield "/api/solve", {"params": {key: value}}
+        yield "/api/solve", {"keyframes": {"0": {"com": [value, "", ""]}}}
+        yield "/api/solve", {"keyframes": {"0": {"frames": {"left_sole_link": [value, "", ""]}}}}
+        yield "/api/solve", {"keyframes": {"0": value}}
+        yield "/api/solve", {"ipopt": {"max_iter": value, "tol": "1e-6"}}
+        yield "/api/solve", {"ipopt": {"tol": value, "max_iter": "5"}}
+        yield "/api/solve", {"params": value}
+        yield "/api/ghosts", {"ids": value}
+        yield "/api/save", {"id": value, "path": "x.npz"}
+        yield "/api/save", {"id": 1, "path": value}
+
+
+def test_fuzz_every_field_of_the_api_gets_200_or_a_named_400(served):
+    """Every odd value in every field of every endpoint: answered 200 or 400 with the planner's
+    error and its name (never a 500, never a dropped connection); a solve it starts is cancelled."""
+    for path, body in _live_fuzz():
+        status, answer = call(served, "POST", path, body)
+        assert status in (200, 400), (path, str(body)[:200], answer)
+        if status == 400:
+            assert answer["kind"] != "internal" and answer["error"], (path, str(body)[:200], answer)
+        elif path == "/api/solve":
+            assert call(served, "POST", "/api/cancel", {})[0] == 200
+    assert call(served, "GET", "/api/state")[0] == 200
 
 
 def test_requests_for_other_hosts_other_origins_or_without_json_are_refused(served):
@@ -172,8 +274,8 @@ def _moved(index: int, axis: int, delta: float) -> dict[str, Any]:
     return {"keyframes": {str(index): {"com": texts}}}
 
 
-def test_a_newer_request_cancels_the_older_solve_then_warm_and_cold_restarts():
-    session = Session(PROBLEM, PARAMS, viewer=False)
+def test_a_newer_request_cancels_the_older_solve_then_warm_and_cold_restarts(tmp_path, monkeypatch):
+    session = Session(PROBLEM, PARAMS, viewer=False, save_dir=tmp_path / "saves")
     try:
         session.submit({"params": {"mu": "0.7"}})
         deadline = time.monotonic() + SOLVE_TIMEOUT_S
@@ -189,6 +291,12 @@ def test_a_newer_request_cancels_the_older_solve_then_warm_and_cold_restarts():
         assert first["outcome"] == "cancelled" and second["outcome"] == "running"
         cold = _wait(session)
         assert cold["outcome"] == "solved" and cold["start"] == "cold: first solve"
+        # a relative save path goes to the session's save_dir, wherever the working directory is now
+        monkeypatch.chdir("/")
+        saved = session.save(cold["id"], "sub/cold.npz")
+        assert saved == tmp_path / "saves" / "sub" / "cold.npz"
+        assert Solution.load(saved).stats["iterations"] == cold["iterations"]
+        assert session.save(cold["id"], str(tmp_path / "abs.npz")) == tmp_path / "abs.npz"
 
         session.submit(_moved(0, 1, 0.01))  # the CoM target of the first keyframe 1 cm further
         warm = _wait(session)
@@ -272,6 +380,7 @@ def test_the_page_in_chromium_warm_resolve_named_error_save_ghosts_loopback(tmp_
             page.set_default_timeout(SOLVE_TIMEOUT_S * 1e3)
             page.goto(url)
             page.wait_for_selector("#kf-0-com-y")
+            assert page.inner_text("#save-dir") == f"(relative to {Path(SAVE_DIR).resolve()})"
             page.click("#solve")
             page.wait_for_function(_PROGRESS, timeout=SOLVE_TIMEOUT_S * 1e3)  # Ipopt's, while it runs
             cold = _row(page, 1)
@@ -422,3 +531,16 @@ def test_a_busy_port_is_a_named_error():
         with pytest.raises(ViewerError) as refused:
             serve(Session(PROBLEM, PARAMS, viewer=False), port=port)
     assert refused.value.name == "--port" and str(port) in str(refused.value)
+
+
+@pytest.mark.parametrize("port", [-1, 70000, 65536])
+def test_a_port_out_of_range_is_a_named_error_before_anything_starts(port, capsys):
+    """``planner live --port -1|70000`` was bind()'s OverflowError, after the meshcat server started."""
+    session = Session(PROBLEM, PARAMS, viewer=False)
+    with pytest.raises(ViewerError) as refused:
+        serve(session, port=port)
+    assert refused.value.name == "--port" and "[0, 65535]" in str(refused.value)
+    assert main(["live", PROBLEM, "--port", str(port)]) == 2
+    captured = capsys.readouterr()
+    assert "planner live: error: --port must be an integer in [0, 65535]" in captured.err
+    assert "starting the meshcat viewer" not in captured.out

@@ -1,6 +1,8 @@
 """The live page's HTTP server: the standard library's, on 127.0.0.1 only.
 
-Routes (JSON in and out; a planner error is ``400 {"error", "kind", "name"}``, never a traceback):
+Routes (JSON in and out; a planner error is ``400 {"error", "kind", "name"}``, never a traceback; so
+is a body that is not JSON or is nested more than :data:`MAX_DEPTH` deep; a body over
+:data:`MAX_BODY` bytes is ``413``, one without a ``Content-Length`` (chunked) ``411``):
 
 ``GET /``, ``GET /static/<file>``
     the page and its script and style (:data:`STATIC`, in the package: the page works offline).
@@ -9,7 +11,8 @@ Routes (JSON in and out; a planner error is ``400 {"error", "kind", "name"}``, n
 ``GET /api/state``
     :meth:`planner.live.session.Session.state` (the page polls it).
 ``POST /api/solve``, ``POST /api/cancel``, ``POST /api/ghosts``, ``POST /api/save``
-    start a solve (cancelling the one under way), cancel, overlay two entries, save one.
+    start a solve (cancelling the one under way), cancel, overlay two entries, save one (a
+    relative path is taken in the session's ``save_dir``, which ``/api/controls`` gives).
 ``POST /api/heartbeat``
     the page says it is open.
 
@@ -34,6 +37,7 @@ from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from importlib import resources
 from typing import Any
 
+from planner import checks
 from planner.errors import PlannerError, ViewerError
 from planner.live.session import Session
 from planner.viz.server import HOST, refusal
@@ -47,6 +51,8 @@ STATIC = {
 HEARTBEAT_S = 30.0
 """Seconds without a heartbeat after which the server stops (the page beats every 2 s)."""
 MAX_BODY = 1 << 20  # bytes of a request body
+MAX_DEPTH = 16
+"""Levels of nesting of a request's JSON (the page's requests have 5)."""
 
 
 class LiveServer(ThreadingHTTPServer):
@@ -109,7 +115,8 @@ class LiveHandler(BaseHTTPRequestHandler):
             data = resources.files("planner.live").joinpath("static", name).read_bytes()
             self._send(200, data, STATIC[name])
         elif path == "/api/controls":
-            self._answer(lambda: {**session.controls, "viewer": session.viewer_url})
+            self._answer(lambda: {**session.controls, "viewer": session.viewer_url,
+                                  "save_dir": str(session.save_dir)})  # fmt: skip
         elif path == "/api/state":
             self._answer(session.state)
         else:
@@ -118,17 +125,27 @@ class LiveHandler(BaseHTTPRequestHandler):
     def do_POST(self) -> None:  # noqa: N802 - http.server's name
         if not self._allowed():
             return
+        if self.headers.get("Transfer-Encoding") is not None:
+            self.close_connection = True  # the body is not read: the connection cannot go on
+            self._send(411, {"error": "a request body is sent with a Content-Length (not chunked)"})
+            return
         try:
             length = int(self.headers.get("Content-Length", "0"))
         except ValueError:
             length = -1
         if not 0 <= length <= MAX_BODY:
+            self.close_connection = True
             self._send(413, {"error": f"a request body has at most {MAX_BODY} bytes"})
             return
         try:
             body = json.loads(self.rfile.read(length) or b"{}")
-        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-            self._send(400, {"error": f"the request body is not JSON: {exc}", "kind": "JSON", "name": None})
+        except (ValueError, UnicodeDecodeError, RecursionError) as exc:  # JSONDecodeError is a ValueError
+            why = "nested too deeply" if isinstance(exc, RecursionError) else str(exc)
+            self._send(400, {"error": f"the request body is not JSON: {why}", "kind": "JSON", "name": None})
+            return
+        if _deeper_than(body, MAX_DEPTH):
+            self._send(400, {"error": f"the request body is nested more than {MAX_DEPTH} levels deep",
+                             "kind": "JSON", "name": None})
             return
         session = self.server.session
         path = self.path.split("?")[0]
@@ -162,10 +179,28 @@ class LiveHandler(BaseHTTPRequestHandler):
         self._send(200, data)
 
 
+def _deeper_than(value: Any, levels: int) -> bool:
+    """Whether JSON ``value`` nests lists and objects more than ``levels`` deep (no recursion)."""
+    stack = [(value, 1)]
+    while stack:
+        item, depth = stack.pop()
+        if isinstance(item, (dict, list)):
+            if depth > levels:
+                return True
+            stack.extend((child, depth + 1) for child in (item.values() if isinstance(item, dict) else item))
+    return False
+
+
 def _field(body: Any, name: str) -> Any:
     if not isinstance(body, dict) or name not in body:
         raise PlannerError(f"the request needs a field {name!r}", name=name)
     return body[name]
+
+
+def check_port(port: int) -> int:
+    """``port`` if it is a TCP port number, 0 to 65535 (0: a free one), else a :class:`ViewerError`
+    naming ``--port``."""
+    return checks.integer("--port", port, ViewerError, 0, 65535, note="0: a free port")
 
 
 def serve(session: Session, port: int = 0, heartbeat_s: float = HEARTBEAT_S, announce: Any = print) -> str:
@@ -176,8 +211,14 @@ def serve(session: Session, port: int = 0, heartbeat_s: float = HEARTBEAT_S, ann
     Raises
     ------
     ViewerError
-        If the page's server cannot listen on ``port`` (in use); the session is closed.
+        If ``port`` is not a port number (:func:`check_port`) or the page's server cannot listen on
+        it (in use); the session is closed.
     """
+    try:
+        check_port(port)
+    except ViewerError:
+        session.close()
+        raise
     try:
         server = LiveServer(session, port)
     except OSError as exc:

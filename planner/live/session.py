@@ -13,7 +13,9 @@ and initial guess (as ``planner preview``) until a first solve succeeds, then th
 successful motion: a failed solve leaves it there, and the page greys it. Two entries of the
 history can be overlaid as ghosts (``compare/<slot>``: their keyframe postures as coloured
 collision meshes and their CoM paths); any entry with a motion is saved with
-:meth:`Solution.save` (atomic; ``planner view`` and :meth:`Solution.load` read it).
+:meth:`Solution.save` (atomic; ``planner view`` and :meth:`Solution.load` read it), a relative
+path in the session's ``save_dir`` (:data:`SAVE_DIR` under the working directory at the start,
+unless told otherwise; the page shows it).
 
 Margins are the smallest normalized CWC margin of each foot over its loaded points
 (:meth:`Solution.cwc_margins`: 1 at the cone's centre line, 0 on a face, negative outside), in
@@ -23,6 +25,7 @@ the planning cone, where it carries at least :data:`LOADED_SHARE` of the robot's
 from __future__ import annotations
 
 import contextlib
+import os
 import subprocess
 import threading
 import time
@@ -56,6 +59,8 @@ LOADED_SHARE = 0.05
 """Share of the robot's weight above which a sole's margin counts (below it the normalized margin is
 set by a vanishing normal force: a sole unloading before lift-off)."""
 PROGRESS_KEPT = 200  # iterations of the running solve kept for the page
+SAVE_DIR = "results"
+"""Where a relative save path goes, by default (under the working directory at the start)."""
 
 
 @dataclass
@@ -185,7 +190,8 @@ class _Job:
 class Session:
     """The live state of problem ``name`` built with ``params`` (the command line's ``-p``).
 
-    ``viewer=False`` runs without a meshcat server (tests of the request handling).
+    ``viewer=False`` runs without a meshcat server (tests of the request handling). ``save_dir``:
+    the directory a relative save path is taken in (resolved once, here; ``None``: :data:`SAVE_DIR`).
 
     Raises
     ------
@@ -195,8 +201,16 @@ class Session:
         If the meshcat server cannot start.
     """
 
-    def __init__(self, name: str, params: dict[str, Any] | None = None, viewer: bool = True) -> None:
+    def __init__(
+        self,
+        name: str,
+        params: dict[str, Any] | None = None,
+        viewer: bool = True,
+        save_dir: str | os.PathLike | None = None,
+    ) -> None:
         self.name = name
+        directory = Path(SAVE_DIR if save_dir is None else save_dir).expanduser()
+        self.save_dir = check_writable(directory, "dir", option="--save-dir").resolve()
         self.params = dict(params or {})
         self.controls = controls.describe(name, self.params)
         self.context = worker.context()
@@ -388,26 +402,34 @@ class Session:
 
     def save(self, entry_id: Any, path: Any) -> Path:
         """Save the motion of entry ``entry_id`` to ``path`` (``.npz``; :meth:`Solution.save`,
-        atomic); returns the path written.
+        atomic; a relative path in :attr:`save_dir`, ``~`` the user's home); returns the path
+        written.
 
         Raises
         ------
         OutputError
-            For a path that is not a writable ``.npz`` file.
+            For a path that is not a writable ``.npz`` file (:func:`planner.files.check_writable`:
+            also one the OS cannot take, such as one with a NUL or too long a name), checked first.
         ProblemError
-            For an entry without a motion.
+            For an unknown entry or one without a motion.
         """
+        if not isinstance(path, str) or not path.strip():
+            raise OutputError(f"path must be a file name ending in .npz, got {path!r}", name="path",
+                              value=path)
+        given = Path(path.strip())
+        if "\0" not in path:  # check_writable names a NUL; expanduser would raise for it
+            try:
+                given = given.expanduser()
+            except RuntimeError:
+                raise OutputError(f"path {path!r}: no home directory for {given.parts[0]!r}", name="path",
+                                  value=path) from None
+        target = check_writable(self.save_dir / given, "file", option="path")  # absolute: itself
+        if target.suffix != ".npz":
+            raise OutputError(f"path {target}: a result file name ends in .npz", name="path", value=path)
         entry = self.entry(entry_id)
         if entry.solution is None:
             raise ProblemError(f"entry {entry_id} has no motion to save ({entry.outcome})",
                                name="id", value=entry_id)
-        if not isinstance(path, str) or not path.strip():
-            raise OutputError(f"path must be a file name ending in .npz, got {path!r}", name="path",
-                              value=path)
-        target = Path(path.strip()).expanduser()
-        if target.suffix != ".npz":
-            raise OutputError(f"path {target}: a result file name ends in .npz", name="path", value=path)
-        check_writable(target, "file", option="path")
         return entry.solution.save(target).resolve()
 
     def entry(self, entry_id: Any) -> Entry:

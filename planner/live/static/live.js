@@ -127,6 +127,8 @@ function buildControls(data) {
   const solver = $("#solver tbody");
   data.solver.forEach((option) => solver.append(solverRow(option)));
   if (data.viewer) $("#viewer").src = data.viewer;
+  $("#save-dir").textContent = `(relative to ${data.save_dir})`;
+  $("#save-path").placeholder = `live-${data.problem}-ID.npz`;
   for (const input of document.querySelectorAll("[data-kind]")) {
     input.addEventListener("input", () => {
       if (input.dataset.kind === "keyframe") input.classList.toggle("edited", input.value !== input.dataset.original);
@@ -267,7 +269,7 @@ async function toggleGhost(id, on) {
 }
 
 async function saveEntry(id) {
-  const path = $("#save-path").value.trim() || `results/live-${controls.problem}-${id}.npz`;
+  const path = $("#save-path").value.trim() || `live-${controls.problem}-${id}.npz`;
   try {
     const saved = await call("POST", "/api/save", { id, path });
     $("#saved").textContent = `saved ${saved.path}`;
