@@ -76,7 +76,7 @@ def check_size(problem: Problem) -> Layout:
         intervals = sum(ph.intervals for ph in problem.phases)
         raise ProblemError(
             f"the NLP would have {layout.n_variables:,} variables ({layout.n_points:,} points x "
-            f"{layout.n_x} per point: {len(problem.phases)} phases, {intervals:,} intervals), more than "
+            f"{layout.n_x} per point: {len(problem.phases):,} phases, {intervals:,} intervals), more than "
             f"{limit:,}: its transcription and each Ipopt iteration would take minutes or more "
             "(docs/benchmarks.md, Problem size); give fewer knots or phases, or set "
             f"{ENVIRONMENT}={layout.n_variables} (0: no limit) to transcribe it anyway",
