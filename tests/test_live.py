@@ -482,7 +482,9 @@ def test_a_killed_page_server_leaves_no_process_behind(signum):
     a transcription of minutes), the fork server and the meshcat server must still end, by
     themselves, once the server is gone (checked in /proc)."""
     command = [sys.executable, "-m", "planner.cli", "live", PROBLEM, "-p", "knots=3"]
-    cli = subprocess.Popen(command, stdout=subprocess.PIPE, env=dict(os.environ, OMP_NUM_THREADS="1"))
+    # knots=2000 (756k variables) is over the size limit: the environment lifts it for the page
+    environment = dict(os.environ, OMP_NUM_THREADS="1", PLANNER_MAX_VARIABLES="0")
+    cli = subprocess.Popen(command, stdout=subprocess.PIPE, env=environment)
     started: list[int] = []
     try:
         url = _read_url(cli, SOLVE_TIMEOUT_S)

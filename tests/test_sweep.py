@@ -155,7 +155,7 @@ def test_grid_sweep_gives_the_values_of_direct_solves(pool_dir: Path, direct) ->
     assert manifest["problem"] == PROBLEM
     assert manifest["specs"][0]["grid"] == {"mu": [0.6, 0.8]} and manifest["specs"][0]["fixed"] == FIXED
     assert {"casadi", "pin", "dask", "python"} <= set(manifest["versions"])
-    assert manifest["created"] and manifest["defaults"]["sway"] == 0.06
+    assert manifest["created"] and manifest["defaults"] == problems.parameters(PROBLEM)
 
 
 def test_dask_local_cluster_gives_the_same_table(pool_dir: Path, tmp_path: Path) -> None:
