@@ -23,6 +23,7 @@ import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
+from planner import checks
 from planner.errors import OutputError, PlannerError, ProblemError
 from planner.files import check_writable
 from planner.terminal import Stages, parameter_table, robots_table
@@ -319,23 +320,16 @@ def _add_export(sub: argparse._SubParsersAction) -> None:
 
 
 def _parse_params(pairs: list[str]) -> dict[str, object]:
-    """``key=value`` pairs; values parsed as Python literals when they are (``3``, ``0.5``,
-    ``(0.03, 0.03)``, ``True``), as floats when Python reads them so (``nan``, ``inf``),
-    else strings. Whether a value fits its parameter is checked by ``problems.build``."""
-    import ast
-
+    """``key=value`` pairs, each value read by :func:`planner.checks.literal` (a Python literal:
+    ``3``, ``0.5``, ``(0.03, 0.03)``, ``True``; a float where Python reads one: ``nan``, ``inf``;
+    else the text; at most ``MAX_TEXT`` characters). Whether a value fits its parameter is
+    checked by ``problems.build``."""
     params: dict[str, object] = {}
     for pair in pairs:
         key, sep, text = pair.partition("=")
         if not sep or not key.strip():
             raise UserError(f"parameter {pair!r} is not key=value")
-        try:
-            params[key.strip()] = ast.literal_eval(text)
-        except (ValueError, SyntaxError, TypeError, MemoryError, RecursionError):
-            try:
-                params[key.strip()] = float(text)
-            except ValueError:
-                params[key.strip()] = text
+        params[key.strip()] = checks.literal(key.strip(), text, ProblemError)
     return params
 
 
@@ -484,12 +478,13 @@ def _add_solve(sub: argparse._SubParsersAction) -> None:
 
 
 def _cmd_live(args: argparse.Namespace) -> int:
-    from planner.live.server import HEARTBEAT_S, serve
+    from planner.live.server import HEARTBEAT_S, check_port, serve
     from planner.live.session import Session
 
+    check_port(args.port)
     params = _parse_params(args.param)
     print(f"planner live {args.problem}: starting the meshcat viewer and the solver ...", flush=True)
-    session = Session(args.problem, params)
+    session = Session(args.problem, params, save_dir=args.save_dir)
 
     def announce(url: str) -> None:
         print(f"planner live {args.problem}: open {url}  (Ctrl-C to stop)", flush=True)
@@ -511,6 +506,9 @@ def _add_live(sub: argparse._SubParsersAction) -> None:
     p.add_argument("-p", "--param", action="append", default=[], metavar="KEY=VALUE",
                    help="a build() parameter to start from, e.g. knots=4 (repeatable)")
     p.add_argument("--port", type=int, default=0, help="port on 127.0.0.1, 0 for a free one")
+    p.add_argument("--save-dir", metavar="DIR",
+                   help="where the page's relative save paths go (default: planner.live.session.SAVE_DIR "
+                   "under the working directory; the page shows it)")
     p.add_argument("--heartbeat", type=_positive(float), metavar="SECONDS",
                    help="stop once the page has sent no heartbeat for SECONDS (default: 30)")
     p.set_defaults(func=_cmd_live)
@@ -518,6 +516,7 @@ def _add_live(sub: argparse._SubParsersAction) -> None:
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
     from planner.sweep import make_spec, run_sweep
+    from planner.sweep.spec import MAX_CASES
 
     spec = make_spec(
         args.problem,
@@ -527,6 +526,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         seed=args.seed,
         fixed=_parse_params(args.param),
         ipopt=_parse_params(args.ipopt),
+        max_cases=MAX_CASES if args.max_cases is None else args.max_cases,
     )
     out = args.out or f"results/sweep-{args.problem}"
     report = run_sweep(
@@ -552,7 +552,10 @@ def _add_sweep(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--random", action="append", default=[], metavar="NAME=LOW:HIGH",
                    help="a uniformly sampled parameter (repeatable; needs --samples)")
     p.add_argument("--samples", type=int, default=0, help="number of random draws")
-    p.add_argument("--seed", type=int, default=0, help="seed of the random draws")
+    p.add_argument("--seed", type=int, default=0, help="seed of the random draws (>= 0)")
+    p.add_argument("--max-cases", type=int, metavar="N",
+                   help="refuse a sweep of more than N cases, before any is made "
+                   "(default: planner.sweep.spec.MAX_CASES)")
     p.add_argument("-p", "--param", action="append", default=[], metavar="KEY=VALUE",
                    help="a fixed build() parameter (repeatable)")
     p.add_argument("--ipopt", action="append", default=[], metavar="KEY=VALUE",
