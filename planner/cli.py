@@ -8,7 +8,7 @@ catalogue name or the path of a script with ``build(**params) -> Problem``
 (:func:`problems.load_module`). Help texts show every
 default. Output paths are checked before any work (:func:`planner.files.check_writable`).
 
-Errors: :class:`planner.errors.PlannerError` (a user's mistake, named), :class:`UserError`
+Errors: :class:`planner.errors.PlannerError` (a user's mistake, named), :class:`planner.arguments.UserError`
 (a malformed command-line value) and the OS's refusals on the user's paths (missing file,
 permission, directory) print ``planner CMD: error: ...`` and exit with status 2; anything
 else is a bug and shows its traceback. A failed solve or check exits with status 1.
@@ -23,55 +23,18 @@ import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from planner import checks
+from planner.arguments import (
+    IPOPT_PREFIX,
+    SCRIPT,
+    Parser,
+    RawHelpFormatter,
+    UserError,
+    parse_params,
+    positive,
+)
 from planner.errors import OutputError, PlannerError, ProblemError
 from planner.files import check_writable
 from planner.terminal import Stages, parameter_table, robots_table
-
-IPOPT_PREFIX = "ipopt."
-SCRIPT = "path/to/script.py with build(**params) -> Problem"
-
-
-class UserError(Exception):
-    """An error in what the user asked for; printed without a traceback."""
-
-
-class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
-    """Appends ``(default: ...)`` to every help text whose default says something
-    (not ``None``, ``False`` or an empty list, which mean "not given")."""
-
-    def _get_help_string(self, action: argparse.Action) -> str | None:
-        if action.default is None or action.default is False or action.default == []:
-            return action.help
-        return super()._get_help_string(action)
-
-
-class _RawHelpFormatter(_HelpFormatter, argparse.RawDescriptionHelpFormatter):
-    """Keeps the line breaks of a description and an epilog (a table of choices)."""
-
-
-class _Parser(argparse.ArgumentParser):
-    """The planner's parsers (the main one and every subcommand's) show their defaults."""
-
-    def __init__(self, *args, **kwargs) -> None:
-        kwargs.setdefault("formatter_class", _HelpFormatter)
-        super().__init__(*args, **kwargs)
-
-
-def _positive(kind: type) -> Callable[[str], int | float]:
-    """An argparse ``type`` that accepts a positive finite ``kind`` (int or float)."""
-
-    def parse(text: str) -> int | float:
-        try:
-            value = kind(text)
-        except ValueError:
-            value = None
-        if value is None or not 0 < value < float("inf"):
-            what = "integer" if kind is int else "number"
-            raise argparse.ArgumentTypeError(f"expected a positive {what}, got {text!r}")
-        return value
-
-    return parse
 
 
 def _cmd_robots(args: argparse.Namespace) -> int:
@@ -272,7 +235,7 @@ def _add_simulate(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--video", metavar="FILE",
                    help="render each replay (MuJoCo, offscreen) with the plan as a ghost: .mp4 or .gif; "
                    "several speeds: FILE_<speed>x.mp4")  # fmt: skip
-    p.add_argument("--fps", type=_positive(float), default=30.0, help="frames per second of --video")
+    p.add_argument("--fps", type=positive(float), default=30.0, help="frames per second of --video")
     p.add_argument("--size", default="640x480", metavar="WxH", help="frame size of --video, pixels")
     p.set_defaults(func=_cmd_simulate)
 
@@ -302,7 +265,7 @@ def _add_export(sub: argparse._SubParsersAction) -> None:
     )
     p = sub.add_parser(
         "export", help="write a result at a control rate for controllers, data tools and log viewers",
-        formatter_class=_RawHelpFormatter,
+        formatter_class=RawHelpFormatter,
         description="Samples the motion at --rate Hz on the scheme's interpolant (t0 + k / rate up to the\n"
         "end) and writes time, q, v, a, tau (planned with full dynamics, else inverse dynamics with the\n"
         "contact wrenches), each contact's wrench in its sole frame and in world axes, CoP, CoM,\n"
@@ -312,25 +275,11 @@ def _add_export(sub: argparse._SubParsersAction) -> None:
     )  # fmt: skip
     p.add_argument("result", help="solution file (.npz) written by `planner solve`")
     p.add_argument("--format", choices=list(FORMATS), default="csv", help="file format (see below)")
-    p.add_argument("--rate", type=_positive(float), default=100.0, metavar="HZ", help="sample rate, Hz")
+    p.add_argument("--rate", type=positive(float), default=100.0, metavar="HZ", help="sample rate, Hz")
     p.add_argument("--out", metavar="PATH",
                    help="output file (default: RESULT with the format's suffix; joint_trajectory: "
                    "YAML if it ends in .yaml or .yml)")  # fmt: skip
     p.set_defaults(func=_cmd_export)
-
-
-def _parse_params(pairs: list[str]) -> dict[str, object]:
-    """``key=value`` pairs, each value read by :func:`planner.checks.literal` (a Python literal:
-    ``3``, ``0.5``, ``(0.03, 0.03)``, ``True``; a float where Python reads one: ``nan``, ``inf``;
-    else the text; at most ``MAX_TEXT`` characters). Whether a value fits its parameter is
-    checked by ``problems.build``."""
-    params: dict[str, object] = {}
-    for pair in pairs:
-        key, sep, text = pair.partition("=")
-        if not sep or not key.strip():
-            raise UserError(f"parameter {pair!r} is not key=value")
-        params[key.strip()] = checks.literal(key.strip(), text, ProblemError)
-    return params
 
 
 def _cmd_problems(args: argparse.Namespace) -> int:
@@ -380,7 +329,7 @@ def _cmd_solve(args: argparse.Namespace) -> int:
         raise OutputError(f"--out {out}: a result file name ends in .npz", name="--out", value=str(out))
     if out is not None:
         check_writable(out, "file", option="--out")
-    params = _parse_params(args.param)
+    params = parse_params(args.param)
     ipopt = _ipopt_options(args, params)
     if args.scheme:
         params["scheme"] = args.scheme
@@ -428,7 +377,7 @@ def _cmd_preview(args: argparse.Namespace) -> int:
     from planner.api import initial_guess
     from planner.viz import draw_preview, preview, recording_visualizer, save_html
 
-    problem = problems.build(args.problem, **_parse_params(args.param))
+    problem = problems.build(args.problem, **parse_params(args.param))
     t, q, keyframes = initial_guess(problem)
     print(f"{args.problem}: {len(keyframes)} keyframe postures, initial guess over {t[-1]:.2f} s")
     if args.html:
@@ -465,9 +414,9 @@ def _add_solve(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--scheme", choices=["trapezoidal", "hermite-simpson"],
                    help="collocation scheme (default: the problem's)")
     p.add_argument("--dynamics", choices=["centroidal", "full"], help="dynamics (default: the problem's)")
-    p.add_argument("--max-iter", type=_positive(int), metavar="N",
+    p.add_argument("--max-iter", type=positive(int), metavar="N",
                    help="stop Ipopt after N iterations (Ipopt's max_iter; default: 500)")
-    p.add_argument("--time-limit", type=_positive(float), metavar="SECONDS",
+    p.add_argument("--time-limit", type=positive(float), metavar="SECONDS",
                    help="stop Ipopt after SECONDS of wall time (Ipopt's max_wall_time; default: none)")
     p.add_argument("--out", metavar="FILE.npz",
                    help="result file (default: results/PROBLEM.npz; a script: its file name without .py)")
@@ -482,7 +431,7 @@ def _cmd_live(args: argparse.Namespace) -> int:
     from planner.live.session import Session
 
     check_port(args.port)
-    params = _parse_params(args.param)
+    params = parse_params(args.param)
     print(f"planner live {args.problem}: starting the meshcat viewer and the solver ...", flush=True)
     session = Session(args.problem, params, save_dir=args.save_dir)
 
@@ -509,7 +458,7 @@ def _add_live(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--save-dir", metavar="DIR",
                    help="where the page's relative save paths go (default: planner.live.session.SAVE_DIR "
                    "under the working directory; the page shows it)")
-    p.add_argument("--heartbeat", type=_positive(float), metavar="SECONDS",
+    p.add_argument("--heartbeat", type=positive(float), metavar="SECONDS",
                    help="stop once the page has sent no heartbeat for SECONDS (default: 30)")
     p.set_defaults(func=_cmd_live)
 
@@ -524,8 +473,8 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         random=args.random,
         samples=args.samples,
         seed=args.seed,
-        fixed=_parse_params(args.param),
-        ipopt=_parse_params(args.ipopt),
+        fixed=parse_params(args.param),
+        ipopt=parse_params(args.ipopt),
         max_cases=MAX_CASES if args.max_cases is None else args.max_cases,
     )
     out = args.out or f"results/sweep-{args.problem}"
@@ -612,8 +561,8 @@ COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="planner", description="Whole-body motion planning with the Contact Wrench Cone")
-    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    parser = Parser(prog="planner", description="Whole-body motion planning with the Contact Wrench Cone")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
     for add in COMMANDS:
         add(sub)
     return parser

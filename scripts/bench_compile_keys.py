@@ -18,7 +18,7 @@ from collections import defaultdict
 
 import problems
 from planner import codegen
-from planner.cli import _parse_params
+from planner.arguments import parse_params
 from planner.nlp import NLP
 
 CASES = (
@@ -37,7 +37,7 @@ numbers (friction, cone scale, targets, durations)."""
 def parse(case: str) -> tuple[str, dict]:
     """``name,key=value,...`` as (name, parameters), the values as ``planner solve -p`` reads them."""
     name, *pairs = case.split(",")
-    return name, _parse_params(pairs)
+    return name, parse_params(pairs)
 
 
 def main() -> None:

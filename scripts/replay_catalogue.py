@@ -49,7 +49,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import planner  # noqa: E402
 import problems  # noqa: E402
 from planner import solver  # noqa: E402
-from planner.cli import UserError, _parse_params  # noqa: E402
+from planner.arguments import UserError, parse_params  # noqa: E402
 from planner.errors import PlannerError, ProblemError  # noqa: E402
 from planner.files import atomic_write, check_writable  # noqa: E402
 from planner.problem import Problem  # noqa: E402
@@ -168,7 +168,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             problems.get(name)
         built = [  # every problem built, so checked, before any solve
             (label_of(name, params), problems.build(name, **params))
-            for name, params in split_params(names, _parse_params(args.param)).items()
+            for name, params in split_params(names, parse_params(args.param)).items()
         ]
         controllers = [check_controller(c.strip()) for c in args.controllers.split(",") if c.strip()]
         try:

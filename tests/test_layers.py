@@ -77,7 +77,15 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
     ("catalogue", ("problems", "planner.sweep")),
     (
         "entry points",
-        ("planner.api", "planner.terminal", "planner.pipeline", "planner.cli", "planner.live", "planner"),
+        (
+            "planner.api",
+            "planner.terminal",
+            "planner.pipeline",
+            "planner.arguments",
+            "planner.cli",
+            "planner.live",
+            "planner",
+        ),
     ),
 ]
 
