@@ -282,7 +282,8 @@ def make_spec(
         )
     spec = SweepSpec(problem, grid_axes, random_axes, samples, seed, fixed, ipopt)
     if max_cases is not None and spec.n_cases > max_cases:
-        sizes = [f"{len(a.values)} {a.name}" for a in grid_axes] + ([f"{samples} samples"] if samples else [])
+        sizes = [f"{len(a.values):,} {a.name}" for a in grid_axes]
+        sizes += [f"{samples:,} samples"] if samples else []
         raise _too_many(f"the sweep ({' x '.join(sizes)})", spec.n_cases, max_cases, "cases")
     _check_ipopt(ipopt, [a for a in grid_axes + random_axes if _is_ipopt(a.name)])
     return spec
