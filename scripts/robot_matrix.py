@@ -19,6 +19,11 @@ torque limits are below what the defaults need (the ``options`` column names wha
   in the default time the plan is at a torque limit at 7 (torque weight 1) to 15 (0.1) of its
   43 points, and the replay tilts the soles at the landing on the second tread; within 85 % of
   the limits Ipopt finds no plan in 500 iterations.
+* romeo turns in 1.2 s swings and 0.6 s double supports (0.8 and 0.4 s by default): in the
+  default time its joints are at their torque limits for 5.5 s of the replay (its hip yaws, of
+  9.2 N m, for 2.7 and 1.7 s), and whether the soles stay flat turns on floating-point rounding
+  (the same plan replayed in three processes: flat, a fall, flat); in the longer time no point of
+  the plan is at a limit and no joint reaches one in the replay.
 
     OMP_NUM_THREADS=1 .venv/bin/python scripts/robot_matrix.py [--robots a,b] [--problems a,b]
         [--knots K] [--dynamics centroidal|full] [--simulate]
@@ -50,6 +55,7 @@ PROBLEMS = ("step", "sway", "walk", "turn", "stairs")
 SETTINGS: dict[str | tuple[str, str], dict[str, Any]] = {
     "romeo": {"dynamics": "full"},
     ("romeo", "stairs"): {"swing": 1.5, "support": 1.2},
+    ("romeo", "turn"): {"swing": 1.2, "double": 0.6},
 }
 """The options and parameters a robot (or a robot on a problem) plans with besides the problem's
 defaults (module docstring)."""
