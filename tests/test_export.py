@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
+import yaml
 from conftest import synthetic_solution
 
 import robots
@@ -284,7 +285,6 @@ def test_the_joint_trajectory_has_the_messages_layout(written, full, kind) -> No
     if kind == "json":
         msg = json.loads(Path(path).read_text())
     else:
-        yaml = pytest.importorskip("yaml")
         msg = yaml.safe_load(Path(path).read_text())
     check_layout(msg, "trajectory_msgs/JointTrajectory")
     joints = msg["joint_names"]
@@ -304,7 +304,6 @@ def test_the_joint_trajectory_has_the_messages_layout(written, full, kind) -> No
 
 
 def test_yaml_floats_read_as_floats_in_yaml_1_1() -> None:
-    yaml = pytest.importorskip("yaml")
     for x in (1e-05, -2.5e-12, 3e20, 0.1, 1.0, -0.0, 123456789.0):
         assert yaml.safe_load(yaml_float(x)) == x and isinstance(yaml.safe_load(yaml_float(x)), float)
 

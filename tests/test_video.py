@@ -4,16 +4,15 @@ Talos sway of tests/conftest.py under the joint PD, with little settling and hol
 
 from __future__ import annotations
 
+import imageio_ffmpeg
 import numpy as np
 import pytest
 from conftest import synthetic_solution
 
 import robots
 from planner.errors import SimulationError
-
-imageio_ffmpeg = pytest.importorskip("imageio_ffmpeg")
-from planner.sim.simulate import scene, simulate  # noqa: E402
-from planner.sim.video import check_video, frame_steps, render_video  # noqa: E402
+from planner.sim.simulate import scene, simulate
+from planner.sim.video import check_video, frame_steps, render_video
 
 ROBOT = robots.load("talos")
 FPS, WIDTH, HEIGHT = 10.0, 96, 64
