@@ -37,7 +37,7 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike
 
-from planner import codegen
+from planner import codegen, compiler
 
 
 @dataclass
@@ -218,7 +218,7 @@ class BlockNLP:
         cached = {k: codegen.load(fn) if on else None for k, fn in functions.items()}
         missing = [fn for k, fn in functions.items() if cached[k] is None]
         if on and missing:
-            codegen.compile_later(missing)
+            compiler.compile_later(missing)
             waiting = codegen.queued()
             self.queued_blocks = sum(cached[k] is None and k in waiting for k in keys)
         self.compiled_blocks = sum(cached[k] is not None for k in keys)

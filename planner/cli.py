@@ -343,7 +343,7 @@ def _cmd_solve(args: argparse.Namespace) -> int:
         IPOPT_PREFIX + key: value for key, value in ipopt.items()}}.items())
     stages = Stages(sys.stdout)
     stages.say(f"planner solve {args.problem}{given} -> {out}")
-    outcome = solve_problem(args.problem, params, ipopt, out, stages, quiet=args.quiet)
+    outcome = solve_problem(args.problem, params, ipopt, out, stages, quiet=args.quiet, stance=args.stance)
     if outcome.error is not None:
         print(f"planner solve: error: cannot write --out {out} ({outcome.error}); the result is saved in "
               f"{outcome.path}", file=sys.stderr)
@@ -421,6 +421,9 @@ def _add_solve(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", metavar="FILE.npz",
                    help="result file (default: results/PROBLEM.npz; a script: its file name without .py)")
     p.add_argument("--view", action="store_true", help="play the result in meshcat")
+    p.add_argument("--stance", action="store_true",
+                   help="also print the stance report (GIWC margins and static CoM regions; "
+                   "`planner verify` prints it too): about a second more")
     p.add_argument("-q", "--quiet", action="store_true",
                    help="one progress line (iteration, infeasibilities) instead of Ipopt's iteration table")
     p.set_defaults(func=_cmd_solve)
@@ -544,6 +547,44 @@ def _add_sweep_plot(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_cmd_sweep_plot)
 
 
+def _cmd_cache(args: argparse.Namespace) -> int:
+    from planner import cache_admin
+
+    if args.action == "list":
+        print(cache_admin.report())
+    elif args.action == "clear":
+        both = not (args.blocks or args.robots)
+        files, freed = cache_admin.clear(blocks=both or args.blocks, robots=both or args.robots)
+        print(f"planner cache clear: {files} file(s) deleted, {freed / 2**20:.1f} MB freed")
+    else:
+        def said(done: int, total: int, name: str, seconds: float) -> None:
+            print(f"  compiled {done}/{total}: {name} ({seconds:.1f} s)", flush=True)
+
+        names = args.problems
+        print(f"planner cache warm: transcribing {', '.join(names)}" if names else
+              "planner cache warm: compiling the queue", flush=True)  # fmt: skip
+        compiled, seconds = cache_admin.warm(names, parse_params(args.param), on_block=said)
+        print(f"planner cache warm: {compiled} block(s) compiled in {seconds:.1f} s")
+    return 0
+
+
+def _add_cache(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "cache", help="list, prepare (warm) or clear the caches of compiled derivatives and robots",
+        description="list: every entry with its size and last use, what is queued and compiling; "
+        "warm [PROBLEM ...]: transcribe the problems and compile their derivative blocks now, in the "
+        "foreground (no PROBLEM: compile the queue); clear: delete the entries (--blocks or --robots alone).",
+    )
+    p.add_argument("action", nargs="?", choices=["list", "warm", "clear"], default="list")
+    p.add_argument("problems", nargs="*", metavar="PROBLEM",
+                   help=f"with warm: catalogued problems or scripts {SCRIPT}")
+    p.add_argument("-p", "--param", action="append", default=[], metavar="KEY=VALUE",
+                   help="with warm: a build() parameter for every PROBLEM, e.g. robot=talos_legs")
+    p.add_argument("--blocks", action="store_true", help="with clear: the compiled derivatives only")
+    p.add_argument("--robots", action="store_true", help="with clear: the built robots only")
+    p.set_defaults(func=_cmd_cache)
+
+
 COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [
     _add_robots,
     _add_problems,
@@ -557,6 +598,7 @@ COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [
     _add_export,
     _add_sweep,
     _add_sweep_plot,
+    _add_cache,
 ]
 
 
@@ -568,10 +610,29 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def finish_compiler() -> None:
+    """End the compiler this command started (:func:`planner.compiler.finish`), saying on
+    stderr when it waits for it and what it leaves queued."""
+    if "planner.compiler" not in sys.modules:
+        return
+    from planner import compiler
+    from planner.terminal import compile_left, compile_waiting
+
+    def waiting(blocks: int, seconds: float) -> None:
+        print(compile_waiting(blocks, seconds), file=sys.stderr, flush=True)
+
+    finished = compiler.finish(on_wait=waiting)
+    if finished.started and finished.left:
+        print(compile_left(finished.left, finished.left_seconds), file=sys.stderr, flush=True)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        return int(args.func(args) or 0)
+        try:
+            return int(args.func(args) or 0)
+        finally:
+            finish_compiler()
     except (PlannerError, UserError) as exc:
         print(f"planner {args.command}: error: {exc}", file=sys.stderr)
         return 2

@@ -78,3 +78,7 @@ class MissingExtraError(PlannerError):
 
 class ExportError(PlannerError):
     """An export that cannot be written: an unknown format, a rate that gives no or too many samples."""
+
+
+class CacheBusyError(PlannerError):
+    """A cache that cannot be changed now: a compiler is working on it."""

@@ -1,6 +1,6 @@
 """The solve of ``planner solve``, stage by stage: load the robot, build the problem, transcribe
-it, create Ipopt, solve, verify, report the stances' stability and save the result, each stage
-timed and announced on one line (:class:`planner.terminal.Stages`).
+it, create Ipopt, solve, verify, report the stances' stability (on request) and save the result,
+each stage timed and announced on one line (:class:`planner.terminal.Stages`).
 
 The problem is a catalogue name or the path of a script (``build(**params) -> Problem``,
 :func:`problems.load_module`); the robot is loaded apart, before the problem is built, when
@@ -70,11 +70,13 @@ def solve_problem(
     out: Path,
     stages: Stages,
     quiet: bool = False,
+    stance: bool = False,
 ) -> Outcome:
     """Build ``problem`` (a catalogue name or a script's path) with ``params``, solve it with
     the Ipopt options ``ipopt``, print each stage, the summary, the CWC margins, the
-    verification and the stance report on ``stages.stream``, and save to ``out`` (or a
-    fallback: :func:`save_result`). ``quiet``: one progress line instead of Ipopt's table.
+    verification (and with ``stance`` the stance report: a second, Qhull's and scipy's) on
+    ``stages.stream``, and save to ``out`` (or a fallback: :func:`save_result`). ``quiet``:
+    one progress line instead of Ipopt's table.
 
     Raises
     ------
@@ -87,7 +89,6 @@ def solve_problem(
     from planner import codegen
     from planner.api import transcribe, verify
     from planner.solver import IpoptSolver, check_options, free_variables
-    from planner.stance_report import stance_stability
 
     stream = stages.stream
     check_options(ipopt)
@@ -131,8 +132,12 @@ def solve_problem(
     if progress:
         progress.close()
     report = verify(solution, robot)
-    for text in (solve_summary(solution), cwc_margin_lines(solution), str(report),
-                 str(stance_stability(solution, robot))):  # fmt: skip
+    texts = [solve_summary(solution), cwc_margin_lines(solution), str(report)]
+    if stance:
+        from planner.stance_report import stance_stability
+
+        texts.append(str(stance_stability(solution, robot)))
+    for text in texts:
         if text:
             print(text, file=stream, flush=True)
     path, error = save_result(solution, out)

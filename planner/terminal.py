@@ -173,11 +173,23 @@ def derivatives_detail(block_nlp: BlockNLP) -> str:
 
 
 def compile_note(block_nlp: BlockNLP, log: Path) -> str:
-    """What the planner left compiling: the blocks queued for the background compiler (their
-    derivatives interpreted this time), where its log is and how to turn it off; empty when
-    nothing is queued."""
+    """What the planner is compiling: the blocks queued (their derivatives interpreted this
+    time), compiled at idle priority while this command runs; where the log is and how to turn
+    it off; empty when nothing is queued."""
     if not block_nlp.queued_blocks:
         return ""
-    return (f"note: {block_nlp.queued_blocks} block(s) interpreted this time and queued for compiling in the "
-            f"background at idle priority, for the next solve of this structure (log: {log}; "
+    return (f"note: {block_nlp.queued_blocks} block(s) interpreted this time and compiling at idle priority "
+            f"while this command runs, for the next solve of this structure (log: {log}; "
             "PLANNER_COMPILE=0 turns compiling off)")  # fmt: skip
+
+
+def compile_waiting(blocks: int, seconds: float) -> str:
+    """The line said before the end of a command waits for the compiler."""
+    return (f"compiling: finishing {blocks} queued block(s), about {seconds:.0f} s "
+            "(Ctrl-C skips; PLANNER_COMPILE_WAIT=0 never waits)")
+
+
+def compile_left(left: int, seconds: float) -> str:
+    """The line said when a command stops its compiler with blocks still queued."""
+    return (f"compiling: stopped with {left} block(s) queued (about {seconds:.0f} s of gcc): "
+            "`planner cache warm` compiles them now, else the next solves go on with them")

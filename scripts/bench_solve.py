@@ -10,11 +10,11 @@ does); the parent measures its wall time, the child each stage. Per problem and 
   functions created with CSE (``NLP(problem, cse=True)``);
 * ``cold``: the planner's path with an empty cache directory (``XDG_CACHE_HOME`` a new temporary
   directory): the robot is built and cached, the block derivatives are interpreted and queued
-  for the background compiler (:mod:`planner.codegen`), which runs meanwhile, as on a user's
-  first run (after each cold run but the first, its compiler is stopped);
+  for the compiler (:mod:`planner.compiler`), which runs meanwhile and ends with the run, as on
+  a user's first run;
 * ``cached``: the robot cache of a previous run, derivatives interpreted (``PLANNER_COMPILE=0``);
-* ``compiled``: the robot cache and the compiled derivatives of the first cold run, once its
-  background compile finished (how long that took is printed, with ``compile.log``).
+* ``compiled``: the robot cache and the compiled derivatives of the first cold run's problem,
+  compiled by ``planner cache warm`` (how long that took is printed, with ``compile.log``).
 
 Times are wall clock (s), medians of ``--repeat`` runs, and the child process's CPU time (s);
 the ratios are base / mode. Per mode
@@ -26,17 +26,27 @@ targets are checked: ``compiled`` wall ≤ 1.5 s (second run), ``cold`` wall ≤
 The last table is a warm start: talos_step solved, its last CoM keyframe moved 1 cm along its
 first free axis, then solved cold and warm-started from the first solution.
 
+``--goals`` prints instead the solve-time goals of the planner, each measured with
+``planner solve`` in fresh processes (median of ``--repeat``), for this tree and, with
+``--baseline-tree DIR`` (a checkout of an earlier commit), for that tree in the same run:
+the step's first run (empty caches) and what it leaves running, its second run (compiled
+blocks: ``planner cache warm`` here, the baseline's own compiler waited for), the paper's
+problem and the 8-step walk on talos_legs (centroidal and full dynamics), with the verdict
+against each target.
+
     python scripts/bench_solve.py [--repeat 3] [--problems talos_step,...] [--schemes ...]
         [-p knots=3] [--no-baseline] [--no-warm] [--cli]
+    python scripts/bench_solve.py --goals [--baseline-tree /path/to/old/checkout] [--repeat 3]
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
+import re
 import shutil
-import signal
 import statistics
 import subprocess
 import sys
@@ -44,6 +54,7 @@ import tempfile
 import time
 from pathlib import Path
 
+ROOT = Path(__file__).resolve().parents[1]
 STAGES = ("imports", "robot", "transcription", "creation", "solve", "save", "total")
 MODES = ("base", "cold", "cached", "compiled")
 PER_ITERATION = ("hessian", "jacobian", "functions", "ipopt")
@@ -160,60 +171,68 @@ def codegen_dir(cache: Path) -> Path:
     return cache / "cwc-planner" / "codegen"
 
 
-def wait_for_compiler(cache: Path, queue: bool = True, timeout: float = 3600.0) -> float:
-    """Wall seconds until no background compiler of ``cache`` runs (and, with ``queue``, its
-    queue is empty)."""
-    from planner import codegen
+def compiler_busy(cache: Path) -> bool:
+    """Whether a compiler holds ``cache``'s lock or blocks wait in its queue (read from the
+    files, so that it works for a baseline tree's compiler too)."""
+    import fcntl
 
-    start = time.perf_counter()
     directory = codegen_dir(cache)
-    while time.perf_counter() - start < timeout:
-        if codegen.compiler_running(directory) is None and not (queue and list(directory.glob("*.casadi"))):
-            break
-        time.sleep(1.0)
-    return time.perf_counter() - start
-
-
-def stop_compiler(cache: Path) -> None:
-    """Stop the background compiler a cold run of this benchmark started in ``cache`` (its
-    process group: the compiler and its gcc)."""
-    from planner import codegen
-
-    pid = codegen.compiler_running(codegen_dir(cache))
-    if pid is not None:
+    if list(directory.glob("*.casadi")):
+        return True
+    lock = directory / "compile.lock"
+    if not lock.exists():
+        return False
+    with open(lock, "a") as f:
         try:
-            os.killpg(pid, signal.SIGTERM)
-        except ProcessLookupError:
-            pass
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            return True
+        fcntl.flock(f, fcntl.LOCK_UN)
+    return False
+
+
+def warm(tree: Path, cache: Path, name: str, params: list[str]) -> float:
+    """Wall seconds of ``planner cache warm NAME`` of ``tree`` into ``cache``; for a tree
+    without that command (a baseline), a solve whose detached compiler is then waited for."""
+    env = {**os.environ, "XDG_CACHE_HOME": str(cache), "OMP_NUM_THREADS": "1", "PLANNER_COMPILE": "1"}
+    tick = time.perf_counter()
+    args = [a for p in params for a in ("-p", p)]
+    done = subprocess.run([sys.executable, "-m", "planner.cli", "cache", "warm", name, *args], cwd=tree,
+                          env=env, capture_output=True, text=True, check=False)  # fmt: skip
+    if done.returncode == 2 and "invalid choice: 'cache'" in done.stderr:
+        out = str(cache / "w.npz")
+        command = [sys.executable, "-m", "planner.cli", "solve", name, *args, "-q", "--out", out]
+        subprocess.run(command, cwd=tree, env=env, capture_output=True, check=False)
+        while compiler_busy(cache):
+            time.sleep(1.0)
+    return time.perf_counter() - tick
 
 
 def measure(name: str, scheme: str, params: str, repeat: int, baseline: bool, work: Path) -> dict[str, dict]:
     """Median runs of each mode; ``cached`` and ``compiled`` reuse the cache the first ``cold``
-    run filled, ``compiled`` once its background compile has finished."""
+    run filled, ``compiled`` once ``planner cache warm`` has compiled its blocks."""
     out = str(work / "result.npz")
     modes = ("base", "cold") if baseline else ("cold",)
     runs: dict[str, list[dict]] = {m: [] for m in (*modes, "cached", "compiled")}
     shared = Path(tempfile.mkdtemp(dir=work))
     info: dict = {"cache": shared}
+    pairs = [f"{k}={json.dumps(v)}" for k, v in json.loads(params).items()] + [f"scheme={json.dumps(scheme)}"]
     for round_ in range(repeat):  # interleaved, so that a change of load hits every mode alike
         for mode in modes:
             cache = shared if mode == "cold" and round_ == 0 else Path(tempfile.mkdtemp(dir=work))
             runs[mode].append(child([name, scheme, mode, out, params], cache, compile_=mode == "cold"))
             if mode == "cold" and round_ == 0:
-                info["compile_wall"] = wait_for_compiler(shared)
+                info["compile_wall"] = warm(ROOT, shared, name, pairs)
                 log = codegen_dir(shared) / "compile.log"
                 info["compile_log"] = log.read_text() if log.exists() else ""
-            elif mode == "cold":
-                stop_compiler(cache)
         runs["cached"].append(child([name, scheme, "cached", out, params], shared, compile_=False))
         runs["compiled"].append(child([name, scheme, "compiled", out, params], shared))
     return {mode: median(r) for mode, r in runs.items()}, info
 
 
 def cli_runs(name: str, work: Path, filled: Path) -> list[float]:
-    """Wall seconds of ``planner solve NAME`` run twice: with an empty cache (its background
-    compiler stopped after it), then with the cache ``filled`` by :func:`measure` copied in
-    (robot and compiled derivatives: the same as after the first run's compile)."""
+    """Wall seconds of ``planner solve NAME`` run twice: with an empty cache, then with the
+    cache ``filled`` by :func:`measure` copied in (robot and compiled derivatives)."""
     cache = Path(tempfile.mkdtemp(dir=work))
     env = {**os.environ, "XDG_CACHE_HOME": str(cache), "PLANNER_COMPILE": "1"}
     out = str(work / "cli.npz")
@@ -224,10 +243,75 @@ def cli_runs(name: str, work: Path, filled: Path) -> list[float]:
         subprocess.run(command, env=env, capture_output=True, check=False)
         walls.append(time.perf_counter() - tick)
         if run == 0:
-            stop_compiler(cache)
-            wait_for_compiler(cache, queue=False)  # the stopped compiler's blocks may stay queued
             shutil.copytree(filled / "cwc-planner", cache / "cwc-planner", dirs_exist_ok=True)
     return walls
+
+
+#: The goals: (row, problem, its -p parameters, other `planner solve` flags, target seconds,
+#: what the target bounds).
+WALK = ["robot=talos_legs", "steps=8", "step_length=0.3"]
+GOAL_ROWS = (
+    ("step, first run (nothing cached)", "step", [], [], 3.0, "wall"),
+    ("step, second run (compiled)", "step", [], [], 1.0, "wall"),
+    ("step, second run: the solver", "step", [], [], 0.4, "solve"),
+    ("paper_single_support (compiled)", "paper_single_support", [], [], 6.0, "solve"),
+    ("walk 8 x 0.3 m on talos_legs, centroidal", "walk", WALK, [], 1.0, "solve"),
+    ("walk 8 x 0.3 m on talos_legs, full dynamics", "walk", WALK, ["--dynamics", "full"], 2.70, "solve"),
+)
+#: Catalogue names of a baseline tree from before the robot-neutral names.
+OLD_NAMES = {"step": "talos_step", "walk": "talos_walk"}
+
+
+def _solve_run(tree: Path, cache: Path, name: str, params: list[str], flags: list[str], marker: str) -> dict:
+    """One ``planner solve`` of ``tree`` in a fresh process: wall, Ipopt's solve time, the
+    motion's duration, the status, and the processes left running with ``marker`` in their
+    environment 1 s after it returned."""
+    env = {**os.environ, "XDG_CACHE_HOME": str(cache), "OMP_NUM_THREADS": "1", "PLANNER_COMPILE": "1",
+           "BENCH_SOLVE_MARKER": marker}  # fmt: skip
+    args = [a for p in params for a in ("-p", p)] + flags
+    tick = time.perf_counter()
+    done = subprocess.run([sys.executable, "-m", "planner.cli", "solve", name, *args, "-q", "--out",
+                           str(cache / "out.npz")], cwd=tree, env=env, capture_output=True, text=True,
+                          check=False)  # fmt: skip
+    wall = time.perf_counter() - tick
+    time.sleep(1.0)
+    left = 0
+    for environ in Path("/proc").glob("[0-9]*/environ"):
+        with contextlib.suppress(OSError):
+            left += f"BENCH_SOLVE_MARKER={marker}".encode() in environ.read_bytes()
+    found = {key: re.search(pattern, done.stdout) for key, pattern in
+             (("solve", r"solve time: ([0-9.]+) s"), ("duration", r"duration: ([0-9.]+) s"),
+              ("status", r"status: (\S+)"), ("iterations", r"iterations: (\d+)"))}  # fmt: skip
+    return {"wall": wall, "left": left, **{k: (m.group(1) if m else "?") for k, m in found.items()}}
+
+
+def goals(trees: dict[str, Path], repeat: int, work: Path) -> None:
+    """The goal table: each row for each tree, medians of ``repeat`` fresh processes."""
+    import uuid
+
+    print(f"{'goal':<46} {'tree':<9} {'wall s':>7} {'solve s':>8} {'iters':>6} {'T s':>7} {'left':>5} "
+          f"{'status':<24} verdict")  # fmt: skip
+    for label, name, params, flags, target, column in GOAL_ROWS:
+        for tree_name, tree in trees.items():
+            problem = name if (tree / "problems" / f"{name}.py").exists() else OLD_NAMES.get(name, name)
+            runs = []
+            for _ in range(repeat):
+                cache = Path(tempfile.mkdtemp(dir=work))
+                if "first" not in label:
+                    dynamics = [f"dynamics={flags[1]}"] if flags else []
+                    warm(tree, cache, problem, params + dynamics)
+                runs.append(_solve_run(tree, cache, problem, params, flags, uuid.uuid4().hex))
+            wall = statistics.median(r["wall"] for r in runs)
+            solve = statistics.median(float(r["solve"]) if r["solve"] != "?" else float("nan") for r in runs)
+            value = wall if column == "wall" else solve
+            verdict = "met" if value <= target else f"missed by {value - target:.2f} s"
+            first = runs[0]
+            print(f"{label:<46} {tree_name:<9} {wall:>7.2f} {solve:>8.2f} {first['iterations']:>6} "
+                  f"{first['duration']:>7} {max(r['left'] for r in runs):>5} {first['status']:<24} "
+                  f"{verdict} (<= {target:g} s {column})", flush=True)  # fmt: skip
+    print("wall: the process from start to exit; solve: Ipopt's; T: the motion's duration; left: processes "
+          "of the run still alive 1 s after it returned; the full-dynamics walk's target is Crocoddyl's "
+          "Talos-legs walking example (8 steps, BoxFDDP) at 2.70 s measured on this machine")
 
 
 def main() -> None:
@@ -240,8 +324,15 @@ def main() -> None:
     parser.add_argument("--no-warm", action="store_true")
     parser.add_argument("--cli", action="store_true",
                         help="also time `planner solve` of the first problem (default scheme: list it first)")
+    parser.add_argument("--goals", action="store_true", help="the goal table (see above)")
+    parser.add_argument("--baseline-tree", type=Path, help="with --goals: a checkout to compare")
     parser.add_argument("--child", nargs="+", help=argparse.SUPPRESS)
     args = parser.parse_args()
+    if args.goals:
+        trees = {"this": ROOT, **({"baseline": args.baseline_tree.resolve()} if args.baseline_tree else {})}
+        with tempfile.TemporaryDirectory() as tmp:
+            goals(trees, args.repeat, Path(tmp))
+        return
     if args.child:
         if args.child[0] == "warm":
             print(json.dumps(warm_once(*args.child[1:3])))
@@ -278,7 +369,7 @@ def main() -> None:
                         )
                         label = f"base/{mode}"
                         print(f"{'':<27} {'':<15} {label:<8} {'':<26} {'':>5}{ratios}")
-                print(f"background compile after the first cold run: {info['compile_wall']:.0f} s wall, log:")
+                print(f"planner cache warm after the first cold run: {info['compile_wall']:.0f} s wall, log:")
                 print("".join(f"  {line}" for line in info["compile_log"].splitlines(keepends=True)), end="")
                 if name == "talos_step" and scheme == "trapezoidal":
                     for goal, (mode, column, limit) in GOALS.items():

@@ -539,8 +539,9 @@ def test_a_script_gets_the_stages_summary_and_verification(script_solved, solved
     assert stages == sorted(stages)
     assert "talos: nq 39" in lines[stages[0]]
     for heading in ("status: Solve_Succeeded", "robot time: ", "smallest CWC margin of left_foot",
-                    "dynamics: base rows", "whole-stance stability", "saved "):  # fmt: skip
+                    "dynamics: base rows", "saved "):  # fmt: skip
         assert heading in out, heading
+    assert "whole-stance stability" not in out  # on request: --stance, or `planner verify`
     assert re.search(r"^  iteration\s+\d+", out, flags=re.M)  # -q: the progress line
     # the same NLP as the catalogue's talos_sway with knots=3: the same motion
     mine, catalogue = Solution.load(script_solved["path"]), Solution.load(solved["path"])

@@ -8,7 +8,6 @@ from __future__ import annotations
 import fcntl
 import os
 import shutil
-import signal
 import subprocess
 import sys
 import time
@@ -18,7 +17,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from planner import codegen
+from planner import codegen, compiler
 from planner.assembly import Block, BlockNLP
 
 
@@ -78,7 +77,7 @@ def _random_args(fn: ca.Function, rng: np.random.Generator) -> list[np.ndarray]:
 
 def _compile(fn: ca.Function) -> Path:
     """Compile ``fn`` in the background, wait, return its library (not loaded in this process)."""
-    assert codegen.compile_later([fn])
+    assert compiler.compile_later([fn])
     _wait(codegen.cache_dir())
     library = codegen.cache_dir() / f"{codegen.key(fn)}.so"
     assert library.exists(), (codegen.cache_dir() / "compile.log").read_text()
@@ -158,25 +157,25 @@ def test_the_background_compiler_is_alone_and_logs_failures() -> None:
     directory = codegen.cache_dir()
     directory.mkdir(parents=True)
     fn = _function()
-    assert codegen.compiler_running() is None
+    assert compiler.compiler_running() is None
     with open(directory / "compile.lock", "a") as held:  # as if a compiler were running
         fcntl.flock(held, fcntl.LOCK_EX | fcntl.LOCK_NB)
         held.write(f"{os.getpid()}\n")
         held.flush()
-        assert codegen.compiler_running() == os.getpid()
-        assert not codegen.compile_later([fn])  # queued, not started
+        assert compiler.compiler_running() == os.getpid()
+        assert not compiler.compile_later([fn])  # queued, not started
         assert (directory / f"{codegen.key(fn)}.casadi").exists()
-        codegen.compile_queue(directory)  # a second compiler returns at once
+        compiler.compile_queue(directory)  # a second compiler returns at once
         assert (directory / f"{codegen.key(fn)}.casadi").exists()
     broken = directory / ("0" * 32 + ".casadi")
     broken.write_text("not a serialized function")
-    assert codegen.compiler_running() is None
-    codegen.compile_queue(directory)  # both queued blocks, in this process
+    assert compiler.compiler_running() is None
+    compiler.compile_queue(directory)  # both queued blocks, in this process
     assert codegen.load(fn) is not None
     assert (directory / ("0" * 32 + ".failed")).exists()
     assert "failed" in (directory / "compile.log").read_text()
     assert not list(directory.glob("*.casadi"))
-    assert not codegen.compile_later([ca.Function.deserialize(fn.serialize())])  # compiled: not queued
+    assert not compiler.compile_later([ca.Function.deserialize(fn.serialize())])  # compiled: not queued
 
 
 def test_off_switch_and_missing_gcc(monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture) -> None:
@@ -231,44 +230,70 @@ def test_a_solve_with_compiled_derivatives_matches_the_interpreted_one() -> None
     np.testing.assert_allclose(solutions[2], solutions[0], rtol=0, atol=1e-9)
 
 
-def test_the_compiler_outlives_the_process_that_started_it(monkeypatch: pytest.MonkeyPatch) -> None:
-    """A process queues a block and exits at once; the compiler goes on in its own session at
-    idle priority (nice 19, SCHED_IDLE, its autogroup at nice 19: read from /proc while it runs).
-    Then it is stopped with its gcc (``os.killpg``): on a busy machine it may wait minutes for a
-    core (the other tests compile at nice 19 alone, and see the libraries appear)."""
+def _slow_function() -> ca.Function:
     z, p = ca.SX.sym("z", 6), ca.SX.sym("p", 1)
     expression = p[0]
     for i in range(400):  # big enough to take a while to compile
         expression = ca.sin(expression * z[i % 6] + z[(i + 1) % 6]) + 0.1 * expression
-    fn = ca.Function("chain", [z, p], [ca.vertcat(expression, z[0] * expression), expression**2])
+    return ca.Function("chain", [z, p], [ca.vertcat(expression, z[0] * expression), expression**2])
+
+
+_STARTER = """
+import os, signal, sys, time, casadi
+from planner import codegen, compiler
+assert compiler.compile_later([casadi.Function.deserialize(sys.stdin.read())])
+print(*(c.process.pid for c in compiler._children.values()), flush=True)
+while compiler.compiler_running() is None:
+    time.sleep(0.01)
+print("running", flush=True)
+if sys.argv[1] == "kill":
+    os.kill(os.getpid(), signal.SIGKILL)
+"""
+
+
+@pytest.mark.parametrize("end", ["exit", "kill"])
+def test_the_compiler_ends_with_the_process_that_started_it(
+    end: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A process queues a block, sees its compiler run, and exits (``atexit``) or is killed
+    (SIGKILL: no ``atexit``; the compiler's watch pipe closes). The compiler ran in the
+    starter's session at idle priority (nice 19, SCHED_IDLE: read from /proc while it runs) and
+    nothing of it is left afterwards, its gcc included; the block stays queued."""
+    fn = _slow_function()
     monkeypatch.delenv("PLANNER_COMPILE_IDLE")
-    code = (
-        "import sys, casadi\n"
-        "from planner import codegen\n"
-        "assert codegen.compile_later([casadi.Function.deserialize(sys.stdin.read())])\n"
-    )
-    subprocess.run([sys.executable, "-c", code], input=fn.serialize(), text=True, check=True, timeout=120)
-    library = codegen.cache_dir() / f"{codegen.key(fn)}.so"
-    deadline = time.monotonic() + 60
-    while (pid := codegen.compiler_running()) is None and not library.exists():
-        assert time.monotonic() < deadline
-        time.sleep(0.01)  # the compiler starts (Python, casadi) and takes the lock
-    assert pid is not None, "no compiler seen after its parent exited"
-    assert os.getsid(pid) == pid and pid != os.getpid()
+    starter = subprocess.Popen([sys.executable, "-c", _STARTER, end], stdin=subprocess.PIPE,
+                               stdout=subprocess.PIPE, text=True)  # fmt: skip
+    starter.stdin.write(fn.serialize())
+    starter.stdin.close()
+    pid = int(starter.stdout.readline())
+    assert starter.stdout.readline().strip() == "running"
     fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    assert int(fields[16]) == 19  # field 19 of proc(5): nice
+    assert int(fields[3]) == starter.pid  # field 4 of proc(5): its parent is the starter
+    assert int(fields[4]) == pid != starter.pid  # its own process group (Ctrl-C: the command only)
+    assert int(fields[5]) == os.getsid(starter.pid)  # the starter's session: its autogroup
+    assert int(fields[16]) == 19  # field 19: nice
     assert int(fields[38]) == os.SCHED_IDLE  # field 41: policy
-    autogroup = Path(f"/proc/{pid}/autogroup")
-    if autogroup.exists() and Path("/proc/sys/kernel/sched_autogroup_enabled").read_text().strip() == "1":
-        assert autogroup.read_text().split()[-1] == "19", autogroup.read_text()
-    os.killpg(pid, signal.SIGKILL)
+    starter.wait(timeout=60)
+    deadline = time.monotonic() + 30
+    while _alive(pid) or _group_alive(pid):  # nothing of it is left, gcc included
+        assert time.monotonic() < deadline, f"the compiler {pid} outlived its starter ({end})"
+        time.sleep(0.05)
+    assert compiler.compiler_running() is None
+    assert (codegen.cache_dir() / f"{codegen.key(fn)}.casadi").exists(), "the block stays queued"
     for queued in codegen.cache_dir().glob("*.casadi"):
         queued.unlink()
-    _wait(codegen.cache_dir())
-    deadline = time.monotonic() + 60
-    while _alive(pid):  # nothing of it is left (a zombie is dead: its parent, init, reaps it)
-        assert time.monotonic() < deadline, f"the compiler {pid} survived SIGKILL"
-        time.sleep(0.05)
+
+
+def _group_alive(pgid: int) -> bool:
+    """Whether a live process of process group ``pgid`` is left."""
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[2]) == pgid and fields[0] != "Z":
+            return True
+    return False
 
 
 def _alive(pid: int) -> bool:
@@ -305,7 +330,7 @@ def test_a_library_someone_else_could_have_written_is_never_loaded(
     source.write_text(_PLANTED.replace("MARKER", f'"{marker}"'))
     library = directory / f"{codegen.key(fn)}.so"
     subprocess.run(["gcc", "-shared", "-fPIC", "-o", str(library), str(source)], check=True)
-    library.with_suffix(".sha256").write_text(codegen._digest(library) + "\n")
+    library.with_suffix(".sha256").write_text(codegen.digest(library) + "\n")
     if how == "another user's file":
         uid = os.geteuid()
         monkeypatch.setattr(os, "geteuid", lambda: uid + 1)  # as seen by a user who is not its owner
@@ -334,20 +359,20 @@ def test_a_gcc_over_its_cpu_limit_fails_and_its_failure_is_retried_after_the_com
     fn = _function()
     directory = codegen.cache_dir()
     codegen.cache.make_private(directory)
-    monkeypatch.setattr(codegen, "GCC_TIMEOUT_S", 1.0)
+    monkeypatch.setattr(compiler, "GCC_TIMEOUT_S", 1.0)
     (directory / f"{codegen.key(fn)}.casadi").write_text(fn.serialize())
-    codegen.compile_queue(directory)  # in this process, with the 1 s CPU limit
+    compiler.compile_queue(directory)  # in this process, with the 1 s CPU limit
     failed = directory / f"{codegen.key(fn)}.failed"
     assert "s of CPU" in failed.read_text()
     assert not list(directory.glob(".*"))  # no temporary directory left
-    with codegen._lock(directory) as free:
+    with compiler._lock(directory) as free:
         assert free, "the lock is released after the timeout"
-    codegen.compile_later([fn])
+    compiler.compile_later([fn])
     assert not (directory / f"{codegen.key(fn)}.casadi").exists(), "a failure is not retried as such"
-    monkeypatch.setattr(codegen, "_stamp", lambda: "gcc 99.0 source other")  # another compiler
+    monkeypatch.setattr(compiler, "_stamp", lambda: "gcc 99.0 source other")  # another compiler
     with open(directory / "compile.lock", "a") as held:  # hold the lock: queue only
         fcntl.flock(held, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        codegen.compile_later([fn])
+        compiler.compile_later([fn])
     assert (directory / f"{codegen.key(fn)}.casadi").exists(), "a failure with another compiler is retried"
     assert not failed.exists()
     (directory / f"{codegen.key(fn)}.casadi").unlink()  # not compiled here
@@ -362,9 +387,9 @@ def test_a_gcc_waiting_past_its_wall_limit_is_killed_and_queued_again(
     fn = _function()
     directory = codegen.cache_dir()
     codegen.cache.make_private(directory)
-    monkeypatch.setattr(codegen, "GCC_WALL_S", 0.2)
+    monkeypatch.setattr(compiler, "GCC_WALL_S", 0.2)
     (directory / f"{codegen.key(fn)}.casadi").write_text(fn.serialize())
-    codegen.compile_queue(directory)
+    compiler.compile_queue(directory)
     assert not (directory / f"{codegen.key(fn)}.failed").exists()
     assert "queued again" in (directory / "compile.log").read_text()
     assert not list(directory.glob(".*"))  # no temporary directory left
@@ -382,7 +407,7 @@ def test_a_gcc_killed_by_a_signal_does_not_mark_its_block_failed(
     directory = codegen.cache_dir()
     codegen.cache.make_private(directory)
     (directory / f"{codegen.key(fn)}.casadi").write_text(fn.serialize())
-    codegen.compile_queue(directory)
+    compiler.compile_queue(directory)
     assert not (directory / f"{codegen.key(fn)}.failed").exists()
     assert "killed by signal 9" in (directory / "compile.log").read_text()
 

@@ -74,3 +74,43 @@ def test_constants_keep_the_zero_pattern_and_record_the_values() -> None:
     values = fn(constants.values)
     np.testing.assert_array_equal(np.array(values[0]), matrix)
     np.testing.assert_array_equal(np.array(values[1]).ravel(), [0.0, 1.5])
+
+
+_FAKE_GCC = """#!/bin/sh
+# counts the compiles, compiles nothing (the block is then marked failed: not compiled again)
+if [ "$1" = "-dumpfullversion" ]; then echo 99.0; exit 0; fi
+echo x >> "$GCC_CALLS"
+exit 1
+"""
+
+
+def test_a_sweep_over_mu_and_cwc_scale_compiles_one_set_of_blocks(tmp_path) -> None:
+    """24 cases (4 friction coefficients x 6 cone scales) of one structure: every block the
+    sweep queues for compiling is one of a single case's, and gcc runs at most once per block
+    (counted by a stand-in gcc on PATH that records each call and fails, so that no block is
+    compiled twice)."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    bin_dir, calls, cache = tmp_path / "bin", tmp_path / "gcc_calls", tmp_path / "cache"
+    bin_dir.mkdir()
+    (bin_dir / "gcc").write_text(_FAKE_GCC)
+    (bin_dir / "gcc").chmod(0o755)
+    env = {**os.environ, "PATH": f"{bin_dir}:{os.environ['PATH']}", "GCC_CALLS": str(calls),
+           "XDG_CACHE_HOME": str(cache), "PLANNER_COMPILE": "1", "PLANNER_COMPILE_IDLE": "0",
+           "PLANNER_COMPILE_WAIT": "600"}  # fmt: skip
+    command = [sys.executable, "-m", "planner.cli", "sweep", "step",
+               "--grid", "mu=0.5,0.6,0.7,0.8", "--grid", "cwc_scale=0.7:0.95:6", "-p", "knots=2",
+               "--ipopt", "max_iter=1", "--workers", "2", "--out", str(tmp_path / "sweep")]  # fmt: skip
+    root = Path(__file__).resolve().parents[1]  # this source tree's planner
+    done = subprocess.run(command, env=env, capture_output=True, text=True, timeout=900, cwd=root)
+    assert "24 cases" in done.stdout + done.stderr, done.stdout + done.stderr
+    one_case = set(_keys(NLP(problems.build("step", knots=2, mu=0.65, cwc_scale=0.75))))
+    directory = cache / "cwc-planner" / "codegen"
+    queued = {p.stem for p in directory.iterdir() if p.suffix in (".casadi", ".failed", ".so")}
+    assert queued, "nothing was queued: the sweep's cases did not reach the compiler"
+    assert queued <= one_case, f"{len(queued - one_case)} block(s) of the sweep are not one case's"
+    gcc_runs = len(calls.read_text().splitlines()) if calls.exists() else 0
+    assert gcc_runs <= len(one_case), f"gcc ran {gcc_runs} times for {len(one_case)} blocks"

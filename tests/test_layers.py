@@ -37,6 +37,7 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
             "planner.assembly",
             "planner.c_source",
             "planner.codegen",
+            "planner.compiler",
             "planner.kinematics",
             "planner.scenes",
             "planner.environment",
