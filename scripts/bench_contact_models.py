@@ -26,8 +26,13 @@ to 2x either way (wrench / careful / naive at N = 99: 25 / 43 / 62 s centroidal,
 14 / 17 / 19 s full). Objectives agree to the solver's tolerance (1e-5 to 4e-4 here,
 where runs stop at Ipopt's acceptable level; 5e-9 at N = 12 with tol 1e-8).
 
+Every row uses the same derivatives, printed in the header: interpreted block derivatives
+(``--derivatives assembled``, the default: no row depends on what the compiled cache happens to
+hold) or ``compiled`` (each model's blocks compiled first, with ``planner cache warm``'s
+:func:`planner.cache_admin.warm`, so that no row runs interpreted).
+
     python scripts/bench_contact_models.py [--quick] [--sizes 50,100,200] [--dynamics centroidal,full]
-                                           [--repeat 3] [--tol 1e-6]
+                                           [--repeat 3] [--tol 1e-6] [--derivatives assembled|compiled]
 """
 
 from __future__ import annotations
@@ -40,6 +45,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import problems  # noqa: E402
+from planner.cache_admin import warm  # noqa: E402
 from planner.dynamics import CONTACT_MODELS  # noqa: E402
 from planner.nlp import NLP  # noqa: E402
 from planner.solver import DEFAULT_OPTIONS, solve_nlp  # noqa: E402
@@ -47,14 +53,17 @@ from planner.solver import DEFAULT_OPTIONS, solve_nlp  # noqa: E402
 PHASES = 3  # talos_sway has three phases of equal knots
 
 
-def measure(dynamics: str, intervals: int, model: str, repeat: int, **ipopt) -> dict:
-    """Transcribe and solve ``talos_sway`` with about ``intervals`` intervals ``repeat`` times."""
-    nlp = NLP(
-        problems.build(
-            "talos_sway", knots=max(1, round(intervals / PHASES)), dynamics=dynamics, contact_model=model
-        )
-    )
-    stats = [solve_nlp(nlp, verbose=False, **ipopt).stats for _ in range(repeat)]
+def measure(dynamics: str, intervals: int, model: str, repeat: int, derivatives: str, **ipopt) -> dict:
+    """Transcribe and solve ``talos_sway`` with about ``intervals`` intervals ``repeat`` times
+    with ``derivatives`` (``compiled``: its blocks compiled first, none interpreted)."""
+    params = {"knots": max(1, round(intervals / PHASES)), "dynamics": dynamics, "contact_model": model}
+    if derivatives == "compiled":
+        warm(["talos_sway"], params)
+    nlp = NLP(problems.build("talos_sway", **params))
+    stats = [solve_nlp(nlp, verbose=False, derivatives=derivatives, **ipopt).stats for _ in range(repeat)]
+    compiled, blocks = nlp.block_nlp.compiled_blocks, len(nlp.block_nlp.blocks)
+    if derivatives == "compiled" and compiled < blocks:
+        raise SystemExit(f"{model}: {compiled} of {blocks} blocks compiled: the rows would not compare")
     return {
         "N": nlp.grid.n_intervals,
         "vars": stats[0]["n_variables"],
@@ -75,6 +84,8 @@ def main() -> None:
     parser.add_argument("--dynamics", default="centroidal,full")
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--tol", type=float, default=DEFAULT_OPTIONS["tol"], help="Ipopt tol")
+    parser.add_argument("--derivatives", choices=["assembled", "compiled"], default="assembled",
+                        help="the same for every row: interpreted (assembled) or compiled")
     args = parser.parse_args()
     sizes = [21, 51] if args.quick else [int(n) for n in args.sizes.split(",")]
     repeat = 1 if args.quick else args.repeat
@@ -84,8 +95,8 @@ def main() -> None:
         f"{'rel diff':>9} status"
     )
     print(
-        f"talos_sway, Ipopt tol {args.tol:g}, median of {repeat} solve(s); "
-        "x wrench: solve time over the wrench model's"
+        f"talos_sway, Ipopt tol {args.tol:g}, median of {repeat} solve(s), {args.derivatives} derivatives "
+        "in every row; x wrench: solve time over the wrench model's"
     )
     print(header)
     print("-" * len(header))
@@ -93,7 +104,7 @@ def main() -> None:
         for n in sizes:
             reference = None
             for model in CONTACT_MODELS:
-                row = measure(dynamics, n, model, repeat, tol=args.tol)
+                row = measure(dynamics, n, model, repeat, args.derivatives, tol=args.tol)
                 reference = reference or row
                 diff = abs(row["objective"] - reference["objective"]) / abs(reference["objective"])
                 print(
