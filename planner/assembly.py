@@ -20,7 +20,7 @@ matrices. The result feeds Ipopt through ``nlpsol``'s ``grad_f``, ``jac_g`` and
 The derivative functions are built when the solver asks for them (:meth:`BlockNLP.functions`):
 interpreted by CasADi's SX virtual machine, or compiled (``compiled=True``: the shared
 libraries of :mod:`planner.codegen`, cached on disk by a hash of the block; a block not
-cached yet is interpreted this time and compiled in the background for the next run).
+cached yet is interpreted this time and compiled by :mod:`planner.compiler` for the next run).
 
 The block functions are created without common-subexpression elimination by default: on
 the Talos point block CSE makes creating the function seconds slower for a few per cent fewer
@@ -173,7 +173,7 @@ class BlockNLP:
         self.names = [name for b in blocks for name in b.names]
         #: Blocks whose derivatives came compiled from the cache (:meth:`derivatives`).
         self.compiled_blocks = 0
-        #: Blocks interpreted this time whose function waits for the background compiler.
+        #: Blocks interpreted this time whose function waits for the compiler.
         self.queued_blocks = 0
         self._derivatives: dict[bool, tuple[ca.MX, ca.MX, ca.MX]] = {}
         self._assemble()

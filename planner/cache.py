@@ -7,7 +7,7 @@ user and none of them is writable by the group or others: what another user coul
 is never loaded (a compiled library runs its constructors when loaded; a pickle runs code when
 read). An untrusted entry is ignored, and said so once per process on stderr.
 
-This module imports only the standard library (the background compiler loads it too).
+This module imports only the standard library (the compiler process loads it too).
 """
 
 from __future__ import annotations

@@ -575,7 +575,8 @@ def _add_cache(sub: argparse._SubParsersAction) -> None:
         "warm [PROBLEM ...]: transcribe the problems and compile their derivative blocks now, in the "
         "foreground (no PROBLEM: compile the queue); clear: delete the entries (--blocks or --robots alone).",
     )
-    p.add_argument("action", nargs="?", choices=["list", "warm", "clear"], default="list")
+    p.add_argument("action", nargs="?", choices=["list", "warm", "clear"], default="list",
+                   help="what to do (default: list)")
     p.add_argument("problems", nargs="*", metavar="PROBLEM",
                    help=f"with warm: catalogued problems or scripts {SCRIPT}")
     p.add_argument("-p", "--param", action="append", default=[], metavar="KEY=VALUE",

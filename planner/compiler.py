@@ -162,13 +162,13 @@ def compile_later(functions: Sequence[ca.Function]) -> bool:
     try:
         if not queue(functions, directory):
             return False
-        mine = _children.get(directory)
-        if mine is not None and mine.process.poll() is None:
-            return False  # ours runs: it takes the new blocks too
         with _lock(directory) as free:
             if not free:
-                return False  # another process's compiler takes the queue
-        if mine is not None:
+                return False  # a compiler (ours or another process's) takes the queue
+        mine = _children.pop(directory, None)
+        if mine is not None:  # done with its queue, exiting
+            with contextlib.suppress(subprocess.TimeoutExpired):
+                mine.process.wait(timeout=5)
             _end(mine, 0.0)
         read, write = os.pipe()  # both ends close-on-exec: only the child's stdin keeps one
         root = str(Path(__file__).resolve().parents[1])
@@ -342,7 +342,7 @@ def _compile_one(source: Path) -> str:
     random point against its SX derivatives; a failure leaves ``KEY.failed`` with the reason.
     Returns the block function's name (the key when it could not be read)."""
     directory, k = source.parent, source.stem
-    name = k
+    name, stopped = k, False
     start = time.perf_counter()
     try:
         fn = codegen.read_queued(source)
@@ -380,8 +380,12 @@ def _compile_one(source: Path) -> str:
         codegen.write_log(directory, f"{k}: {why}; queued again at next use")
     except Exception as error:  # noqa: BLE001 - a background failure is logged, never raised
         _mark_failed(directory, k, f"{type(error).__name__}: {error}")
+    except BaseException:  # stopped (SIGTERM: SystemExit) with its command: the block stays queued
+        stopped = True
+        raise
     finally:
-        source.unlink(missing_ok=True)
+        if not stopped:
+            source.unlink(missing_ok=True)
     return name
 
 

@@ -280,7 +280,8 @@ class IpoptSolver:
     derivatives:
         ``"compiled"`` (per-block derivatives compiled to C, from the disk cache of
         :mod:`planner.codegen`; a block not cached yet is interpreted this time and compiled
-        in the background for the next run; ``PLANNER_COMPILE=0`` or no gcc: interpreted),
+        at idle priority while the process runs, :mod:`planner.compiler`; ``PLANNER_COMPILE=0``
+        or no gcc: interpreted),
         ``"assembled"`` (per-block SX derivatives interpreted, :mod:`planner.assembly`) or
         ``"casadi"`` (CasADi's own AD of the mapped expressions; slower, kept as a baseline).
     options:

@@ -153,7 +153,7 @@ def child(args: list[str], cache: Path, compile_: bool = True) -> dict:
     after = os.times()
     result = json.loads(out.stdout.strip().splitlines()[-1])
     result["wall"] = time.perf_counter() - tick
-    # CPU of the child (not of the detached background compiler): what a loaded machine inflates least
+    # CPU of the child and its compiler (children's user + system): what a loaded machine inflates least
     result["cpu"] = sum(after[i] - before[i] for i in (2, 3))  # children's user + system
     return result
 

@@ -268,9 +268,9 @@ def test_the_compiler_ends_with_the_process_that_started_it(
     pid = int(starter.stdout.readline())
     assert starter.stdout.readline().strip() == "running"
     fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    assert int(fields[3]) == starter.pid  # field 4 of proc(5): its parent is the starter
-    assert int(fields[4]) == pid != starter.pid  # its own process group (Ctrl-C: the command only)
-    assert int(fields[5]) == os.getsid(starter.pid)  # the starter's session: its autogroup
+    assert int(fields[1]) == starter.pid  # field 4 of proc(5): its parent is the starter
+    assert int(fields[2]) == pid != starter.pid  # field 5: its own process group (Ctrl-C: the command only)
+    assert int(fields[3]) == os.getsid(starter.pid)  # field 6: the starter's session, its autogroup
     assert int(fields[16]) == 19  # field 19: nice
     assert int(fields[38]) == os.SCHED_IDLE  # field 41: policy
     starter.wait(timeout=60)
@@ -279,7 +279,9 @@ def test_the_compiler_ends_with_the_process_that_started_it(
         assert time.monotonic() < deadline, f"the compiler {pid} outlived its starter ({end})"
         time.sleep(0.05)
     assert compiler.compiler_running() is None
-    assert (codegen.cache_dir() / f"{codegen.key(fn)}.casadi").exists(), "the block stays queued"
+    stem = codegen.cache_dir() / codegen.key(fn)
+    assert stem.with_suffix(".casadi").exists() or stem.with_suffix(".so").exists(), "kept"
+    assert not stem.with_suffix(".failed").exists()
     for queued in codegen.cache_dir().glob("*.casadi"):
         queued.unlink()
 
@@ -438,3 +440,35 @@ def test_a_load_marks_the_block_used() -> None:
     os.utime(stamp, ns=(10**18, 10**18))
     assert codegen.load(fn) is not None
     assert stamp.stat().st_mtime_ns > 10**18
+
+
+def test_planner_cache_lists_warms_and_clears(capsys: pytest.CaptureFixture) -> None:
+    """``planner cache``: a queued block is listed with its name and expected time; ``warm``
+    compiles it in the foreground (its library then loads); ``clear`` refuses while a compiler
+    holds the cache, then deletes every entry."""
+    from planner.cli import main
+    from planner.errors import CacheBusyError
+
+    fn = _function()
+    directory = codegen.cache_dir()
+    assert compiler.queue([fn], directory) == 1
+    assert main(["cache"]) == 0
+    listing = capsys.readouterr().out
+    assert f"{codegen.key(fn)}  queued" in listing and "tiny" in listing
+    assert "queued: 1 block(s), about " in listing and "compiling now: nothing" in listing
+    assert main(["cache", "warm"]) == 0
+    assert "1 block(s) compiled" in capsys.readouterr().out
+    assert codegen.load(fn) is not None
+    assert main(["cache"]) == 0
+    assert f"{codegen.key(fn)}  compiled" in capsys.readouterr().out
+    with open(directory / "compile.lock", "a") as held:  # as if a compiler were running
+        fcntl.flock(held, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        held.write(f"{os.getpid()}\n")
+        held.flush()
+        with pytest.raises(CacheBusyError, match="compiler"):
+            from planner import cache_admin
+
+            cache_admin.clear()
+    assert main(["cache", "clear", "--blocks"]) == 0
+    assert "file(s) deleted" in capsys.readouterr().out
+    assert not list(directory.glob("*.so")) and codegen.load(fn) is None

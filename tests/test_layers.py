@@ -82,6 +82,7 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
             "planner.api",
             "planner.terminal",
             "planner.pipeline",
+            "planner.cache_admin",
             "planner.arguments",
             "planner.cli",
             "planner.live",
