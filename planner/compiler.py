@@ -8,9 +8,10 @@ at the terminal reaches only the command. It compiles the queue smallest first, 
 library against the SX functions at a random point and moves it into place with
 ``os.replace``. It stops when its parent stops: :func:`finish` (the CLI calls it at the end
 of a command, ``atexit`` otherwise) lets it finish the queue when that is short
-(:data:`FINISH_S`) and else stops it, the rest staying queued for the next command or for
-``planner cache warm``; if the parent dies without that, the compiler sees its watch pipe
-close (and ``PR_SET_PDEATHSIG``) and stops with its gcc. Nothing of it outlives the command.
+(:data:`FINISH_S`) and else kills its process group, the rest staying queued for the next
+command or for ``planner cache warm``; if the parent dies without that, the compiler sees its
+watch pipe close and kills its group, gcc included (:func:`main`). Nothing of it outlives the
+command.
 
 A gcc that uses more than :data:`GCC_TIMEOUT_S` of CPU is killed and its block marked failed.
 A failure is logged in ``compile.log`` and leaves ``KEY.failed`` stamped with the compiler's
@@ -23,7 +24,6 @@ from __future__ import annotations
 
 import atexit
 import contextlib
-import ctypes
 import fcntl
 import functools
 import math
@@ -176,8 +176,7 @@ def compile_later(functions: Sequence[ca.Function]) -> bool:
                 "from planner import compiler; compiler.main(sys.argv[1])")  # fmt: skip
         process = subprocess.Popen(
             [sys.executable, "-c", code, str(directory), root],
-            stdin=read, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-            process_group=0, preexec_fn=_die_with_parent,
+            stdin=read, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, process_group=0,
         )  # fmt: skip
         os.close(read)
         if not _children:
@@ -199,12 +198,6 @@ def _forget_children() -> None:
 
 
 os.register_at_fork(after_in_child=_forget_children)
-
-
-def _die_with_parent() -> None:
-    """In the compiler's process before it runs: SIGTERM when the thread that started it ends."""
-    with contextlib.suppress(OSError, AttributeError):
-        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
 
 
 @dataclass(frozen=True)
@@ -245,15 +238,10 @@ def _end(child: _Child, wait: float, on_wait: Callable[[int, float], None] | Non
             on_wait(len(list(child.directory.glob("*.casadi"))), left)
         with contextlib.suppress(subprocess.TimeoutExpired, KeyboardInterrupt):
             child.process.wait(timeout=max(2 * wait, wait + 5))
-    if child.process.poll() is None:
+    if child.process.poll() is None:  # SIGKILL: nothing asked of a process that may wait for a core
         with contextlib.suppress(ProcessLookupError, PermissionError):
-            os.killpg(child.process.pid, signal.SIGTERM)
-        with contextlib.suppress(subprocess.TimeoutExpired):
-            child.process.wait(timeout=10)
-        if child.process.poll() is None:
-            with contextlib.suppress(ProcessLookupError, PermissionError):
-                os.killpg(child.process.pid, signal.SIGKILL)
-            child.process.wait()
+            os.killpg(child.process.pid, signal.SIGKILL)
+        child.process.wait()
     with contextlib.suppress(OSError):
         os.close(child.watch)
     queued = list(child.directory.glob("*.casadi"))
@@ -288,20 +276,23 @@ def idle_priority() -> None:
 
 
 def main(directory: str) -> None:
-    """The compiler's process (:func:`compile_later` starts it): :func:`idle_priority`, SIGTERM
-    unwinding (temporary files removed; the block stays queued), a thread that stops the
-    process group when the watch pipe (stdin) closes, then :func:`compile_queue`."""
-    idle_priority()
-    signal.signal(signal.SIGTERM, lambda *_: sys.exit(1))
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the command's Ctrl-C: the command stops us
+    """The compiler's process (:func:`compile_later` starts it): a thread that kills the whole
+    process group (this process, its gcc and gcc's own children) when the watch pipe (stdin)
+    closes, started first so that it keeps the normal priority (nice and the scheduling policy
+    are per thread on Linux: it sleeps in ``read`` and runs at once when the command is gone);
+    then :func:`idle_priority` and :func:`compile_queue`. SIGTERM kills the group too (the
+    block being compiled stays queued; the next compiler removes its temporary directory)."""
 
     def watch() -> None:
         with contextlib.suppress(OSError):
             while os.read(0, 1):
                 pass
-        os.killpg(0, signal.SIGTERM)  # the parent is gone: this process and its gcc
+        os.killpg(0, signal.SIGKILL)
 
     threading.Thread(target=watch, daemon=True).start()
+    signal.signal(signal.SIGTERM, lambda *_: os.killpg(0, signal.SIGKILL))
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the command's Ctrl-C: the command stops us
+    idle_priority()
     compile_queue(directory)
 
 

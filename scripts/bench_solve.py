@@ -2,8 +2,9 @@
 its caches and compiled derivatives, in one run.
 
 Every run is a fresh Python process that imports the planner, loads the robot, builds the
-problem, transcribes it, creates Ipopt, solves and saves the result (what ``planner solve``
-does); the parent measures its wall time, the child each stage. Per problem and scheme:
+problem, transcribes it, creates Ipopt, solves, verifies and saves the result (what ``planner
+solve`` does), then times the stance report apart (``planner solve --stance`` only; not in the
+total); the parent measures its wall time, the child each stage. Per problem and scheme:
 
 * ``base``: the baseline: the robot built from its files with its visual and collision
   meshes (no cache), scipy imported (Bernoulli numbers, sparse patterns), the block derivative
@@ -55,7 +56,7 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-STAGES = ("imports", "robot", "transcription", "creation", "solve", "save", "total")
+STAGES = ("imports", "robot", "transcription", "creation", "solve", "verify", "save", "total", "stance")
 MODES = ("base", "cold", "cached", "compiled")
 PER_ITERATION = ("hessian", "jacobian", "functions", "ipopt")
 GOALS = {  # solve-time targets of talos_step: (mode, column, seconds)
@@ -72,10 +73,12 @@ def run_once(name: str, scheme: str, mode: str, out: Path, params: dict) -> dict
     if mode == "base":
         import scipy.sparse  # noqa: F401 - the baseline imports both
         import scipy.special  # noqa: F401
+    import planner
     import problems
     import robots
     from planner.nlp import NLP
     from planner.solver import IpoptSolver
+    from planner.stance_report import stance_stability
 
     times = {"imports": time.perf_counter() - start}
     tick = time.perf_counter()
@@ -100,9 +103,15 @@ def run_once(name: str, scheme: str, mode: str, out: Path, params: dict) -> dict
         "ipopt": solve_cpu - sum(cpu.values()),
     }
     tick = time.perf_counter()
+    planner.verify(solution, robot)
+    times["verify"] = time.perf_counter() - tick
+    tick = time.perf_counter()
     solution.save(out)
     times["save"] = time.perf_counter() - tick
     times["total"] = time.perf_counter() - start
+    tick = time.perf_counter()  # not in `planner solve`'s path unless --stance: apart from the total
+    stance_stability(solution, robot)
+    times["stance"] = time.perf_counter() - tick
     return {
         **times,
         "status": solution.stats["status"],
