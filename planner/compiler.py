@@ -59,7 +59,7 @@ GCC_WALL_S = 4 * 3600.0
 #: waits for the queue at the end of a command; ``PLANNER_COMPILE_WAIT`` overrides it.
 FINISH_S = 10.0
 #: Compile seconds per byte of a block's serialized function, and per block: a fit of the
-#: log's compile times on this project's blocks (docs/benchmarks.md, "Compile times").
+#: compile times of this project's blocks (docs/benchmarks.md, "Compile times").
 SECONDS_PER_BYTE = 4.5e-5
 SECONDS_PER_BLOCK = 1.0
 
