@@ -300,15 +300,21 @@ def goals(trees: dict[str, Path], repeat: int, work: Path) -> None:
 
     print(f"{'goal':<46} {'tree':<9} {'wall s':>7} {'solve s':>8} {'iters':>6} {'T s':>7} {'left':>5} "
           f"{'status':<24} verdict")  # fmt: skip
+    warmed: dict[tuple, Path] = {}  # one compiled cache per tree and problem, shared by its rows
     for label, name, params, flags, target, column in GOAL_ROWS:
         for tree_name, tree in trees.items():
             problem = name if (tree / "problems" / f"{name}.py").exists() else OLD_NAMES.get(name, name)
             runs = []
             for _ in range(repeat):
-                cache = Path(tempfile.mkdtemp(dir=work))
-                if "first" not in label:
-                    dynamics = [f"dynamics={flags[1]}"] if flags else []
-                    warm(tree, cache, problem, params + dynamics)
+                if "first" in label:
+                    cache = Path(tempfile.mkdtemp(dir=work))
+                else:
+                    key = (tree_name, problem, *params, *flags)
+                    if key not in warmed:
+                        warmed[key] = Path(tempfile.mkdtemp(dir=work))
+                        dynamics = [f"dynamics={flags[1]}"] if flags else []
+                        warm(tree, warmed[key], problem, params + dynamics)
+                    cache = warmed[key]
                 runs.append(_solve_run(tree, cache, problem, params, flags, uuid.uuid4().hex))
             wall = statistics.median(r["wall"] for r in runs)
             solve = statistics.median(float(r["solve"]) if r["solve"] != "?" else float("nan") for r in runs)
