@@ -63,6 +63,11 @@ class SweepError(PlannerError):
     """A sweep specification or sweep store that is invalid, corrupt or locked."""
 
 
+class DiskFullError(SweepError):
+    """A sweep store that cannot be written: its file system is full (ENOSPC) or the user's
+    quota is used up (EDQUOT). What is stored stays valid; the message says what to free."""
+
+
 class SimulationError(PlannerError):
     """A simulation request that cannot be run (bad speed factor, push, controller)."""
 

@@ -1,7 +1,8 @@
 """The sweep store: a corrupt manifest or table is a SweepError naming the file and the row,
 ``--repair`` drops the bad rows (and only them, whose cases run again), ``--out`` is checked
-before any case runs, and a fuzz test of the reader: mutated files give a valid store or a
-SweepError, nothing else.
+before any case runs, a full disk stops the sweep with the stored cases intact and the unsaved
+ones named, and a fuzz test of the reader: mutated files give a valid store or a SweepError,
+nothing else.
 
 No solve here: the cases are injected case functions (:func:`stored_case` succeeds and
 "saves" a solution file, whose bytes the store writes as it would a real one).
@@ -10,9 +11,11 @@ No solve here: the cases are injected case functions (:func:`stored_case` succee
 from __future__ import annotations
 
 import csv
+import errno
 import functools
 import io
 import json
+import os
 import shutil
 import tempfile
 from pathlib import Path
@@ -21,9 +24,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from planner import files
 from planner.cli import main
-from planner.errors import SweepError
+from planner.errors import DiskFullError, SweepError
 from planner.sweep import make_spec, noop_case, read_manifest, read_results, run_sweep
+from planner.sweep import store as store_module
 from planner.sweep.store import OUTCOMES, RESULTS, Store, scan_results
 
 PROBLEM = "talos_sway"
@@ -201,6 +206,52 @@ def test_out_must_be_a_writable_directory_before_any_case_runs(tmp_path: Path, w
     assert error.value.name == "out" and not (tmp_path / "calls").exists()
     assert main(["sweep", PROBLEM, "--grid", "mu=0.5", "--out", str(out)]) == 2
     assert f"--out {out}" in capsys.readouterr().err
+
+
+# ---------------------------------------------------------------- full disk
+def fill_disk_at(monkeypatch, write: int) -> None:
+    """From the store's ``write``-th file write on (1 = the manifest; then each case's solution
+    file and table), every write fails as on a full disk: half the data reaches the temporary
+    file, then ENOSPC."""
+    real, count = files.atomic_write, [0]
+
+    def atomic_write(path, data: bytes) -> None:
+        count[0] += 1
+        if count[0] < write:
+            return real(path, data)
+        with files.atomic_open(path, "wb") as f:
+            f.write(data[: len(data) // 2])
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(path))
+
+    monkeypatch.setattr(store_module, "atomic_write", atomic_write)
+
+
+@pytest.mark.parametrize("write", [6, 7], ids=["solution", "table"])  # of the third case
+def test_a_full_disk_stops_the_sweep_naming_the_unsaved_case_and_a_rerun_resumes(
+    tmp_path: Path, monkeypatch, write: int
+) -> None:
+    out = tmp_path / "sweep"
+    third = spec().cases()[2]
+    with monkeypatch.context() as patch:
+        fill_disk_at(patch, write)
+        with pytest.raises(DiskFullError) as error:
+            run_sweep(spec(), out, workers=1, case_fn=stored_case, progress=False)
+    message = str(error.value)
+    assert "No space left on device" in message and f"case {third.id} (mu=0.6): solved" in message
+    assert "Free space" in message and "run the same command again" in message
+    assert [row["mu"] for row in read_results(out)] == [0.4, 0.5]  # intact, and nothing else
+    assert not [p for p in out.rglob("*") if p.name.endswith(".tmp")]
+    report, ran = rerun(out, tmp_path)
+    assert ran == [0.6, 0.7] and report.ok and len(read_results(out)) == 4
+
+
+def test_a_full_disk_before_any_case_is_a_named_error_of_the_cli(tmp_path: Path, monkeypatch, capsys) -> None:
+    fill_disk_at(monkeypatch, 1)
+    out = tmp_path / "sweep"
+    assert main(["sweep", PROBLEM, "--grid", "mu=0.5", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "planner sweep: error: cannot write" in err and "No space left on device" in err
+    assert "Traceback" not in err and read_results(out) == []
 
 
 # ---------------------------------------------------------------- fuzz

@@ -13,12 +13,12 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from planner import checks
-from planner.errors import SweepError
+from planner.errors import DiskFullError, SweepError
 from planner.sweep.case import run_case
 from planner.sweep.executor import check_scheduler, open_executor, sigterm_as_exit, supervise
 from planner.sweep.progress import Progress, plan, summarize
-from planner.sweep.spec import SweepSpec
-from planner.sweep.store import Store, check_out, locked
+from planner.sweep.spec import Case, SweepSpec
+from planner.sweep.store import Store, check_out, locked, size_text
 
 TICK = 0.5  # s between redraws of the progress bar while cases run
 
@@ -138,13 +138,25 @@ def _run(
                     bar.tick(min(len(pending), slots))
                 while pending:
                     finished, pending = cf.wait(pending, timeout=TICK, return_when=cf.FIRST_COMPLETED)
+                    unsaved = []
                     for future in finished:
-                        row = store.record(cases[future], _result(future))
+                        result = _result(future)
+                        try:
+                            row = store.record(cases[future], result)
+                        except DiskFullError as exc:
+                            unsaved.append((cases[future], result, exc))
+                            continue
                         done += 1
                         if bar:
                             bar.update(row, min(len(pending), slots))
+                    if unsaved:  # leaving the executor stops the other cases
+                        raise _disk_full(store, spec, unsaved)
                     if bar and not finished:
                         bar.tick(min(len(pending), slots))
+    except DiskFullError:
+        if bar:
+            bar.close()
+        raise
     except (KeyboardInterrupt, SystemExit):
         if bar:
             bar.close()
@@ -157,6 +169,28 @@ def _run(
     if bar:
         bar.close()
     return done
+
+
+def _disk_full(
+    store: Store, spec: SweepSpec, unsaved: list[tuple[Case, dict, DiskFullError]]
+) -> DiskFullError:
+    """The error that stops a sweep whose store is full: what was not saved, what is, what to free."""
+    lost = "; ".join(
+        f"case {case.id} ({', '.join(f'{k}={case.columns.get(k)}' for k in spec.varied)}): "
+        f"{result.get('outcome')}" + (f", objective {result['objective']:.6g}"
+                                      if isinstance(result.get("objective"), float) else "")
+        for case, result, _ in unsaved
+    )  # fmt: skip
+    need = max(len(result.get("solution") or b"") for _, result, _ in unsaved)
+    first = unsaved[0][2]
+    return DiskFullError(
+        f"the disk of {store.directory} is full, so the sweep stopped: {first}. Not saved (they run "
+        f"again on the next run): {lost}. The {len(store.rows)} cases stored before are intact. Free "
+        f"space on that file system (each case's solution takes about {size_text(need)}; sweeps and "
+        f"results you no longer need; `du -sh {store.directory / 'cases'}` is what this sweep holds), "
+        "then run the same command again to resume.",
+        name=first.name, value=first.value,
+    )  # fmt: skip
 
 
 def _result(future: cf.Future) -> dict[str, Any]:
