@@ -209,10 +209,10 @@ def test_ipopt_numbers_out_of_bounds_fail_before_any_stage(tmp_path, argv, optio
 
 def test_a_problem_too_large_fails_before_its_transcription(tmp_path) -> None:
     out_file = tmp_path / "x.npz"
-    code, out, err, elapsed = run(["solve", "talos_sway", "-p", "knots=100000", "--out", str(out_file)])
+    code, out, err, _ = run(["solve", "talos_sway", "-p", "knots=100000", "--out", str(out_file)])
     assert code == 2 and "problem built" in out and "NLP transcribed" not in out
     assert "300,001 points" in err and "more than 100,000" in err and "PLANNER_MAX_VARIABLES=" in err
-    assert elapsed < 30 and not out_file.exists()
+    assert not out_file.exists()
 
 
 @pytest.mark.parametrize("argv", [["--max-iter", "0"], ["--max-iter", "2.5"], ["--time-limit", "-1"],

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import time
 
 import pytest
 
@@ -193,10 +192,12 @@ def test_a_problem_too_large_is_refused_with_its_size_before_transcription(name,
     monkeypatch.delenv("PLANNER_MAX_VARIABLES", raising=False)
     problem = problems.build(name, **params)
     expected = layout_of(problem)
-    start = time.perf_counter()
+    def started(*args, **kwargs):
+        raise AssertionError("the transcription started")
+
+    monkeypatch.setattr("planner.nlp.schedule", started)  # its first step after the size check
     with pytest.raises(ProblemError) as info:
         planner.transcribe(problem)
-    assert time.perf_counter() - start < 1.0  # refused before any transcription (which takes minutes)
     assert info.value.name == "variables" and info.value.value == expected.n_variables > MAX_VARIABLES
     message = str(info.value)
     assert f"{expected.n_variables:,} variables" in message and f"{expected.n_points:,} points" in message

@@ -224,20 +224,21 @@ def test_crashes_errors_and_non_convergence_are_recorded_and_the_rest_succeed(is
 
 
 def test_a_timed_out_case_is_recorded_and_the_rest_succeed(tmp_path: Path) -> None:
-    spec = make_spec(PROBLEM, grid=["sway=0.01,0.06"], fixed=FIXED)
+    spec = make_spec(PROBLEM, grid=["sway=0.01,0.07"], fixed={"duration": 60.0})  # ok, and a 60 s sleep
     report = run_sweep(spec, tmp_path, workers=2, timeout=1.0, case_fn=scenario_case, progress=False)
     rows = {SCENARIOS[row["sway"]]: row for row in report.rows}
     assert rows["ok"]["outcome"] == "solved"
-    assert rows["real"]["outcome"] == "timeout" and rows["real"]["reason"] == "timeout after 1 s"
+    assert rows["sleep"]["outcome"] == "timeout" and rows["sleep"]["reason"] == "timeout after 1 s"
 
 
 def test_cli_sweep_with_a_timeout_prints_the_summary(tmp_path: Path, capsys) -> None:
     out = tmp_path / "sweep"
-    argv = ["sweep", PROBLEM, "--grid", "cwc_scale=0.8:0.9:2", "-p", "knots=3", "--ipopt", "max_iter=50",
-            "--timeout", "1", "--workers", "2", "--out", str(out)]  # fmt: skip
+    # 260 intervals per phase: 98,406 variables, whose transcription alone takes seconds (6 s here)
+    argv = ["sweep", PROBLEM, "--grid", "cwc_scale=0.8:0.9:2", "-p", "knots=260", "--ipopt", "max_iter=50",
+            "--timeout", "0.5", "--workers", "2", "--out", str(out)]  # fmt: skip
     assert main(argv) == 1
     captured = capsys.readouterr()
-    assert "2 cases (2 run now" in captured.out and "2 x timeout after 1 s" in captured.out
+    assert "2 cases (2 run now" in captured.out and "2 x timeout after 0.5 s" in captured.out
     assert "2/2 100%" in captured.err  # the progress bar
     rows = read_results(out)
     assert [r["cwc_scale"] for r in rows] == [0.8, 0.9] and {r["ipopt.max_iter"] for r in rows} == {50}
@@ -524,18 +525,16 @@ def test_bad_input_is_a_clear_error_before_any_solve(argv, message, tmp_path: Pa
 )
 def test_a_sweep_of_too_many_cases_is_refused_before_any_is_made(arguments, name) -> None:
     """``--samples 1000000000`` and ``--grid sway=0:0.1:100000000`` built their cases up to a
-    MemoryError at 1.9 GB: refused at once (microseconds, kilobytes) with the count and the
-    override; ``max_cases`` raises the cap."""
+    MemoryError at 1.9 GB: refused with the count and the override, in a few megabytes at most
+    (the cases of the largest would take gigabytes); ``max_cases`` raises the cap."""
     tracemalloc.start()
-    start = time.perf_counter()
     with pytest.raises(SweepError) as refused:
         make_spec(PROBLEM, **arguments)
-    elapsed = time.perf_counter() - start
     peak = tracemalloc.get_traced_memory()[1]
     tracemalloc.stop()
     assert refused.value.name == name and "more than max_cases = 1,000" in str(refused.value)
     assert f"--max-cases {refused.value.value}" in str(refused.value)
-    assert elapsed < 1.0 and peak < 10e6, (elapsed, peak)
+    assert peak < 10e6, peak
     if refused.value.value <= 10_000:
         assert make_spec(PROBLEM, **arguments, max_cases=10_000).n_cases == refused.value.value
 
