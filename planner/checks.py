@@ -31,6 +31,7 @@ from __future__ import annotations
 import ast
 import math
 import numbers
+import sys
 from collections.abc import Iterable
 from typing import Any
 
@@ -222,8 +223,9 @@ def literal(name: str, typed: str, error: type[PlannerError]) -> Any:
     quotes, a tuple or list of them), a float where Python reads one (``nan``, ``inf``: the
     parameter's own check then names it), else the text itself, stripped.
 
-    Raises ``error`` for text longer than :data:`MAX_TEXT` characters (before reading it) and
-    for text nested too deeply to read.
+    Raises ``error`` for text longer than :data:`MAX_TEXT` characters (before reading it), for
+    text nested too deeply to read and for an integer of more digits than Python converts
+    (``sys.get_int_max_str_digits()``; read as a float it would be ``inf``).
     """
     if not isinstance(typed, str):
         raise error(f"{name} must be text, got {typed!r}", name=name, value=typed)
@@ -233,7 +235,10 @@ def literal(name: str, typed: str, error: type[PlannerError]) -> Any:
     try:
         return ast.literal_eval(typed.strip())
     except (ValueError, SyntaxError, TypeError):
-        pass
+        digits = typed.strip().lstrip("+-").replace("_", "")
+        if digits.isascii() and digits.isdigit():
+            raise error(f"{name}: an integer of {len(digits)} digits is too large to read (at most "
+                        f"{sys.get_int_max_str_digits()})", name=name, value=typed[:80] + "...") from None
     except (MemoryError, RecursionError):
         raise error(f"{name} is nested too deeply to read", name=name, value=typed[:80] + "...") from None
     try:

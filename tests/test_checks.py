@@ -154,6 +154,10 @@ def test_typed_text_is_read_as_a_literal_within_its_length() -> None:
     assert math.isnan(checks.literal("mu", "nan", ProblemError))
     assert checks.literal("scheme", " hermite-simpson ", ProblemError) == "hermite-simpson"
     assert checks.literal("robot", "(" * 1000, ProblemError) == "(" * 1000  # not Python: the text itself
+    for typed in ["9" * 5000, " -" + "9" * 5000]:  # more digits than Python reads: it was inf
+        with pytest.raises(ProblemError) as info:
+            checks.literal("knots", typed, ProblemError)
+        assert info.value.name == "knots" and "integer of 5000 digits is too large" in str(info.value)
     for typed in ["3" * 100_000, "(" * 100_000, "-" * (checks.MAX_TEXT + 1)]:
         with pytest.raises(SweepError) as info:
             checks.literal("sway", typed, SweepError)
