@@ -59,13 +59,13 @@ class OutputError(PlannerError):
     """An output path that cannot be written (read-only, a directory, under a file)."""
 
 
+class DiskFullError(OutputError):
+    """A file that cannot be written because its file system is full (ENOSPC) or the user's quota
+    is used up (EDQUOT); the file is left as it was, and the message says the space left."""
+
+
 class SweepError(PlannerError):
     """A sweep specification or sweep store that is invalid, corrupt or locked."""
-
-
-class DiskFullError(SweepError):
-    """A sweep store that cannot be written: its file system is full (ENOSPC) or the user's
-    quota is used up (EDQUOT). What is stored stays valid; the message says what to free."""
 
 
 class SimulationError(PlannerError):

@@ -2,26 +2,31 @@
 
 Every file the planner writes (solutions, plots, HTML views, sweep tables, exports) goes
 through :func:`atomic_open` (or :func:`atomic_path`, for a library that writes a file by name),
-so an interrupted write leaves the previous file or none. Commands call :func:`check_writable`
-on their output paths before any work, so a mistyped path fails at once instead of after a
-long solve.
+so an interrupted write leaves the previous file or none, and a full disk or quota is a
+:class:`~planner.errors.DiskFullError` naming the file and the space left. Commands call
+:func:`check_writable` on their output paths before any work, so a mistyped path fails at once
+instead of after a long solve.
 """
 
 from __future__ import annotations
 
 import contextlib
+import errno
 import os
+import shutil
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 from typing import IO
 
-from planner.errors import OutputError
+from planner.errors import DiskFullError, OutputError
 
 NAME_MAX = 255
 """Bytes of one file name (every Linux file system's limit)."""
 PATH_MAX = 4096
 """Bytes of a whole path (Linux's limit)."""
+FULL = frozenset({errno.ENOSPC, errno.EDQUOT})
+"""The errors of a write the disk cannot take: a full file system, a used-up quota."""
 
 
 @contextlib.contextmanager
@@ -32,19 +37,20 @@ def atomic_open(path: str | os.PathLike, mode: str = "wb") -> Iterator[IO]:
     gets the usual permissions (``0o666`` minus the umask), not ``mkstemp``'s 0600.
     """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    # the name's first 50 characters: the temporary name fits NAME_MAX whenever the name does
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name[:50]}.", suffix=".tmp")
-    try:
-        umask = os.umask(0)
-        os.umask(umask)
-        os.fchmod(fd, 0o666 & ~umask)
-        with os.fdopen(fd, mode, **({} if "b" in mode else {"encoding": "utf-8"})) as f:
-            yield f
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with _disk_full_named(path):
+        path.parent.mkdir(parents=True, exist_ok=True)
+        # the name's first 50 characters: the temporary name fits NAME_MAX whenever the name does
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name[:50]}.", suffix=".tmp")
+        try:
+            umask = os.umask(0)
+            os.umask(umask)
+            os.fchmod(fd, 0o666 & ~umask)
+            with os.fdopen(fd, mode, **({} if "b" in mode else {"encoding": "utf-8"})) as f:
+                yield f
+            os.replace(tmp, path)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
 
 
 @contextlib.contextmanager
@@ -54,25 +60,59 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
     succeeds (a failed block leaves ``path`` untouched and removes it). The file gets the usual
     permissions, as with :func:`atomic_open`."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=f".tmp{path.suffix}")
-    os.close(fd)
-    tmp = Path(name)
-    try:
-        yield tmp
-        umask = os.umask(0)
-        os.umask(umask)
-        tmp.chmod(0o666 & ~umask)
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+    with _disk_full_named(path):
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=f".tmp{path.suffix}")
+        os.close(fd)
+        tmp = Path(name)
+        try:
+            yield tmp
+            umask = os.umask(0)
+            os.umask(umask)
+            tmp.chmod(0o666 & ~umask)
+            os.replace(tmp, path)
+        except BaseException:
+            tmp.unlink(missing_ok=True)
+            raise
 
 
 def atomic_write(path: str | os.PathLike, data: bytes) -> None:
-    """Write ``data`` to ``path`` atomically (see :func:`atomic_open`)."""
-    with atomic_open(path, "wb") as f:
-        f.write(data)
+    """Write ``data`` to ``path`` atomically (see :func:`atomic_open`); a full disk's
+    :class:`~planner.errors.DiskFullError` gives the size too (``value``: bytes)."""
+    try:
+        with atomic_open(path, "wb") as f:
+            f.write(data)
+    except DiskFullError as exc:
+        raise DiskFullError(
+            f"{exc} ({size_text(len(data))} to write)", name=exc.name, value=len(data)
+        ) from None
+
+
+def size_text(size: float) -> str:
+    """A number of bytes as text: ``"512 B"``, ``"3.4 kB"``, ``"1.2 GB"``."""
+    for unit in ("B", "kB", "MB"):
+        if size < 1000:
+            return f"{size:.0f} {unit}" if unit == "B" else f"{size:.1f} {unit}"
+        size /= 1000
+    return f"{size:.1f} GB"
+
+
+@contextlib.contextmanager
+def _disk_full_named(path: Path) -> Iterator[None]:
+    """A write of ``path`` the disk cannot take (:data:`FULL`) as a :class:`DiskFullError`."""
+    try:
+        yield
+    except OSError as exc:
+        if exc.errno not in FULL:
+            raise
+        try:
+            left = f"{size_text(shutil.disk_usage(path.parent).free)} free"
+        except OSError:
+            left = "the space left unknown"
+        raise DiskFullError(
+            f"cannot write {path}: {exc.strerror or 'the disk is full'} ({left} on its file system)",
+            name=str(path),
+        ) from None
 
 
 def check_writable(path: str | os.PathLike, kind: str = "file", option: str | None = None) -> Path:

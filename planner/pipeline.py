@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from planner.errors import OutputError
+from planner.errors import DiskFullError, OutputError
 from planner.terminal import (
     Progress,
     Stages,
@@ -40,7 +40,7 @@ class Outcome:
     solution: Solution
     report: Report
     path: Path
-    error: OSError | None
+    error: OSError | DiskFullError | None
 
     @property
     def ok(self) -> bool:
@@ -143,18 +143,18 @@ def _robot_detail(robot: Any) -> str:
     return f"{robot.name}: nq {robot.nq}, nv {robot.nv}, {robot.mass:.2f} kg"
 
 
-def save_result(solution: Solution, out: Path) -> tuple[Path, OSError | None]:
+def save_result(solution: Solution, out: Path) -> tuple[Path, OSError | DiskFullError | None]:
     """Save to ``out``; if that fails (the path changed during the solve, a full disk), save
     to the temporary directory or, failing that, the working directory: a solve is never lost.
     Returns the path written and the error that prevented writing ``out`` (``None``)."""
     try:
         return solution.save(out), None
-    except OSError as exc:
+    except (OSError, DiskFullError) as exc:
         error = exc
     stem = Path(solution.problem).stem or "solution"
     name = f"planner-{stem}-{time.strftime('%Y%m%d-%H%M%S')}.npz"
     for directory in (Path(tempfile.gettempdir()), Path.cwd()):
-        with contextlib.suppress(OSError):
+        with contextlib.suppress(OSError, DiskFullError):
             return solution.save(directory / name), error
     raise OutputError(f"cannot write the result to --out {out} ({error}) nor to a fallback {name} in "
                       f"{tempfile.gettempdir()} or {Path.cwd()}", name="--out", value=str(out)) from error

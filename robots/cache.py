@@ -38,6 +38,7 @@ import pinocchio as pin
 
 from planner import cache
 from planner.contact import ContactSurface
+from planner.errors import DiskFullError
 from planner.files import atomic_write
 from planner.kinematics import solve_ik
 from robots.robot import Robot, RobotSource
@@ -166,5 +167,5 @@ def write(robot: Robot, spec: RobotSpec, key: str) -> None:
     try:
         atomic_write(path, buffer.getvalue())
         path.chmod(0o600)
-    except OSError:
+    except (OSError, DiskFullError):  # a full disk too: the robot is built again next time
         pass

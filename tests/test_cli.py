@@ -11,9 +11,11 @@ from __future__ import annotations
 import argparse
 import contextlib
 import dataclasses
+import errno
 import inspect
 import io
 import math
+import os
 import re
 import tempfile
 import time
@@ -26,8 +28,8 @@ import planner
 import problems
 from planner import Solution
 from planner.cli import build_parser, main
-from planner.errors import OutputError, ProblemError
-from planner.files import NAME_MAX, atomic_write, check_writable
+from planner.errors import DiskFullError, OutputError, ProblemError
+from planner.files import NAME_MAX, atomic_open, atomic_write, check_writable
 from planner.solver import IpoptSolver
 
 PROBLEM = ["talos_sway", "-p", "knots=3"]
@@ -444,6 +446,19 @@ def test_the_longest_file_name_is_written_atomically(tmp_path) -> None:
     assert target.read_bytes() == b"data" and [p.name for p in tmp_path.iterdir()] == [target.name]
 
 
+
+def test_a_write_the_disk_cannot_take_is_a_disk_full_error_and_leaves_the_file(tmp_path) -> None:
+    target = tmp_path / "kept.npz"
+    target.write_bytes(b"before")
+    for errno_ in (errno.ENOSPC, errno.EDQUOT):
+        with pytest.raises(DiskFullError) as info, atomic_open(target) as f:
+            f.write(b"half of it")
+            raise OSError(errno_, os.strerror(errno_))
+        assert isinstance(info.value, OutputError) and info.value.name == str(target)
+        assert f"cannot write {target}: {os.strerror(errno_)} (" in str(info.value)
+        assert "free on its file system)" in str(info.value)
+    assert target.read_bytes() == b"before" and [p.name for p in tmp_path.iterdir()] == [target.name]
+
 def test_check_writable_accepts_what_can_be_written(tmp_path) -> None:
     assert check_writable(tmp_path / "new" / "deeper" / "x.npz") == tmp_path / "new" / "deeper" / "x.npz"
     assert check_writable(tmp_path, "dir") == tmp_path
@@ -478,6 +493,30 @@ def test_a_failed_write_after_the_solve_saves_a_fallback(tmp_path, monkeypatch) 
     stats = Solution.load(saved).stats
     assert stats["status"] == "Maximum_Iterations_Exceeded" and stats["iterations"] == 1
 
+
+
+def test_a_full_disk_after_the_solve_saves_a_fallback_and_says_so(tmp_path, monkeypatch) -> None:
+    full, fallback = tmp_path / "full", tmp_path / "fallback"
+    full.mkdir()
+    fallback.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(fallback))
+    mkstemp, solve, solved = tempfile.mkstemp, IpoptSolver.solve, []
+
+    def solve_then_fill_the_disk(self, *args, **kwargs):
+        solved.append(solve(self, *args, **kwargs))
+        return solved[-1]
+
+    def no_space_in_full(*args, dir=None, **kwargs):  # noqa: A002 - mkstemp's name
+        if solved and Path(dir) == full:
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        return mkstemp(*args, dir=dir, **kwargs)
+
+    monkeypatch.setattr(IpoptSolver, "solve", solve_then_fill_the_disk)
+    monkeypatch.setattr(tempfile, "mkstemp", no_space_in_full)
+    code, out, err, _ = run(["solve", *PROBLEM, "-p", "ipopt.max_iter=1", "-q", "--out", str(full / "x.npz")])
+    (saved,) = fallback.glob("planner-talos_sway-*.npz")
+    assert code == 2 and "No space left on device" in err and f"the result is saved in {saved}" in err
+    assert Solution.load(saved).stats["status"] == "Maximum_Iterations_Exceeded" and not list(full.iterdir())
 
 # ---------------------------------------------------------------- what main() catches
 def test_main_does_not_hide_bugs(monkeypatch) -> None:

@@ -14,11 +14,12 @@ from typing import Any, TextIO
 
 from planner import checks
 from planner.errors import DiskFullError, SweepError
+from planner.files import size_text
 from planner.sweep.case import run_case
 from planner.sweep.executor import check_scheduler, open_executor, sigterm_as_exit, supervise
 from planner.sweep.progress import Progress, plan, summarize
 from planner.sweep.spec import Case, SweepSpec
-from planner.sweep.store import Store, check_out, locked, size_text
+from planner.sweep.store import Store, check_out, locked
 
 TICK = 0.5  # s between redraws of the progress bar while cases run
 

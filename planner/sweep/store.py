@@ -24,8 +24,8 @@ directory and moved into place with ``os.replace``; a case's solution file is wr
 before its row. An interrupt at any moment therefore leaves the state before or after one
 case: at worst a solution file without its row, overwritten when that case runs again.
 A full disk (or quota) is the same: the write that fails leaves the files as they were and
-raises :class:`DiskFullError`, naming the file, the space left and the size it needed; the
-case's row is not kept in :attr:`Store.rows` either, so the store in memory matches the disk.
+raises :class:`~planner.errors.DiskFullError` (:mod:`planner.files`); the case's row is not
+kept in :attr:`Store.rows` either, so the store in memory matches the disk.
 
 Validation: :func:`read_manifest` and :func:`read_results` raise :class:`SweepError` naming
 the file, line and field of anything this module would not have written (bad JSON, missing
@@ -38,13 +38,11 @@ from __future__ import annotations
 
 import contextlib
 import csv
-import errno
 import fcntl
 import io
 import json
 import os
 import re
-import shutil
 import time
 from collections import defaultdict
 from collections.abc import Iterator
@@ -52,7 +50,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TextIO
 
-from planner.errors import DiskFullError, SweepError
+from planner.errors import SweepError
 from planner.files import atomic_write
 from planner.sweep.spec import RESULT_COLUMNS, Case, SweepSpec
 
@@ -71,7 +69,6 @@ NUMBER_COLUMNS = frozenset(
 )  # fmt: skip
 CASE_ID = re.compile(r"[0-9a-f]{12}")
 REPAIR_HINT = "run `planner sweep` with --repair to drop the bad rows (their cases run again)"
-FULL = frozenset({errno.ENOSPC, errno.EDQUOT})  # a full file system, a used-up quota
 
 
 @dataclass(frozen=True)
@@ -202,10 +199,10 @@ class Store:
             raise _bad_rows_error(directory, bad)
         if bad:
             path = directory / RESULTS
-            write(directory / BACKUP, path.read_bytes())
+            atomic_write(directory / BACKUP, path.read_bytes())
             repaired += [f"dropped {RESULTS} {row}" for row in bad]
             if rows:
-                write(path, _csv(rows))
+                atomic_write(path, _csv(rows))
             else:
                 path.unlink()
         entry = json.loads(json.dumps(spec.to_json(), default=str))
@@ -217,7 +214,7 @@ class Store:
             versions={**versions(), **_sweep_versions()},
             **extra,
         )
-        write(directory / MANIFEST, json.dumps(manifest, indent=2, default=str).encode())
+        atomic_write(directory / MANIFEST, json.dumps(manifest, indent=2, default=str).encode())
         return cls(directory, {row["case_id"]: row for row in rows}, [case.id for case in spec.cases()],
                    repaired)  # fmt: skip
 
@@ -229,7 +226,7 @@ class Store:
     def record(self, case: Case, result: dict[str, Any]) -> dict[str, Any]:
         """Store a case's result (its solution file, then its row); returns the row.
 
-        Raises :class:`DiskFullError` if the disk is full: then the case has no row, on disk
+        Raises :class:`~planner.errors.DiskFullError` if the disk is full: then the case has no row, on disk
         or in :attr:`rows`, and runs again on the next run.
         """
         result = dict(result)
@@ -237,43 +234,15 @@ class Store:
         data = result.pop("solution", None)
         if data is not None:
             relative = f"cases/{case.id}.npz"
-            write(self.directory / relative, data)
+            atomic_write(self.directory / relative, data)
             row["solution"] = relative
         row.update(result)
         row["success"] = row.get("outcome") == "solved"
         rows = {**self.rows, case.id: row}
         ordered = sorted(rows.values(), key=lambda r: self.rank.get(r["case_id"], len(self.rank)))
-        write(self.directory / RESULTS, _csv(ordered))
+        atomic_write(self.directory / RESULTS, _csv(ordered))
         self.rows = rows
         return row
-
-
-def write(path: Path, data: bytes) -> None:
-    """:func:`~planner.files.atomic_write` of a store file; a full disk or quota is a
-    :class:`DiskFullError` naming ``path``, the space left there and the size needed."""
-    try:
-        atomic_write(path, data)
-    except OSError as exc:
-        if exc.errno not in FULL:
-            raise
-        try:
-            left = f"{size_text(shutil.disk_usage(path.parent).free)} free"
-        except OSError:
-            left = "the space left unknown"
-        raise DiskFullError(
-            f"cannot write {path} ({size_text(len(data))}): {exc.strerror or 'the disk is full'} "
-            f"({left} on its file system)",
-            name=str(path), value=len(data),
-        ) from None  # fmt: skip
-
-
-def size_text(size: float) -> str:
-    """A number of bytes as text: ``"512 B"``, ``"3.4 kB"``, ``"1.2 GB"``."""
-    for unit in ("B", "kB", "MB"):
-        if size < 1000:
-            return f"{size:.0f} {unit}" if unit == "B" else f"{size:.1f} {unit}"
-        size /= 1000
-    return f"{size:.1f} GB"
 
 
 def read_results(directory: str | os.PathLike) -> list[dict[str, Any]]:
