@@ -183,13 +183,14 @@ def _disk_full(
         for case, result, _ in unsaved
     )  # fmt: skip
     need = max(len(result.get("solution") or b"") for _, result, _ in unsaved)
+    size = f"a case's solution takes about {size_text(need)}; " if need else ""
     first = unsaved[0][2]
     return DiskFullError(
         f"the disk of {store.directory} is full, so the sweep stopped: {first}. Not saved (they run "
-        f"again on the next run): {lost}. The {len(store.rows)} cases stored before are intact. Free "
-        f"space on that file system (each case's solution takes about {size_text(need)}; sweeps and "
-        f"results you no longer need; `du -sh {store.directory / 'cases'}` is what this sweep holds), "
-        "then run the same command again to resume.",
+        f"again on the next run): {lost}. The {len(store.rows)} cases in the store are intact. Free "
+        f"space on that file system ({size}sweeps and results you no longer need; `du -sh "
+        f"{store.directory / 'cases'}` is what this sweep holds), then run the same command again "
+        "to resume.",
         name=first.name, value=first.value,
     )  # fmt: skip
 
