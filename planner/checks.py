@@ -237,8 +237,12 @@ def literal(name: str, typed: str, error: type[PlannerError]) -> Any:
     except (ValueError, SyntaxError, TypeError):
         digits = typed.strip().lstrip("+-").replace("_", "")
         if digits.isascii() and digits.isdigit():
-            raise error(f"{name}: an integer of {len(digits)} digits is too large to read (at most "
-                        f"{sys.get_int_max_str_digits()})", name=name, value=typed[:80] + "...") from None
+            raise error(
+                f"{name}: an integer of {len(digits)} digits is too large to read (at most "
+                f"{sys.get_int_max_str_digits()})",
+                name=name,
+                value=typed[:80] + "...",
+            ) from None
     except (MemoryError, RecursionError):
         raise error(f"{name} is nested too deeply to read", name=name, value=typed[:80] + "...") from None
     try:
