@@ -23,6 +23,9 @@ so they need no shared file system. Every file is written to a temporary file in
 directory and moved into place with ``os.replace``; a case's solution file is written
 before its row. An interrupt at any moment therefore leaves the state before or after one
 case: at worst a solution file without its row, overwritten when that case runs again.
+A full disk (or quota) is the same: the write that fails leaves the files as they were and
+raises :class:`~planner.errors.DiskFullError` (:mod:`planner.files`); the case's row is not
+kept in :attr:`Store.rows` either, so the store in memory matches the disk.
 
 Validation: :func:`read_manifest` and :func:`read_results` raise :class:`SweepError` naming
 the file, line and field of anything this module would not have written (bad JSON, missing
@@ -221,7 +224,11 @@ class Store:
         return row is not None and (row["outcome"] == "solved" or not retry_failed)
 
     def record(self, case: Case, result: dict[str, Any]) -> dict[str, Any]:
-        """Store a case's result (its solution file, then its row); returns the row."""
+        """Store a case's result (its solution file, then its row); returns the row.
+
+        Raises :class:`~planner.errors.DiskFullError` if the disk is full: then the case has no row, on disk
+        or in :attr:`rows`, and runs again on the next run.
+        """
         result = dict(result)
         row: dict[str, Any] = {"case_id": case.id, **case.columns}
         data = result.pop("solution", None)
@@ -231,9 +238,10 @@ class Store:
             row["solution"] = relative
         row.update(result)
         row["success"] = row.get("outcome") == "solved"
-        self.rows[case.id] = row
-        ordered = sorted(self.rows.values(), key=lambda r: self.rank.get(r["case_id"], len(self.rank)))
+        rows = {**self.rows, case.id: row}
+        ordered = sorted(rows.values(), key=lambda r: self.rank.get(r["case_id"], len(self.rank)))
         atomic_write(self.directory / RESULTS, _csv(ordered))
+        self.rows = rows
         return row
 
 
