@@ -4,6 +4,7 @@ foreground, plots, and leaves no process running once it returns."""
 
 from __future__ import annotations
 
+import hashlib
 import os
 import shutil
 import subprocess
@@ -36,6 +37,11 @@ def test_the_demo_leaves_no_process_running(tmp_path: Path) -> None:
         if os.environ.get("CI") == "true":
             pytest.fail(".venv is missing: scripts/test creates it")
         pytest.skip("no .venv in this checkout (scripts/test creates it)")
+    want = hashlib.sha256((ROOT / "pyproject.toml").read_bytes()).hexdigest()
+    stamps = [ROOT / ".venv" / f".cwc-planner-installed-{extras}" for extras in ("all", "runtime")]
+    if not any(stamp.exists() and stamp.read_text().strip() == want for stamp in stamps):
+        # the demo would install into the shared .venv from its copy: never from a test
+        pytest.fail(".venv is not installed for this pyproject.toml: run scripts/test first")
     home = tmp_path / "demo"
     (home / "scripts").mkdir(parents=True)
     for name in ("demo", "_venv.sh"):
