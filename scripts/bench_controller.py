@@ -21,10 +21,10 @@ from collections.abc import Callable
 
 import casadi as ca
 import numpy as np
-import proxsuite
 
 import robots
 from planner.sim.mjcf import build_model
+from planner.sim.qp_controller import proxqp
 from planner.sim.reference import Reference, from_solution, static_reference
 from planner.sim.simulate import CONTROLLERS, scene
 from planner.sim.tracking import track
@@ -78,10 +78,7 @@ def _proxqp(warm: bool) -> Callable:
         active, H, g, A, b, C, lower, upper, _ = problem
         qp = cache.get(active) if warm else None
         if qp is None:
-            qp = proxsuite.proxqp.dense.QP(len(g), len(b), len(lower))
-            qp.settings.eps_abs = 1e-6
-            if warm:
-                qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+            qp = proxqp(len(g), len(b), len(lower), warm)
             qp.init(H, g, A, b, C, lower, upper)
             cache[active] = qp
         else:

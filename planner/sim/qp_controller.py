@@ -46,6 +46,19 @@ inequalities) and solved by ProxQP (``proxsuite``, dense), warm-started from the
 solution of the same contact set, every 2 ms (the torques are held over two 1 ms MuJoCo
 steps). ``scripts/bench_controller.py`` compares it with DAQP, OSQP and qpOASES on the
 same QPs.
+
+ProxQP runs its primal LDLT backend (``DenseBackend.PrimalLDLT``: it factorises an ``n x n``
+matrix, the Hessian with the equality and active inequality rows folded in), not the
+primal-dual KKT factorisation its ``Automatic`` rule picks at these sizes: in the AVX2 build
+that factorisation's result depends on where the allocator places a buffer (the same QP,
+solved by fresh objects in one process, comes out one of two ways in the last digits;
+``MALLOC_PERTURB_`` does not change them, the build without SIMD gives one): two replays of
+one plan in fresh processes part at the first contact change, and a replay near its limits
+ends in other events. With ``PrimalLDLT`` a replay is the same bit for bit in every process,
+whatever its hash seed, with the BLAS and OpenMP thread counts unset
+(``tests/test_reproducible.py``), at a median solve of 160-169 µs against 137-138 µs
+(docs/benchmarks.md, "Reproducible replays").
+
 When it is infeasible (a push asking for more than the torque limits), it is solved again
 without the torque rows; MuJoCo then clamps the torques.
 """
@@ -131,11 +144,21 @@ class _Workspace:
         self.lower = np.concatenate([np.full(16 * nc, -1e20), np.zeros(nj)])
         self.upper = np.zeros(16 * nc + nj)
         self.torque_rows = slice(16 * nc, 16 * nc + nj)
-        self.qp = proxsuite.proxqp.dense.QP(n, len(self.eq_b), len(self.lower))
-        self.qp.settings.eps_abs = 1e-6
-        self.qp.settings.verbose = False
-        self.qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+        self.qp = proxqp(n, len(self.eq_b), len(self.lower))
         self.started = False
+
+
+def proxqp(n: int, n_eq: int, n_in: int, warm: bool = True) -> proxsuite.proxqp.dense.QP:
+    """The controller's ProxQP object for ``n`` variables, ``n_eq`` equalities and ``n_in``
+    inequalities: dense, the primal LDLT backend (reproducible, see the module docstring),
+    ``eps_abs`` 1e-6, quiet, warm-started from its previous result when ``warm``."""
+    dense = proxsuite.proxqp.dense
+    qp = dense.QP(n, n_eq, n_in, False, dense.HessianType.Dense, dense.DenseBackend.PrimalLDLT)
+    qp.settings.eps_abs = 1e-6
+    qp.settings.verbose = False
+    if warm:
+        qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+    return qp
 
 
 class WholeBodyQP:
