@@ -50,12 +50,25 @@ def _add_robots(sub: argparse._SubParsersAction) -> None:
 
 
 def _cmd_view(args: argparse.Namespace) -> int:
+    if args.html and args.video:
+        raise UserError("--html and --video: give one (a page or a video)")
     if args.html:
         check_writable(args.html, "file", option="--html")
-    from planner import viz
+    video = _video_path(args) if args.video else None
     from planner.solution import Solution
 
     solution = Solution.load(args.result)
+    if video is not None:
+        import robots
+        from planner.sim.simulate import scene
+        from planner.sim.video import render_plan
+
+        robot = robots.load_for(solution.robot, solution.robot_source)
+        frames = render_plan(scene(solution, robot), solution, video, args.fps, *_video_size(args))
+        print(f"wrote {video}: {frames} frames at {args.fps:g} fps ({solution.duration:.3f} s planned)")
+        return 0
+    from planner import viz
+
     if args.html:
         path = viz.write_html(solution, args.html)
         print(f"wrote {path}: open it in any browser (self-contained, no server needed)")
@@ -71,10 +84,13 @@ def _cmd_view(args: argparse.Namespace) -> int:
 
 
 def _add_view(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("view", help="play a result in meshcat (or write it as one HTML file)")
+    p = sub.add_parser("view", help="play a result in meshcat (or write it as one HTML file or a video)")
     p.add_argument("result", help="solution file (.npz) written by `planner solve`")
     p.add_argument("--html", metavar="OUT", help="write a self-contained HTML file and exit")
     p.add_argument("--no-browser", action="store_true", help="only print the viewer's URL")
+    p.add_argument("--video", metavar="FILE",
+                   help="render the planned motion (MuJoCo, offscreen, kinematic) as .mp4 or .gif and exit")
+    _add_video_options(p)
     p.set_defaults(func=_cmd_view)
 
 
@@ -199,15 +215,30 @@ def _videos(args: argparse.Namespace, speeds: list[float]) -> dict[Path, tuple[i
         return {}
     if args.robustness:
         raise UserError("--video renders replays; --robustness runs many (give --speed instead)")
-    from planner.sim.video import check_video
-
-    width, sep, height = args.size.partition("x")
-    if not sep or not width.isdigit() or not height.isdigit():
-        raise UserError(f"--size takes WIDTHxHEIGHT in pixels, e.g. 640x480, got {args.size!r}")
-    path = check_video(args.video, args.fps, int(width), int(height))
+    path, size = _video_path(args, writable=False), _video_size(args)
     paths = [path] if len(speeds) == 1 else [path.with_name(f"{path.stem}_{k:g}x{path.suffix}")
                                              for k in speeds]  # fmt: skip
-    return {check_writable(p, "file", option="--video"): (int(width), int(height)) for p in paths}
+    return {check_writable(p, "file", option="--video"): size for p in paths}
+
+
+def _video_size(args: argparse.Namespace) -> tuple[int, int]:
+    from planner.sim.video import parse_size
+
+    return parse_size(args.size)
+
+
+def _video_path(args: argparse.Namespace, writable: bool = True) -> Path:
+    """``--video`` checked with ``--fps`` and ``--size`` (:func:`planner.sim.video.check_video`)
+    and, if ``writable``, as a file that can be written."""
+    from planner.sim.video import check_video
+
+    path = check_video(args.video, args.fps, *_video_size(args))
+    return check_writable(path, "file", option="--video") if writable else path
+
+
+def _add_video_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--fps", type=positive(float), default=30.0, help="frames per second of --video")
+    p.add_argument("--size", default="640x480", metavar="WxH", help="frame size of --video, pixels")
 
 
 def _add_simulate(sub: argparse._SubParsersAction) -> None:
@@ -235,8 +266,7 @@ def _add_simulate(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--video", metavar="FILE",
                    help="render each replay (MuJoCo, offscreen) with the plan as a ghost: .mp4 or .gif; "
                    "several speeds: FILE_<speed>x.mp4")  # fmt: skip
-    p.add_argument("--fps", type=positive(float), default=30.0, help="frames per second of --video")
-    p.add_argument("--size", default="640x480", metavar="WxH", help="frame size of --video, pixels")
+    _add_video_options(p)
     p.set_defaults(func=_cmd_simulate)
 
 
@@ -260,7 +290,8 @@ def _add_export(sub: argparse._SubParsersAction) -> None:
     from planner.export import FORMATS
 
     formats = "\n".join(
-        textwrap.fill(fmt.holds, 100, initial_indent=f"  {name:<17} ", subsequent_indent=" " * 20)
+        textwrap.fill(f"{fmt.holds} [{fmt.suffix}{f', extra {fmt.extra}' if fmt.extra else ''}]", 100,
+                      initial_indent=f"  {name:<17} ", subsequent_indent=" " * 20)
         for name, fmt in FORMATS.items()
     )
     p = sub.add_parser(
@@ -271,7 +302,7 @@ def _add_export(sub: argparse._SubParsersAction) -> None:
         "contact wrenches), each contact's wrench in its sole frame and in world axes, CoP, CoM,\n"
         "centroidal momentum and its rate, and the contact states, with joint names and units.\n"
         "See docs/export.md.",
-        epilog=f"formats:\n{formats}",
+        epilog=f"formats (what each file holds [default suffix, the extra it needs]):\n{formats}",
     )  # fmt: skip
     p.add_argument("result", help="solution file (.npz) written by `planner solve`")
     p.add_argument("--format", choices=list(FORMATS), default="csv", help="file format (see below)")

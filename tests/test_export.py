@@ -472,7 +472,9 @@ def test_the_help_lists_every_format() -> None:
         main(["export", "--help"])
     text = " ".join(out.getvalue().split())
     for name, fmt in FORMATS.items():
-        assert f"{name} {' '.join(fmt.holds.split())}" in text
+        extra = f", extra {fmt.extra}" if fmt.extra else ""
+        assert f"{name} {' '.join(fmt.holds.split())} [{fmt.suffix}{extra}]" in text
+    assert {fmt.extra for fmt in FORMATS.values()} == {None, "export"}
 
 
 @pytest.mark.parametrize("argv", [["--rate", "0"], ["--format", "xlsx"], ["--rate", "fast"]])
