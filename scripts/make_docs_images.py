@@ -11,9 +11,10 @@ into the motion (default: the middle), and the CWC figure docs/plot_cwc.png. Wit
 
 With ``--all``: every image the docs show, each from its own solve in ``--work`` (default
 results/docs-images), by the recipe in IMAGES (``--only`` picks some of them by name; ``--list``
-prints the recipe). The solves, simulations and sweeps run as ``python -m planner.cli`` of this
-checkout; the screenshots need the ``test`` extra (Playwright) and Debian's chromium, the
-simulation the ``sim`` extra. The paper's solve and its simulation take minutes.
+prints the recipe), among them docs/step.gif, the planned step drawn by ``planner view --video``.
+The solves, simulations and sweeps run as ``python -m planner.cli`` of this checkout; the
+screenshots need the ``test`` extra (Playwright) and Debian's chromium, the simulation and the
+animation the ``sim`` extra (and ``export``, for ffmpeg). The paper's solve and its simulation take minutes.
 """
 
 from __future__ import annotations
@@ -31,6 +32,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
 MAX_BYTES = 300_000
+"""Largest PNG image; an animation may take :data:`MAX_ANIMATION_BYTES`."""
+MAX_ANIMATION_BYTES = 1_000_000
 
 
 @dataclass(frozen=True)
@@ -45,6 +48,11 @@ class Image:
     time: float | None = None
     figure: str | None = None
     command: Callable[[Path, Path], Path] | None = None  # (result, work dir) -> the image it wrote
+    suffix: str = ".png"
+
+    @property
+    def target(self) -> Path:
+        return DOCS / f"{self.name}{self.suffix}"
 
 
 def _planner(*args: str) -> None:
@@ -57,6 +65,12 @@ def _paper_tilt(result: Path, work: Path) -> Path:
     out = work / "paper_sim"
     _planner("simulate", str(result), "--controller", "pd", "--speed", "1.0,1.1,1.15", "--out", str(out))
     return out / "tilt.png"
+
+
+def _step_animation(result: Path, work: Path) -> Path:
+    out = work / "step.gif"
+    _planner("view", str(result), "--video", str(out), "--fps", "10", "--size", "320x240")
+    return out
 
 
 def _sweep_heatmap(result: Path, work: Path) -> Path:
@@ -89,6 +103,7 @@ IMAGES: tuple[Image, ...] = (
     Image("sim_tilt", "paper_single_support", command=_paper_tilt),
     Image("sweep", "", command=_sweep_heatmap),
     Image("live", "", command=_live_page),
+    Image("step", "talos_step", command=_step_animation, suffix=".gif"),
 )
 
 
@@ -123,8 +138,9 @@ def checked(paths: list[Path]) -> int:
     for path in paths:
         size = path.stat().st_size
         print(f"{path.relative_to(ROOT)}: {size / 1e3:.0f} kB")
-        if size > MAX_BYTES:
-            print(f"make_docs_images: {path.name} is over {MAX_BYTES / 1e3:.0f} kB", file=sys.stderr)
+        limit = MAX_ANIMATION_BYTES if path.suffix == ".gif" else MAX_BYTES
+        if size > limit:
+            print(f"make_docs_images: {path.name} is over {limit / 1e3:.0f} kB", file=sys.stderr)
             status = 1
     return status
 
@@ -147,7 +163,7 @@ def make_all(names: list[str] | None, work: Path) -> int:
                 params = [arg for p in image.params for arg in ("-p", p)]
                 _planner("solve", image.problem, *params, "-q", "--out", str(solved[key]))
             result = solved[key]
-        target = DOCS / f"{image.name}.png"
+        target = image.target
         if image.command is not None:
             shutil.copyfile(image.command(result, work), target)
         elif image.figure is not None:
@@ -175,7 +191,8 @@ def main() -> int:
         for image in IMAGES:
             viewer = f"viewer at {image.time or 'middle'}"
             how = image.command.__name__ if image.command else image.figure or viewer
-            print(f"docs/{image.name}.png: {image.problem or '-'} {' '.join(image.params)} -> {how}")
+            target = image.target.relative_to(ROOT)
+            print(f"{target}: {image.problem or '-'} {' '.join(image.params)} -> {how}")
         return 0
     if args.all:
         return make_all(args.only.split(",") if args.only else None, args.work)
