@@ -31,8 +31,10 @@ over the points, each per-interval block (collocation defects, wrench rate, jerk
 :meth:`planner.residuals.Residuals.interval_function`) one mapped over the intervals, and,
 where the environment has surfaces other than the ground, each contact's swing clearance
 between the points (:meth:`planner.clearance.SwingClearance.interval_blocks`) one mapped over
-the intervals it swings in; their derivatives are built once per block (:mod:`planner.assembly`):
-building the NLP does a fixed amount of Python work whatever the number of knots.
+the intervals it swings in, and the limits and cones between the points
+(:class:`planner.between.BetweenPoints`) one mapped over all intervals; their derivatives are
+built once per block (:mod:`planner.assembly`): building the NLP does a fixed amount of Python
+work whatever the number of knots.
 """
 
 from __future__ import annotations
@@ -46,6 +48,7 @@ import pinocchio as pin
 
 from planner import swing
 from planner.assembly import Block, BlockNLP, Constants
+from planner.between import BetweenPoints
 from planner.bounds import variable_bounds
 from planner.clearance import SwingClearance
 from planner.dynamics import contact_variables, dynamics_named
@@ -64,18 +67,20 @@ __all__ = ["NLP", "Knot"]
 class NLP:
     """The transcribed problem: variables, constraints, objective, bounds, guess."""
 
-    def __init__(self, problem: Problem, build: bool = True, cse: bool = False) -> None:
+    def __init__(self, problem: Problem, build: bool = True, cse: bool = False, between: bool = True) -> None:
         """Work out the schedule (:func:`planner.schedule.schedule`), compute the initial guess
         (:func:`planner.guess.initial_guess`) and (unless ``build=False``) build the NLP;
         ``transcription_time`` is the wall time (s) all this took. ``cse``: the block derivative
         functions with common-subexpression elimination (:class:`planner.assembly.BlockNLP`).
+        ``between=False`` leaves out the limits and cones between the points
+        (:class:`planner.between.BetweenPoints`; ``scripts/bench_between.py`` measures them).
 
         Raises :class:`ProblemError` first of all for a problem larger than the limit
         (:func:`planner.problem_size.check_size`)."""
         start = time.perf_counter()
         check_size(problem)  # before any work: a refusal with the estimate, in microseconds
         self.problem = problem
-        self.cse = cse
+        self.cse, self.between = cse, between
         self.schedule: Schedule = schedule(problem)
         robot = problem.robot
         self.model = robot.model
@@ -124,6 +129,9 @@ class NLP:
         self.point_function, self.point_constants = self.residuals.point_function()
         blocks = [self._point_block(), self._interval_block()]
         blocks += self.swing.interval_blocks(self.sym, self.layout, self.guess.q)
+        if self.between:
+            limits = BetweenPoints(self.schedule, self.layout, self.contact_vars, self.dynamics.torques)
+            blocks.append(limits.block(self.sym, self.guess.q))
         blocks += [blk for blk in (self._keyframe_block(i) for i in range(len(self.keyframes))) if blk]
         corners = self._corner_block()
         if corners is not None:
