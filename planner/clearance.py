@@ -182,6 +182,31 @@ class SwingClearance:
             for i in range(1, corners + 1)
         ]
 
+    def _kept_surfaces(
+        self, contact: str, points: np.ndarray, sym: SymbolicModel, qref: np.ndarray
+    ) -> list[str]:
+        """The surfaces whose rows hold in an interval through ``points``: all of :meth:`surfaces`
+        where ``contact`` is off the surfaces at every point; where it lifts off at the first
+        point or touches down at the last, the surface of that stance and each other one whose
+        rows hold there, at the reference configuration ``qref`` of that point."""
+        stances = [
+            st for st in self.schedule.stances
+            if st.contact == contact and points[0] <= st.last and st.first <= points[-1]
+        ]  # fmt: skip
+        if not stances:
+            return self.surfaces(contact)
+        stance = stances[0]
+        k = stance.last if stance.last <= points[-1] else stance.first
+        position, rotation = sym.frame_placement(self.soles[contact].frame)(ca.DM(qref[k]))
+        rows = self.rows(contact, ca.SX(position), ca.SX(rotation), {})
+        corners = len(self.soles[contact].swing_points())
+        clear = [
+            name
+            for j, name in enumerate(self.surfaces(contact))
+            if min(float(ca.evalf(r)) for r in rows[j * corners : (j + 1) * corners]) > 0
+        ]
+        return list(dict.fromkeys([stance.surface, *clear]))
+
     def fractions(self) -> list[float]:
         """Fractions ``s`` of an interval at which the rows hold between its points: each gap
         between two consecutive points cut in equal pieces, as few as leave no piece longer than
@@ -193,17 +218,21 @@ class SwingClearance:
 
     def interval_blocks(self, sym: SymbolicModel, layout: Layout, qref: np.ndarray) -> list[Block]:
         """The rows between the points, one block per contact: the rows of :meth:`rows` (m, >= 0)
-        at each of :meth:`fractions` of every interval over which the contact is off its surfaces
-        (not active at any of its points), on the scheme's own interpolant
+        at each of :meth:`fractions` of every interval in which the contact is off its surfaces
+        (not active at one of its points at least), on the scheme's own interpolant
         ``q(s) = integrate(q_l, dq(s))`` (:meth:`planner.schemes.Scheme.interpolate`: the curve
         :meth:`planner.solution.Solution.sample` gives and MuJoCo replays):
         z = (x_l, [x_m,] x_r, T_p), p = (qref_l, 1 / N_p, the surfaces' :meth:`parameters`),
         ``qref`` (n_points, nq) the reference configurations. None unless :meth:`between_points`:
         the flat-ground NLP is unchanged.
 
-        Not in the intervals where the contact lifts off or touches down: there the smooth block's
-        overhang (:func:`clearance_margin`, 6.2 cm) would make a toe that lifts off the ground
-        under a stone's edge jump above the stone within the interval.
+        In the intervals where the contact lifts off or touches down (active at one of their
+        ends) the rows above the surface of that stance hold, and those above each other
+        surface whose rows hold at that end at the reference configuration
+        (:meth:`_kept_surfaces`): a surface's smooth block, with its overhang
+        (:func:`clearance_margin`, 6.2 cm), can reach over a sole standing beside it, and its
+        rows would make a toe that lifts off the ground under a stone's edge jump above the
+        stone within the interval.
 
         Blocks of their own rather than rows of the interval block: the forward kinematics
         couples ``dq_l``, ``v_l`` and the interval's accelerations in the Lagrangian Hessian,
@@ -215,11 +244,12 @@ class SwingClearance:
         fractions = self.fractions()
         blocks = []
         for i, c in enumerate(self.schedule.contacts):
+            surfaces = self.surfaces(c)
             intervals = zip(grid.interval_phase(), grid.interval_points(), strict=True)
             swinging = [
-                (n, p, points)
+                (n, p, points, self._kept_surfaces(c, points, sym, qref))
                 for n, (p, points) in enumerate(intervals)
-                if not self.schedule.active[i, points].any()
+                if not self.schedule.active[i, points].all()
             ]
             if not swinging:
                 continue
@@ -229,26 +259,33 @@ class SwingClearance:
             v, a = [x[sl["v"]] for x in xs], [x[sl["a"]] for x in xs]
             frame = sym.frame_placement(self.soles[c].frame)
             constants = Constants()
-            surfaces = self.parameters(c, constants)
+            parameters = self.parameters(c, constants)
             rows = []
             for fraction in fractions:
                 dq = grid.scheme.interpolate(v, a, 0, duration * inv_n, fraction).dq
-                rows += self.rows(c, *frame(sym.integrate(left, dq)), surfaces)
+                rows += self.rows(c, *frame(sym.integrate(left, dq)), parameters)
             function = ca.Function(
                 f"swing_interval_{c}",
                 [ca.vertcat(*xs, duration), ca.vertcat(q0, inv_n, constants.symbol)],
                 [ca.vertcat(*rows), ca.SX(0)],
             )
-            index = [layout.interval_index(p, points) for _, p, points in swinging]
+            index = [layout.interval_index(p, points) for _, p, points, _ in swinging]
             params = [
                 np.r_[qref[points[0]], 1.0 / grid.intervals_per_phase[p], constants.values]
-                for _, p, points in swinging
+                for _, p, points, _ in swinging
             ]
             block = Block(function, np.array(index, int), np.array(params))
             base = self.row_names(c)
-            for instance, (n, _, points) in enumerate(swinging):
+            corners = len(base) // len(surfaces)
+            for instance, (n, _, points, kept_names) in enumerate(swinging):
+                kept = [surfaces.index(name) for name in kept_names]
                 for j, fraction in enumerate(fractions):
-                    names = [f"{name} of {c} at s = {fraction:.3g} of interval {n} starting" for name in base]
-                    block.select(instance, j * len(base), names, 0.0, np.inf, int(points[0]))
+                    for k in kept:
+                        start = k * corners
+                        names = [
+                            f"{name} of {c} at s = {fraction:.3g} of interval {n} starting"
+                            for name in base[start : start + corners]
+                        ]
+                        block.select(instance, j * len(base) + start, names, 0.0, np.inf, int(points[0]))
             blocks.append(block)
         return blocks
