@@ -3,8 +3,11 @@
 Nothing here reuses the NLP's CasADi functions: dynamics are checked with
 ``pin.rnea`` and frame Jacobians, contacts with ``pin.framesForwardKinematics``,
 cones with :class:`planner.cwc.ContactWrenchCone`. Checks at the knots decide
-``ok``; checks between knots (on :meth:`Solution.sample`) are reported to show
-the discretization error. Each swing (:func:`planner.swing.swing_runs`) reports its peak height
+``ok``, and so do the limits, the planning cones and the swing clearance on a dense grid of the
+scheme's interpolant (:meth:`Solution.sample`, :data:`BETWEEN_SAMPLES` per interval), which the
+NLP keeps between the points (:mod:`planner.between`, :mod:`planner.clearance`); the contact
+drift and the inverse-dynamics torques between the knots are reported to show the
+discretization error. Each swing (:func:`planner.swing.swing_runs`) reports its peak height
 and fails when its sole stays within :data:`LEAST_SWING_HEIGHT` of the surfaces it leaves and
 lands on: a foot that slides along the ground.
 """
@@ -16,8 +19,11 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from planner.clearance import CLEARANCE_TOLERANCE
 from planner.constants import GRAVITY
 from planner.contact import cone_from_spec
+from planner.environment import solid
+from planner.schemes import scheme_named
 from planner.solution import Solution
 from planner.swing import swing_runs
 from robots import Robot
@@ -58,11 +64,11 @@ class Report:
         return next(c for c in self.checks if c.name == name)
 
     def __str__(self) -> str:
-        lines = [f"{'check':<44} {'worst':>11} {'at t (s)':>9} {'tolerance':>10}  result"]
+        lines = [f"{'check':<58} {'worst':>11} {'at t (s)':>9} {'tolerance':>10}  result"]
         for c in self.checks:
             verdict = ("ok" if c.ok else "FAIL") if c.decides else "info"
             lines.append(
-                f"{c.name:<44} {c.worst:>11.3e} {c.t:>9.3f} {c.tolerance:>10.1e}  {verdict}"
+                f"{c.name:<58} {c.worst:>11.3e} {c.t:>9.3f} {c.tolerance:>10.1e}  {verdict}"
             )
         return "\n".join(lines)
 
@@ -162,8 +168,9 @@ def check_solution(solution: Solution, robot: Robot, tolerance: float = 1e-6) ->
 
     checks += _keyframe_checks(model, solution, tolerance)
 
-    dense = np.linspace(t[0], t[-1], 4 * len(t))
+    dense = dense_times(solution)
     sampled = solution.sample(dense, model)
+    checks += _between_checks(robot, solution, dense, sampled, tolerance)
     checks += _swing_checks(robot, solution, footholds, dense, sampled["q"])
     active = {c: solution.active_at(c, dense) for c in solution.contacts}
     drift_p, drift_r = _drift(
@@ -188,6 +195,108 @@ def check_solution(solution: Solution, robot: Robot, tolerance: float = 1e-6) ->
         )
     )
     return Report(checks)
+
+
+BETWEEN_SAMPLES = 10
+"""Samples per interval of the dense grid the checks between the knots use (its ends included)."""
+
+
+def dense_times(solution: Solution, samples: int = BETWEEN_SAMPLES) -> np.ndarray:
+    """Times (s): ``samples`` equally spaced in every interval of the scheme, from its left end,
+    then the last knot."""
+    stride = scheme_named(solution.scheme).points_per_interval
+    ends = solution.t[::stride]
+    fractions = np.arange(samples) / samples
+    inner = (ends[:-1, None] + np.diff(ends)[:, None] * fractions).ravel()
+    return np.append(inner, solution.t[-1])
+
+
+def _worst(values: np.ndarray, times: np.ndarray) -> tuple[float, float]:
+    """The largest of ``values`` (n, m) (0 when empty) and the time of its row."""
+    if values.size == 0:
+        return 0.0, float(times[0])
+    per_time = values.max(axis=1)
+    return float(per_time.max()), float(times[per_time.argmax()])
+
+
+def _between_checks(
+    robot: Robot, solution: Solution, times: np.ndarray, sampled: dict, tolerance: float
+) -> list[Check]:
+    """The limits, the planning cones and the swing clearance on the interpolant at ``times``
+    (``sampled`` there, :meth:`Solution.sample`), as the NLP's rows between the points keep them
+    (:mod:`planner.between`, :mod:`planner.clearance`); the torques of inverse dynamics there
+    for information (the dynamics hold at the points only)."""
+    weight = robot.mass * GRAVITY
+    checks = []
+    excess = np.maximum(sampled["q"][:, 7:] - robot.q_max, robot.q_min - sampled["q"][:, 7:])
+    worst, when = _worst(excess, times)
+    checks.append(Check("joint position limits between knots (rad)", worst, when, tolerance))
+    vmax = np.where(robot.v_max > 1e10, np.inf, robot.v_max)
+    worst, when = _worst(np.abs(sampled["v"][:, 6:]) - vmax, times)
+    checks.append(Check("joint velocity limits between knots (rad/s)", worst, when, tolerance))
+    if solution.tau is not None:
+        worst, when = _worst(np.abs(sampled["tau"]) - robot.tau_max, times)
+        checks.append(Check("joint torque limits between knots (N m)", worst, when, 1e3 * tolerance))
+    frames = {c: robot.contacts[c].frame for c in solution.contacts}
+    inverse = np.array(
+        [
+            dynamics_residual(
+                robot.model,
+                frames,
+                sampled["q"][n],
+                sampled["v"][n],
+                sampled["a"][n],
+                {c: sampled["wrenches"][c][n] for c in solution.contacts},
+                np.zeros(robot.model.nv - 6),
+            )[6:]
+            for n in range(len(times))
+        ]
+    )
+    worst, when = _worst(np.abs(inverse) - robot.tau_max, times)
+    checks.append(
+        Check("inverse-dynamics torque beyond limits between knots (N m)", worst, when, 0, False)
+    )
+    worst, when = -np.inf, float(times[0])
+    for c, spec in solution.cones.items():
+        rows = cone_from_spec(spec).rows(sampled["wrenches"][c]) / weight
+        if rows.max() > worst:
+            worst, when = float(rows.max()), float(times[rows.max(axis=1).argmax()])
+    checks.append(Check("planning CWC between knots: max U w / m g", worst, when, tolerance))
+    depth, when = _penetration(robot, solution, times, sampled["q"])
+    checks.append(
+        Check("swing clearance between knots: depth in a surface (m)", depth, when, CLEARANCE_TOLERANCE)
+    )
+    return checks
+
+
+def _penetration(
+    robot: Robot, solution: Solution, times: np.ndarray, qs: np.ndarray
+) -> tuple[float, float]:
+    """The deepest (m, 0 if none) any swing point of a contact off the surfaces at ``times``
+    (``qs`` there) reaches into the solid body (:func:`planner.environment.solid`) of a surface
+    the solution stands on or below the ground plane (when a stance is on the ground), and when."""
+    model, data = robot.model, robot.model.createData()
+    solids = [solid(surface) for surface in solution.stance_surfaces()]
+    ground = any(key not in solution.surfaces for key in solution.footholds)
+    deepest, when = 0.0, float(times[0])
+    off = {c: ~solution.active_at(c, times) for c in solution.contacts}
+    for n, q in enumerate(qs):
+        swinging = [c for c in solution.contacts if off[c][n]]
+        if not swinging:
+            continue
+        pin.framesForwardKinematics(model, data, q)
+        for c in swinging:
+            sole = data.oMf[model.getFrameId(robot.contacts[c].frame)]
+            corners = np.array([[x, y, 0.0] for x, y in robot.contacts[c].swing_points()])
+            world = corners @ sole.rotation.T + sole.translation
+            depths = [-world[:, 2]] if ground else []
+            for box in solids:
+                local = (world - box.centre) @ box.rotation
+                depths.append((box.half_sizes - np.abs(local)).min(axis=1))
+            depth = float(np.max(depths)) if depths else 0.0
+            if depth > deepest:
+                deepest, when = depth, float(times[n])
+    return deepest, when
 
 
 def _footholds(solution: Solution) -> dict[str, list[tuple[int, pin.SE3]]]:
