@@ -182,7 +182,7 @@ class SwingClearance:
             for i in range(1, corners + 1)
         ]
 
-    def _kept_surfaces(
+    def kept_surfaces(
         self, contact: str, points: np.ndarray, sym: SymbolicModel, qref: np.ndarray
     ) -> list[str]:
         """The surfaces whose rows hold in an interval through ``points``: all of :meth:`surfaces`
@@ -229,7 +229,7 @@ class SwingClearance:
         In the intervals where the contact lifts off or touches down (active at one of their
         ends) the rows above the surface of that stance hold, and those above each other
         surface whose rows hold at that end at the reference configuration
-        (:meth:`_kept_surfaces`): a surface's smooth block, with its overhang
+        (:meth:`kept_surfaces`): a surface's smooth block, with its overhang
         (:func:`clearance_margin`, 6.2 cm), can reach over a sole standing beside it, and its
         rows would make a toe that lifts off the ground under a stone's edge jump above the
         stone within the interval.
@@ -247,7 +247,7 @@ class SwingClearance:
             surfaces = self.surfaces(c)
             intervals = zip(grid.interval_phase(), grid.interval_points(), strict=True)
             swinging = [
-                (n, p, points, self._kept_surfaces(c, points, sym, qref))
+                (n, p, points, self.kept_surfaces(c, points, sym, qref))
                 for n, (p, points) in enumerate(intervals)
                 if not self.schedule.active[i, points].all()
             ]

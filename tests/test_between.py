@@ -82,3 +82,40 @@ def test_joint_limits_hold_between_the_points_with_the_rows_only(slow_legs) -> N
     assert speed > 1e-3  # the limits hold at the points only
     speed, position = _excess(robot, solutions[True])
     assert speed <= 1e-6 and position <= 1e-6
+
+
+def test_lift_off_and_touch_down_intervals_clear_the_surfaces_they_can() -> None:
+    """talos_stairs at 3 intervals a phase: every interval a foot is off its surfaces in, lift-off
+    and touch-down ones included, has clearance rows above the surface of the stance at its end
+    and not above one whose true solid body (planner.environment.solid) is within the smooth
+    block's overhang of the standing sole, measured with numpy."""
+    from planner.clearance import clearance_margin
+    from planner.environment import solid
+
+    nlp = NLP(problems.build("talos_stairs", knots=3), build=False)
+    swing, schedule = nlp.swing, nlp.schedule
+    model, data = nlp.model, nlp.model.createData()
+    transitions = 0
+    for i, c in enumerate(schedule.contacts):
+        for points in nlp.grid.interval_points():
+            active = schedule.active[i, points]
+            if active.all():
+                continue
+            kept = swing.kept_surfaces(c, points, nlp.sym, nlp.guess.q)
+            if not active.any():
+                assert kept == swing.surfaces(c)
+                continue
+            transitions += 1
+            k = points[0] if active[0] else points[-1]
+            stance = schedule.stances[schedule.stance_at(c, k)]
+            assert stance.surface in kept
+            pin.framesForwardKinematics(model, data, nlp.guess.q[k])
+            sole = data.oMf[model.getFrameId(nlp.problem.robot.contacts[c].frame)]
+            for name in set(swing.surfaces(c)) - set(kept) - {"ground"}:
+                surface = nlp.problem.environment.surface(name)
+                box = solid(surface)
+                corners = np.array([[x, y, 0.0] for x, y in nlp.problem.robot.contacts[c].swing_points()])
+                local = (corners @ sole.rotation.T + sole.translation - box.centre) @ box.rotation
+                outside = np.abs(local[:, :2]) - box.half_sizes[:2]
+                assert outside.max(axis=1).min() < clearance_margin(surface)
+    assert transitions == 6  # two swings of the right foot and one of the left, at both ends
