@@ -23,11 +23,13 @@ from planner.terminal import Progress
 from planner.verification import Report, check_solution
 
 
-def transcribe(problem: Problem) -> NLP:
-    """The CasADi NLP of ``problem`` (schedule, initial guess, blocks; :class:`planner.nlp.NLP`).
+def transcribe(problem: Problem, between: bool = True) -> NLP:
+    """The CasADi NLP of ``problem`` (schedule, initial guess, blocks; :class:`planner.nlp.NLP`);
+    ``between=False`` leaves out the limits and cones between the points
+    (:class:`planner.between.BetweenPoints`).
 
     Raises :class:`planner.errors.ProblemError` on an ill-posed problem."""
-    return NLP(problem)
+    return NLP(problem, between=between)
 
 
 def solve(
@@ -35,6 +37,7 @@ def solve(
     verbose: bool = True,
     warm_start: Solution | None = None,
     progress: bool = False,
+    between: bool = True,
     **options: Any,
 ) -> Solution:
     """Transcribe ``problem`` and solve it with Ipopt; returns the :class:`Solution`, also when
@@ -47,12 +50,15 @@ def solve(
     ``planner solve -q`` does. ``warm_start``: the :class:`Solution` of a neighbouring problem
     (same phases, knots and keyframe kinds; moved targets, other weights or friction) solved
     in this process: Ipopt starts from its primal and multipliers
-    (:func:`planner.solver.warm_start_point`). ``options`` as :func:`planner.solver.solve_nlp`:
+    (:func:`planner.solver.warm_start_point`). ``between=False``: without the rows keeping the
+    limits and cones between the points (:class:`planner.between.BetweenPoints`; faster, the
+    limits then hold at the points only: docs/benchmarks.md, "Limits between the points").
+    ``options`` as :func:`planner.solver.solve_nlp`:
     Ipopt options such as ``max_iter=100`` or ``max_wall_time=60.0`` (s), ``threads``,
     ``derivatives``."""
     line = Progress(sys.stdout) if progress else None
-    solution = solve_nlp(transcribe(problem), verbose=verbose, warm_start=warm_start, on_iteration=line,
-                         **options)  # fmt: skip
+    nlp = transcribe(problem, between)
+    solution = solve_nlp(nlp, verbose=verbose, warm_start=warm_start, on_iteration=line, **options)
     if line is not None:
         line.close()
     return solution

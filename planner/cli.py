@@ -343,7 +343,8 @@ def _cmd_solve(args: argparse.Namespace) -> int:
         IPOPT_PREFIX + key: value for key, value in ipopt.items()}}.items())
     stages = Stages(sys.stdout)
     stages.say(f"planner solve {args.problem}{given} -> {out}")
-    outcome = solve_problem(args.problem, params, ipopt, out, stages, quiet=args.quiet)
+    outcome = solve_problem(args.problem, params, ipopt, out, stages, quiet=args.quiet,
+                            between=not args.no_between)  # fmt: skip
     if outcome.error is not None:
         print(f"planner solve: error: cannot write --out {out} ({outcome.error}); the result is saved in "
               f"{outcome.path}", file=sys.stderr)
@@ -418,6 +419,9 @@ def _add_solve(sub: argparse._SubParsersAction) -> None:
                    help="stop Ipopt after N iterations (Ipopt's max_iter; default: 500)")
     p.add_argument("--time-limit", type=positive(float), metavar="SECONDS",
                    help="stop Ipopt after SECONDS of wall time (Ipopt's max_wall_time; default: none)")
+    p.add_argument("--no-between", action="store_true",
+                   help="without the rows keeping the joint limits, torque limits and cones between the "
+                   "points (faster; they then hold at the points only)")
     p.add_argument("--out", metavar="FILE.npz",
                    help="result file (default: results/PROBLEM.npz; a script: its file name without .py)")
     p.add_argument("--view", action="store_true", help="play the result in meshcat")

@@ -70,11 +70,13 @@ def solve_problem(
     out: Path,
     stages: Stages,
     quiet: bool = False,
+    between: bool = True,
 ) -> Outcome:
     """Build ``problem`` (a catalogue name or a script's path) with ``params``, solve it with
     the Ipopt options ``ipopt``, print each stage, the summary, the CWC margins, the
     verification and the stance report on ``stages.stream``, and save to ``out`` (or a
     fallback: :func:`save_result`). ``quiet``: one progress line instead of Ipopt's table.
+    ``between=False``: without the limits and cones between the points (:func:`planner.api.transcribe`).
 
     Raises
     ------
@@ -113,7 +115,7 @@ def solve_problem(
                 f"{built.dynamics} dynamics, {built.scheme}")  # fmt: skip
 
     with stages.running("transcribing the NLP"):
-        nlp = transcribe(built)
+        nlp = transcribe(built, between)
     stages.done("NLP transcribed", nlp.transcription_time,
                 f"variables: {nlp.x.shape[0]} ({free_variables(nlp)} free), constraints: {nlp.g.shape[0]}")
 
