@@ -26,7 +26,8 @@ from planner.verification import Report, check_solution
 def transcribe(problem: Problem, between: bool = True) -> NLP:
     """The CasADi NLP of ``problem`` (schedule, initial guess, blocks; :class:`planner.nlp.NLP`);
     ``between=False`` leaves out the limits and cones between the points
-    (:class:`planner.between.BetweenPoints`).
+    (:class:`planner.between.BetweenPoints`) and the swing clearance of lift-off and touch-down
+    intervals.
 
     Raises :class:`planner.errors.ProblemError` on an ill-posed problem."""
     return NLP(problem, between=between)
@@ -51,8 +52,9 @@ def solve(
     (same phases, knots and keyframe kinds; moved targets, other weights or friction) solved
     in this process: Ipopt starts from its primal and multipliers
     (:func:`planner.solver.warm_start_point`). ``between=False``: without the rows keeping the
-    limits and cones between the points (:class:`planner.between.BetweenPoints`; faster, the
-    limits then hold at the points only: docs/benchmarks.md, "Limits between the points").
+    limits and cones between the points (:class:`planner.between.BetweenPoints`) and the swing
+    clearance of lift-off and touch-down intervals (faster, they then hold at the points only:
+    docs/benchmarks.md, "Limits between the points").
     ``options`` as :func:`planner.solver.solve_nlp`:
     Ipopt options such as ``max_iter=100`` or ``max_wall_time=60.0`` (s), ``threads``,
     ``derivatives``."""

@@ -216,11 +216,14 @@ class SwingClearance:
         pieces = -(-CLEARANCE_SUBDIVISIONS // p)  # per gap, rounded up
         return [(j + i / pieces) / p for j in range(p) for i in range(1, pieces)]
 
-    def interval_blocks(self, sym: SymbolicModel, layout: Layout, qref: np.ndarray) -> list[Block]:
+    def interval_blocks(
+        self, sym: SymbolicModel, layout: Layout, qref: np.ndarray, transitions: bool = True
+    ) -> list[Block]:
         """The rows between the points, one block per contact: the rows of :meth:`rows` (m, >= 0)
         at each of :meth:`fractions` of every interval in which the contact is off its surfaces
-        (not active at one of its points at least), on the scheme's own interpolant
-        ``q(s) = integrate(q_l, dq(s))`` (:meth:`planner.schemes.Scheme.interpolate`: the curve
+        (not active at one of its points at least; at none of them with ``transitions=False``),
+        on the scheme's own interpolant ``q(s) = integrate(q_l, dq(s))``
+        (:meth:`planner.schemes.Scheme.interpolate`: the curve
         :meth:`planner.solution.Solution.sample` gives and MuJoCo replays):
         z = (x_l, [x_m,] x_r, T_p), p = (qref_l, 1 / N_p, the surfaces' :meth:`parameters`),
         ``qref`` (n_points, nq) the reference configurations. None unless :meth:`between_points`:
@@ -250,6 +253,7 @@ class SwingClearance:
                 (n, p, points, self.kept_surfaces(c, points, sym, qref))
                 for n, (p, points) in enumerate(intervals)
                 if not self.schedule.active[i, points].all()
+                and (transitions or not self.schedule.active[i, points].any())
             ]
             if not swinging:
                 continue

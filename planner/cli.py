@@ -420,8 +420,8 @@ def _add_solve(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--time-limit", type=positive(float), metavar="SECONDS",
                    help="stop Ipopt after SECONDS of wall time (Ipopt's max_wall_time; default: none)")
     p.add_argument("--no-between", action="store_true",
-                   help="without the rows keeping the joint limits, torque limits and cones between the "
-                   "points (faster; they then hold at the points only)")
+                   help="without the rows keeping the joint limits, torque limits, cones and lift-off and "
+                   "touch-down clearance between the points (faster; they then hold at the points only)")
     p.add_argument("--out", metavar="FILE.npz",
                    help="result file (default: results/PROBLEM.npz; a script: its file name without .py)")
     p.add_argument("--view", action="store_true", help="play the result in meshcat")

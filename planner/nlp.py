@@ -73,7 +73,9 @@ class NLP:
         ``transcription_time`` is the wall time (s) all this took. ``cse``: the block derivative
         functions with common-subexpression elimination (:class:`planner.assembly.BlockNLP`).
         ``between=False`` leaves out the limits and cones between the points
-        (:class:`planner.between.BetweenPoints`; ``scripts/bench_between.py`` measures them).
+        (:class:`planner.between.BetweenPoints`) and the swing clearance rows of the intervals a
+        contact lifts off or touches down in (:meth:`planner.clearance.SwingClearance.interval_blocks`;
+        ``scripts/bench_between.py`` measures them).
 
         Raises :class:`ProblemError` first of all for a problem larger than the limit
         (:func:`planner.problem_size.check_size`)."""
@@ -128,7 +130,7 @@ class NLP:
     def _build(self) -> None:
         self.point_function, self.point_constants = self.residuals.point_function()
         blocks = [self._point_block(), self._interval_block()]
-        blocks += self.swing.interval_blocks(self.sym, self.layout, self.guess.q)
+        blocks += self.swing.interval_blocks(self.sym, self.layout, self.guess.q, self.between)
         if self.between:
             limits = BetweenPoints(self.schedule, self.layout, self.contact_vars, self.dynamics.torques)
             blocks.append(limits.block(self.sym, self.guess.q))

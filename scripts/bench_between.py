@@ -1,8 +1,9 @@
 """Limits between the points: what the rows of :mod:`planner.between` cost, and what they buy.
 
 Each case is solved with and without the rows keeping the joint position, velocity and torque
-limits and the CWC between the points (``NLP(problem, between=False)``; the swing clearance rows
-of :mod:`planner.clearance` are in both). Columns: the rows added, Ipopt's iterations and solve
+limits and the CWC between the points and the swing clearance in the intervals a contact lifts
+off or touches down in (``NLP(problem, between=False)``; the swing clearance rows of the intervals
+a contact is off its surfaces throughout are in both). Columns: the rows added, Ipopt's iterations and solve
 time (median of ``--repeat``), the motion's duration (s; free durations make it an outcome) and
 the verdict of :func:`planner.verify`'s checks between the knots (dense grid, 10 samples per
 interval) with the worst of them beyond its tolerance.
