@@ -359,7 +359,9 @@ def _swing_interval_blocks(nlp):
 def test_rows_between_the_points_are_the_clearance_of_the_interpolated_corners(scheme):
     """talos_stairs (3 knots): each swinging contact's rows between the points hold at the
     fractions strictly between the scheme's points (1/3, 2/3; Hermite-Simpson 1/4, 3/4) of exactly the
-    intervals where the contact is off at every point, and at random variables they are the
+    intervals where the contact is off at a point, above every surface where it is off at every
+    point and above its kept surfaces (SwingClearance.kept_surfaces) where it lifts off or
+    touches down, and at random variables they are the
     clearance of the sole's corners placed by pinocchio FK on Scheme.interpolate's configuration
     (q_l = integrate(qref, dq_l), then integrate(q_l, dq(s)))."""
     nlp = NLP(problems.build("talos_stairs", knots=3, scheme=scheme))
@@ -372,12 +374,15 @@ def test_rows_between_the_points_are_the_clearance_of_the_interpolated_corners(s
     for c, block in blocks.items():
         i = nlp.contacts.index(c)
         points = nlp.grid.interval_points()
-        swinging = [n for n, pts in enumerate(points) if not nlp.active[i, pts].any()]
+        swinging = [n for n, pts in enumerate(points) if not nlp.active[i, pts].all()]
         assert block.n_instances == len(swinging) > 0
         np.testing.assert_array_equal(block.index[:, 0] // nlp.n_x, points[swinging, 0])
         sole, surfaces = TALOS.contacts[c], nlp.swing.surfaces(c)
-        rows_per_fraction = len(surfaces) * len(sole.swing_points())
-        assert len(block.rows) == len(swinging) * len(fractions) * rows_per_fraction
+        kept = [nlp.swing.kept_surfaces(c, points[n], nlp.sym, nlp.guess.q) for n in swinging]
+        off = [k for n, k in zip(swinging, kept, strict=True) if not nlp.active[i, points[n]].any()]
+        assert off and all(k == surfaces for k in off)
+        kept_rows = sum(len(k) for k in kept) * len(sole.swing_points())
+        assert len(block.rows) == len(fractions) * kept_rows
         assert all(b >= 0 for b in block.lb) and "of interval" in block.names[0][0]
         for instance in rng.choice(block.n_instances, size=2, replace=False):
             X = np.column_stack(
@@ -410,13 +415,14 @@ def test_rows_between_the_points_are_the_clearance_of_the_interpolated_corners(s
 
 
 def test_flat_ground_nlp_has_no_rows_between_the_points():
-    """On flat ground (talos_step, talos_walk) no between-point block is built; with one surface
-    more (a box far to the side, out of reach) each swinging interval gets the rows of its fractions
-    off the ground and the box, and nothing else changes."""
+    """On flat ground (talos_step, talos_walk) no between-point clearance block is built; with one
+    surface more (a box far to the side, out of reach) each interval a contact is off the ground in
+    (lift-off and touch-down ones too) gets the rows of its fractions off the ground and the box,
+    and nothing else changes."""
     for name in ("talos_step", "talos_walk"):
         nlp = NLP(problems.build(name, knots=2))
         assert not _swing_interval_blocks(nlp)
-        assert not any("of interval" in row for row, _ in nlp.row_names)
+        assert not any(row.startswith("swing clearance") and "of interval" in row for row, _ in nlp.row_names)
     flat = NLP(problems.build("talos_step", knots=2))
     p = problems.build("talos_step", knots=2)
     box = Surface("box", np.eye(3), [0.0, 3.0, 0.2], 0.2, 0.2, 0.8)
@@ -424,7 +430,7 @@ def test_flat_ground_nlp_has_no_rows_between_the_points():
     boxed = NLP(p)
     added = 0
     for i, c in enumerate(boxed.contacts):
-        off = sum(not boxed.active[i, pts].any() for pts in boxed.grid.interval_points())
+        off = sum(not boxed.active[i, pts].all() for pts in boxed.grid.interval_points())
         corners = len(TALOS.contacts[c].swing_points())
         assert boxed.swing.surfaces(c) == ["ground", "box"]
         added += off * len(boxed.swing.fractions()) * 2 * corners  # between the points
