@@ -99,14 +99,15 @@ class BetweenPoints:
     def block(self, sym: SymbolicModel, qref: np.ndarray) -> Block:
         """One block mapped over the intervals: z = (x_l, [x_m,] x_r, T_p), p = (qref_l, 1 / N_p,
         the limits); the rows of the module docstring, scaled to ``[-1, 1]`` (limits) or ``<= 0``
-        (cones); a joint with an infinite limit gets no row for it."""
+        (cones); a joint with an infinite limit (or a range of zero, held by its bounds at the
+        points) gets no row for it."""
         model, grid, sl = sym.model, self.schedule.grid, self.layout.slices
         p = grid.points_per_interval
         iq, iv, names = one_dof_joints(model)
         lo, hi = model.lowerPositionLimit[iq], model.upperPositionLimit[iq]
-        limited = (lo > -1e10) & (hi < 1e10)
+        limited = (lo > -1e10) & (hi < 1e10) & (hi > lo)
         vmax = model.velocityLimit[iv]
-        fast = vmax < 1e10
+        fast = (vmax < 1e10) & (vmax > 0)
         xs = [ca.SX.sym(f"x{j}", self.layout.n_x) for j in range(p + 1)]
         duration, q0, inv_n = ca.SX.sym("T"), ca.SX.sym("qref", model.nq), ca.SX.sym("inv_n")
         h = duration * inv_n
