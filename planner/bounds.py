@@ -4,7 +4,8 @@ Per point: the one-degree-of-freedom joints' position limits (on ``dq``, around 
 velocity limits, the keyframes' postures (within their tolerance), rest at the ends
 (``start_at_rest``, ``end_at_rest``; ``end_static`` also holds the acceleration), the variables
 of an unloaded contact at zero (and those its model holds at zero,
-:meth:`planner.dynamics.ContactVariables.zero_columns`), the torques in [-1, 1] (their limits).
+:meth:`planner.dynamics.ContactVariables.zero_columns`), the torques in [-1, 1] (their limits) times
+:attr:`planner.problem.Problem.torque_fraction` (the tracking margin).
 The durations are fixed unless free (then within their range), a foothold fixed where its stance
 sets it. The rows' bounds are set with the rows (:meth:`planner.assembly.Block.select`).
 """
@@ -62,8 +63,9 @@ def variable_bounds(
             fixed = slice(columns.start + zero.start, columns.start + zero.stop)
             lbx[:, fixed] = ubx[:, fixed] = 0.0
     if layout.n_tau:
-        lbx[:, sl["tau"]], ubx[:, sl["tau"]] = -1.0, 1.0
-        x0[:, sl["tau"]] = np.clip(guess.tau / tau_scale, -1, 1)
+        limit = problem.torque_fraction
+        lbx[:, sl["tau"]], ubx[:, sl["tau"]] = -limit, limit
+        x0[:, sl["tau"]] = np.clip(guess.tau / tau_scale, -limit, limit)
     x0 = np.clip(x0, lbx, ubx)
     t_lo = np.array([ph.duration[0] if ph.free else ph.duration for ph in problem.phases])
     t_hi = np.array([ph.duration[1] if ph.free else ph.duration for ph in problem.phases])

@@ -116,16 +116,19 @@ def in_range(
     high: float,
     *,
     low_open: bool = False,
+    high_open: bool = False,
     note: str = "",
 ) -> float:
-    """``value`` as a float if it is a finite number in ``[low, high]`` (``(low, high]`` with
-    ``low_open``)."""
+    """``value`` as a float if it is a finite number in ``[low, high]`` (open at ``low`` with
+    ``low_open``, at ``high`` with ``high_open``)."""
     if not is_finite_number(value):
         inside = False
     else:
-        inside = (low < value if low_open else low <= value) and value <= high
+        above = low < value if low_open else low <= value
+        inside = above and (value < high if high_open else value <= high)
     if not inside:
-        raise _fail(error, name, value, f"a number in {'(' if low_open else '['}{low:g}, {high:g}]", note)
+        interval = f"{'(' if low_open else '['}{low:g}, {high:g}{')' if high_open else ']'}"
+        raise _fail(error, name, value, f"a number in {interval}", note)
     return float(value)
 
 

@@ -43,6 +43,10 @@ class ProblemError(PlannerError):
     """A problem specification that cannot be transcribed: bad phase, keyframe, cost, option."""
 
 
+class MarginError(ProblemError):
+    """A tracking margin outside [0, 1) (:class:`planner.problem.Problem` ``margin``)."""
+
+
 class RobotError(PlannerError):
     """An unknown robot, frame, contact or joint, or a robot model that does not fit."""
 

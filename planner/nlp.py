@@ -86,9 +86,7 @@ class NLP:
         self.cones = {}
         self.contact_vars = {}
         for c in self.contacts:
-            options = problem.contact_options(c)
-            mu = problem.planning_mu(c)
-            self.cones[c] = robot.contacts[c].cone(options.cwc_scale, mu, problem.friction)
+            self.cones[c] = problem.planning_cone(c)
             self.contact_vars[c] = contact_variables(problem.contact_model, self.cones[c])
         self.dynamics = dynamics_named(problem.dynamics)
         self.n_tau = self.dynamics.n_torques(self.nv)

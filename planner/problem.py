@@ -37,10 +37,10 @@ import pinocchio as pin
 import robots
 from planner import checks
 from planner.contact import PLANNING_SOLE
-from planner.cwc import FRICTION_MODELS
+from planner.cwc import FRICTION_MODELS, ContactWrenchCone
 from planner.dynamics import check_contact_model, check_dynamics
 from planner.environment import GROUND, Environment, check_support, fits
-from planner.errors import ContactError, ProblemError, RobotError
+from planner.errors import ContactError, MarginError, ProblemError, RobotError
 from planner.kinematics import QUATERNION_TOLERANCE, unit_norm_blocks
 from planner.schemes import Scheme, scheme_named
 
@@ -168,6 +168,14 @@ def _seconds(name: str, value: Any) -> float:
     return checks.in_range(name, value, ProblemError, *PHASE_DURATIONS, note="s")
 
 
+def check_margin(value: Any) -> float:
+    """A tracking margin in [0, 1) (:class:`Problem` ``margin``), else a :class:`MarginError`."""
+    return checks.in_range(
+        "margin", value, MarginError, 0.0, 1.0, high_open=True,
+        note="the fraction of the contact and torque limits kept for tracking",
+    )  # fmt: skip
+
+
 def _scale(value: Any) -> float:
     """A planning scale ``cwc_scale`` of the sole's half sizes, in (0, 1]."""
     return checks.in_range("cwc_scale", value, ProblemError, 0.0, 1.0, low_open=True, note=PLANNING_SOLE)
@@ -192,6 +200,14 @@ class Problem:
     cwc_scale, mu:
         Default planning margins of every contact: half sizes scaled by
         ``cwc_scale``; friction ``mu`` (``None``: the surface's own mu).
+    margin:
+        Tracking margin ``m`` in [0, 1): the fraction of every contact and torque limit the plan
+        leaves to the controller that tracks it. On top of ``cwc_scale`` and ``mu``, every
+        planning cone has its friction coefficient and its half sizes times ``1 - m`` (the CoP
+        kept ``m`` times the planning half sole inside the planning sole; the CWC's yaw-torque
+        bounds, built from both, shrink with them), and the joint torques are bounded by
+        ``(1 - m)`` times their limits (:attr:`torque_fraction`). ``0``: the plan may use the
+        limits in full. Out of range: :class:`planner.errors.MarginError`.
     friction:
         ``"pyramid"`` or ``"inscribed"`` linearization of friction.
     q0:
@@ -241,6 +257,7 @@ class Problem:
         end_static: bool = False,
         swing_height: float = 0.05,
         knots_per_phase: int | None = None,
+        margin: float = 0.0,
     ) -> None:
         if knots_per_phase is not None:
             _deprecated("Problem(knots_per_phase=)", "Problem(intervals_per_phase=)")
@@ -271,6 +288,7 @@ class Problem:
             None if mu is None else checks.positive("mu", mu, ProblemError),
         )
         self._contact_overrides: dict[str, ContactOptions] = {}
+        self.margin = check_margin(margin)
         self.q0 = self._configuration("q0", robot.q0 if q0 is None else q0)
         self.weights = dict(DEFAULT_WEIGHTS)
         if weights is not None and not isinstance(weights, Mapping):
@@ -312,6 +330,19 @@ class Problem:
             return self._contact_overrides[name]
         scale, mu = self._default_contact
         return ContactOptions(scale, mu if mu is not None else self._surface(name).mu)
+
+    @property
+    def torque_fraction(self) -> float:
+        """The fraction ``1 - margin`` of the torque limits the plan may use."""
+        return 1.0 - self.margin
+
+    def planning_cone(self, name: str) -> ContactWrenchCone:
+        """The planning cone of a contact: its sole's half sizes times ``cwc_scale``
+        (:meth:`contact_options`) and :meth:`planning_mu`, both times ``1 - margin``."""
+        keep = 1.0 - self.margin
+        return self._surface(name).cone(
+            self.contact_options(name).cwc_scale * keep, self.planning_mu(name) * keep, self.friction
+        )
 
     def planning_mu(self, name: str) -> float:
         """Friction coefficient of a contact's planning cone: the least of its planning ``mu``

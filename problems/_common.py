@@ -54,6 +54,9 @@ class Options:
         Planning friction coefficient.
     cwc_scale : -
         Safety scale on the sole half sizes (planning cone).
+    margin : -
+        Tracking margin in [0, 1): the planning cones' friction and half sizes and the torque
+        limits times ``1 - margin`` (``Problem(margin=)``).
     """
 
     robot: str = ROBOT
@@ -63,6 +66,7 @@ class Options:
     contact_model: str = "wrench"
     mu: float = 0.8
     cwc_scale: float = 0.9
+    margin: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -191,6 +195,7 @@ def biped_problem(options: Options, fitted: Fit, environment: Environment | None
         contact_model=options.contact_model,
         mu=options.mu,
         cwc_scale=options.cwc_scale,
+        margin=options.margin,
         environment=environment,
     )
 

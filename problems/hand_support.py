@@ -21,7 +21,7 @@ more than they have. The hand's planning cone keeps its centre of pressure withi
 ``hand_scale`` of the pad's half sizes (the pad is only 4.0 x 8.5 cm; at the feet's 0.9 the
 plan leans the wrist's load on the pad's edge, which rocks in MuJoCo).
 The parameters below, and the :class:`problems._common.Options` (robot, knots, scheme,
-dynamics, contact_model, mu, cwc_scale).
+dynamics, contact_model, mu, cwc_scale, margin).
 
 Parameters
 ----------

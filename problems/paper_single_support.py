@@ -31,6 +31,9 @@ knots : -
     (rounded up to a multiple of ten).
 cwc_scale : -
     Planning margin: factor on the sole half sizes.
+margin : -
+    Tracking margin in [0, 1): the planning cone's friction and half sizes and the torque
+    limits times ``1 - margin`` (``Problem(margin=)``).
 mu : -
     Planning friction coefficient.
 true_mu : -
@@ -111,6 +114,7 @@ def start_posture(robot: robots.Robot, lift: float) -> np.ndarray:
 def build(
     knots: int = 40,
     cwc_scale: float = 0.7,
+    margin: float = 0.0,
     mu: float = 0.4,
     true_mu: float = 0.8,
     ellipse: tuple[float, float] = (0.03, 0.03),
@@ -133,6 +137,7 @@ def build(
         intervals_per_phase=-(-knots // SEGMENTS),
         contact_model=contact_model,
         cwc_scale=cwc_scale,
+        margin=margin,
         mu=mu,
         q0=q0,
         weights={**{key: regularization * value for key, value in DEFAULT_WEIGHTS.items()}, "jerk": jerk},

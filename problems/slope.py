@@ -9,7 +9,7 @@ standing for the landing in them). The planning friction coefficient
 ``mu`` (option) is also the ramp's and the ground's: low enough that the friction rows of
 the cone on the ramp saturate (``planner verify`` lists the active rows).
 The parameters below, and the :class:`problems._common.Options` (robot, knots, scheme,
-dynamics, contact_model, mu, cwc_scale).
+dynamics, contact_model, mu, cwc_scale, margin).
 
 Parameters
 ----------

@@ -6,7 +6,7 @@ at the foot's own y (:class:`planner.gait.Footstep` on the tread's surface;
 :func:`planner.gait.add_gait` with the swing in one phase, the CoM and mid-swing keyframes within
 2 cm).
 The parameters below, and the :class:`problems._common.Options` (robot, knots, scheme,
-dynamics, contact_model, mu, cwc_scale). Lengths left at ``None`` are Talos' scaled by the
+dynamics, contact_model, mu, cwc_scale, margin). Lengths left at ``None`` are Talos' scaled by the
 robot's leg length over Talos' (:mod:`problems._common`; the numbers below on Talos).
 
 Parameters

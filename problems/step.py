@@ -5,7 +5,7 @@ foot (the right foot swings over the ground and lands ``step`` ahead), double
 support (CoM back between the feet).
 
 The parameters below, and the :class:`problems._common.Options` (robot, knots, scheme,
-dynamics, contact_model, mu, cwc_scale). Lengths left at ``None`` are Talos' fitted to the
+dynamics, contact_model, mu, cwc_scale, margin). Lengths left at ``None`` are Talos' fitted to the
 robot (:mod:`problems._common`): scaled by its leg length over Talos' (the numbers below on Talos).
 
 Parameters

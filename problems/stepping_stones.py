@@ -12,7 +12,7 @@ The stones' centres are 0.26 and 0.46 m ahead of the world origin and 5 and 8 cm
 for another robot they are as far ahead of its toes as they are of Talos' and as high, scaled by
 its leg length over Talos', each at the y of its foot (:mod:`problems._common`).
 The parameters below, and the :class:`problems._common.Options` (robot, knots, scheme,
-dynamics, contact_model, mu, cwc_scale).
+dynamics, contact_model, mu, cwc_scale, margin).
 
 Parameters
 ----------

@@ -3,7 +3,7 @@
 The CoM goes to ``y = sway`` then ``y = -sway`` (world; the robots stand about the world x
 axis in their reference posture) and back.
 The parameters below, and the :class:`problems._common.Options` (robot, knots, scheme,
-dynamics, contact_model, mu, cwc_scale).
+dynamics, contact_model, mu, cwc_scale, margin).
 
 Parameters
 ----------

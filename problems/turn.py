@@ -6,7 +6,7 @@ by ``angle / (steps / 2)``; every landing is flat at its new heading. Each step 
 support then a swing (:func:`planner.gait.add_gait`).
 
 The parameters below, and the :class:`problems._common.Options` (robot, knots, scheme,
-dynamics, contact_model, mu, cwc_scale).
+dynamics, contact_model, mu, cwc_scale, margin).
 
 Parameters
 ----------

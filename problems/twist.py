@@ -11,7 +11,7 @@ The torso yaws by the robot's waist yaw joint and the arms swing out by its shou
 (:func:`upper_body`: ``torso_1_joint``, ``arm_left_2_joint`` and ``arm_right_2_joint`` on
 Talos); a robot without them (``talos_legs``) gets a :class:`~planner.errors.ProblemError`.
 The parameters below, and the :class:`problems._common.Options` (robot, knots, scheme,
-dynamics, contact_model, mu, cwc_scale).
+dynamics, contact_model, mu, cwc_scale, margin).
 
 Parameters
 ----------

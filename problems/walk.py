@@ -8,7 +8,7 @@ lift-off, the swing sole ``clearance`` above the ground at mid-swing, flat landi
 double support brings the CoM between the last two footholds.
 
 The parameters below, and the :class:`problems._common.Options` (robot, knots, scheme,
-dynamics, contact_model, mu, cwc_scale). Lengths left at ``None`` are Talos' scaled by the
+dynamics, contact_model, mu, cwc_scale, margin). Lengths left at ``None`` are Talos' scaled by the
 robot's leg length over Talos' (:mod:`problems._common`; the numbers below on Talos).
 
 Parameters

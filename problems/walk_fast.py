@@ -7,7 +7,7 @@ the default costs scaled by ``regularization``. From rest to rest. The CoM keyfr
 are loose (``com_tolerance``) so that the optimizer chooses the sway.
 
 The parameters below, and the :class:`problems._common.Options` (robot, knots, scheme,
-contact_model, mu, cwc_scale; ``dynamics`` is ``full`` here). Lengths left at ``None`` are
+contact_model, mu, cwc_scale, margin; ``dynamics`` is ``full`` here). Lengths left at ``None`` are
 Talos' scaled by the robot's leg length over Talos' (:mod:`problems._common`; the numbers below
 on Talos).
 

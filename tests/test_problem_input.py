@@ -5,13 +5,14 @@ from __future__ import annotations
 import math
 import time
 
+import numpy as np
 import pytest
 
 import planner
 import problems
 import robots
 from planner import Problem
-from planner.errors import PlannerError, ProblemError
+from planner.errors import MarginError, PlannerError, ProblemError
 from planner.nlp import NLP
 from planner.problem_size import MAX_VARIABLES, layout_of, max_variables
 
@@ -218,3 +219,65 @@ def test_the_limit_is_set_by_the_environment(monkeypatch) -> None:
         with pytest.raises(ProblemError) as info:
             planner.transcribe(small)
         assert info.value.name == "PLANNER_MAX_VARIABLES"
+
+
+MARGIN = 0.2
+
+
+@pytest.fixture(scope="module")
+def margined() -> dict[float, NLP]:
+    """The step problem under full dynamics (torque variables), without and with a margin."""
+    return {m: NLP(problems.build("step", knots=2, dynamics="full", margin=m)) for m in (0.0, MARGIN)}
+
+
+def _cone_rows(nlp: NLP, contact: str, wrench: list[float]) -> np.ndarray:
+    """The CWC rows of ``contact`` in the built point block at point 1 (both soles loaded), for
+    ``wrench`` (in m g and m g x 1 m) on that sole and anything elsewhere."""
+    block = nlp.block_nlp.blocks[0]
+    z = np.random.default_rng(0).normal(size=block.index.shape[1])
+    z[nlp.slices[contact]] = wrench
+    g, _ = block.function(z, block.params[1])
+    start = nlp.point_function.size1_out(0) + nlp.point_function.size1_out(1)
+    i = nlp.contacts.index(contact)
+    return np.array(g).ravel()[start + 16 * i : start + 16 * (i + 1)]
+
+
+@pytest.mark.parametrize("margin", [0.0, MARGIN])
+def test_a_margin_shrinks_the_cone_the_cop_and_the_torques_of_the_built_nlp(margined, margin) -> None:
+    """Against the sole's size, the planning scale and friction of the step (0.9, 0.8): the NLP's
+    cone rows let the CoP reach ``(1 - margin)`` of the planning half sole and the tangential
+    force ``(1 - margin) mu`` of the normal one, not beyond; the torques' bounds are
+    ``(1 - margin)`` of the URDF limits."""
+    nlp = margined[margin]
+    options = problems.get("step").OPTIONS
+    keep = 1.0 - margin
+    for contact in nlp.contacts:
+        sole = nlp.problem.robot.contacts[contact]
+        X, Y = (keep * options.cwc_scale * half for half in (sole.half_length, sole.half_width))
+        mu = keep * options.mu
+        for wrench in ([0, 0, 1, 0, -X, 0], [0, 0, 1, Y, 0, 0], [mu, 0, 1, 0, 0, 0], [0, -mu, 1, 0, 0, 0]):
+            inside, outside = (np.array(wrench) * [s, s, 1, s, s, 1] for s in (1 - 1e-6, 1 + 1e-6))
+            assert _cone_rows(nlp, contact, inside).max() <= 0.0, (contact, wrench)
+            assert _cone_rows(nlp, contact, outside).max() > 0.0, (contact, wrench)
+    low, _, _ = nlp.layout.split(nlp.lbx)
+    high, _, _ = nlp.layout.split(nlp.ubx)
+    tau_max = nlp.problem.robot.tau_max
+    np.testing.assert_allclose(
+        high[:, nlp.slices["tau"]] * nlp.tau_scale,
+        keep * np.broadcast_to(tau_max, high[:, nlp.slices["tau"]].shape),
+        rtol=1e-12,
+    )
+    np.testing.assert_array_equal(low[:, nlp.slices["tau"]], -high[:, nlp.slices["tau"]])
+
+
+@pytest.mark.parametrize("margin", [-0.1, 1.0, 1.5, math.nan, math.inf, "0.1", True])
+def test_a_margin_outside_0_1_is_refused_by_name(margin) -> None:
+    with pytest.raises(MarginError, match=r"margin must be a number in \[0, 1\)"):
+        Problem("talos", margin=margin)
+
+
+@pytest.mark.parametrize("name", problems.available())
+def test_every_catalogue_problem_takes_a_margin(name: str) -> None:
+    assert "margin" in problems.parameters(name)
+    with pytest.raises(MarginError, match="margin"):
+        problems.build(name, margin=1.0)
