@@ -36,21 +36,12 @@ from planner.arguments import UserError, parse_params  # noqa: E402
 from planner.errors import PlannerError  # noqa: E402
 from planner.files import atomic_write, check_writable  # noqa: E402
 from planner.problem import check_margin  # noqa: E402
-from planner.sim.simulate import Robustness, check_controller, robustness  # noqa: E402
+from planner.sim.simulate import Robustness, bracket, check_controller, robustness  # noqa: E402
 
 HEADER = (
     f"{'problem':<22} {'margin':>6} {'T* s':>7} {'T*/T0':>6} {'iters':>5} {'solve s':>7} {'verify':>6}"
     f" {'ctrl':>4} {'flat':>4} {'k*':>11} {'push* N':>9} {'sat s':>6}  status"
 )
-
-
-def bracket(passed: float | None, failed: float | None, digits: int) -> str:
-    """A bisection's result: ``last flat-first failing``, ``< failed`` or ``>= passed``."""
-    if passed is None:
-        return f"< {failed:.{digits}f}"
-    if failed is None:
-        return f">= {passed:.{digits}f}"
-    return f"{passed:.{digits}f}-{failed:.{digits}f}"
 
 
 def row_text(name: str, margin: float, duration: float, first: float, stats: dict, verified: bool,

@@ -17,17 +17,25 @@ compiled. ``assembled`` interprets every block, whatever the cache holds. Both a
 (talos_hand_support: the same 81 iterations and the same replay either way).
 
     OMP_NUM_THREADS=1 .venv/bin/python scripts/replay_catalogue.py [--problems a,b] [-p key=value ...]
-        [--controllers qp,pd] [--speed 1.0] [--time-limit S] [--derivatives compiled] [--out DIR]
+        [--controllers qp,pd] [--speed 1.0] [--time-limit S] [--derivatives compiled]
+        [--robustness STEPS] [--out DIR]
 
 Columns: problem, ``knots`` (the problem's ``knots`` parameter: per phase for the Talos problems,
 intervals for paper_single_support), compiled blocks / blocks, Ipopt iterations, Ipopt solve time
 (s, wall), verification, controller, speed factor, flat (``SimReport.flat``), the largest sole
 tilt from the planned sole (deg) and slip (mm) over the active contacts, the largest RMS force /
 torque tracking error of a contact (N, N m), the largest joint error (deg) and CoM error from the
-plan (mm: "flat" says nothing of how far the controller left the plan), the time a joint sits at
-its torque limit (s), Ipopt's status. Below the table, every replay's own summary
+plan (mm: "flat" says nothing of how far the controller left the plan), the smallest distance of the
+measured CoP from the edge of the true sole while it carries load (mm, over the active contacts:
+positive, the measured wrench's CoP is inside the true sole), the time a joint sits at its torque
+limit (s), Ipopt's status. Below the table, every replay's own summary
 (``SimReport.summary()``: the events in time order, the light edges, the saturated joints), and
 the per-stance table of walks (``planner.sim.walk_report.walk_table``).
+
+With ``--robustness STEPS``: per problem and controller, ``planner.sim.simulate.robustness`` (what
+``planner simulate F --robustness --steps STEPS`` measures: flat at 1.0x, the speed bisection k*
+over [1, 2], the push bisection push* over [0, 800] N forward for 0.1 s at mid-motion, the torque
+saturation at 1.0x), printed as a second table (ranges read "last flat - first failing").
 
 With ``--out DIR``: ``DIR/<label>.npz`` (``Solution.save``), ``DIR/<label>/<controller>/`` (the
 files of ``planner simulate --out``) and ``DIR/table.txt``, all written atomically; nothing is
@@ -48,13 +56,26 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import planner  # noqa: E402
 import problems  # noqa: E402
-from planner import solver  # noqa: E402
+from planner import (
+    checks,  # noqa: E402
+    solver,  # noqa: E402
+)
 from planner.arguments import UserError, parse_params  # noqa: E402
-from planner.errors import PlannerError, ProblemError  # noqa: E402
+from planner.errors import PlannerError, ProblemError, SimulationError  # noqa: E402
 from planner.files import atomic_write, check_writable  # noqa: E402
 from planner.problem import Problem  # noqa: E402
 from planner.sim.report import SimReport  # noqa: E402
-from planner.sim.simulate import check_controller, check_speed, save_results, simulate, walk_reports  # noqa: E402
+from planner.sim.simulate import (  # noqa: E402
+    MAX_STEPS,
+    Robustness,
+    bracket,
+    check_controller,
+    check_speed,
+    robustness,
+    save_results,
+    simulate,
+    walk_reports,
+)
 from planner.sim.walk_report import walk_table  # noqa: E402
 
 
@@ -76,8 +97,9 @@ class Row:
 HEADER = (
     f"{'problem':<40} {'knots':>5} {'blocks':>6} {'iters':>5} {'solve s':>7} {'verify':>6} {'ctrl':>4}"
     f" {'speed':>5} {'flat':>4} {'tilt deg':>8} {'slip mm':>7} {'|df| N':>7} {'|dtau| Nm':>9}"
-    f" {'joint deg':>9} {'CoM mm':>7} {'sat s':>6}  status"
+    f" {'joint deg':>9} {'CoM mm':>7} {'CoP mm':>6} {'sat s':>6}  status"
 )
+ROBUSTNESS_HEADER = f"{'problem':<40} {'ctrl':>4} {'flat':>4} {'k*':>11} {'push* N':>9} {'sat s':>6}"
 
 
 def row_text(row: Row) -> str:
@@ -89,7 +111,17 @@ def row_text(row: Row) -> str:
         f" {'yes' if row.report.flat else 'NO':>4} {max(c.max_tilt_deg for c in contacts):>8.2f}"
         f" {1e3 * max(c.max_slip for c in contacts):>7.2f} {max(c.force_error for c in contacts):>7.1f}"
         f" {max(c.torque_error for c in contacts):>9.2f} {row.report.max_joint_error_deg:>9.2f}"
-        f" {1e3 * row.report.max_com_error:>7.1f} {row.report.saturation_time:>6.3f}  {row.status}"
+        f" {1e3 * row.report.max_com_error:>7.1f} {1e3 * min(c.cop_margin for c in contacts):>6.1f}"
+        f" {row.report.saturation_time:>6.3f}  {row.status}"
+    )
+
+
+def robustness_text(label: str, row: Robustness) -> str:
+    """The robustness table line of one problem and controller."""
+    return (
+        f"{label:<40} {row.controller:>4} {'yes' if row.flat else 'NO':>4}"
+        f" {bracket(row.max_speed, row.failed_speed, 3):>11} {bracket(row.max_push, row.failed_push, 0):>9}"
+        f" {row.saturation_time:>6.3f}"
     )
 
 
@@ -106,9 +138,10 @@ def replay(
     time_limit: float | None,
     derivatives: str,
     out: Path | None,
-) -> tuple[list[Row], list[str]]:
+    halvings: int | None = None,
+) -> tuple[list[Row], list[str], list[str]]:
     """Solve, verify and replay a catalogue ``problem`` (named ``label`` in the table and file names);
-    its rows and the walk tables (if a walk)."""
+    its rows, the walk tables (if a walk) and, with ``halvings``, its robustness lines."""
     ipopt = {} if time_limit is None else {"max_wall_time": time_limit}
     nlp = planner.transcribe(problem)
     solution = solver.solve_nlp(nlp, verbose=False, threads=1, derivatives=derivatives, **ipopt)
@@ -130,7 +163,10 @@ def replay(
             walks.append(f"{label}, {controller}:\n{walk_table(steps)}")
         if out is not None:
             save_results(results, solution, out / label.replace(" ", "_") / controller)
-    return rows, walks
+    robust = []
+    if halvings is not None:
+        robust = robustness(solution, controllers, steps=halvings, robot=problem.robot)
+    return rows, walks, [robustness_text(label, row) for row in robust]
 
 
 def split_params(names: Sequence[str], given: dict[str, object]) -> dict[str, dict[str, object]]:
@@ -160,6 +196,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--derivatives", choices=("compiled", "assembled"), default="compiled",
         help="block derivatives compiled (from the cache where there) or interpreted",
     )  # fmt: skip
+    parser.add_argument(
+        "--robustness", type=int, metavar="STEPS", help="also bisect k* and push* (STEPS halvings each)"
+    )
     parser.add_argument("--out", metavar="DIR", help="write solutions, replay files and the table here")
     args = parser.parse_args(argv)
     try:
@@ -171,25 +210,35 @@ def main(argv: Sequence[str] | None = None) -> int:
             for name, params in split_params(names, parse_params(args.param)).items()
         ]
         controllers = [check_controller(c.strip()) for c in args.controllers.split(",") if c.strip()]
+        if args.robustness is not None:
+            checks.integer("--robustness", args.robustness, SimulationError, 0, MAX_STEPS, note="halvings")
         try:
             speeds = [check_speed(float(s)) for s in args.speed.split(",") if s.strip()]
         except ValueError as exc:  # a SimulationError (a PlannerError) is one too
             raise UserError(f"--speed: {exc}") from exc
         out = None if args.out is None else check_writable(args.out, "dir", option="--out")
-        rows, walks = [], []
+        rows, walks, robust = [], [], []
         print(HEADER, flush=True)
         for label, problem in built:
-            got, walked = replay(label, problem, controllers, speeds, args.time_limit, args.derivatives, out)
+            got, walked, robust_lines = replay(
+                label, problem, controllers, speeds, args.time_limit, args.derivatives, out, args.robustness
+            )
             for row in got:
                 print(row_text(row), flush=True)
+            for line in robust_lines:
+                print(line, flush=True)
             rows += got
             walks += walked
+            robust += robust_lines
     except (PlannerError, UserError) as exc:
         print(f"replay_catalogue: error: {exc}", file=sys.stderr)
         return 2
     summaries = [f"{row.label}, {row.controller}: {row.report.summary()}" for row in rows]
-    text = "\n".join([HEADER, *map(row_text, rows), "", *summaries, *("\n" + walk for walk in walks)])
-    print("\n" + "\n".join([*summaries, *("\n" + walk for walk in walks)]))
+    robust_table = ["", ROBUSTNESS_HEADER, *robust] if robust else []
+    text = "\n".join(
+        [HEADER, *map(row_text, rows), *robust_table, "", *summaries, *("\n" + walk for walk in walks)]
+    )
+    print("\n" + "\n".join([*robust_table, "", *summaries, *("\n" + walk for walk in walks)]))
     if out is not None:
         atomic_write(out / "table.txt", (text + "\n").encode())
     return 0

@@ -326,17 +326,19 @@ def bisect(
     return low, high
 
 
+def bracket(passed: float | None, failed: float | None, digits: int) -> str:
+    """A bisection's result (:func:`bisect`) as text: ``last passing-first failing``, ``< failed``
+    (the low end failed) or ``>= passed`` (the high end passed)."""
+    if passed is None:
+        return f"< {failed:.{digits}f}"
+    if failed is None:
+        return f">= {passed:.{digits}f}"
+    return f"{passed:.{digits}f}-{failed:.{digits}f}"
+
+
 def robustness_table(rows: list[Robustness]) -> str:
     """Text table, one row per controller: flat at 1.0x, k*, push*, saturation time."""
     header = f"{'controller':<10} {'flat 1.0x':>9} {'k* (flat)':>14} {'push* N':>14} {'saturation s':>12}"
-
-    def bracket(passed: float | None, failed: float | None, digits: int) -> str:
-        if passed is None:
-            return f"< {failed:.{digits}f}"
-        if failed is None:
-            return f">= {passed:.{digits}f}"
-        return f"{passed:.{digits}f}-{failed:.{digits}f}"
-
     lines = [header, "-" * len(header)]
     for row in rows:
         lines.append(
