@@ -24,6 +24,11 @@ as planned. A small jerk cost (``jerk``, 1.2e-7) and Hermite-Simpson remove the 
 for a longer motion. docs/paper.md has the measured plan, its replays and the study of the
 jerk weight, scheme and resolution.
 
+The tracking margin (``margin``) is 0: the experiment keeps the paper's margins, and the QP
+controller tracks the plan flat at 1.0x without one; ``-p margin=0.1`` costs 0.4 % of T* and
+keeps the replay's joints off their torque limits but for 0.07 s (1.5 s without;
+docs/simulator.md, "The price of a margin").
+
 Parameters
 ----------
 knots : -

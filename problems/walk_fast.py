@@ -6,6 +6,12 @@ torque limits and the CWC on every support sole; the objective is the total dura
 the default costs scaled by ``regularization``. From rest to rest. The CoM keyframes at lift-off
 are loose (``com_tolerance``) so that the optimizer chooses the sway.
 
+The fastest motion is not one a controller tracks: at no margin (``margin=0``, double supports
+from 0.02 s) the QP controller tips both soles and the robot falls at 1.0x. The defaults leave
+it room: a tracking margin of 0.15 (planning cones and torque limits times 0.85,
+:class:`planner.problem.Problem`) and double supports of at least 0.1 s, with which the replay
+at 1.0x stays flat (docs/simulator.md, "The price of a margin", has T* against the margin).
+
 The parameters below, and the :class:`problems._common.Options` (robot, knots, scheme,
 contact_model, mu, cwc_scale, margin; ``dynamics`` is ``full`` here). Lengths left at ``None`` are
 Talos' scaled by the robot's leg length over Talos' (:mod:`problems._common`; the numbers below
@@ -40,15 +46,16 @@ from problems._common import ROBOT, Options, biped_problem, fit
 
 __all__ = ["OPTIONS", "ROBOT", "build"]
 
-OPTIONS = Options(knots=6, dynamics="full")
-"""Default options of this problem (full dynamics; 6 intervals per swing, 3 per double support)."""
+OPTIONS = Options(knots=6, dynamics="full", margin=0.15)
+"""Default options of this problem (full dynamics; 6 intervals per swing, 3 per double support; a
+tracking margin of 0.15)."""
 
 
 def build(
     steps: int = 4,
     step_length: float | None = None,
     clearance: float | None = None,
-    double: tuple[float, float] = (0.02, 1.5),
+    double: tuple[float, float] = (0.1, 1.5),
     swing: tuple[float, float] = (0.1, 1.5),
     com_tolerance: float = 0.05,
     regularization: float = 1e-2,
