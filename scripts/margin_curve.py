@@ -31,12 +31,12 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import planner  # noqa: E402
 import problems  # noqa: E402
-from planner import solver  # noqa: E402
+from planner import checks, solver  # noqa: E402
 from planner.arguments import UserError, parse_params  # noqa: E402
-from planner.errors import PlannerError  # noqa: E402
+from planner.errors import PlannerError, SimulationError  # noqa: E402
 from planner.files import atomic_write, check_writable  # noqa: E402
 from planner.problem import check_margin  # noqa: E402
-from planner.sim.simulate import Robustness, bracket, check_controller, robustness  # noqa: E402
+from planner.sim.simulate import MAX_STEPS, Robustness, bracket, check_controller, robustness  # noqa: E402
 
 HEADER = (
     f"{'problem':<22} {'margin':>6} {'T* s':>7} {'T*/T0':>6} {'iters':>5} {'solve s':>7} {'verify':>6}"
@@ -102,6 +102,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         except ValueError as exc:  # a MarginError (a PlannerError) is one too
             raise UserError(f"--margins: {exc}") from exc
         controllers = [check_controller(c.strip()) for c in args.controllers.split(",") if c.strip()]
+        checks.integer("--steps", args.steps, SimulationError, 0, MAX_STEPS, note="halvings")
         out = None if args.out is None else check_writable(args.out, "file", option="--out")
         for name in names:
             problems.get(name)
