@@ -8,9 +8,10 @@ are loose (``com_tolerance``) so that the optimizer chooses the sway.
 
 The fastest motion is not one a controller tracks: at no margin (``margin=0``, double supports
 from 0.02 s) the QP controller tips both soles and the robot falls at 1.0x. The defaults leave
-it room: a tracking margin of 0.15 (planning cones and torque limits times 0.85,
+it room: a tracking margin of 0.2 (planning cones and torque limits times 0.8,
 :class:`planner.problem.Problem`) and double supports of at least 0.1 s, with which the replay
-at 1.0x stays flat (docs/simulator.md, "The price of a margin", has T* against the margin).
+at 1.0x stays flat and survives a 200 N push (docs/simulator.md, "The price of a margin", has
+T* against the margin).
 
 The parameters below, and the :class:`problems._common.Options` (robot, knots, scheme,
 contact_model, mu, cwc_scale, margin; ``dynamics`` is ``full`` here). Lengths left at ``None`` are
@@ -46,9 +47,9 @@ from problems._common import ROBOT, Options, biped_problem, fit
 
 __all__ = ["OPTIONS", "ROBOT", "build"]
 
-OPTIONS = Options(knots=6, dynamics="full", margin=0.15)
+OPTIONS = Options(knots=6, dynamics="full", margin=0.2)
 """Default options of this problem (full dynamics; 6 intervals per swing, 3 per double support; a
-tracking margin of 0.15)."""
+tracking margin of 0.2)."""
 
 
 def build(
