@@ -24,6 +24,11 @@ as planned. A small jerk cost (``jerk``, 1.2e-7) and Hermite-Simpson remove the 
 for a longer motion. docs/paper.md has the measured plan, its replays and the study of the
 jerk weight, scheme and resolution.
 
+The tracking margin (``margin``) is 0: the experiment keeps the paper's margins, and the QP
+controller tracks the plan flat at 1.0x without one; ``-p margin=0.1`` costs 0.4 % of T* and
+keeps the replay's joints off their torque limits but for 0.07 s (1.5 s without;
+docs/simulator.md, "The price of a margin").
+
 Parameters
 ----------
 knots : -
@@ -31,6 +36,9 @@ knots : -
     (rounded up to a multiple of ten).
 cwc_scale : -
     Planning margin: factor on the sole half sizes.
+margin : -
+    Tracking margin in [0, 1): the planning cone's friction and half sizes and the torque
+    limits times ``1 - margin`` (``Problem(margin=)``).
 mu : -
     Planning friction coefficient.
 true_mu : -
@@ -111,6 +119,7 @@ def start_posture(robot: robots.Robot, lift: float) -> np.ndarray:
 def build(
     knots: int = 40,
     cwc_scale: float = 0.7,
+    margin: float = 0.0,
     mu: float = 0.4,
     true_mu: float = 0.8,
     ellipse: tuple[float, float] = (0.03, 0.03),
@@ -133,6 +142,7 @@ def build(
         intervals_per_phase=-(-knots // SEGMENTS),
         contact_model=contact_model,
         cwc_scale=cwc_scale,
+        margin=margin,
         mu=mu,
         q0=q0,
         weights={**{key: regularization * value for key, value in DEFAULT_WEIGHTS.items()}, "jerk": jerk},
