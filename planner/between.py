@@ -84,6 +84,9 @@ class BetweenPoints:
         Each contact's variables, in the schedule's contact order.
     torques:
         Whether the torques are variables (full dynamics).
+    torque_limit:
+        The bound of the scaled torques, as at the points: the fraction of the limits a plan
+        may use (:attr:`planner.problem.Problem.torque_fraction`, the tracking margin).
     """
 
     def __init__(
@@ -92,9 +95,10 @@ class BetweenPoints:
         layout: Layout,
         contact_vars: Mapping[str, ContactVariables],
         torques: bool,
+        torque_limit: float = 1.0,
     ) -> None:
         self.schedule, self.layout = schedule, layout
-        self.contact_vars, self.torques = contact_vars, torques
+        self.contact_vars, self.torques, self.torque_limit = contact_vars, torques, torque_limit
 
     def block(self, sym: SymbolicModel, qref: np.ndarray) -> Block:
         """One block mapped over the intervals: z = (x_l, [x_m,] x_r, T_p), p = (qref_l, 1 / N_p,
@@ -130,7 +134,8 @@ class BetweenPoints:
         groups.append(("joint velocity", speeds, fast_names, -1.0, 1.0))
         if self.torques and p > 1:
             torques = _interior([x[sl["tau"]] for x in xs])
-            groups.append(("joint torque", torques, list(model.names[2:]), -1.0, 1.0))
+            limit = self.torque_limit
+            groups.append(("joint torque", torques, list(model.names[2:]), -limit, limit))
         cones = {}
         if p > 1:
             for c, variables in self.contact_vars.items():

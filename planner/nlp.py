@@ -130,7 +130,8 @@ class NLP:
         blocks = [self._point_block(), self._interval_block()]
         blocks += self.swing.interval_blocks(self.sym, self.layout, self.guess.q, self.between)
         if self.between:
-            limits = BetweenPoints(self.schedule, self.layout, self.contact_vars, self.dynamics.torques)
+            limits = BetweenPoints(self.schedule, self.layout, self.contact_vars, self.dynamics.torques,
+                                   self.problem.torque_fraction)
             blocks.append(limits.block(self.sym, self.guess.q))
         blocks += [blk for blk in (self._keyframe_block(i) for i in range(len(self.keyframes))) if blk]
         corners = self._corner_block()
