@@ -1,4 +1,4 @@
-"""Benchmark of the background compiler's priority: what a CPU-bound job loses to it.
+"""Benchmark of the compiler's priority: what a CPU-bound job loses to a process beside it.
 
 Times a CPU-bound foreground job (``--workers`` processes each running a fixed busy loop, as a
 sweep's workers would; default: one per CPU) alone, then beside a busy competitor (a stand-in

@@ -1,5 +1,5 @@
 """Compiled block derivatives (planner.codegen): the C code against CasADi's own SX virtual
-machine, the disk cache (hits, corrupt and foreign files, keys), the background compiler, and a
+machine, the disk cache (hits, corrupt and foreign files, keys), the compiler process, and a
 solve with compiled derivatives against the interpreted one. Tiny blocks only: each compiles
 in well under a second."""
 
@@ -49,7 +49,7 @@ def _wait(directory: Path, timeout: float = 120.0) -> None:
         if not list(directory.glob("*.casadi")):
             return
         time.sleep(0.05)
-    assert time.monotonic() < deadline, f"the background compiler did not finish in {timeout} s"
+    assert time.monotonic() < deadline, f"the compiler did not finish in {timeout} s"
 
 
 def _function(shift: float = 0.3) -> ca.Function:
