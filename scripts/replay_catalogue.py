@@ -13,7 +13,8 @@ so). The replays are deterministic: flat, tilt, slip and the events need no repe
 Derivatives: ``--derivatives compiled`` (default, as ``planner solve``) loads each block's compiled
 derivatives from the disk cache of :mod:`planner.codegen`; a block not cached yet is interpreted
 this time and compiled meanwhile by :mod:`planner.compiler` at idle priority (for the problems
-after it, or the next run); the ``blocks`` column says how many blocks ran compiled. ``assembled`` interprets every block, whatever the cache holds. Both agree to rounding
+after it, or the next run); the ``blocks`` column says how many blocks ran compiled.
+``assembled`` interprets every block, whatever the cache holds. Both agree to rounding
 (talos_hand_support: the same 81 iterations and the same replay either way).
 
     OMP_NUM_THREADS=1 .venv/bin/python scripts/replay_catalogue.py [--problems a,b] [-p key=value ...]
