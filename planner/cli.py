@@ -595,6 +595,11 @@ def _cmd_cache(args: argparse.Namespace) -> int:
         def said(done: int, total: int, name: str, seconds: float) -> None:
             print(f"  compiled {done}/{total}: {name} ({seconds:.1f} s)", flush=True)
 
+        from planner import codegen
+
+        if not codegen.available():  # its note says why (PLANNER_COMPILE=0 says nothing)
+            print("planner cache warm: compiling is off: the derivatives stay interpreted")
+            return 0
         names = args.problems
         print(f"planner cache warm: transcribing {', '.join(names)}" if names else
               "planner cache warm: compiling the queue", flush=True)  # fmt: skip
