@@ -31,9 +31,12 @@ from problems._common import ROBOT, Options, biped_problem, fit, terrain_gait
 
 __all__ = ["OPTIONS", "ROBOT", "build"]
 
-OPTIONS = Options(knots=6, mu=0.27)
-"""Default options of this problem (mu = 0.27 against tan 15 deg = 0.268 to stand on the slope;
-6 knots per phase: with 3 the resting sole slips 4.9 mm in MuJoCo at 1.0x)."""
+OPTIONS = Options(knots=6, mu=0.3)
+"""Default options of this problem (mu = 0.3 against tan 15 deg = 0.268 to stand on the slope:
+the friction rows still saturate at the standing sole while the weight shifts, and the QP
+replay at 1.0x is flat; at mu = 0.27 the plan with its limits between the points tips the
+standing sole onto an edge at 2.2 s and falls (docs/simulator.md); 6 knots per phase: with 3
+the resting sole slips 4.9 mm in MuJoCo at 1.0x)."""
 
 
 def build(
