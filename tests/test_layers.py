@@ -56,6 +56,7 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
             "planner.layout",
             "planner.problem_size",
             "planner.clearance",
+            "planner.between",
             "planner.swing",
             "planner.residuals",
             "planner.bounds",
