@@ -89,6 +89,7 @@ def test_a_sweep_over_mu_and_cwc_scale_compiles_one_set_of_blocks(tmp_path) -> N
     sweep queues for compiling is one of a single case's, and gcc runs at most once per block
     (counted by a stand-in gcc on PATH that records each call and fails, so that no block is
     compiled twice)."""
+    import json
     import os
     import subprocess
     import sys
@@ -107,7 +108,14 @@ def test_a_sweep_over_mu_and_cwc_scale_compiles_one_set_of_blocks(tmp_path) -> N
     root = Path(__file__).resolve().parents[1]  # this source tree's planner
     done = subprocess.run(command, env=env, capture_output=True, text=True, timeout=900, cwd=root)
     assert "24 cases" in done.stdout + done.stderr, done.stdout + done.stderr
-    one_case = set(_keys(NLP(problems.build("step", knots=2, mu=0.65, cwc_scale=0.75))))
+    keys = (  # in a fresh process, as the sweep's cases: nothing this process changed counts
+        "import json, problems; from planner import codegen; from planner.nlp import NLP; "
+        "nlp = NLP(problems.build('step', knots=2, mu=0.65, cwc_scale=0.75)); "
+        "print(json.dumps([codegen.key(b.function) for b in nlp.block_nlp.blocks]))"
+    )
+    listed = subprocess.run([sys.executable, "-c", keys], env=env, cwd=root, capture_output=True, text=True,
+                            check=True, timeout=600)  # fmt: skip
+    one_case = set(json.loads(listed.stdout.splitlines()[-1]))
     directory = cache / "cwc-planner" / "codegen"
     queued = {p.stem for p in directory.iterdir() if p.suffix in (".casadi", ".failed", ".so")}
     assert queued, "nothing was queued: the sweep's cases did not reach the compiler"
