@@ -31,7 +31,10 @@ LEAN_MARGINS = [(0.1, 0.5), (0.2, 0.5), (0.2, 1.0)]
 
 @pytest.fixture(scope="module")
 def paper() -> Solution:
-    return planner.solve(problems.build("paper_single_support"), verbose=False)
+    """The paper's formulation: its constraints at the collocation points only (its bang-bang
+    structure, time scaling and replays are the paper's; the rows between the points, on by
+    default, are tested in tests/test_between.py)."""
+    return planner.solve(problems.build("paper_single_support"), verbose=False, between=False)
 
 
 def lean(mu: float, cwc_scale: float) -> Problem:
