@@ -40,7 +40,9 @@ def lowest_corner(robot: robots.Robot, q: np.ndarray, contact: str) -> float:
 @pytest.mark.parametrize(("problem", "steps"), [("step", 1), ("walk", 4)])
 def test_a_robot_file_steps_walks_verifies_and_replays_flat(problem, steps, tmp_path, capsys) -> None:
     out = tmp_path / f"{problem}.npz"
-    extra = ["-p", f"steps={steps}"] if problem == "walk" else []
+    # the walk keeps a tracking margin of 0.1 (-p margin): at 4 intervals a phase and none the
+    # QP replay of the human's walk tips a sole onto an edge at 3.2 s
+    extra = ["-p", f"steps={steps}", "-p", "margin=0.1"] if problem == "walk" else []
     solve = ["solve", problem, "-p", f"robot={HUMAN_FILE}", "-p", "knots=4", *extra, "--dynamics", "full"]
     assert main([*solve, "-q", "--out", str(out)]) == 0  # solved and verified
     assert main(["verify", str(out)]) == 0
