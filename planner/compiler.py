@@ -147,7 +147,6 @@ class _Child:
     process: subprocess.Popen
     watch: int
     directory: Path
-    started: float
 
 
 #: The compilers this process started, by cache directory (one, unless the cache moved).
@@ -181,7 +180,7 @@ def compile_later(functions: Sequence[ca.Function]) -> bool:
         os.close(read)
         if not _children:
             atexit.register(finish, 0.0)
-        _children[directory] = _Child(process, write, directory, time.monotonic())
+        _children[directory] = _Child(process, write, directory)
         return True
     except (OSError, subprocess.SubprocessError) as error:
         codegen.write_log(directory, f"not queued: {error}")
@@ -202,13 +201,10 @@ os.register_at_fork(after_in_child=_forget_children)
 
 @dataclass(frozen=True)
 class Finished:
-    """What :func:`finish` found and did: whether this process had started a compiler, the
-    blocks compiled meanwhile and how long it ran, the blocks left queued and their expected
-    seconds."""
+    """What :func:`finish` found: whether this process had started a compiler, and the blocks
+    left queued with their expected seconds."""
 
     started: bool
-    compiled: int
-    seconds: float
     left: int
     left_seconds: float
 
@@ -224,7 +220,7 @@ def finish(wait: float | None = None, on_wait: Callable[[int, float], None] | No
             wait = float(os.environ.get("PLANNER_COMPILE_WAIT", FINISH_S))
         except ValueError:
             wait = FINISH_S
-    finished = Finished(False, 0, 0.0, 0, 0.0)
+    finished = Finished(False, 0, 0.0)
     while _children:
         _, child = _children.popitem()
         finished = _end(child, wait, on_wait)
@@ -245,18 +241,7 @@ def _end(child: _Child, wait: float, on_wait: Callable[[int, float], None] | Non
     with contextlib.suppress(OSError):
         os.close(child.watch)
     queued = list(child.directory.glob("*.casadi"))
-    return Finished(True, _compiled_since(child), time.monotonic() - child.started, len(queued),
-                    expected_seconds(child.directory))  # fmt: skip
-
-
-def _compiled_since(child: _Child) -> int:
-    """Libraries of ``child``'s directory written since it started."""
-    start = time.time() - (time.monotonic() - child.started)
-    count = 0
-    for library in child.directory.glob("*.so"):
-        with contextlib.suppress(OSError):
-            count += library.stat().st_mtime >= start
-    return count
+    return Finished(True, len(queued), expected_seconds(child.directory))
 
 
 def idle_priority() -> None:
