@@ -1,7 +1,7 @@
 """Ipopt on a transcribed NLP: options, threads, statistics and failures.
 
 Defaults (converge on the catalogue problems): exact Hessian, MUMPS without
-scaling and with AMD ordering, ``mu_strategy=adaptive``, ``tol=1e-6``. An HSL
+scaling and with the ordering of :func:`mumps_ordering`, ``mu_strategy=adaptive``, ``tol=1e-6``. An HSL
 linear solver (``ma27``, ``ma57``, ``ma77``, ``ma86``, ``ma97``) is used when
 named and its library loads;
 otherwise a message says so and MUMPS is used. BLAS/OpenMP thread pools are
@@ -69,11 +69,23 @@ DEFAULT_OPTIONS: dict[str, Any] = {
     "linear_solver": "mumps",
     "hessian_approximation": "exact",
     # MUMPS' default scaling and ordering make each factorization several times slower on
-    # these NLPs (docs/benchmarks.md, "What each solver lever gives")
+    # these NLPs (docs/benchmarks.md, "What each solver lever gives"); the ordering is
+    # :func:`mumps_ordering`'s
     "mumps_scaling": 0,
     "mumps_permuting_scaling": 0,
-    "mumps_pivot_order": 0,
 }
+AMD, METIS = 0, 5
+"""MUMPS' fill-reducing orderings (``mumps_pivot_order``, its ICNTL(7))."""
+
+
+def mumps_ordering(nlp: NLP) -> int:
+    """The fill-reducing ordering MUMPS factorizes ``nlp``'s KKT systems with: METIS where the torques
+    are bounded between the points (full dynamics, Hermite–Simpson, the rows between the points:
+    :class:`planner.between.BetweenPoints`), AMD otherwise. Measured by ``scripts/bench_ordering.py``
+    (docs/benchmarks.md, "MUMPS orderings"): with those rows AMD's factorizations take 2.3–2.8×
+    METIS' time; on every other catalogue NLP AMD's take 0.6–1.1× METIS'."""
+    torque_rows = nlp.between and nlp.dynamics.torques and nlp.grid.scheme.points_per_interval > 1
+    return METIS if torque_rows else AMD
 
 
 @functools.cache
@@ -169,10 +181,10 @@ def check_numbers(options: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def ipopt_options(verbose: bool, options: dict[str, Any]) -> dict[str, Any]:
-    """Ipopt options from the defaults, the user's overrides (:func:`check_numbers`) and the
-    HSL fallback."""
-    ipopt = {**DEFAULT_OPTIONS, **check_numbers(options)}
+def ipopt_options(verbose: bool, options: dict[str, Any], ordering: int = AMD) -> dict[str, Any]:
+    """Ipopt options from the defaults, MUMPS' ``ordering`` (:func:`mumps_ordering`), the user's
+    overrides (:func:`check_numbers`) and the HSL fallback."""
+    ipopt = {**DEFAULT_OPTIONS, "mumps_pivot_order": ordering, **check_numbers(options)}
     # Ipopt's own pairing (tol 1e-8, acceptable_tol 1e-6): a tighter tol must not stop
     # early at a loose "acceptable" point
     ipopt.setdefault("acceptable_tol", 100 * ipopt["tol"])
@@ -314,7 +326,7 @@ class IpoptSolver:
                 {"x": nlp.x, "f": nlp.f, "g": nlp.g},
                 {
                     **(nlp.block_nlp.functions(derivatives == "compiled") if derivatives != "casadi" else {}),
-                    "ipopt": ipopt_options(self.printing, options),
+                    "ipopt": ipopt_options(self.printing, options, mumps_ordering(nlp)),
                     "print_time": False,
                     "error_on_fail": False,
                 },
