@@ -30,10 +30,12 @@ first free axis, then solved cold and warm-started from the first solution.
 ``--goals`` prints instead the solve-time goals of the planner, each measured with
 ``planner solve`` in fresh processes (median of ``--repeat``), for this tree and, with
 ``--baseline-tree DIR`` (a checkout of an earlier commit), for that tree in the same run:
-the step's first run (empty caches) and what it leaves running, its second run (compiled
+the step's first run (empty caches, the tree's bytecode caches deleted) and what it leaves
+running, its second run (compiled
 blocks: ``planner cache warm`` here, the baseline's own compiler waited for), the paper's
 problem and the 8-step walk on talos_legs (centroidal and full dynamics), with the verdict
-against each target.
+against each target. Those runs get this process's environment without
+``PYTHONDONTWRITEBYTECODE``, as a user's shell: a second run imports compiled modules.
 
     python scripts/bench_solve.py [--repeat 3] [--problems talos_step,...] [--schemes ...]
         [-p knots=3] [--no-baseline] [--no-warm] [--cli]
@@ -203,7 +205,7 @@ def compiler_busy(cache: Path) -> bool:
 def warm(tree: Path, cache: Path, name: str, params: list[str]) -> float:
     """Wall seconds of ``planner cache warm NAME`` of ``tree`` into ``cache``; for a tree
     without that command (a baseline), a solve whose detached compiler is then waited for."""
-    env = {**os.environ, "XDG_CACHE_HOME": str(cache), "OMP_NUM_THREADS": "1", "PLANNER_COMPILE": "1"}
+    env = {**user_environment(), "XDG_CACHE_HOME": str(cache), "OMP_NUM_THREADS": "1", "PLANNER_COMPILE": "1"}
     tick = time.perf_counter()
     args = [a for p in params for a in ("-p", p)]
     done = subprocess.run([sys.executable, "-m", "planner.cli", "cache", "warm", name, *args], cwd=tree,
@@ -275,7 +277,7 @@ def _solve_run(tree: Path, cache: Path, name: str, params: list[str], flags: lis
     """One ``planner solve`` of ``tree`` in a fresh process: wall, Ipopt's solve time, the
     motion's duration, the status, and the processes left running with ``marker`` in their
     environment 1 s after it returned."""
-    env = {**os.environ, "XDG_CACHE_HOME": str(cache), "OMP_NUM_THREADS": "1", "PLANNER_COMPILE": "1",
+    env = {**user_environment(), "XDG_CACHE_HOME": str(cache), "OMP_NUM_THREADS": "1", "PLANNER_COMPILE": "1",
            "BENCH_SOLVE_MARKER": marker}  # fmt: skip
     args = [a for p in params for a in ("-p", p)] + flags
     tick = time.perf_counter()
@@ -294,6 +296,19 @@ def _solve_run(tree: Path, cache: Path, name: str, params: list[str], flags: lis
     return {"wall": wall, "left": left, **{k: (m.group(1) if m else "?") for k, m in found.items()}}
 
 
+def user_environment() -> dict[str, str]:
+    """This process's environment as a user's shell has it: Python writes and reads its bytecode
+    caches (``PYTHONDONTWRITEBYTECODE`` unset), so that a second run imports compiled modules."""
+    return {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+
+
+def clear_bytecode(tree: Path) -> None:
+    """Delete the bytecode caches of ``tree``'s packages: a first run compiles its modules."""
+    for package in ("planner", "problems", "robots"):
+        for directory in (tree / package).rglob("__pycache__"):
+            shutil.rmtree(directory, ignore_errors=True)
+
+
 def goals(trees: dict[str, Path], repeat: int, work: Path) -> None:
     """The goal table: each row for each tree, medians of ``repeat`` fresh processes."""
     import uuid
@@ -308,6 +323,7 @@ def goals(trees: dict[str, Path], repeat: int, work: Path) -> None:
             for _ in range(repeat):
                 if "first" in label:
                     cache = Path(tempfile.mkdtemp(dir=work))
+                    clear_bytecode(tree)
                 else:
                     key = (tree_name, problem, *params, *flags)
                     if key not in warmed:
