@@ -83,7 +83,7 @@ def mumps_ordering(nlp: NLP) -> int:
     are bounded between the points (full dynamics, Hermite–Simpson, the rows between the points:
     :class:`planner.between.BetweenPoints`), AMD otherwise. Measured by ``scripts/bench_ordering.py``
     (docs/benchmarks.md, "MUMPS orderings"): with those rows AMD's factorizations take 2.3–2.8×
-    METIS' time; on every other catalogue NLP AMD's take 0.6–1.1× METIS'."""
+    METIS' time; on the other catalogue NLPs AMD's take 0.6–1.15× METIS'."""
     torque_rows = nlp.between and nlp.dynamics.torques and nlp.grid.scheme.points_per_interval > 1
     return METIS if torque_rows else AMD
 
