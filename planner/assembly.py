@@ -9,6 +9,12 @@ parameters ``p``, instantiated once per row of its index table. The NLP is::
     minimize   sum_blocks sum_instances l(z_i, p_i)
     subject to lb <= g(z_i, p_i)[selected rows] <= ub
 
+The parameters of all instances, stacked, are the NLP's parameter vector :attr:`BlockNLP.p`
+(value :attr:`BlockNLP.param_values`): problems that differ only in numbers the blocks take as
+parameters (targets, reference configurations, weights, friction; :class:`Constants`) have the
+same expressions and derivative functions, so one Ipopt instance solves them all
+(:meth:`planner.solver.IpoptSolver.takes`).
+
 Differentiating through a CasADi ``map`` at the MX level drives one directional
 sweep per column colour (about 130 per point for Talos); instead each block's
 Jacobian, objective gradient and Lagrangian Hessian are built **once** as SX
@@ -163,7 +169,8 @@ class BlockNLP:
         self.cse = cse
         self.blocks = blocks
         self.x = ca.MX.sym("x", n)
-        self.p = ca.MX.sym("p", 0)
+        #: Every block's parameters, instance after instance (:attr:`param_values`).
+        self.p = ca.MX.sym("p", sum(b.params.size for b in blocks))
         self.lam_f = ca.MX.sym("lam_f")
         n_g = sum(len(b.rows) for b in blocks)
         self.n_g = n_g
@@ -187,11 +194,14 @@ class BlockNLP:
         f_terms, g_terms = [], []
         self._arguments = []  # per block: local variables, parameters, multipliers, global rows
         lam_aug = ca.vertcat(self.lam_g, 0)
-        row_offset = 0
+        row_offset = param_offset = 0
         for block in self.blocks:
             fn, n_inst = block.function, block.n_instances
             m = fn.size1_out(0)
-            Z, P = self._local(block), ca.DM(block.params.T)
+            n_param = block.params.size
+            Z = self._local(block)
+            P = ca.reshape(self.p[param_offset : param_offset + n_param], fn.size1_in(1), n_inst)
+            param_offset += n_param
             G, L = fn.map(n_inst)(Z, P)
             f_terms.append(ca.sum2(L))
             selected = np.array([i * m + r for i, r in block.rows], int)
@@ -207,6 +217,11 @@ class BlockNLP:
             self._arguments.append((Z, P, Lam, global_row))
         self.f = sum(f_terms[1:], f_terms[0]) if f_terms else ca.MX(0)
         self.g = ca.vertcat(*g_terms) if g_terms else ca.MX(0, 1)
+
+    @property
+    def param_values(self) -> np.ndarray:
+        """The value of :attr:`p`: each block's ``params``, row after row."""
+        return np.concatenate([b.params.ravel() for b in self.blocks]) if self.blocks else np.zeros(0)
 
     def _block_derivatives(self, compiled: bool) -> list[tuple[ca.Function, ca.Function, ca.Function]]:
         """(gradient, Jacobian, Hessian) functions of every block: from the compiled cache when

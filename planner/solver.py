@@ -50,7 +50,7 @@ import numpy as np
 import pinocchio as pin
 from threadpoolctl import threadpool_limits
 
-from planner import checks
+from planner import checks, codegen
 from planner.contact import cone_spec
 from planner.environment import GROUND, surface_record
 from planner.errors import ProblemError
@@ -307,22 +307,71 @@ class IpoptSolver:
         self.on_iteration = on_iteration
         self.printing = verbose or on_iteration is not None
         start = time.perf_counter()
+        self._derivatives, self._structure = derivatives, ""
+        block_nlp = nlp.block_nlp
+        self._expressions = {"x": block_nlp.x, "p": block_nlp.p, "f": block_nlp.f, "g": block_nlp.g}
+        self._functions = block_nlp.functions(derivatives == "compiled") if derivatives != "casadi" else {}
+        self._options = dict(options)
+        self._solver = self._create()
+        #: Wall time of the derivative functions and ``nlpsol`` (s).
+        self.creation_time = time.perf_counter() - start
+
+    def _create(self) -> ca.Function:
         try:
-            self._solver = ca.nlpsol(
+            return ca.nlpsol(
                 "planner",
                 "ipopt",
-                {"x": nlp.x, "f": nlp.f, "g": nlp.g},
+                self._expressions,
                 {
-                    **(nlp.block_nlp.functions(derivatives == "compiled") if derivatives != "casadi" else {}),
-                    "ipopt": ipopt_options(self.printing, options),
+                    **self._functions,
+                    "ipopt": ipopt_options(self.printing, self._options),
                     "print_time": False,
                     "error_on_fail": False,
                 },
             )
         except RuntimeError as exc:
-            raise _rejected(options, exc) from None
-        #: Wall time of ``nlpsol`` (s).
+            raise _rejected(self._options, exc) from None
+
+    @property
+    def structure(self) -> str:
+        """:func:`structure` of the NLP this solver was created for (computed when first asked)."""
+        if not self._structure:
+            self._structure = structure(self.nlp, self._derivatives)
+        return self._structure
+
+    def takes(self, nlp: NLP) -> bool:
+        """Whether ``nlp`` differs from this solver's NLP only in numbers (parameters, bounds, start:
+        the same :func:`structure`), so that :meth:`rebind` can solve it."""
+        return structure(nlp, self._derivatives) == self.structure
+
+    def rebind(self, nlp: NLP, **options: Any) -> IpoptSolver:
+        """This solver, now solving ``nlp`` (:meth:`takes` it) with Ipopt ``options``: the same
+        derivative functions, the parameters, bounds and start of ``nlp``; ``nlpsol`` is created
+        again only when the options differ (milliseconds: the derivative functions are the cost
+        of creating a solver). Returns ``self``.
+
+        Raises
+        ------
+        ProblemError
+            Named ``nlp`` when the structure differs, or for an option Ipopt rejects.
+        """
+        if not self.takes(nlp):
+            raise ProblemError(
+                "this solver's NLP has other variables, rows or block functions: create a solver for it",
+                name="nlp",
+                value=nlp.problem.name,
+            )
+        start = time.perf_counter()
+        self.nlp = nlp
+        if options != self._options:
+            previous, self._options = self._options, dict(options)
+            try:
+                self._solver = self._create()
+            except ProblemError:
+                self._options = previous
+                raise
         self.creation_time = time.perf_counter() - start
+        return self
 
     def solve(
         self,
@@ -347,7 +396,10 @@ class IpoptSolver:
         printing = contextlib.redirect_stdout(_IpoptOutput(sys.stdout, self.on_iteration))
         solve_start = time.perf_counter()
         with blas_threads(threads), printing if self.printing else contextlib.nullcontext():
-            result = self._solver(x0=start, lbx=nlp.lbx, ubx=nlp.ubx, lbg=nlp.lbg, ubg=nlp.ubg, **duals)
+            result = self._solver(
+                x0=start, p=nlp.block_nlp.param_values, lbx=nlp.lbx, ubx=nlp.ubx, lbg=nlp.lbg, ubg=nlp.ubg,
+                **duals,
+            )
         solve_time = time.perf_counter() - solve_start
         stats = self._solver.stats()
         x = np.array(result["x"]).ravel()
@@ -399,6 +451,18 @@ def layout(nlp: NLP) -> str:
     (names and points, in order): multipliers carry over only between equal layouts."""
     text = repr((nlp.n_points, nlp.n_x, nlp.n_variables, sorted(nlp.slices.items()), nlp.row_names))
     return hashlib.sha256(text.encode()).hexdigest()
+
+
+def structure(nlp: NLP, derivatives: str = "compiled") -> str:
+    """Digest of what an Ipopt instance of ``nlp`` is made of: its :func:`layout`, every block's
+    function (:func:`planner.codegen.key`), index table and selected rows, and ``derivatives``.
+    NLPs of equal structure differ only in numbers: parameters (:attr:`BlockNLP.p`), bounds, start."""
+    digest = hashlib.sha256(f"{layout(nlp)} {derivatives}".encode())
+    for block in nlp.block_nlp.blocks:
+        digest.update(codegen.key(block.function).encode())
+        digest.update(np.ascontiguousarray(block.index, np.int64).tobytes())
+        digest.update(np.asarray(block.rows, np.int64).tobytes())
+    return digest.hexdigest()
 
 
 def warm_start_point(nlp: NLP, previous: Solution) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -483,15 +547,29 @@ def solve_nlp(
     a previous :class:`Solution` of an NLP of the same layout (:func:`warm_start_point`; then
     ``x0`` must not be given). ``on_iteration``: called with each :class:`Iteration` while Ipopt
     runs (a progress display, as :class:`IpoptSolver`'s)."""
-    multipliers = None
-    if warm_start is not None:
-        if x0 is not None:
-            raise ProblemError("give x0 or warm_start, not both", name="warm_start", value=warm_start.problem)
-        x0, *duals = warm_start_point(nlp, warm_start)
-        multipliers = tuple(duals)
-        options = {"warm_start_init_point": "yes", **options}
+    x0, multipliers, options = warm_start_arguments(nlp, warm_start, x0, options)
     solver = IpoptSolver(nlp, verbose=verbose, on_iteration=on_iteration, derivatives=derivatives, **options)
     return solver.solve(threads, x0, multipliers=multipliers)
+
+
+def warm_start_arguments(
+    nlp: NLP, warm_start: Solution | None, x0: np.ndarray | None, options: dict[str, Any]
+) -> tuple[np.ndarray | None, tuple[np.ndarray, np.ndarray] | None, dict[str, Any]]:
+    """``(x0, multipliers, options)`` of a solve of ``nlp`` warm from ``warm_start``
+    (:func:`warm_start_point`, ``warm_start_init_point=yes`` added to the Ipopt ``options``), or
+    as given without it.
+
+    Raises
+    ------
+    ProblemError
+        Named ``warm_start`` when ``x0`` is given too, or as :func:`warm_start_point`.
+    """
+    if warm_start is None:
+        return x0, None, options
+    if x0 is not None:
+        raise ProblemError("give x0 or warm_start, not both", name="warm_start", value=warm_start.problem)
+    x0, *duals = warm_start_point(nlp, warm_start)
+    return x0, (duals[0], duals[1]), {"warm_start_init_point": "yes", **options}
 
 
 def to_solution(nlp: NLP, values: dict[str, Any], stats: dict[str, Any]) -> Solution:

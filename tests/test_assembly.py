@@ -34,16 +34,16 @@ def test_assembled_derivatives_match_casadi_ad() -> None:
     x, lam_f, lam_g = nlp.x, nlp.lam_f, nlp.lam_g
     reference = ca.Function(
         "ref",
-        [x, lam_f, lam_g],
+        [x, nlp.p, lam_f, lam_g],
         [
             ca.gradient(nlp.f, x),
             ca.jacobian(nlp.g, x),
             ca.triu(ca.hessian(lam_f * nlp.f + ca.dot(lam_g, nlp.g), x)[0]),
         ],
     )
-    mine = ca.Function("mine", [x, lam_f, lam_g], [nlp.grad_f, nlp.jac_g, nlp.hess_lag])
+    mine = ca.Function("mine", [x, nlp.p, lam_f, lam_g], [nlp.grad_f, nlp.jac_g, nlp.hess_lag])
     for _ in range(5):
-        args = (rng.normal(size=n), rng.normal(), rng.normal(size=nlp.n_g))
+        args = (rng.normal(size=n), nlp.param_values, rng.normal(), rng.normal(size=nlp.n_g))
         for a, b in zip(mine(*args), reference(*args), strict=True):
             np.testing.assert_allclose(np.array(ca.densify(a)), np.array(ca.densify(b)), atol=1e-12)
     assert nlp.hess_lag.sparsity().is_triu()

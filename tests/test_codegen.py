@@ -218,8 +218,8 @@ def test_a_solve_with_compiled_derivatives_matches_the_interpreted_one() -> None
         functions = nlp.functions(compiled=compiled)
         assert nlp.compiled_blocks == (1 if compiled and solutions[1:] else 0)
         options = {**functions, "print_time": False, "ipopt": {"print_level": 0, "tol": 1e-10}}
-        solver = ca.nlpsol("chain", "ipopt", {"x": nlp.x, "f": nlp.f, "g": nlp.g}, options)
-        result = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=nlp.lbg, ubg=nlp.ubg)
+        solver = ca.nlpsol("chain", "ipopt", {"x": nlp.x, "p": nlp.p, "f": nlp.f, "g": nlp.g}, options)
+        result = solver(x0=x0, p=nlp.param_values, lbx=lbx, ubx=ubx, lbg=nlp.lbg, ubg=nlp.ubg)
         assert solver.stats()["success"]
         solutions.append(np.array(result["x"]).ravel())
         _wait(codegen.cache_dir())

@@ -67,12 +67,15 @@ def test_cse_baseline_has_the_same_derivatives() -> None:
     for cse in (False, True):
         nlp = BlockNLP(6, [block], cse=cse)
         fns = nlp.functions()
-        jac = np.array(ca.densify(fns["jac_g"](x, [])[1]))
-        hess = np.array(ca.densify(fns["hess_lag"](x, [], 0.7, lam)))
+        p = nlp.param_values
+        jac = np.array(ca.densify(fns["jac_g"](x, p)[1]))
+        hess = np.array(ca.densify(fns["hess_lag"](x, p, 0.7, lam)))
         ad = ca.Function(
-            "ad", [nlp.x], [ca.jacobian(nlp.g, nlp.x), ca.hessian(0.7 * nlp.f + ca.dot(lam, nlp.g), nlp.x)[0]]
+            "ad",
+            [nlp.x, nlp.p],
+            [ca.jacobian(nlp.g, nlp.x), ca.hessian(0.7 * nlp.f + ca.dot(lam, nlp.g), nlp.x)[0]],
         )
-        jac_ad, hess_ad = (np.array(ca.densify(m)) for m in ad(x))
+        jac_ad, hess_ad = (np.array(ca.densify(m)) for m in ad(x, p))
         np.testing.assert_allclose(jac, jac_ad, rtol=1e-14, atol=1e-14)
         np.testing.assert_allclose(hess, np.triu(hess_ad), rtol=1e-13, atol=1e-13)
         results.append((jac, hess))

@@ -94,7 +94,8 @@ def test_rows_are_corner_heights_above_the_ground_minus_the_swing_height(talos) 
         (f"swing height corner C{i} above ground of right_foot", 6) for i in range(1, 5)
     ]
     assert np.all(nlp.lbg[rows] == 0.0) and np.all(np.isinf(nlp.ubg[rows]))
-    g = np.array(ca.Function("g", [nlp.x], [nlp.g])(nlp.x0)).ravel()
+    blocks = nlp.block_nlp
+    g = np.array(ca.Function("g", [blocks.x, blocks.p], [blocks.g])(nlp.x0, blocks.param_values)).ravel()
     q = nlp.guess.q[6]
     data = talos.model.createData()
     pin.framesForwardKinematics(talos.model, data, q)
