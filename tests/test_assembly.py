@@ -47,3 +47,21 @@ def test_assembled_derivatives_match_casadi_ad() -> None:
         for a, b in zip(mine(*args), reference(*args), strict=True):
             np.testing.assert_allclose(np.array(ca.densify(a)), np.array(ca.densify(b)), atol=1e-12)
     assert nlp.hess_lag.sparsity().is_triu()
+
+
+def test_the_block_parameters_are_the_nlps_parameters() -> None:
+    """One Ipopt instance over ``p``: minimizing sum (x_i - p_i)^2 subject to x_0 + x_1 = p_0 + p_1
+    (closed form: x = p) with one set of parameters, then with another."""
+    z, p = ca.SX.sym("z", 2), ca.SX.sym("p", 2)
+    fn = ca.Function("b", [z, p], [z[0] + z[1] - p[0] - p[1], ca.sumsqr(z - p)])
+    block = Block(fn, np.array([[0, 1], [2, 3]]), np.array([[0.5, -1.0], [2.0, 3.0]]), [(0, 0), (1, 0)])
+    block.lb, block.ub = np.zeros(2), np.zeros(2)
+    nlp = BlockNLP(4, [block])
+    np.testing.assert_array_equal(nlp.param_values, [0.5, -1.0, 2.0, 3.0])
+    solver = ca.nlpsol(
+        "p", "ipopt", {"x": nlp.x, "p": nlp.p, "f": nlp.f, "g": nlp.g},
+        {**nlp.functions(), "print_time": False, "ipopt": {"print_level": 0, "sb": "yes"}},
+    )  # fmt: skip
+    for values in (nlp.param_values, np.array([1.0, 2.0, -3.0, 0.25])):
+        x = np.array(solver(x0=np.zeros(4), p=values, lbg=nlp.lbg, ubg=nlp.ubg)["x"]).ravel()
+        np.testing.assert_allclose(x, values, atol=1e-8)

@@ -29,11 +29,13 @@ import pytest
 from test_browser import require_browser
 from test_loopback import alive, descendants, is_loopback, kill_all, listening_of, survivors
 
+import planner
 import problems
 import robots
 from planner import checks
 from planner.cli import main
 from planner.errors import PlannerError, ProblemError, ViewerError
+from planner.live import controls
 from planner.live.server import LiveServer, serve
 from planner.live.session import SAVE_DIR, Session
 from planner.schemes import SCHEMES
@@ -291,6 +293,7 @@ def test_a_newer_request_cancels_the_older_solve_then_warm_and_cold_restarts(tmp
         assert first["outcome"] == "cancelled" and second["outcome"] == "running"
         cold = _wait(session)
         assert cold["outcome"] == "solved" and cold["start"] == "cold: first solve"
+        assert cold["solver"] == "created"  # the cancelled solve's process is gone, and its Ipopt
         # a relative save path goes to the session's save_dir, wherever the working directory is now
         monkeypatch.chdir("/")
         saved = session.save(cold["id"], "sub/cold.npz")
@@ -298,18 +301,25 @@ def test_a_newer_request_cancels_the_older_solve_then_warm_and_cold_restarts(tmp
         assert Solution.load(saved).stats["iterations"] == cold["iterations"]
         assert session.save(cold["id"], str(tmp_path / "abs.npz")) == tmp_path / "abs.npz"
 
-        session.submit(_moved(0, 1, 0.01))  # the CoM target of the first keyframe 1 cm further
+        moved = _moved(0, 1, 0.01)  # the CoM target of the first keyframe 1 cm further
+        session.submit(moved)
         warm = _wait(session)
-        assert warm["outcome"] == "solved" and warm["start"] == "warm"
+        assert warm["outcome"] == "solved" and warm["start"] == "warm" and warm["solver"] == "kept"
         solution = session.entry(warm["id"]).solution
         keyframe = solution.keyframes[0]
         com = geometry.com_positions(robots.load(solution.robot).model, np.array([keyframe["q"]]))[0]
         assert abs(com[1] - keyframe["com"][1]) <= keyframe["tolerance"] + 1e-6
+        # the kept Ipopt, fed the moved problem's numbers, reaches a fresh transcription's optimum
+        request = controls.read_request({**moved, "params": {"knots": "3"}})
+        fresh = planner.solve(controls.build(PROBLEM, request), verbose=False)
+        assert fresh.success
+        assert warm["objective"] == pytest.approx(fresh.stats["objective"], rel=1e-4)
 
         # more knots: another NLP, solved cold and said so; 2 iterations cannot converge: a failure
         session.submit({"params": {"knots": "4"}, "ipopt": {"max_iter": "2"}})
         failed = _wait(session)
         assert failed["outcome"] == "failed" and failed["start"].startswith("cold: the NLP changed")
+        assert failed["solver"] == "created"
         assert failed["status"] == "Maximum_Iterations_Exceeded"
         assert "worst violated constraint" in failed["message"]
         state = session.state()

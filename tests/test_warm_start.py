@@ -17,7 +17,7 @@ import problems
 from planner.errors import ProblemError
 from planner.nlp import NLP
 from planner.solution import Solution
-from planner.solver import warm_start_point
+from planner.solver import IpoptSolver, warm_start_arguments, warm_start_point
 
 
 def sway(shift: float = 0.0, knots: int = 3) -> planner.Problem:
@@ -79,3 +79,34 @@ def test_other_layout_cannot_warm_start(previous: Solution) -> None:
     with pytest.raises(ProblemError) as error:
         warm_start_point(NLP(sway(knots=4)), previous)
     assert error.value.name == "warm_start"
+
+
+def test_a_kept_solver_fed_the_moved_problem_reaches_the_fresh_transcriptions_optimum() -> None:
+    """The Ipopt instance of the first problem, given the moved problem's parameters, bounds and
+    warm start (:meth:`IpoptSolver.rebind`), reaches the optimum of the moved problem transcribed
+    and solved afresh, and its moved CoM target holds (pinocchio)."""
+    solver = IpoptSolver(NLP(sway()), verbose=False, tol=1e-9)
+    first = solver.solve()
+    moved = NLP(sway(0.01))
+    assert solver.takes(moved)
+    x0, multipliers, options = warm_start_arguments(moved, first, None, {"tol": 1e-9})
+    kept = solver.rebind(moved, **options).solve(x0=x0, multipliers=multipliers)
+    fresh = planner.solve(sway(0.01), verbose=False, tol=1e-9)
+    assert first.success and kept.success and fresh.success
+    assert abs(fresh.stats["objective"] - first.stats["objective"]) > 1e-3 * first.stats["objective"]
+    assert kept.stats["objective"] == pytest.approx(fresh.stats["objective"], rel=1e-6)
+    target = sway(0.01)
+    i = max(j for j, kf in enumerate(target.keyframes) if kf.com is not None)
+    keyframe = kept.keyframes[i]
+    com = pin.centerOfMass(moved.model, moved.model.createData(), np.asarray(keyframe["q"], float))
+    assert abs(com[1] - target.keyframes[i].com[1]) <= keyframe["tolerance"] + 1e-6
+    assert planner.verify(kept).ok
+
+
+def test_a_solver_does_not_take_an_nlp_of_another_structure() -> None:
+    solver = IpoptSolver(NLP(sway()), verbose=False)
+    other = NLP(sway(knots=4))
+    assert not solver.takes(other)
+    with pytest.raises(ProblemError) as error:
+        solver.rebind(other)
+    assert error.value.name == "nlp"

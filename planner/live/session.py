@@ -2,11 +2,12 @@
 
 A :class:`Session` holds one catalogued problem. :meth:`Session.submit` reads a request from the
 page (:mod:`planner.live.controls`: a bad value raises the planner's named error at once, before
-anything runs), cancels the solve under way (its child process is terminated: see
-:mod:`planner.live.worker`) and starts the new one, warm from the last successful solution when
-the NLP layout is unchanged. Every request ends as an :class:`Entry` of the history: solved,
-failed (Ipopt's status and its worst violated constraint), refused by the planner (its named
-error), cancelled, or crashed.
+anything runs), cancels the solve under way (the solve process is killed: see
+:mod:`planner.live.worker`) and sends the new one to the solve process (a new one after a
+cancellation), warm from the last successful solution when the NLP layout is unchanged, with the
+process's Ipopt of the previous request when only the NLP's parameters changed. Every request
+ends as an :class:`Entry` of the history: solved, failed (Ipopt's status and its worst violated
+constraint), refused by the planner (its named error), cancelled, or crashed.
 
 The meshcat scene (a :func:`planner.viz.start_server` on 127.0.0.1) shows the problem's keyframes
 and initial guess (as ``planner preview``) until a first solve succeeds, then the last
@@ -69,8 +70,10 @@ class Entry:
 
     ``outcome``: ``running``, ``solved``, ``failed`` (Ipopt did not converge), ``refused`` (the
     planner's named error), ``cancelled`` (a newer request came) or ``crashed``; ``start``:
-    ``"warm"`` or ``"cold: <why>"``; ``duration`` T (s); ``margins`` ``{contact: smallest normalized
-    CWC margin}``; ``message``: the worst violated constraint, the error or the crash, in words.
+    ``"warm"`` or ``"cold: <why>"``; ``solver``: ``"kept"`` (the solve process's Ipopt of the
+    previous request took the NLP: only its parameters changed) or ``"created"``; ``duration`` T
+    (s); ``margins`` ``{contact: smallest normalized CWC margin}``; ``message``: the worst violated
+    constraint, the error or the crash, in words.
     """
 
     id: int
@@ -79,6 +82,7 @@ class Entry:
     outcome: str = "running"
     status: str = ""
     start: str = ""
+    solver: str = ""
     iterations: int | None = None
     duration: float | None = None
     objective: float | None = None
@@ -100,6 +104,7 @@ class Entry:
             "outcome": self.outcome,
             "status": self.status,
             "start": self.start,
+            "solver": self.solver,
             "iterations": self.iterations,
             "duration": self.duration,
             "objective": self.objective,
@@ -118,26 +123,47 @@ def _finite(value: Any) -> float | None:
     return float(value) if value is not None and np.isfinite(value) else None
 
 
-class _Job:
-    """A solve process and the thread reading its pipe."""
+class _Worker:
+    """The solve process (:func:`planner.live.worker.serve`) and the server's ends of its pipes."""
 
-    def __init__(self, session: Session, entry: Entry, previous: Solution | None) -> None:
+    def __init__(self, context: Any) -> None:
+        self.conn, child = context.Pipe(duplex=True)
+        watch, self._alive = context.Pipe(duplex=False)  # the child dies when _alive closes
+        self.process = context.Process(target=worker.serve, args=(child, watch), daemon=True)
+        self.process.start()
+        child.close()  # the child holds the only other end: its death is our EOF
+        watch.close()  # and we hold the only write end of its watch: our end is its death
+
+    def stop(self) -> None:
+        """Terminate the process (SIGTERM, then SIGKILL after :data:`CANCEL_GRACE_S`), wait for it."""
+        with contextlib.suppress(OSError, ValueError):
+            self.process.terminate()
+        self.process.join(CANCEL_GRACE_S)
+        if self.process.is_alive():
+            self.process.kill()
+            self.process.join()
+        self.close()
+
+    def close(self) -> None:
+        self.conn.close()
+        self._alive.close()
+
+
+class _Job:
+    """One request sent to the solve process and the thread reading its progress and outcome."""
+
+    def __init__(self, session: Session, entry: Entry, previous: Solution | None, solver: _Worker) -> None:
         self.entry = entry
         self.stage = "starting"
         self.marks: list[tuple[str, float]] = []  # (stage, s since the request) as they begin
         self.iterations: list[Iteration] = []
         self.started = time.perf_counter()
         self.cancelled = False
-        receiver, sender = session.context.Pipe(duplex=False)
-        watch, self._alive = session.context.Pipe(duplex=False)  # the child dies when _alive closes
-        self.process = session.context.Process(
-            target=worker.run, args=(sender, watch, session.name, entry.request, previous), daemon=True
-        )
-        self.process.start()
-        sender.close()  # the child holds the only write end: its end is our EOF
-        watch.close()  # and we hold the only write end of its watch: our end is its death
-        self._receiver = receiver
+        self.worker = solver
+        self.process = solver.process
         self._session = session
+        with contextlib.suppress(OSError):  # a process gone meanwhile: the reader sees EOF
+            solver.conn.send((session.name, entry.request, previous))
         self.thread = threading.Thread(target=self._read, name=f"live-solve-{entry.id}", daemon=True)
         self.thread.start()
 
@@ -145,7 +171,7 @@ class _Job:
         outcome: tuple[Any, ...] | None = None
         with contextlib.suppress(EOFError, OSError):
             while True:
-                message = self._receiver.recv()
+                message = self.worker.conn.recv()
                 if message[0] == "stage":
                     self.stage = message[1]
                     self.marks.append((self.stage, time.perf_counter() - self.started))
@@ -154,21 +180,14 @@ class _Job:
                 else:
                     outcome = message
                     break
-        self._receiver.close()
-        self.process.join(CANCEL_GRACE_S)
-        self._alive.close()
+        if outcome is None:  # the process is gone (cancelled or crashed)
+            self.process.join(CANCEL_GRACE_S)
         self._session._finish(self, outcome)
 
     def cancel(self) -> None:
-        """Terminate the solve process (SIGTERM, then SIGKILL after :data:`CANCEL_GRACE_S`) and
-        wait until it is gone and its entry recorded."""
+        """Kill the solve process (:meth:`_Worker.stop`) and wait until its entry is recorded."""
         self.cancelled = True
-        with contextlib.suppress(OSError, ValueError):
-            self.process.terminate()
-        self.process.join(CANCEL_GRACE_S)
-        if self.process.is_alive():
-            self.process.kill()
-            self.process.join()
+        self.worker.stop()
         self.thread.join()
 
     def progress(self) -> dict[str, Any]:
@@ -219,6 +238,7 @@ class Session:
         self._draw_lock = threading.Lock()
         self._history: list[Entry] = []
         self._job: _Job | None = None
+        self._worker: _Worker | None = None  # the solve process, between and during solves
         self._shown: Entry | None = None
         self._ghosts: list[int] = []
         self._robot: robots.Robot | None = None
@@ -259,10 +279,14 @@ class Session:
                 self._history.append(entry)
                 job, self._job = self._job, None
             if job is not None:
-                job.cancel()  # its thread records it (under self._lock): not held here
+                self._stop_worker(job)  # its thread records it (under self._lock): not held here
             with self._lock:
                 previous = self._shown.solution if self._shown is not None else None
-                self._job = _Job(self, entry, previous)
+                if self._worker is None or not self._worker.process.is_alive():
+                    if self._worker is not None:
+                        self._worker.close()
+                    self._worker = _Worker(self.context)
+                self._job = _Job(self, entry, previous, self._worker)
             return entry
 
     def cancel(self) -> bool:
@@ -272,8 +296,15 @@ class Session:
                 job, self._job = self._job, None
             if job is None:
                 return False
-            job.cancel()
+            self._stop_worker(job)
             return True
+
+    def _stop_worker(self, job: _Job) -> None:
+        """Cancel ``job`` by killing the solve process; the next request starts another."""
+        job.cancel()
+        with self._lock:
+            if self._worker is job.worker:
+                self._worker = None
 
     def _changes(self, request: Request) -> str:
         """The request's differences from the problem's defaults, in words (for the history)."""
@@ -311,9 +342,14 @@ class Session:
             entry.message = outcome[1].strip().splitlines()[-1]
         else:
             self._record(entry, outcome[1], outcome[2])
+            entry.solver = outcome[3]
         with self._lock:
             if self._job is job:
                 self._job = None
+            if outcome is None and self._worker is job.worker:
+                self._worker = None
+        if outcome is None:
+            job.worker.close()
         if entry.outcome == "solved":
             self._draw()
 
@@ -457,8 +493,12 @@ class Session:
         }
 
     def close(self) -> None:
-        """Cancel the solve under way and stop the meshcat server."""
+        """Cancel the solve under way, stop the solve process and the meshcat server."""
         self.cancel()
+        with self._lock:
+            solver, self._worker = self._worker, None
+        if solver is not None:
+            solver.stop()
         if self.vis is not None:
             process = self.vis.window.server_proc
             if process.stdin is not None and not process.stdin.closed:
