@@ -478,6 +478,43 @@ def test_preview_shows_keyframes_and_plays_the_guess(robot, solution):
     assert not any("foot" in p for p in paths), "a preview has no contact wrenches"
 
 
+def test_a_redrawn_scene_sends_no_mesh_and_shows_what_a_fresh_drawing_shows(robot, solution):
+    """:class:`Scene` drawing a second motion: no ``set_object`` under the robot or the keyframe
+    ghosts (their meshes went with the first), and the scene then holds what a fresh drawing of
+    the second motion holds: the same nodes, transforms and animation."""
+    vis = viz.recording_visualizer()
+    sent: list[dict] = []
+    record = vis.window.send
+
+    def send(command) -> None:
+        sent.append(command.lower())
+        record(command)
+
+    vis.window.send = send
+    scene = meshcat_viewer.Scene(vis, robot)
+    scene.solution(solution)
+    other = synthetic_solution(robot, KNOTS, 1.5 * DURATION, PHASE_KNOTS)
+    meshes = ("/meshcat/robot/", "/meshcat/keyframes/")
+
+    def mesh_objects() -> list[dict]:
+        return [c for c in sent if c["type"] == "set_object" and c["path"].startswith(meshes)]
+
+    shapes = len(robot.visual_model.geometryObjects) + len(robot.collision_model.geometryObjects)
+    assert len(mesh_objects()) == shapes  # one keyframe ghost
+    sent.clear()
+    scene.solution(other)
+    assert mesh_objects() == []
+    redrawn = scene_commands(vis.static_html())
+    fresh = scene_commands(viz.static_html(other, robot))
+
+    def content(commands: list[dict]) -> tuple[set, list, list]:
+        moves = sorted((c["path"], c["matrix"]) for c in commands if c["type"] == "set_transform")
+        animation = [c for c in commands if c["type"] == "set_animation"]
+        return {(c["type"], c["path"]) for c in commands}, moves, animation
+
+    assert content(redrawn) == content(fresh)
+
+
 def test_live_server_listens_on_loopback_and_avoids_busy_ports(robot, solution):
     first = viz.start_server()
     try:

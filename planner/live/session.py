@@ -50,7 +50,7 @@ from planner.live.controls import Request
 from planner.solution import Solution
 from planner.solver import DEFAULT_OPTIONS, Iteration
 from planner.viz import geometry
-from planner.viz.meshcat_viewer import draw_preview, draw_solution, start_server
+from planner.viz.meshcat_viewer import Scene, start_server
 
 COMPARE_NODE = "compare"
 GHOST_COLOURS = ((0.95, 0.55, 0.15, 0.35), (0.60, 0.30, 0.85, 0.35))
@@ -244,10 +244,12 @@ class Session:
         self._robot: robots.Robot | None = None
         self.vis = start_server() if viewer else None
         self.viewer_url = self.vis.url() if self.vis is not None else None
+        self._scene: Scene | None = None  # the robot's meshes, sent once per robot
         if self.vis is not None:  # until a first solve: the keyframes and the initial guess
             problem = problems.build(name, **self.params)
             t, q, keyframes = initial_guess(problem)
-            draw_preview(self.vis, problem.robot, keyframes, t, q)
+            self._scene = Scene(self.vis, problem.robot)
+            self._scene.preview(keyframes, t, q)
 
     # ------------------------------------------------------------------ requests
     def submit(self, body: Any) -> Entry:
@@ -389,9 +391,12 @@ class Session:
         with self._draw_lock:
             try:
                 solution = self._shown.solution
-                self.vis.delete()
-                draw_solution(self.vis, solution, self.robot(solution))
-                self._draw_ghosts()
+                robot = self.robot(solution)
+                if self._scene is None or self._scene.robot.name != robot.name:
+                    self.vis.delete()
+                    self._scene = Scene(self.vis, robot)
+                    self._draw_ghosts()
+                self._scene.solution(solution)  # the compared ghosts stay as they are
             except Exception:  # noqa: BLE001 - the page goes on; the server's terminal says why
                 print(f"planner live: drawing failed:\n{traceback.format_exc()}", flush=True)
 

@@ -34,6 +34,9 @@ quaternion tracks. Scene nodes, under meshcat's root ``/meshcat``:
     step number (seven-segment digits on the ground), and the swing paths of the sole centres;
     a walk has no keyframe ghosts (a few per step would hide the plan).
 
+A :class:`Scene` draws one motion after another into the same viewer (the live page): the meshes
+of ``robot`` and ``keyframes`` go once, a redraw moves them and draws the light nodes anew.
+
 The animation starts at once and loops (:data:`REPETITIONS`); every page says where
 its controls are. World frame z up, metres, seconds. A live view runs meshcat's
 bridge on 127.0.0.1 only (:mod:`planner.viz.server`: the first free ports from 7000
@@ -147,11 +150,9 @@ def _pose_arrays(placements: NDArray[np.float64]) -> tuple[NDArray, NDArray]:
     return placements[:, :3, 3], np.array(quats)
 
 
-def _add_robot(vis: meshcat.Visualizer, robot: Any, t: ArrayLike, q: ArrayLike, tracks: _Tracks) -> None:
-    """The robot's visual meshes, animated along (t, q) sampled at :data:`FPS`."""
-    viz = MeshcatVisualizer(robot.model, None, robot.visual_model)
-    viz.initViewer(viewer=vis)
-    viz.loadViewerModel(rootNodeName=ROBOT_NODE)
+def _add_robot(viz: MeshcatVisualizer, robot: Any, t: ArrayLike, q: ArrayLike, tracks: _Tracks) -> None:
+    """The robot's visual meshes (loaded in ``viz``) placed at ``q[0]`` and animated along (t, q)
+    sampled at :data:`FPS` (a track for each geometry that moves)."""
     t = np.asarray(t, dtype=float)
     q = np.atleast_2d(q)
     viz.display(q[0])
@@ -171,15 +172,6 @@ def _add_robot(vis: meshcat.Visualizer, robot: Any, t: ArrayLike, q: ArrayLike, 
             positions, quats = _pose_arrays(M)
             node = viz.getViewerNodeName(g, pin.GeometryType.VISUAL)
             tracks.pose(node, times - t[0], positions, quats)
-
-
-def _add_ghosts(vis: meshcat.Visualizer, robot: Any, postures: Sequence[ArrayLike]) -> None:
-    """Translucent copies of the robot at each posture (collision meshes)."""
-    for i, q in enumerate(postures):
-        ghost = MeshcatVisualizer(robot.model, None, robot.collision_model)
-        ghost.initViewer(viewer=vis)
-        ghost.loadViewerModel(rootNodeName=f"{GHOSTS_NODE}/{i}", visual_color=list(GHOST_RGBA))
-        ghost.display(np.asarray(q, dtype=float))
 
 
 def _xray(material: type[mg.GenericMaterial], colour: int) -> mg.GenericMaterial:
@@ -407,32 +399,97 @@ def _add_surfaces(vis: meshcat.Visualizer, solution: Any) -> None:
 
 
 # ------------------------------------------------------------------------- public
+class Scene:
+    """A meshcat scene showing one motion after another (the live page redraws it after each solve).
+
+    The robot's visual meshes and the keyframe ghosts' collision meshes are sent once, by the first
+    drawing that shows them; a later drawing only moves them (``set_transform``, the animation's
+    tracks), so the browser parses no mesh again. The light nodes (contact overlays, CoM, stability,
+    footsteps, surfaces: lines, spheres, cylinders, boxes) are deleted and drawn anew.
+    :func:`draw_solution` and :func:`draw_preview` draw through a new one.
+    """
+
+    def __init__(self, vis: meshcat.Visualizer, robot: Any) -> None:
+        self.vis, self.robot = vis, robot
+        self._viz: MeshcatVisualizer | None = None
+        self._ghosts: list[MeshcatVisualizer] = []
+
+    def _robot(self) -> MeshcatVisualizer:
+        """The robot's visual meshes, loaded when first asked for."""
+        if self._viz is None:
+            viz = MeshcatVisualizer(self.robot.model, None, self.robot.visual_model)
+            viz.initViewer(viewer=self.vis)
+            viz.loadViewerModel(rootNodeName=ROBOT_NODE)
+            self._viz = viz
+        return self._viz
+
+    def _set_ghosts(self, postures: Sequence[ArrayLike]) -> None:
+        """Translucent copies of the robot at each posture (collision meshes): one loaded per
+        posture the first time there are that many, the others deleted."""
+        for i in range(len(postures), len(self._ghosts)):
+            self.vis[f"{GHOSTS_NODE}/{i}"].delete()
+        del self._ghosts[len(postures) :]
+        for i, q in enumerate(postures):
+            if i == len(self._ghosts):
+                ghost = MeshcatVisualizer(self.robot.model, None, self.robot.collision_model)
+                ghost.initViewer(viewer=self.vis)
+                ghost.loadViewerModel(rootNodeName=f"{GHOSTS_NODE}/{i}", visual_color=list(GHOST_RGBA))
+                self._ghosts.append(ghost)
+            self._ghosts[i].display(np.asarray(q, dtype=float))
+
+    def _clear(self) -> None:
+        for node in (OVERLAYS_NODE, STABILITY_NODE, SURFACES_NODE, FOOTSTEPS_NODE):
+            self.vis[node].delete()
+
+    def solution(self, solution: Any, force_scale: float | None = None) -> None:
+        """Show a :class:`~planner.solution.Solution` of this scene's robot and start its animation;
+        ``force_scale`` (m/N) defaults to :func:`planner.viz.geometry.force_scale` of its mass."""
+        vis, robot = self.vis, self.robot
+        scale = geometry.force_scale(robot.mass) if force_scale is None else force_scale
+        _set_camera(vis, geometry.com_positions(robot.model, solution.q).mean(axis=0))
+        self._clear()
+        tracks = _Tracks(vis)
+        _add_robot(self._robot(), robot, solution.t, solution.q, tracks)
+        # a walk (a sole lands again) shows its footstep plan instead of its keyframe ghosts (a few
+        # per step: they would hide the plan and the robot)
+        walk = len(solution.footholds) > len(solution.contacts)
+        self._set_ghosts([] if walk else _keyframe_postures(solution))
+        for contact in solution.contacts:
+            _add_contact(vis, tracks, robot, solution, contact, scale)
+        _add_com(vis, tracks, robot, solution.t, solution.q)
+        _add_stability(vis, tracks, robot, solution)
+        _add_surfaces(vis, solution)
+        if walk:
+            _add_footsteps(vis, robot, solution)
+        vis.set_animation(tracks.animation, play=True, repetitions=REPETITIONS)
+
+    def preview(self, keyframes: Sequence[tuple[float, ArrayLike]], t: ArrayLike, q: ArrayLike) -> None:
+        """Show a problem before solving: keyframe postures as ghosts, the initial guess played.
+
+        ``keyframes`` is a list of ``(time s, q (nq,))``; ``t`` (K,) and ``q`` (K, nq) the
+        initial-guess trajectory."""
+        vis, robot = self.vis, self.robot
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        q = np.atleast_2d(np.asarray(q, dtype=float))
+        _set_camera(vis, geometry.com_positions(robot.model, q).mean(axis=0))
+        self._clear()
+        tracks = _Tracks(vis)
+        _add_robot(self._robot(), robot, t, q, tracks)
+        self._set_ghosts([posture for _, posture in keyframes])
+        _add_com(vis, tracks, robot, t, q)
+        vis.set_animation(tracks.animation, play=True, repetitions=REPETITIONS)
+
+
 def draw_solution(
     vis: meshcat.Visualizer, solution: Any, robot: Any = None, force_scale: float | None = None
 ) -> meshcat.Visualizer:
-    """Draw a :class:`~planner.solution.Solution` into ``vis`` and start its animation.
+    """Draw a :class:`~planner.solution.Solution` into ``vis`` and start its animation
+    (:meth:`Scene.solution`).
 
     ``robot`` defaults to ``robots.load_for(solution.robot, solution.robot_source)``; ``force_scale`` (m/N) to
     :func:`planner.viz.geometry.force_scale` of its mass. Returns ``vis``.
     """
-    robot = _robot_of(solution) if robot is None else robot
-    scale = geometry.force_scale(robot.mass) if force_scale is None else force_scale
-    _set_camera(vis, geometry.com_positions(robot.model, solution.q).mean(axis=0))
-    tracks = _Tracks(vis)
-    _add_robot(vis, robot, solution.t, solution.q, tracks)
-    # a walk (a sole lands again) shows its footstep plan instead of its keyframe ghosts (a few
-    # per step: they would hide the plan and the robot)
-    walk = len(solution.footholds) > len(solution.contacts)
-    if not walk:
-        _add_ghosts(vis, robot, _keyframe_postures(solution))
-    for contact in solution.contacts:
-        _add_contact(vis, tracks, robot, solution, contact, scale)
-    _add_com(vis, tracks, robot, solution.t, solution.q)
-    _add_stability(vis, tracks, robot, solution)
-    _add_surfaces(vis, solution)
-    if walk:
-        _add_footsteps(vis, robot, solution)
-    vis.set_animation(tracks.animation, play=True, repetitions=REPETITIONS)
+    Scene(vis, _robot_of(solution) if robot is None else robot).solution(solution, force_scale)
     return vis
 
 
@@ -443,19 +500,13 @@ def draw_preview(
     t: ArrayLike,
     q: ArrayLike,
 ) -> meshcat.Visualizer:
-    """Draw a problem before solving: keyframe postures as ghosts, the initial guess played.
+    """Draw a problem before solving (:meth:`Scene.preview`): keyframe postures as ghosts, the
+    initial guess played.
 
     ``keyframes`` is a list of ``(time s, q (nq,))``; ``t`` (K,) and ``q`` (K, nq) the
     initial-guess trajectory. Returns ``vis``.
     """
-    t = np.atleast_1d(np.asarray(t, dtype=float))
-    q = np.atleast_2d(np.asarray(q, dtype=float))
-    _set_camera(vis, geometry.com_positions(robot.model, q).mean(axis=0))
-    tracks = _Tracks(vis)
-    _add_robot(vis, robot, t, q, tracks)
-    _add_ghosts(vis, robot, [posture for _, posture in keyframes])
-    _add_com(vis, tracks, robot, t, q)
-    vis.set_animation(tracks.animation, play=True, repetitions=REPETITIONS)
+    Scene(vis, robot).preview(keyframes, t, q)
     return vis
 
 
