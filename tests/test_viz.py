@@ -29,7 +29,7 @@ from planner import viz
 from planner.cli import main
 from planner.errors import ViewerError
 from planner.solution import Solution
-from planner.viz import geometry, meshcat_viewer, plots, server, wrench_metrics
+from planner.viz import geometry, meshcat_viewer, plots, server, wire, wrench_metrics
 
 DURATION = 2.0
 KNOTS = 41
@@ -513,6 +513,22 @@ def test_a_redrawn_scene_sends_no_mesh_and_shows_what_a_fresh_drawing_shows(robo
         return {(c["type"], c["path"]) for c in commands}, moves, animation
 
     assert content(redrawn) == content(fresh)
+
+
+def test_the_wire_packs_every_command_of_a_scene_as_umsgpack_does(robot, solution):
+    """:func:`planner.viz.wire.packb` of each command of a drawn scene (meshes, overlays, the
+    animation with its keys packed at once) is ``umsgpack.packb``'s bytes."""
+    vis = viz.recording_visualizer()
+    sent: list = []
+    vis.window.send = sent.append
+    viz.draw_solution(vis, solution, robot)
+    kinds = {command.lower()["type"] for command in sent}
+    assert {"set_object", "set_transform", "set_property", "set_animation", "delete"} <= kinds
+    for command in sent:
+        data = command.lower()
+        assert wire.packb(data) == umsgpack.packb(data), data["type"]
+    odd = {"n": [0, 1, -1, 127, 128, -33, 2**16, 2**40], "s": "é" * 40, "x": [1.5] * 20, "b": b"\x00" * 300}
+    assert wire.packb(odd) == umsgpack.packb(odd)
 
 
 def test_live_server_listens_on_loopback_and_avoids_busy_ports(robot, solution):

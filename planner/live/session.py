@@ -152,12 +152,14 @@ class _Worker:
 class _Job:
     """One request sent to the solve process and the thread reading its progress and outcome."""
 
-    def __init__(self, session: Session, entry: Entry, previous: Solution | None, solver: _Worker) -> None:
+    def __init__(
+        self, session: Session, entry: Entry, previous: Solution | None, solver: _Worker, started: float
+    ) -> None:
         self.entry = entry
         self.stage = "starting"
         self.marks: list[tuple[str, float]] = []  # (stage, s since the request) as they begin
         self.iterations: list[Iteration] = []
-        self.started = time.perf_counter()
+        self.started = started  # time.perf_counter() when the process was asked for
         self.cancelled = False
         self.worker = solver
         self.process = solver.process
@@ -250,6 +252,7 @@ class Session:
             t, q, keyframes = initial_guess(problem)
             self._scene = Scene(self.vis, problem.robot)
             self._scene.preview(keyframes, t, q)
+            self._robot = problem.robot  # the solutions' robot, unless a request changes it
 
     # ------------------------------------------------------------------ requests
     def submit(self, body: Any) -> Entry:
@@ -283,12 +286,13 @@ class Session:
             if job is not None:
                 self._stop_worker(job)  # its thread records it (under self._lock): not held here
             with self._lock:
+                started = time.perf_counter()
                 previous = self._shown.solution if self._shown is not None else None
                 if self._worker is None or not self._worker.process.is_alive():
                     if self._worker is not None:
                         self._worker.close()
                     self._worker = _Worker(self.context)
-                self._job = _Job(self, entry, previous, self._worker)
+                self._job = _Job(self, entry, previous, self._worker, started)
             return entry
 
     def cancel(self) -> bool:

@@ -59,14 +59,13 @@ import meshcat
 import meshcat.geometry as mg
 import numpy as np
 import pinocchio as pin
-from meshcat.animation import Animation
 from numpy.typing import ArrayLike, NDArray
 from pinocchio.visualize import MeshcatVisualizer
 
 from planner.environment import solid
 from planner.files import atomic_open
 from planner.stance_report import stance_stability
-from planner.viz import geometry, server
+from planner.viz import geometry, server, wire
 from planner.viz.static_html import recording_visualizer
 from planner.viz.wrench_metrics import smallest_margin, solution_cone
 
@@ -123,16 +122,24 @@ def margin_level(
 
 
 class _Tracks:
-    """Keyframe tracks of one meshcat Animation; times in seconds from the start."""
+    """Keyframe tracks of one meshcat animation; times in seconds from the start. :meth:`lower` is
+    what meshcat's ``Animation.lower`` gives for the same tracks, its keys :class:`~planner.viz.wire.Keys`
+    (packed at once by :func:`planner.viz.wire.packb`)."""
 
     def __init__(self, vis: meshcat.Visualizer) -> None:
         self.vis = vis
-        self.animation = Animation(default_framerate=FPS)
+        self.clips: dict[str, dict[str, tuple[str, np.ndarray, np.ndarray]]] = {}
 
     def add(self, node: str, times: ArrayLike, prop: str, jstype: str, values: Sequence) -> None:
-        for s, value in zip(np.asarray(times, dtype=float), values, strict=True):
-            value = bool(value) if jstype == "boolean" else [float(x) for x in value]
-            self.animation.at_frame(self.vis, s * FPS)[node].set_property(prop, jstype, value)
+        frames = np.asarray(times, dtype=float) * FPS
+        values = np.asarray(values, dtype=bool if jstype == "boolean" else float).reshape(len(frames), -1)
+        tracks = self.clips.setdefault(self.vis[node].path.lower(), {})
+        if prop in tracks:  # later keys after earlier ones at the same frame (meshcat's order)
+            _, old_frames, old_values = tracks[prop]
+            frames, values = np.r_[old_frames, frames], np.r_[old_values, values]
+            order = np.argsort(frames, kind="stable")
+            frames, values = frames[order], values[order]
+        tracks[prop] = (jstype, frames, values)
 
     def pose(self, node: str, times: ArrayLike, positions: ArrayLike, quaternions: ArrayLike) -> None:
         """Position (m) and quaternion ``(x, y, z, w)`` tracks of a node."""
@@ -141,6 +148,23 @@ class _Tracks:
 
     def visible(self, node: str, times: ArrayLike, shown: ArrayLike) -> None:
         self.add(node, times, "visible", "boolean", shown)
+
+    def lower(self) -> list[dict[str, Any]]:
+        return [
+            {
+                "path": path,
+                "clip": {
+                    "fps": FPS,
+                    "name": "default",
+                    "tracks": [
+                        {"name": "." + prop, "type": jstype,
+                         "keys": wire.Keys(frames, values[:, 0] if jstype == "boolean" else values)}
+                        for prop, (jstype, frames, values) in tracks.items()
+                    ],
+                },
+            }
+            for path, tracks in self.clips.items()
+        ]
 
 
 # --------------------------------------------------------------------- scene parts
@@ -461,7 +485,7 @@ class Scene:
         _add_surfaces(vis, solution)
         if walk:
             _add_footsteps(vis, robot, solution)
-        vis.set_animation(tracks.animation, play=True, repetitions=REPETITIONS)
+        vis.set_animation(tracks, play=True, repetitions=REPETITIONS)
 
     def preview(self, keyframes: Sequence[tuple[float, ArrayLike]], t: ArrayLike, q: ArrayLike) -> None:
         """Show a problem before solving: keyframe postures as ghosts, the initial guess played.
@@ -477,7 +501,7 @@ class Scene:
         _add_robot(self._robot(), robot, t, q, tracks)
         self._set_ghosts([posture for _, posture in keyframes])
         _add_com(vis, tracks, robot, t, q)
-        vis.set_animation(tracks.animation, play=True, repetitions=REPETITIONS)
+        vis.set_animation(tracks, play=True, repetitions=REPETITIONS)
 
 
 def draw_solution(
@@ -524,7 +548,7 @@ def start_server() -> meshcat.Visualizer:
     """
     served = server.spawn()
     with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints the URL itself
-        vis = meshcat.Visualizer(zmq_url=served.zmq_url)
+        vis = meshcat.Visualizer(window=wire.Window(served.zmq_url, start_server=False, server_args=[]))
     vis.window.server_proc = served.process
     return vis
 
