@@ -4,7 +4,8 @@ Each repeat: a fresh :class:`planner.live.session.Session` with its meshcat serv
 solves the problem as built (cold), then ``--moves`` times the last keyframe CoM target moved by
 ``--delta`` further (each warm from the one before), then a cancellation: a solve is started, and
 once Ipopt runs a newer request replaces it; the time ``submit`` takes (kill the solve process,
-send the request to a new one) is the cancellation latency. Medians over the repeats and moves.
+send the request to a new one) is the cancellation latency. Medians over the repeats and moves;
+a first session solves once untimed (it starts the fork server and makes the first imports).
 
 Columns (s, wall clock): ``transcription`` and ``creation`` (the derivative functions and
 ``nlpsol``; ``0`` when the solve process's Ipopt took the NLP) as the solve process measures
@@ -134,6 +135,11 @@ def main() -> None:
     params = {k: _value(v) for k, v in (p.split("=", 1) for p in args.param)}
     runs: dict[str, list[dict[str, Any]]] = {"cold": [], "warm": []}
     cancels = []
+    session = Session(args.problem, params, viewer=True)  # the fork server and first imports, untimed
+    try:
+        Probe(session).solve({}, params)
+    finally:
+        session.close()
     for _ in range(args.repeat):
         session = Session(args.problem, params, viewer=True)
         try:

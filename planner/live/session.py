@@ -130,23 +130,27 @@ class _Worker:
         self.conn, child = context.Pipe(duplex=True)
         watch, self._alive = context.Pipe(duplex=False)  # the child dies when _alive closes
         self.process = context.Process(target=worker.serve, args=(child, watch), daemon=True)
+        self._closing = threading.Lock()
         self.process.start()
         child.close()  # the child holds the only other end: its death is our EOF
         watch.close()  # and we hold the only write end of its watch: our end is its death
 
     def stop(self) -> None:
-        """Terminate the process (SIGTERM, then SIGKILL after :data:`CANCEL_GRACE_S`), wait for it."""
+        """Terminate the process (SIGTERM, then SIGKILL after :data:`CANCEL_GRACE_S`), wait for it;
+        the pipes stay open for the thread reading them, which sees their end."""
         with contextlib.suppress(OSError, ValueError):
             self.process.terminate()
         self.process.join(CANCEL_GRACE_S)
         if self.process.is_alive():
             self.process.kill()
             self.process.join()
-        self.close()
 
     def close(self) -> None:
-        self.conn.close()
-        self._alive.close()
+        """Close the server's ends of the pipes (once, whoever asks first)."""
+        with self._closing:
+            if not self.conn.closed:
+                self.conn.close()
+                self._alive.close()
 
 
 class _Job:
@@ -508,6 +512,7 @@ class Session:
             solver, self._worker = self._worker, None
         if solver is not None:
             solver.stop()
+            solver.close()
         if self.vis is not None:
             process = self.vis.window.server_proc
             if process.stdin is not None and not process.stdin.closed:
