@@ -182,6 +182,8 @@ class BlockNLP:
         self.compiled_blocks = 0
         #: Blocks interpreted this time whose function waits for the compiler.
         self.queued_blocks = 0
+        #: Their keys (:func:`planner.codegen.key`).
+        self.queued_keys: set[str] = set()
         self._derivatives: dict[bool, tuple[ca.MX, ca.MX, ca.MX]] = {}
         self._assemble()
 
@@ -236,6 +238,7 @@ class BlockNLP:
             compiler.compile_later(missing)
             waiting = codegen.queued()
             self.queued_blocks = sum(cached[k] is None and k in waiting for k in keys)
+            self.queued_keys = {k for k in keys if cached[k] is None and k in waiting}
         self.compiled_blocks = sum(cached[k] is not None for k in keys)
         built = {
             k: cached[k] if cached[k] is not None else codegen.derivative_functions(fn, self.cse)

@@ -311,6 +311,7 @@ class IpoptSolver:
         block_nlp = nlp.block_nlp
         self._expressions = {"x": block_nlp.x, "p": block_nlp.p, "f": block_nlp.f, "g": block_nlp.g}
         self._functions = block_nlp.functions(derivatives == "compiled") if derivatives != "casadi" else {}
+        self._waiting = set(block_nlp.queued_keys)  # interpreted until the compiler has them
         self._options = dict(options)
         self._solver = self._create()
         #: Wall time of the derivative functions and ``nlpsol`` (s).
@@ -343,6 +344,11 @@ class IpoptSolver:
         """Whether ``nlp`` differs from this solver's NLP only in numbers (parameters, bounds, start:
         the same :func:`structure`), so that :meth:`rebind` can solve it."""
         return structure(nlp, self._derivatives) == self.structure
+
+    def compiled_since(self) -> bool:
+        """Whether blocks this solver interprets, queued for the compiler when it was created, have
+        all left the queue since (compiled, or failed): a new solver would load them compiled."""
+        return bool(self._waiting) and not self._waiting & codegen.queued()
 
     def rebind(self, nlp: NLP, **options: Any) -> IpoptSolver:
         """This solver, now solving ``nlp`` (:meth:`takes` it) with Ipopt ``options``: the same

@@ -7,7 +7,9 @@ The process solves the requests that come on its pipe one after another and keep
 (:meth:`~planner.solver.IpoptSolver.rebind`), so neither the derivative functions nor ``nlpsol``
 are built again; only the transcription is (about 0.1 s on ``talos_step`` in a process that has
 transcribed it once). Another structure (knots, phases, free axes, keyframe kinds) gets a new
-solver. Cancelling a solve kills the process; the next request starts a new one, whose first
+solver, and so does a request after the compiler has finished the blocks the kept solver interprets
+(:meth:`~planner.solver.IpoptSolver.compiled_since`: the new one loads them compiled). Cancelling
+a solve kills the process; the next request starts a new one, whose first
 solve creates its solver again (warm in its start point all the same: the server sends the last
 successful solution with every request).
 
@@ -119,7 +121,7 @@ def solve(
         start = start_kind(previous, layout(nlp))
         warm = previous if start == "warm" else None
         x0, multipliers, options = warm_start_arguments(nlp, warm, None, request.ipopt)
-        if kept is not None and kept.takes(nlp):
+        if kept is not None and not kept.compiled_since() and kept.takes(nlp):
             solver, made = kept.rebind(nlp, **options), "kept"
         else:
             conn.send(("stage", "creating the solver"))
