@@ -297,7 +297,8 @@ function showState(state) {
   if (latest) {
     const head = `#${latest.id} ${latest.outcome}${latest.status ? " (" + latest.status + ")" : ""}`;
     const numbers = latest.iterations !== null && latest.outcome !== "refused"
-      ? `, ${latest.iterations} iterations${latest.start ? ", " + latest.start : ""}, solve ${fmt(latest.solve_time, 3)} s,`
+      ? `, ${latest.iterations} iterations${latest.start ? ", " + latest.start : ""}`
+        + `${latest.solver === "kept" ? " (Ipopt kept)" : ""}, solve ${fmt(latest.solve_time, 3)} s,`
         + ` wall ${fmt(latest.wall_time, 3)} s, T ${fmt(latest.duration)} s, CWC margin ${margins(latest) || "–"}`
       : "";
     status.textContent = head + numbers + (latest.message ? `\n${latest.message}` : "");
