@@ -157,7 +157,7 @@ class _Job:
     """One request sent to the solve process and the thread reading its progress and outcome."""
 
     def __init__(
-        self, session: Session, entry: Entry, previous: Solution | None, solver: _Worker, started: float
+        self, session: Session, entry: Entry, previous: Solution | None, solving: _Worker, started: float
     ) -> None:
         self.entry = entry
         self.stage = "starting"
@@ -165,11 +165,11 @@ class _Job:
         self.iterations: list[Iteration] = []
         self.started = started  # time.perf_counter() when the process was asked for
         self.cancelled = False
-        self.worker = solver
-        self.process = solver.process
+        self.worker = solving
+        self.process = solving.process
         self._session = session
         with contextlib.suppress(OSError):  # a process gone meanwhile: the reader sees EOF
-            solver.conn.send((session.name, entry.request, previous))
+            solving.conn.send((session.name, entry.request, previous))
         self.thread = threading.Thread(target=self._read, name=f"live-solve-{entry.id}", daemon=True)
         self.thread.start()
 
@@ -509,10 +509,10 @@ class Session:
         """Cancel the solve under way, stop the solve process and the meshcat server."""
         self.cancel()
         with self._lock:
-            solver, self._worker = self._worker, None
-        if solver is not None:
-            solver.stop()
-            solver.close()
+            solving, self._worker = self._worker, None
+        if solving is not None:
+            solving.stop()
+            solving.close()
         if self.vis is not None:
             process = self.vis.window.server_proc
             if process.stdin is not None and not process.stdin.closed:
