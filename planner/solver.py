@@ -351,7 +351,7 @@ class IpoptSolver:
         return bool(self._waiting) and not self._waiting & codegen.queued()
 
     def rebind(self, nlp: NLP, **options: Any) -> IpoptSolver:
-        """This solver, now solving ``nlp`` (:meth:`takes` it) with Ipopt ``options``: the same
+        """This solver, set to solve ``nlp`` (:meth:`takes` it) with Ipopt ``options``: the same
         derivative functions, the parameters, bounds and start of ``nlp``; ``nlpsol`` is created
         again only when the options differ (milliseconds: the derivative functions are the cost
         of creating a solver). Returns ``self``.
