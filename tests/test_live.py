@@ -176,14 +176,19 @@ def test_a_body_too_deep_or_unreadable_is_a_400_and_the_server_goes_on(served, r
 
 
 def test_a_chunked_body_is_refused_not_read_as_empty(served):
-    """A chunked body (no Content-Length) was read as no body: a default solve started."""
+    """A chunked body (no Content-Length) is a 411, not an empty body that starts a default solve.
+    The request goes out in one write (headers, chunk, end): the server answers after the headers and
+    closes, so a client writing the chunks one by one may find the connection closed."""
     before = call(served, "GET", "/api/state")[1]["history"]
-    connection = http.client.HTTPConnection("127.0.0.1", served.server_address[1], timeout=60)
-    connection.request("POST", "/api/solve", body=iter([b'{"params": {"knots": "4"}}']),
-                       headers={"Content-Type": "application/json"}, encode_chunked=True)
-    response = connection.getresponse()
-    assert response.status == 411 and "Content-Length" in json.loads(response.read())["error"]
-    connection.close()
+    port = served.server_address[1]
+    body = b'{"params": {"knots": "4"}}'
+    request = (f"POST /api/solve HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nContent-Type: application/json\r\n"
+               f"Transfer-Encoding: chunked\r\n\r\n{len(body):x}\r\n").encode() + body + b"\r\n0\r\n\r\n"
+    with socket.create_connection(("127.0.0.1", port), timeout=60) as sock:
+        sock.sendall(request)
+        response = http.client.HTTPResponse(sock)
+        response.begin()
+        assert response.status == 411 and "Content-Length" in json.loads(response.read())["error"]
     assert call(served, "GET", "/api/state")[1]["history"] == before
 
 
