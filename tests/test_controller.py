@@ -179,3 +179,32 @@ def test_bisect_finds_a_threshold() -> None:
     assert calls == [0.0, 1.0, 0.5, 0.25, 0.375]
     assert bisect(below, 0.5, 1.0, 3) == (None, 0.5)
     assert bisect(below, 0.0, 0.2, 3) == (0.2, None)
+
+
+def test_every_qp_of_a_g1_replay_is_solved() -> None:
+    """Every QP the controller solves in a replay of ``sway`` on g1 meets its own rows: the equalities
+    and the bounds of the inequalities hold at the returned torques and forces (numpy residuals of
+    the recorded QP). A QP that ProxQP calls infeasible while it is not (its infeasibility test too
+    loose for the primal LDLT backend, warm-started) returns an unfinished iterate, far outside them."""
+    import planner
+    import problems
+    from planner.sim.reference import from_solution
+    from planner.sim.simulate import scene
+
+    problem = problems.build("sway", robot="g1", knots=3)
+    solution = planner.solve(problem, verbose=False, derivatives="assembled")
+    assert solution.stats["success"], solution.stats["status"]
+    robot = robots.load("g1")
+    sim = scene(solution, robot)
+    reference = from_solution(solution, robot)
+    controller = WholeBodyQP(sim, reference)
+    controller.problems = []
+    track(sim, reference, controller, settle=0.5, hold=0.5)
+    assert len(controller.problems) > 1000
+    worst = 0.0
+    for _, _, _, eq_a, eq_b, in_a, lower, upper, x in controller.problems:
+        scale = 1.0 + np.abs(eq_b).max(initial=0.0)
+        rows = in_a @ x
+        worst = max(worst, np.abs(eq_a @ x - eq_b).max(initial=0.0) / scale,
+                    np.maximum(lower - rows, rows - upper).max(initial=0.0) / scale)
+    assert worst < 1e-4, worst

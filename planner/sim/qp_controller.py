@@ -151,10 +151,17 @@ class _Workspace:
 def proxqp(n: int, n_eq: int, n_in: int, warm: bool = True) -> proxsuite.proxqp.dense.QP:
     """The controller's ProxQP object for ``n`` variables, ``n_eq`` equalities and ``n_in``
     inequalities: dense, the primal LDLT backend (reproducible, see the module docstring),
-    ``eps_abs`` 1e-6, quiet, warm-started from its previous result when ``warm``."""
+    ``eps_abs`` 1e-6, quiet, warm-started from its previous result when ``warm``.
+
+    Its primal infeasibility test has the accuracy's tolerance (``eps_primal_inf`` 1e-6, ProxQP's
+    default 1e-4): with the default, the primal LDLT backend, warm-started, calls feasible QPs of a
+    replay infeasible and returns their unfinished iterate (a replay of ``sway`` on g1: 339 of
+    1,390 QPs, primal residuals up to 9e6, and the robot falls at 1.76 s; with 1e-6 every QP is
+    solved, as by the primal-dual backend, and the replay is flat)."""
     dense = proxsuite.proxqp.dense
     qp = dense.QP(n, n_eq, n_in, False, dense.HessianType.Dense, dense.DenseBackend.PrimalLDLT)
     qp.settings.eps_abs = 1e-6
+    qp.settings.eps_primal_inf = 1e-6
     qp.settings.verbose = False
     if warm:
         qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
