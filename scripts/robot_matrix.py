@@ -11,6 +11,10 @@ its footholds and default lengths fitted to the robot: :mod:`problems._common`),
 Every row takes the problem's defaults except for the robots of :data:`SETTINGS`, whose URDF
 torque limits are below what the defaults need (the ``options`` column names what is changed):
 
+* g1 climbs the stairs with a tracking margin of 0.1 (``Problem(margin=)``): at the defaults its
+  centroidal plan (whose torques are not bounded) asks more than its URDF limits on the second
+  tread, the replay is at a limit for 0.66 s, tilts the left sole onto an edge at 5.1 s and falls
+  at 6.4 s; with the margin it is at a limit for 0.31 s and flat.
 * romeo plans with full dynamics: its knees (38 N m) and ankle pitches (26 N m, for 40.5 kg)
   are below what a centroidal plan needs in single support (``step``: 1.56x the knee's limit and
   1.69x the ankle pitch's, by pinocchio inverse dynamics of the plan); MuJoCo clamps the torques
@@ -56,6 +60,7 @@ SETTINGS: dict[str | tuple[str, str], dict[str, Any]] = {
     "romeo": {"dynamics": "full"},
     ("romeo", "stairs"): {"swing": 1.5, "support": 1.2},
     ("romeo", "turn"): {"swing": 1.2, "double": 0.6},
+    ("g1", "stairs"): {"margin": 0.1},
 }
 """The options and parameters a robot (or a robot on a problem) plans with besides the problem's
 defaults (module docstring)."""
