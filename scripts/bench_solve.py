@@ -37,7 +37,20 @@ against each target.
 
     python scripts/bench_solve.py [--repeat 3] [--problems talos_step,...] [--schemes ...]
         [-p knots=3] [--no-baseline] [--no-warm] [--cli]
+``--solvers ipopt,ipopt-stage,fatrop`` compares instead solvers at equal accuracy (``tol`` 1e-8)
+on the catalogue's problems, each run a fresh process (``PLANNER_COMPILE=0``) bounded by
+``--timeout`` s: ``ipopt`` on the NLP with the interpreted block derivatives
+(:mod:`planner.assembly`), ``ipopt-stage`` and ``fatrop`` on its stage form
+(:class:`planner.stages.StageNLP`) with CasADi's derivatives of the expanded (SX) expressions;
+it prints the status, iterations, the transcription, creation and solve times, the objective and
+its relative difference to ``ipopt``'s (medians of ``--repeat``; a run that times out is not
+repeated).
+
+    python scripts/bench_solve.py [--repeat 3] [--problems talos_step,...] [--schemes ...]
+        [-p knots=3] [--no-baseline] [--no-warm] [--cli]
     python scripts/bench_solve.py --goals [--baseline-tree /path/to/old/checkout] [--repeat 3]
+    python scripts/bench_solve.py --solvers ipopt,ipopt-stage,fatrop [--timeout 120] [--repeat 3]
+        [--problems ...] [--schemes ...] [-p knots=3]
 """
 
 from __future__ import annotations
@@ -174,6 +187,90 @@ def median(runs: list[dict]) -> dict:
         **{k: first[k] for k in ("status", "iterations", "objective", "compiled_blocks")},
         "same": all(r["iterations"] == first["iterations"] for r in runs),
     }
+
+
+SOLVERS = ("ipopt", "ipopt-stage", "fatrop")
+TOLERANCE = 1e-8
+
+
+def solver_once(name: str, scheme: str, solver: str, params: dict) -> dict:
+    """One solve of ``solver`` (one of :data:`SOLVERS`) at ``tol`` :data:`TOLERANCE`, timed."""
+    import casadi as ca
+
+    import problems
+    from planner.nlp import NLP
+    from planner.solver import IpoptSolver, ipopt_options
+    from planner.stages import StageNLP
+
+    nlp = NLP(problems.build(name, scheme=scheme, **params))
+    start = time.perf_counter()
+    if solver == "ipopt":
+        ipopt = IpoptSolver(nlp, verbose=False, derivatives="assembled", tol=TOLERANCE)
+        creation = time.perf_counter() - start
+        solution = ipopt.solve()
+        return {"status": solution.stats["status"], "iterations": solution.stats["iterations"],
+                "objective": solution.stats["objective"], "transcription": nlp.transcription_time,
+                "creation": creation, "solve": solution.stats["solve_time"]}  # fmt: skip
+    stage = StageNLP(nlp)
+    options = {"expand": True, "print_time": False, "error_on_fail": False}
+    if solver == "fatrop":
+        fatrop = {"tol": TOLERANCE, "print_level": 0, "max_iter": 500}
+        options |= {"structure_detection": "manual", "N": stage.N, "nx": stage.nx, "nu": stage.nu,
+                    "ng": stage.ng, "fatrop": fatrop}  # fmt: skip
+    else:
+        options["ipopt"] = ipopt_options(False, {"tol": TOLERANCE})
+    created = ca.nlpsol("stage", "fatrop" if solver == "fatrop" else "ipopt",
+                        {"x": stage.w, "f": stage.f, "g": stage.g}, options)  # fmt: skip
+    creation = time.perf_counter() - start
+    tick = time.perf_counter()
+    result = created(x0=stage.to_stage(nlp.x0), lbx=stage.lbw, ubx=stage.ubw, lbg=stage.lbg, ubg=stage.ubg)
+    solve = time.perf_counter() - tick
+    stats = created.stats()
+    return {"status": str(stats.get("return_status")), "iterations": int(stats.get("iter_count", 0)),
+            "objective": float(result["f"]), "transcription": nlp.transcription_time,
+            "creation": creation, "solve": solve}  # fmt: skip
+
+
+def compare_solvers(solvers: list[str], names: list[str], schemes: list[str], params: str, repeat: int,
+                    timeout: float) -> None:
+    """The ``--solvers`` table (see the module docstring)."""
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "PLANNER_COMPILE": "0"}
+    header = (f"{'problem':<12} {'scheme':<15} {'solver':<12} {'status':<26} {'iters':>5} {'transcr':>8} "
+              f"{'create':>8} {'solve':>8} {'wall':>8} {'objective':>16} {'rel. diff':>9}")  # fmt: skip
+    print(header)
+    print("-" * len(header))
+    for name in names:
+        for scheme in schemes:
+            reference = None
+            for solver in solvers:
+                runs = []
+                for _ in range(repeat):
+                    tick = time.perf_counter()
+                    try:
+                        out = subprocess.run(
+                            [sys.executable, __file__, "--child", "solver", name, scheme, solver, params],
+                            env=env, capture_output=True, text=True, check=True, timeout=timeout,
+                        )
+                    except subprocess.TimeoutExpired:
+                        runs = []
+                        break
+                    run = json.loads(out.stdout.strip().splitlines()[-1])
+                    runs.append({**run, "wall": time.perf_counter() - tick})
+                if not runs:
+                    print(f"{name:<12} {scheme:<15} {solver:<12} {f'no result in {timeout:.0f} s':<26}",
+                          flush=True)  # fmt: skip
+                    continue
+                r = {**runs[0], **{k: statistics.median(x[k] for x in runs)
+                                   for k in ("transcription", "creation", "solve", "wall")}}  # fmt: skip
+                if solver == "ipopt":
+                    reference = r["objective"]
+                diff = abs(r["objective"] - reference) / abs(reference) if reference else float("nan")
+                times = "".join(f" {r[k]:>8.2f}" for k in ("transcription", "creation", "solve", "wall"))
+                print(f"{name:<12} {scheme:<15} {solver:<12} {r['status']:<26} {r['iterations']:>5}{times} "
+                      f"{r['objective']:>16.10f} {diff:9.1e}", flush=True)  # fmt: skip
+    print(f"tol {TOLERANCE:g}; times in s (wall clock, medians of {repeat} fresh processes); ipopt: the NLP "
+          "with interpreted block derivatives; ipopt-stage, fatrop: the stage form with CasADi's derivatives "
+          "of its expanded expressions; rel. diff: |objective - ipopt's| / |ipopt's|")
 
 
 def codegen_dir(cache: Path) -> Path:
@@ -341,8 +438,18 @@ def main() -> None:
                         help="also time `planner solve` of the first problem (default scheme: list it first)")
     parser.add_argument("--goals", action="store_true", help="the goal table (see above)")
     parser.add_argument("--baseline-tree", type=Path, help="with --goals: a checkout to compare")
+    parser.add_argument("--solvers", help="the solver comparison (see above), e.g. ipopt,ipopt-stage,fatrop")
+    parser.add_argument("--timeout", type=float, default=120.0, help="with --solvers: seconds a run may take")
     parser.add_argument("--child", nargs="+", help=argparse.SUPPRESS)
     args = parser.parse_args()
+    params = json.dumps({k: json.loads(v) for k, v in (item.split("=", 1) for item in args.param)})
+    if args.solvers:
+        for solver in args.solvers.split(","):
+            if solver not in SOLVERS:
+                parser.error(f"--solvers: {solver!r} is none of {', '.join(SOLVERS)}")
+        compare_solvers(args.solvers.split(","), args.problems.split(","), args.schemes.split(","), params,
+                        args.repeat, args.timeout)  # fmt: skip
+        return
     if args.goals:
         trees = {"this": ROOT, **({"baseline": args.baseline_tree.resolve()} if args.baseline_tree else {})}
         with tempfile.TemporaryDirectory() as tmp:
@@ -351,6 +458,8 @@ def main() -> None:
     if args.child:
         if args.child[0] == "warm":
             print(json.dumps(warm_once(*args.child[1:3])))
+        elif args.child[0] == "solver":
+            print(json.dumps(solver_once(*args.child[1:4], json.loads(args.child[4]))))
         else:
             name, scheme, mode, out, params = args.child
             print(json.dumps(run_once(name, scheme, mode, Path(out), json.loads(params))))
@@ -363,7 +472,6 @@ def main() -> None:
               f"  blocks  {per_iteration} (ms/iteration)")  # fmt: skip
     print(header)
     print("-" * len(header))
-    params = json.dumps({k: json.loads(v) for k, v in (item.split("=", 1) for item in args.param)})
     caches = {}
     with tempfile.TemporaryDirectory() as tmp:
         for name in args.problems.split(","):
