@@ -63,7 +63,7 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
             "planner.nlp",
         ),
     ),
-    ("solver", ("planner.solver",)),
+    ("solver", ("planner.solver", "planner.stages")),
     (
         "analysis",
         (
