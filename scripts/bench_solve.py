@@ -42,7 +42,8 @@ on the catalogue's problems, each run a fresh process (``PLANNER_COMPILE=0``) bo
 ``--timeout`` s: ``ipopt`` on the NLP with the interpreted block derivatives
 (:mod:`planner.assembly`), ``ipopt-stage`` and ``fatrop`` on its stage form
 (:class:`planner.stages.StageNLP`) with CasADi's derivatives of the expanded (SX) expressions;
-it prints the status, iterations, the transcription, creation and solve times, the objective and
+it prints the status, iterations, the transcription, creation and solve times (and the solve's time
+in the functions and derivatives), the objective and
 its relative difference to ``ipopt``'s (medians of ``--repeat``; a run that times out is not
 repeated).
 
@@ -210,7 +211,8 @@ def solver_once(name: str, scheme: str, solver: str, params: dict) -> dict:
         solution = ipopt.solve()
         return {"status": solution.stats["status"], "iterations": solution.stats["iterations"],
                 "objective": solution.stats["objective"], "transcription": nlp.transcription_time,
-                "creation": creation, "solve": solution.stats["solve_time"]}  # fmt: skip
+                "creation": creation, "solve": solution.stats["solve_time"],
+                "functions": solution.stats["function_time"]}  # fmt: skip
     stage = StageNLP(nlp)
     options = {"expand": True, "print_time": False, "error_on_fail": False}
     if solver == "fatrop":
@@ -226,17 +228,22 @@ def solver_once(name: str, scheme: str, solver: str, params: dict) -> dict:
     result = created(x0=stage.to_stage(nlp.x0), lbx=stage.lbw, ubx=stage.ubw, lbg=stage.lbg, ubg=stage.ubg)
     solve = time.perf_counter() - tick
     stats = created.stats()
+    if solver == "fatrop":
+        functions = sum(stats["fatrop"][f"eval_{k}_time"] for k in ("hess", "jac", "cv", "grad", "obj"))
+    else:
+        functions = sum(stats.get(f"t_wall_nlp_{k}", 0.0) for k in ("f", "g", "grad_f", "jac_g", "hess_l"))
     return {"status": str(stats.get("return_status")), "iterations": int(stats.get("iter_count", 0)),
             "objective": float(result["f"]), "transcription": nlp.transcription_time,
-            "creation": creation, "solve": solve}  # fmt: skip
+            "creation": creation, "solve": solve, "functions": functions}  # fmt: skip
 
 
 def compare_solvers(solvers: list[str], names: list[str], schemes: list[str], params: str, repeat: int,
                     timeout: float) -> None:
     """The ``--solvers`` table (see the module docstring)."""
     env = {**os.environ, "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "PLANNER_COMPILE": "0"}
-    header = (f"{'problem':<12} {'scheme':<15} {'solver':<12} {'status':<26} {'iters':>5} {'transcr':>8} "
-              f"{'create':>8} {'solve':>8} {'wall':>8} {'objective':>16} {'rel. diff':>9}")  # fmt: skip
+    times = ("transcription", "creation", "solve", "functions", "wall")
+    header = (f"{'problem':<12} {'scheme':<15} {'solver':<12} {'status':<26} {'iters':>5} "
+              + " ".join(f"{k[:7]:>8}" for k in times) + f" {'objective':>16} {'rel. diff':>9}")
     print(header)
     print("-" * len(header))
     for name in names:
@@ -260,17 +267,17 @@ def compare_solvers(solvers: list[str], names: list[str], schemes: list[str], pa
                     print(f"{name:<12} {scheme:<15} {solver:<12} {f'no result in {timeout:.0f} s':<26}",
                           flush=True)  # fmt: skip
                     continue
-                r = {**runs[0], **{k: statistics.median(x[k] for x in runs)
-                                   for k in ("transcription", "creation", "solve", "wall")}}  # fmt: skip
+                r = {**runs[0], **{k: statistics.median(x[k] for x in runs) for k in times}}
                 if solver == "ipopt":
                     reference = r["objective"]
                 diff = abs(r["objective"] - reference) / abs(reference) if reference else float("nan")
-                times = "".join(f" {r[k]:>8.2f}" for k in ("transcription", "creation", "solve", "wall"))
-                print(f"{name:<12} {scheme:<15} {solver:<12} {r['status']:<26} {r['iterations']:>5}{times} "
+                values = "".join(f" {r[k]:>8.2f}" for k in times)
+                print(f"{name:<12} {scheme:<15} {solver:<12} {r['status']:<26} {r['iterations']:>5}{values} "
                       f"{r['objective']:>16.10f} {diff:9.1e}", flush=True)  # fmt: skip
     print(f"tol {TOLERANCE:g}; times in s (wall clock, medians of {repeat} fresh processes); ipopt: the NLP "
           "with interpreted block derivatives; ipopt-stage, fatrop: the stage form with CasADi's derivatives "
-          "of its expanded expressions; rel. diff: |objective - ipopt's| / |ipopt's|")
+          "of its expanded expressions; funcs: the solve's time in the NLP's functions and derivatives; "
+          "rel. diff: |objective - ipopt's| / |ipopt's|")
 
 
 def codegen_dir(cache: Path) -> Path:
