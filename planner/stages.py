@@ -137,9 +137,9 @@ class StageNLP:
             blocks.append(replace(block, index=index))
             row_stage += [int(stages[i]) for i, _ in block.rows]
         block_nlp = BlockNLP(n_ext, blocks)
-        original = ca.Function("original", [block_nlp.x], [block_nlp.f, block_nlp.g])
+        original = ca.Function("original", [block_nlp.x, block_nlp.p], [block_nlp.f, block_nlp.g])
         self.w = ca.MX.sym("w", self.n_w)
-        f, g = original(ca.vertcat(self.w, ca.DM(lbx[self.constants])))
+        f, g = original(ca.vertcat(self.w, ca.DM(lbx[self.constants])), block_nlp.param_values)
 
         # gaps: s_{j+1} = (u_j's last point, s_j's globals, zero padding)
         gaps = []

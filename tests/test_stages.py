@@ -14,8 +14,10 @@ from planner.solver import IpoptSolver, ipopt_options
 from planner.stages import StageNLP
 
 
-def _values(x: ca.MX, f: ca.MX, g: ca.MX, at: np.ndarray) -> tuple[float, np.ndarray]:
-    value, rows = ca.Function("values", [x], [f, g])(at)
+def _values(nlp: NLP, at: np.ndarray) -> tuple[float, np.ndarray]:
+    """The NLP's objective and rows at ``at`` (its parameters at their values)."""
+    block_nlp = nlp.block_nlp
+    value, rows = ca.Function("values", [nlp.x, block_nlp.p], [nlp.f, nlp.g])(at, block_nlp.param_values)
     return float(value), np.array(rows).ravel()
 
 
@@ -39,9 +41,10 @@ def test_stage_rows_are_the_nlps_rows_in_stage_order(name: str, params: dict) ->
     nlp = NLP(problems.build(name, **params))
     stage = StageNLP(nlp)
     x = _free_point(nlp, 0)
-    f, g = _values(nlp.x, nlp.f, nlp.g, x)
+    f, g = _values(nlp, x)
     w = stage.to_stage(x)
-    f_stage, g_stage = _values(stage.w, stage.f, stage.g, w)
+    f_stage, rows = ca.Function("stage", [stage.w], [stage.f, stage.g])(w)
+    f_stage, g_stage = float(f_stage), np.array(rows).ravel()
     path = stage.rows >= 0
     assert np.array_equal(np.sort(stage.rows[path]), np.arange(len(g)))  # every row once
     assert f_stage == f
@@ -66,7 +69,7 @@ def test_the_stage_form_has_the_nlps_solution() -> None:
     assert solver.stats()["success"]
     assert float(result["f"]) == pytest.approx(reference.stats["objective"], rel=1e-6)
     x = stage.to_nlp(np.array(result["x"]).ravel())
-    _, g = _values(nlp.x, nlp.f, nlp.g, x)
+    _, g = _values(nlp, x)
     assert np.all(g >= nlp.lbg - 1e-6) and np.all(g <= nlp.ubg + 1e-6)
     assert np.all(x >= nlp.lbx - 1e-6) and np.all(x <= nlp.ubx + 1e-6)
 
