@@ -380,7 +380,6 @@ class IpoptSolver:
                 value=nlp.problem.name,
             )
         start = time.perf_counter()
-        self.nlp = nlp
         if options != self._options:
             previous, self._options = self._options, dict(options)
             try:
@@ -388,6 +387,7 @@ class IpoptSolver:
             except ProblemError:
                 self._options = previous
                 raise
+        self.nlp = nlp
         self.creation_time = time.perf_counter() - start
         return self
 

@@ -37,8 +37,6 @@ problem and the 8-step walk on talos_legs (centroidal and full dynamics), with t
 against each target. Those runs get this process's environment without
 ``PYTHONDONTWRITEBYTECODE``, as a user's shell: a second run imports compiled modules.
 
-    python scripts/bench_solve.py [--repeat 3] [--problems talos_step,...] [--schemes ...]
-        [-p knots=3] [--no-baseline] [--no-warm] [--cli]
 ``--solvers ipopt,ipopt-stage,fatrop`` compares instead solvers at equal accuracy (``tol`` 1e-8)
 on the catalogue's problems, each run a fresh process (``PLANNER_COMPILE=0``) bounded by
 ``--timeout`` s: ``ipopt`` on the NLP with the interpreted block derivatives

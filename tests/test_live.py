@@ -563,3 +563,36 @@ def test_a_port_out_of_range_is_a_named_error_before_anything_starts(port, capsy
     captured = capsys.readouterr()
     assert "planner live: error: --port must be an integer in [0, 65535]" in captured.err
     assert "starting the meshcat viewer" not in captured.out
+
+
+def test_a_request_while_a_finished_solve_is_recorded_keeps_the_solve_process(monkeypatch):
+    """A request that arrives after a solve's outcome, while the page still records it, is served
+    by the same (idle) process with its Ipopt: the finished solve is not cancelled."""
+    session = Session(PROBLEM, PARAMS, viewer=False)
+    recording, release = threading.Event(), threading.Event()
+    record = Session._record
+
+    def slow_record(self, entry, solution, start):
+        recording.set()
+        release.wait(60)
+        record(self, entry, solution, start)
+
+    monkeypatch.setattr(Session, "_record", slow_record)
+    timer = threading.Timer(10.0, release.set)  # a submit waiting on the recording thread ends too
+    try:
+        session.submit({})
+        assert recording.wait(SOLVE_TIMEOUT_S), "the first solve did not finish"
+        pid = session._worker.process.pid
+        monkeypatch.setattr(Session, "_record", record)
+        timer.start()
+        session.submit({})
+        release.set()
+        second = _wait(session)
+        first = session.state()["history"][-2]
+        assert first["outcome"] == "solved", first
+        assert second["outcome"] == "solved" and second["solver"] == "kept", second
+        assert session._worker.process.pid == pid
+    finally:
+        release.set()
+        timer.cancel()
+        session.close()

@@ -62,6 +62,7 @@ def test_stage_rows_are_the_nlps_rows_in_stage_order(name: str, params: dict) ->
 def test_the_stage_form_has_the_nlps_solution() -> None:
     nlp = NLP(problems.build("talos_sway", knots=1))
     reference = IpoptSolver(nlp, verbose=False, derivatives="assembled", tol=1e-8).solve()
+    assert reference.stats["success"], reference.stats["status"]
     stage = StageNLP(nlp)
     solver = ca.nlpsol("stage", "ipopt", {"x": stage.w, "f": stage.f, "g": stage.g},
                        {"expand": True, "print_time": False, "ipopt": ipopt_options(False, {"tol": 1e-8})})

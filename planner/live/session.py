@@ -165,6 +165,7 @@ class _Job:
         self.iterations: list[Iteration] = []
         self.started = started  # time.perf_counter() when the process was asked for
         self.cancelled = False
+        self.done = False  # its outcome arrived: the process is idle and serves the next request
         self.worker = solving
         self.process = solving.process
         self._session = session
@@ -188,13 +189,22 @@ class _Job:
                     break
         if outcome is None:  # the process is gone (cancelled or crashed)
             self.process.join(CANCEL_GRACE_S)
+        else:
+            with self._session._lock:  # done: a newer request no longer cancels it
+                self.done = True
+                if self._session._job is self:
+                    self._session._job = None
         self._session._finish(self, outcome)
 
-    def cancel(self) -> None:
-        """Kill the solve process (:meth:`_Worker.stop`) and wait until its entry is recorded."""
-        self.cancelled = True
-        self.worker.stop()
+    def cancel(self) -> bool:
+        """Kill the solve process (:meth:`_Worker.stop`) unless the outcome has arrived, and wait
+        until the entry is recorded; whether it was killed."""
+        with self._session._lock:
+            kill = self.cancelled = not self.done
+        if kill:
+            self.worker.stop()
         self.thread.join()
+        return kill
 
     def progress(self) -> dict[str, Any]:
         return {
@@ -306,15 +316,17 @@ class Session:
                 job, self._job = self._job, None
             if job is None:
                 return False
-            self._stop_worker(job)
-            return True
+            return self._stop_worker(job)
 
-    def _stop_worker(self, job: _Job) -> None:
-        """Cancel ``job`` by killing the solve process; the next request starts another."""
-        job.cancel()
+    def _stop_worker(self, job: _Job) -> bool:
+        """Cancel ``job`` by killing the solve process (the next request starts another), unless
+        its outcome has arrived; whether it was cancelled."""
+        if not job.cancel():
+            return False
         with self._lock:
             if self._worker is job.worker:
                 self._worker = None
+        return True
 
     def _changes(self, request: Request) -> str:
         """The request's differences from the problem's defaults, in words (for the history)."""

@@ -125,7 +125,6 @@ def solve(
             solver, made = kept.rebind(nlp, **options), "kept"
         else:
             conn.send(("stage", "creating the solver"))
-            kept = None  # its memory back before the new one is built
             solver, made = IpoptSolver(nlp, verbose=False, on_iteration=progress, **options), "created"
         kept = solver
         conn.send(("stage", f"solving ({start})"))

@@ -155,9 +155,8 @@ def proxqp(n: int, n_eq: int, n_in: int, warm: bool = True) -> proxsuite.proxqp.
 
     Its primal infeasibility test has the accuracy's tolerance (``eps_primal_inf`` 1e-6, ProxQP's
     default 1e-4): with the default, the primal LDLT backend, warm-started, calls feasible QPs of a
-    replay infeasible and returns their unfinished iterate (a replay of ``sway`` on g1: 339 of
-    1,390 QPs, primal residuals up to 9e6, and the robot falls at 1.76 s; with 1e-6 every QP is
-    solved, as by the primal-dual backend, and the replay is flat)."""
+    replay infeasible and returns their unfinished iterates (docs/simulator.md, "Reproducible
+    replays")."""
     dense = proxsuite.proxqp.dense
     qp = dense.QP(n, n_eq, n_in, False, dense.HessianType.Dense, dense.DenseBackend.PrimalLDLT)
     qp.settings.eps_abs = 1e-6
