@@ -4,9 +4,10 @@ The process solves the requests that come on its pipe one after another and keep
 :class:`~planner.solver.IpoptSolver`: a request whose NLP has the same structure
 (:func:`planner.solver.structure`: the same variables, rows and block functions; moved targets,
 μ, ``cwc_scale``, weights change only the NLP's parameters and bounds) is solved by that solver
-(:meth:`~planner.solver.IpoptSolver.rebind`), so neither the derivative functions nor ``nlpsol``
-are built again; only the transcription is (about 0.1 s on ``talos_step`` in a process that has
-transcribed it once). Another structure (knots, phases, free axes, keyframe kinds) gets a new
+(:meth:`~planner.solver.IpoptSolver.rebind`), so the derivative functions are not built again
+(``nlpsol`` alone, in milliseconds, when the Ipopt options differ: a cold solve, then a warm one);
+only the transcription is (about 0.1 s on ``talos_step`` in a process that has transcribed it
+once). Another structure (knots, phases, free axes, keyframe kinds) gets a new
 solver, and so does a request after the compiler has finished the blocks the kept solver interprets
 (:meth:`~planner.solver.IpoptSolver.compiled_since`: the new one loads them compiled). Cancelling
 a solve kills the process; the next request starts a new one, whose first
